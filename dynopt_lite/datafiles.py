@@ -1,0 +1,43 @@
+"""Reading the project's data files (``data/*.json``: model parameters and benchmark definitions).
+
+Each file holds SI values with units and provenance. Values are read with :func:`load_data`, which
+reports a missing or malformed file, or a missing field, in one readable sentence.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+
+
+def load_data(name: str, directory: str | Path | None = None) -> dict:
+    """Load ``data/<name>.json`` (or ``<directory>/<name>.json``) as a dict.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the file does not exist (the message lists the available files).
+    ValueError
+        When the file is not valid JSON (the message gives line and column).
+    """
+    folder = Path(directory) if directory is not None else DATA_DIR
+    path = folder / f"{name}.json"
+    if not path.is_file():
+        available = sorted(p.stem for p in folder.glob("*.json")) if folder.is_dir() else []
+        raise FileNotFoundError(f"data file {path} not found; available: {', '.join(available) or 'none'}")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"data file {path} is not valid JSON: {err.msg} at line {err.lineno}, "
+                         f"column {err.colno}") from None
+
+
+def field(data: dict, *keys: str, source: str = "data file"):
+    """``data[k1][k2]...`` with a readable KeyError naming the missing path."""
+    value = data
+    for depth, key in enumerate(keys):
+        if not isinstance(value, dict) or key not in value:
+            raise KeyError(f"{source}: missing field {'.'.join(keys[:depth + 1])!r}")
+        value = value[key]
+    return value

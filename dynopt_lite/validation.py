@@ -1,0 +1,67 @@
+"""Input checks with messages that name the offending field and the allowed values."""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+
+def check_choice(field: str, value, allowed: Iterable[str]) -> str:
+    """Return ``value`` if it is one of ``allowed``, else raise a ValueError listing them."""
+    allowed = list(allowed)
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{field} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
+    return value
+
+
+def check_finite_scalar(field: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a float; reject non-numbers, NaN, infinities and (optionally) signs."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{field} must be a real number; got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{field} must be finite; got {value}")
+    if positive and value <= 0:
+        raise ValueError(f"{field} must be > 0; got {value}")
+    if nonnegative and value < 0:
+        raise ValueError(f"{field} must be >= 0; got {value}")
+    return value
+
+
+def check_array(field: str, value, shape: tuple[int, ...], *, allow_inf: bool = False) -> np.ndarray:
+    """Return ``value`` as a float array of exactly ``shape``; reject NaN (and infinities unless allowed)."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{field} must be an array of real numbers with shape {shape}; got {value!r}") from None
+    if array.shape == () and shape != ():
+        array = np.full(shape, float(array))
+    if array.shape != shape:
+        raise ValueError(f"{field} must have shape {shape}; got shape {array.shape}")
+    if np.isnan(array).any():
+        raise ValueError(f"{field} contains NaN")
+    if not allow_inf and np.isinf(array).any():
+        raise ValueError(f"{field} must be finite; got {array}")
+    return array
+
+
+def check_bounds(field: str, lower, upper, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Return (lower, upper) as arrays of ``shape``; infinities allowed, lower <= upper required."""
+    lower = check_array(f"{field} lower bound", lower, shape, allow_inf=True)
+    upper = check_array(f"{field} upper bound", upper, shape, allow_inf=True)
+    bad = np.flatnonzero(np.ravel(lower) > np.ravel(upper))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{field}: lower bound {np.ravel(lower)[i]} is above upper bound "
+                         f"{np.ravel(upper)[i]} (entry {i})")
+    return lower, upper
+
+
+def check_nodes(nodes, minimum: int = 3) -> int:
+    """Number of grid points N + 1; at least ``minimum``."""
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
+        raise TypeError(f"nodes must be an integer (number of grid points, N + 1); got {nodes!r}")
+    if nodes < minimum:
+        raise ValueError(f"nodes must be >= {minimum} (number of grid points, N + 1); got {nodes}")
+    return int(nodes)
