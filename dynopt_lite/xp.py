@@ -101,13 +101,20 @@ def flatten(block):
 
 
 def concat(vectors):
-    """Concatenate flat vectors (NumPy 1-D arrays or CasADi columns); empty ones are dropped."""
-    vectors = [v for v in vectors if np.prod(np.shape(v)) > 0 or is_symbolic(v) and v.numel() > 0]
+    """Concatenate flat vectors or scalars (NumPy or CasADi columns) into one flat vector."""
     if any(is_symbolic(v) for v in vectors):
-        return ca.vertcat(*[v if is_symbolic(v) else ca.DM(np.ravel(v)) for v in vectors])
-    if not vectors:
+        parts = [v if is_symbolic(v) or isinstance(v, ca.DM) else ca.DM(np.ravel(v)) for v in vectors]
+        return ca.vertcat(*[ca.vec(v) for v in parts if v.numel() > 0])
+    if len(vectors) == 0:
         return np.zeros(0)
     return np.concatenate([np.ravel(v) for v in vectors])
+
+
+def vector(values, like):
+    """A constant flat vector in the array type of ``like`` (CasADi: a DM column)."""
+    if is_symbolic(like):
+        return ca.DM(np.ravel(np.asarray(values, dtype=float)))
+    return np.asarray(values)
 
 
 def reshape(vector, rows: int, cols: int):

@@ -1,6 +1,6 @@
 """Single-DOF damped oscillator under harmonic forcing, with its closed-form response.
 
-    m qdd + c qd + k q = F0 cos(omega t) + u(t)
+    m qdd + c qd + k q = F0 sin(omega t) + u(t)
 
 q in m, forces in N. The optional control force u (``actuated=True``) lets the oscillator also
 serve as a small optimal-control test. The closed form is the verification anchor of every
@@ -48,7 +48,7 @@ class Oscillator(Model):
         check_finite_scalar("parameter c (damping) of the oscillator", self.parameters["c"], nonnegative=True)
 
     def residual(self, t, q, qd, qdd, u, p):
-        forcing = p["F0"] * xp.cos(p["omega"] * xp.constant(t, q))
+        forcing = p["F0"] * xp.sin(p["omega"] * xp.constant(t, q))
         r = p["m"] * qdd[0, :] + p["c"] * qd[0, :] + p["k"] * q[0, :] - forcing
         if self.nu:
             r = r - u[0, :]
@@ -58,7 +58,7 @@ class Oscillator(Model):
 def oscillator_exact(t, q0: float, v0: float, m: float, c: float, k: float, F0: float, omega: float):
     """Closed-form response (q, qd, qdd) of the unactuated oscillator, each of shape t.shape.
 
-    Steady state Re(F0 e^{i omega t} / (k - m omega^2 + i c omega)) plus the homogeneous solution
+    Steady state Im(F0 e^{i omega t} / (k - m omega^2 + i c omega)) plus the homogeneous solution
     A e^{l1 t} + B e^{l2 t} fitted to q(0) = q0, qd(0) = v0 (l1 != l2 required: not critically damped).
     """
     t = np.asarray(t, dtype=float)
@@ -68,11 +68,11 @@ def oscillator_exact(t, q0: float, v0: float, m: float, c: float, k: float, F0: 
         raise ValueError("oscillator_exact: critically damped case (c^2 = 4 m k) is not supported")
     l1, l2 = (-c + disc) / (2 * m), (-c - disc) / (2 * m)
     # homogeneous part matches the initial values minus the particular solution's
-    qp0, vp0 = Z.real, (1j * omega * Z).real
+    qp0, vp0 = Z.imag, (1j * omega * Z).imag
     A = ((v0 - vp0) - l2 * (q0 - qp0)) / (l1 - l2)
     B = (q0 - qp0) - A
     e1, e2, ew = np.exp(l1 * t), np.exp(l2 * t), np.exp(1j * omega * t)
-    q = (A * e1 + B * e2).real + (Z * ew).real
-    qd = (A * l1 * e1 + B * l2 * e2).real + (1j * omega * Z * ew).real
-    qdd = (A * l1**2 * e1 + B * l2**2 * e2).real + (-(omega**2) * Z * ew).real
+    q = (A * e1 + B * e2).real + (Z * ew).imag
+    qd = (A * l1 * e1 + B * l2 * e2).real + (1j * omega * Z * ew).imag
+    qdd = (A * l1**2 * e1 + B * l2**2 * e2).real + (-(omega**2) * Z * ew).imag
     return q, qd, qdd

@@ -1,0 +1,20 @@
+"""dynopt_lite: optimization-based formulations for simulation and design of dynamic systems.
+
+A teaching library after Wang & Arora, "Optimization-Based Formulations for Simulation and Design of
+Dynamic Digital Human Models": the conventional (nested) formulation with design sensitivity analysis,
+TR and HS collocation of the first-order equations, and CD, Newmark, Hermite and Spline directly on the
+second-order equations, solved by SciPy or CasADi.
+"""
+from .api import simulate_formulation, solve
+from .formulations import FORMULATIONS
+from .problem import (BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint,
+                      Problem, Response)
+from .results import Solution, Verification
+from .simulation import simulate
+from .solvers import SOLVERS
+
+__version__ = "0.1.0"
+
+__all__ = ["solve", "simulate_formulation", "simulate", "Problem", "DesignVariable", "PathConstraint",
+           "DesignConstraint", "BoundaryCondition", "Cost", "Response", "Solution", "Verification",
+           "FORMULATIONS", "SOLVERS"]

@@ -1,0 +1,191 @@
+"""The entry points: :func:`solve` (design optimization) and :func:`simulate_formulation`
+(simulation by optimization: the design fixed and no cost, each simultaneous formulation is a square
+system whose solution is the response, the report's point (iii))."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .formulations import FORMULATIONS, get_formulation
+from .nlp import NLP
+from .problem import Problem
+from .results import Solution
+from .simulation import constant_force, simulate
+from .solvers import DEFAULT_SOLVER, SOLVERS, RawResult
+from .validation import check_choice
+
+FEASIBILITY_TOLERANCE = 1e-6
+
+
+def _trajectory_source(problem: Problem, initial_guess):
+    """(callable t -> (q, qd, qdd, u), design) for the requested initial guess."""
+    if isinstance(initial_guess, Solution):
+        return initial_guess.interpolant, initial_guess.design_vector
+    check_choice("initial_guess", initial_guess, ("simulation", "interpolation"))
+    design = problem.design_start()
+    if initial_guess == "simulation" and problem.initial_state is not None:
+        return simulate(problem, design, rtol=1e-8, atol=1e-10), design
+    return _interpolation(problem), design
+
+
+def _interpolation(problem: Problem):
+    """Straight line between the given initial and final displacements (zeros where not given)."""
+    n, T = problem.model.n, problem.horizon
+    q0 = problem.initial_state[0] if problem.initial_state is not None else np.zeros(n)
+    qT = q0
+    if problem.final_state is not None and problem.final_state[0] is not None:
+        qT = np.asarray(problem.final_state[0], dtype=float)
+    force = constant_force(problem.force_start) if problem.model.nu else None
+
+    def at(t):
+        t = np.atleast_1d(t)
+        s = t / T
+        q = q0[:, None] * (1 - s) + qT[:, None] * s
+        qd = np.repeat(((qT - q0) / T)[:, None], t.size, axis=1)
+        return q, qd, np.zeros_like(q), (force(t) if force is not None else None)
+    return at
+
+
+def _grid_violations(transcription, g):
+    lower, upper = transcription.constraint_bounds()
+    excess = np.maximum(np.maximum(lower - g, g - upper), 0.0)
+    amounts, times = {}, {}
+    for group in transcription.groups:
+        part = excess[group.slice]
+        amounts[group.name] = float(part.max()) if part.size else 0.0
+        times[group.name] = (float(group.times[int(np.argmax(part))])
+                             if group.times is not None and part.size else None)
+    return amounts, times
+
+
+def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: str = "casadi",
+          solver: str | None = None, initial_guess="simulation", scaling: bool = True,
+          verbose: bool = False, formulation_options: dict | None = None, **options) -> Solution:
+    """Solve a dynamic response optimization problem.
+
+    Parameters
+    ----------
+    problem : Problem
+    formulation : {"conventional", "tr", "hs", "cd", "newmark", "hermite", "spline"}
+    nodes : int
+        Number of grid points N + 1.
+    backend : {"casadi", "scipy"}
+    solver : str, optional
+        casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" (default) or "slsqp".
+    initial_guess : "simulation" (default), "interpolation", or a Solution (warm start, any
+        formulation or grid)
+    scaling : bool
+        Automatic scaling of variables, constraints and cost (see :mod:`dynopt_lite.nlp`).
+    formulation_options : dict, optional
+        Options of the formulation (e.g. ``{"accelerations": "variables"}`` for tr and hs,
+        ``{"beta": 0.25, "gamma": 0.5}`` for newmark, ``{"gradient": "adjoint"}`` for conventional).
+    **options
+        Passed to the solver (CasADi option names such as ``"ipopt.max_iter"``, or SciPy's
+        ``maxiter``).
+    """
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+    check_choice("formulation", formulation, FORMULATIONS)
+    check_choice("backend", backend, SOLVERS)
+    solver = DEFAULT_SOLVER[backend] if solver is None else solver
+    check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
+    if not isinstance(scaling, bool):
+        raise TypeError(f"scaling must be True or False; got {scaling!r}")
+    if formulation == "conventional":
+        from .formulations.conventional import solve_conventional
+        return solve_conventional(problem, nodes, backend, solver, verbose=verbose,
+                                  **(formulation_options or {}), **options)
+    start = time.perf_counter()
+    transcription = get_formulation(formulation)(problem, nodes, **(formulation_options or {}))
+    source, design = _trajectory_source(problem, initial_guess)
+    z0 = transcription.initial_guess(source, design)
+    nlp = NLP(transcription, z0, scaling=scaling)
+    build_time = time.perf_counter() - start
+    y0 = nlp.to_scaled(nlp.z0)
+    start = time.perf_counter()
+    if backend == "casadi":
+        from .solvers.casadi_backend import solve as backend_solve
+    else:
+        from .solvers.scipy_backend import solve as backend_solve
+    raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
+    solve_time = time.perf_counter() - start
+    return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time)
+
+
+def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time):
+    z = nlp.from_scaled(raw.y)
+    cost, g = nlp.evaluate(z)
+    amounts, times = _grid_violations(transcription, g)
+    worst = max(amounts.values(), default=0.0)
+    success = raw.success and worst <= FEASIBILITY_TOLERANCE * max(1.0, 1.0)
+    status = raw.status
+    if raw.success and not success:
+        status = "infeasible_at_grid"
+    message = raw.message
+    if not success:
+        bad = sorted(((v, k) for k, v in amounts.items() if v > 0), reverse=True)[:3]
+        if bad:
+            message += "; worst violated groups: " + ", ".join(
+                f"{k} by {v:.3g}" + (f" at t = {times[k]:.4g} s" if times[k] is not None else "")
+                for v, k in bad)
+    p = transcription.design_values(z)
+    q, qd, qdd, u = (np.real(np.asarray(v)) if v is not None else None for v in transcription.node_values(z, p))
+    n_eq = int(np.sum(nlp.lbg == nlp.ubg))
+    stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
+             "n_variables": nlp.n_z, "n_equality": n_eq, "n_inequality": nlp.n_g - n_eq,
+             "jac_nnz": nlp.jacobian_nonzeros,
+             "peak_index": transcription.layout.blocks["peak"].start if transcription.has_peak else None}
+    design = {name: float(z[transcription.layout.blocks["design"].start + i])
+              for i, name in enumerate(problem.design_names)}
+    return Solution(problem=problem, formulation=transcription.name, backend=backend, solver=solver,
+                    nodes=transcription.nodes, design=design, cost=cost, status=status, message=message,
+                    success=success, t=transcription.t, q=q, qd=qd, qdd=qdd, u=u, stats=stats,
+                    violations=amounts, violation_times=times, interpolant=transcription.interpolant(z), z=z)
+
+
+def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int = 101,
+                         tolerance: float = 1e-12, max_iterations: int = 20, **formulation_options) -> Solution:
+    """Simulation by optimization: solve the square system of a simultaneous formulation.
+
+    The design is fixed at the problem's starting design; the forces at its starting forces. The
+    defects and boundary conditions form a square nonlinear system in the trajectory variables,
+    solved by Newton's method with an exact sparse Jacobian and a sparse direct solve.
+    """
+    check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
+    start = time.perf_counter()
+    sim_problem = problem.replace(cost=None, path_constraints=(), design_constraints=())
+    transcription = get_formulation(formulation)(sim_problem, nodes, **formulation_options)
+    source, design = _trajectory_source(sim_problem, "interpolation")
+    z = transcription.initial_guess(source, design)
+    fixed = np.zeros(transcription.layout.size, dtype=bool)
+    for name in ("design", "u"):
+        if name in transcription.layout.blocks:
+            fixed[transcription.layout.blocks[name].slice] = True
+    if transcription.nu:
+        z[transcription.layout.blocks["u"].slice] = np.tile(problem.force_start,
+                                                            transcription.layout.blocks["u"].cols)
+    free = np.flatnonzero(~fixed)
+    nlp = NLP(transcription, z, scaling=False)
+    if nlp.n_g != free.size:
+        raise ValueError(f"simulation mode needs a square system: {nlp.n_g} equations for {free.size} "
+                         f"unknowns (give exactly the initial state as boundary condition)")
+    jac = nlp.numeric().jacobian_unscaled
+    residual_norm, iterations = np.inf, 0
+    for iterations in range(1, max_iterations + 1):
+        _, g = nlp.evaluate(z)
+        residual_norm = float(np.max(np.abs(g), initial=0.0))
+        if residual_norm <= tolerance:
+            iterations -= 1
+            break
+        J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+        z[free] -= spla.spsolve(J, g)
+    _, g = nlp.evaluate(z)
+    residual_norm = float(np.max(np.abs(g), initial=0.0))
+    success = residual_norm <= max(tolerance, 1e-9)
+    raw = RawResult(z, success, "converged" if success else "newton_not_converged",
+                    f"Newton: residual {residual_norm:.3g} after {iterations} iterations", iterations)
+    raw.y = z  # unscaled NLP: y == z
+    return _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0)

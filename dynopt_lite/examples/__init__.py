@@ -1,0 +1,1 @@
+"""Ready-made problems: the oscillator (verification), the suspension, the arm and the gait."""

@@ -1,0 +1,278 @@
+"""What every simultaneous formulation shares: the decision-vector layout, the grid, and the
+assembly of the NLP from the formulation's three ingredients.
+
+Each formulation says
+(1) how the trajectory is represented by variables            -> :meth:`Transcription.declare`
+(2) where the equations of motion are imposed, and what extra
+    relations tie the variables together                      -> :meth:`Transcription.defects`
+(3) what q, qd, qdd, u are at the N + 1 grid points            -> :meth:`Transcription.node_values`
+
+and this base class adds, identically for every formulation (so they compare like for like):
+boundary conditions on the grid's end states, time-independent design constraints, point-wise
+constraints at the grid points, the min-max bound ``-beta <= r(t_j) <= beta`` at the grid points, and
+the cost (integral by the formulation's quadrature, terminal term, beta).
+
+Decision vector z (blocks in this order; each block flattened column by column):
+    formulation blocks (see each module) | design b (nb) | beta (1, only with a peak cost)
+Constraint vector g: the formulation's defects | boundary conditions | design constraints |
+    point-wise constraints (row-major in time) | peak bounds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import xp
+from ..problem import Problem, Response
+from ..validation import check_nodes
+
+
+@dataclass
+class Block:
+    """A named part of the decision vector: a (rows, cols) array flattened column by column."""
+
+    name: str
+    rows: int
+    cols: int
+    start: int
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.start, self.start + self.size)
+
+
+@dataclass
+class ConstraintGroup:
+    """A named group of constraint rows with bounds and the time of each row (None: not timed)."""
+
+    name: str
+    start: int
+    size: int
+    lower: np.ndarray
+    upper: np.ndarray
+    times: np.ndarray | None
+    kind: str
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.start, self.start + self.size)
+
+
+class Layout:
+    """Ordered named blocks of the decision vector."""
+
+    def __init__(self):
+        self.blocks: dict[str, Block] = {}
+        self.size = 0
+
+    def add(self, name: str, rows: int, cols: int, lower=-np.inf, upper=np.inf) -> Block:
+        lower = np.broadcast_to(np.asarray(lower, dtype=float).reshape(-1, 1) if np.ndim(lower) else lower,
+                                (rows, cols)).ravel(order="F").copy()
+        upper = np.broadcast_to(np.asarray(upper, dtype=float).reshape(-1, 1) if np.ndim(upper) else upper,
+                                (rows, cols)).ravel(order="F").copy()
+        block = Block(name, rows, cols, self.size, lower, upper)
+        self.blocks[name] = block
+        self.size += block.size
+        return block
+
+    def view(self, z, name: str):
+        """Block ``name`` of z as a (rows, cols) array (NumPy or CasADi)."""
+        b = self.blocks[name]
+        return xp.reshape(z[b.start:b.start + b.size], b.rows, b.cols)
+
+    def pack(self, values: dict) -> np.ndarray:
+        """Flat numeric vector from a dict of blocks (missing blocks: zeros)."""
+        z = np.zeros(self.size)
+        for name, b in self.blocks.items():
+            if name in values:
+                v = np.asarray(values[name], dtype=float)
+                if v.shape != (b.rows, b.cols):
+                    v = v.reshape(b.rows, b.cols) if v.size == b.size else np.broadcast_to(v, (b.rows, b.cols))
+                z[b.slice] = np.ravel(v, order="F")
+        return z
+
+    def unpack(self, z) -> dict:
+        return {name: np.reshape(np.asarray(z)[b.slice], (b.rows, b.cols), order="F")
+                for name, b in self.blocks.items()}
+
+    def lower(self) -> np.ndarray:
+        return np.concatenate([b.lower for b in self.blocks.values()]) if self.blocks else np.zeros(0)
+
+    def upper(self) -> np.ndarray:
+        return np.concatenate([b.upper for b in self.blocks.values()]) if self.blocks else np.zeros(0)
+
+
+class Transcription:
+    """Base of the simultaneous formulations (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+    nodes : int
+        Number of grid points N + 1 (N uniform intervals on [0, T]).
+    """
+
+    name = "base"
+    #: expected order of the displacement error at the grid points
+    order = None
+    min_nodes = 3
+
+    def __init__(self, problem: Problem, nodes: int):
+        if not isinstance(problem, Problem):
+            raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+        self.problem = problem
+        self.model = problem.model
+        self.nodes = check_nodes(nodes, self.min_nodes)
+        self.N = self.nodes - 1
+        self.T = problem.horizon
+        self.t = np.linspace(0.0, self.T, self.nodes)
+        self.h = self.T / self.N
+        self.n, self.nu, self.nb = self.model.n, self.model.nu, len(problem.design)
+        self.layout = Layout()
+        self.declare()
+        lb, ub = problem.design_bounds()
+        self.layout.add("design", self.nb, 1, lb, ub)
+        self.has_peak = problem.cost is not None and problem.cost.peak is not None
+        if self.has_peak:
+            self.layout.add("peak", 1, 1, 0.0, np.inf)
+        self.groups = self._constraint_groups()
+
+    # -- to be provided by each formulation ---------------------------------------------------
+    def declare(self) -> None:
+        """Add the formulation's blocks to ``self.layout``."""
+        raise NotImplementedError
+
+    def node_values(self, z, p):
+        """(q, qd, qdd, u) at the N + 1 grid points, blocks (n, N+1) (u: (nu, N+1) or None)."""
+        raise NotImplementedError
+
+    def defects(self, z, p) -> list[tuple[str, object, np.ndarray]]:
+        """Equality constraints of the formulation: (group name, flat vector, times of its rows)."""
+        raise NotImplementedError
+
+    def trajectory_variables(self, trajectory) -> dict:
+        """Formulation blocks that represent ``trajectory`` (a callable t -> (q, qd, qdd, u))."""
+        raise NotImplementedError
+
+    def interpolant(self, z):
+        """Callable t -> (q, qd, qdd, u) (NumPy blocks), consistent with the formulation."""
+        raise NotImplementedError
+
+    def integral_terms(self, z, p, fn):
+        """Quadrature of ``fn(response)`` over [0, T] as a vector of weighted terms (their sum is the
+        integral). Default: trapezoidal rule at the grid points."""
+        q, qd, qdd, u = self.node_values(z, p)
+        values = fn(Response(self.t, q, qd, qdd, u, p))
+        weights = np.full(self.nodes, self.h)
+        weights[[0, -1]] = self.h / 2
+        return xp.flatten(values * xp.constant(weights, values))
+
+    # -- shared machinery ------------------------------------------------------------------
+    def force_block(self, cols: int, name: str = "u") -> None:
+        """Declare a force block (nu, cols) with the problem's force bounds (nothing if nu = 0)."""
+        if self.nu:
+            lower, upper = self.problem.force_bounds
+            self.layout.add(name, self.nu, cols, lower, upper)
+
+    def forces(self, z, name: str = "u"):
+        return self.layout.view(z, name) if self.nu else None
+
+    def design_values(self, z) -> dict:
+        b = self.layout.blocks["design"]
+        return self.problem.parameters([z[b.start + i] for i in range(self.nb)])
+
+    def evaluate(self, z):
+        """(cost terms, g) at the decision vector z (NumPy or CasADi); the cost is sum(cost terms)."""
+        problem, p = self.problem, self.design_values(z)
+        parts = [vec for _, vec, _ in self.defects(z, p)]
+        q, qd, qdd, u = self.node_values(z, p)
+        response = Response(self.t, q, qd, qdd, u, p)
+        for bc in problem.all_boundary_conditions:
+            parts.append(xp.concat([bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], p)]))
+        for dc in problem.design_constraints:
+            parts.append(xp.concat(list(dc.fn(p))))
+        for pc in problem.path_constraints:
+            parts.append(xp.flatten(_as_block(pc.fn(response), q)))
+        cost_terms = []
+        if problem.cost is not None:
+            cost = problem.cost
+            if cost.peak is not None:
+                beta = self.layout.view(z, "peak")[0, 0]
+                r = _as_block(cost.peak(response), q)
+                parts.append(xp.flatten(xp.vstack([r - beta, r + beta])))
+                cost_terms.append(xp.concat([beta]))
+            if cost.integral is not None:
+                cost_terms.append(self.integral_terms(z, p, cost.integral))
+            if cost.terminal is not None:
+                cost_terms.append(xp.concat([cost.terminal(q[:, -1], qd[:, -1], p)]))
+        if not cost_terms:
+            cost_terms.append(xp.concat([0.0 * z[0]]))
+        return xp.concat(cost_terms), xp.concat(parts)
+
+    def _constraint_groups(self) -> list[ConstraintGroup]:
+        """Group names, sizes, bounds and row times, found by one numeric evaluation."""
+        problem = self.problem
+        z = self.layout.pack({"design": problem.design_start()})
+        p = self.design_values(z)
+        groups, start = [], 0
+
+        def add(name, size, lower, upper, times, kind):
+            nonlocal start
+            groups.append(ConstraintGroup(name, start, size, np.broadcast_to(lower, (size,)).astype(float),
+                                          np.broadcast_to(upper, (size,)).astype(float), times, kind))
+            start += size
+
+        for name, vec, times in self.defects(z, p):
+            add(name, np.size(vec), 0.0, 0.0, times, "dynamics")
+        for bc in problem.all_boundary_conditions:
+            add(bc.name, bc.size, bc.lower, bc.upper, None, "boundary")
+        for dc in problem.design_constraints:
+            add(dc.name, dc.size, dc.lower, dc.upper, None, "design")
+        for pc in problem.path_constraints:
+            lower = np.tile(np.broadcast_to(pc.lower, (pc.size,)), self.nodes)
+            upper = np.tile(np.broadcast_to(pc.upper, (pc.size,)), self.nodes)
+            add(pc.name, pc.size * self.nodes, lower, upper, np.repeat(self.t, pc.size), "path")
+        if self.has_peak:
+            lower = np.tile([-np.inf, 0.0], self.nodes)
+            upper = np.tile([0.0, np.inf], self.nodes)
+            add(problem.cost.peak_name, 2 * self.nodes, lower, upper, np.repeat(self.t, 2), "peak")
+        self.n_constraints = start
+        return groups
+
+    def constraint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return (np.concatenate([g.lower for g in self.groups]),
+                np.concatenate([g.upper for g in self.groups]))
+
+    def initial_guess(self, trajectory, design) -> np.ndarray:
+        """Decision vector representing ``trajectory`` with design ``design``."""
+        values = self.trajectory_variables(trajectory)
+        values["design"] = np.asarray(design, dtype=float)
+        z = self.layout.pack(values)
+        if self.has_peak:
+            p = self.design_values(z)
+            q, qd, qdd, u = self.node_values(z, p)
+            r = np.asarray(self.problem.cost.peak(Response(self.t, q, qd, qdd, u, p)))
+            z[self.layout.blocks["peak"].slice] = np.max(np.abs(r))
+        return z
+
+    def jacobian_blocks(self):
+        """Labelled row groups and column blocks, for sparsity plots: (rows, cols) lists of
+        (name, start, stop)."""
+        rows = [(g.name, g.start, g.start + g.size) for g in self.groups]
+        cols = [(b.name, b.start, b.start + b.size) for b in self.layout.blocks.values()]
+        return rows, cols
+
+
+def _as_block(values, like):
+    """A row (K,) or (1, K) or block (m, K) as a 2-D block."""
+    if xp.is_symbolic(values):
+        return values
+    values = np.asarray(values)
+    return values[None, :] if values.ndim == 1 else values

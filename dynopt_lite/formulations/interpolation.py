@@ -1,0 +1,64 @@
+"""Formulation-consistent interpolants of a discrete solution (NumPy only).
+
+Every interpolant is a callable ``t -> (q, qd, qdd, u)`` returning blocks (n, K) (u: (nu, K) or None)
+for an array of times t in [0, T].
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _interval(t_nodes, t):
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    k = np.clip(np.searchsorted(t_nodes, t, side="right") - 1, 0, len(t_nodes) - 2)
+    return t, k, t - t_nodes[k], t_nodes[k + 1] - t_nodes[k]
+
+
+def linear(t_nodes, values):
+    """Piecewise linear interpolant of a block (m, N+1) at the nodes: callable t -> (m, K)."""
+    values = np.asarray(values)
+
+    def at(t):
+        t, k, tau, h = _interval(t_nodes, t)
+        s = tau / h
+        return values[:, k] * (1 - s) + values[:, k + 1] * s
+    return at
+
+
+def piecewise_polynomial_from_nodes(t_nodes, q, qd, qdd, u):
+    """TR-consistent interpolant: qdd and u linear, qd quadratic and q cubic between the nodes.
+
+    qd(tau) = qd_k + qdd_k tau + (qdd_{k+1} - qdd_k) tau^2 / (2 h), and q its integral from q_k;
+    at tau = h these reproduce the trapezoidal relations, hence the nodes, exactly.
+    """
+    force = linear(t_nodes, u) if u is not None else None
+
+    def at(t):
+        t, k, tau, h = _interval(t_nodes, t)
+        a0, a1 = qdd[:, k], qdd[:, k + 1]
+        slope = (a1 - a0) / h
+        acc = a0 + slope * tau
+        vel = qd[:, k] + a0 * tau + slope * tau**2 / 2
+        pos = q[:, k] + qd[:, k] * tau + a0 * tau**2 / 2 + slope * tau**3 / 6
+        return pos, vel, acc, (force(t) if force is not None else None)
+    return at
+
+
+def cubic_hermite(t_nodes, q, qd, qdd_nodes, u):
+    """q cubic Hermite through (q_k, qd_k); qd and qdd its derivatives, except that qdd is the
+    linear interpolant of ``qdd_nodes`` when given; u linear."""
+    force = linear(t_nodes, u) if u is not None else None
+    acc_linear = linear(t_nodes, qdd_nodes) if qdd_nodes is not None else None
+
+    def at(t):
+        t, k, tau, h = _interval(t_nodes, t)
+        s = tau / h
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        d00, d10, d01, d11 = (6 * s**2 - 6 * s) / h, 3 * s**2 - 4 * s + 1, (-6 * s**2 + 6 * s) / h, 3 * s**2 - 2 * s
+        e00, e10, e01, e11 = (12 * s - 6) / h**2, (6 * s - 4) / h, (-12 * s + 6) / h**2, (6 * s - 2) / h
+        q0, q1, v0, v1 = q[:, k], q[:, k + 1], qd[:, k], qd[:, k + 1]
+        pos = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
+        vel = d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1
+        acc = acc_linear(t) if acc_linear is not None else e00 * q0 + e10 * v0 + e01 * q1 + e11 * v1
+        return pos, vel, acc, (force(t) if force is not None else None)
+    return at

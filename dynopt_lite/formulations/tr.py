@@ -1,0 +1,74 @@
+"""TR: trapezoidal collocation of the first-order equations (Wang & Arora, Section 5.1).
+
+With x = (q, qd) and xd = f(t, x, u) = (qd, qdd(t, q, qd, u)), on intervals k = 0..N-1 of width h:
+
+    q_{k+1}  - q_k  - h/2 (qd_k  + qd_{k+1})  = 0
+    qd_{k+1} - qd_k - h/2 (qdd_k + qdd_{k+1}) = 0
+
+where qdd_k either comes from forward dynamics of the model residual (``accelerations="eliminated"``,
+the textbook first-order form) or is a variable with the residual R(t_k, q_k, qd_k, qdd_k, u_k) = 0
+imposed at every node (``accelerations="variables"``). The second variant is exactly Newmark's
+average-acceleration method (beta = 1/4, gamma = 1/2); both give the same solution. Second order.
+
+Decision vector (blocks): q (n, N+1) | qd (n, N+1) | [qdd (n, N+1)] | u (nu, N+1)
+Constraints: defect_q (n N) | defect_qd (n N) | [eom (n (N+1))]
+Interpolant: qdd and u piecewise linear, qd piecewise quadratic, q piecewise cubic (each the
+integral of the one below, matching the nodes exactly).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import xp
+from ..validation import check_choice
+from .base import Transcription
+from .interpolation import piecewise_polynomial_from_nodes
+
+
+class TR(Transcription):
+    """Trapezoidal collocation (first-order form)."""
+
+    name = "tr"
+    order = 2
+
+    def __init__(self, problem, nodes, accelerations: str = "eliminated"):
+        self.accelerations = check_choice("accelerations", accelerations, ("eliminated", "variables"))
+        super().__init__(problem, nodes)
+
+    def declare(self):
+        n, K = self.n, self.nodes
+        self.layout.add("q", n, K)
+        self.layout.add("qd", n, K)
+        if self.accelerations == "variables":
+            self.layout.add("qdd", n, K)
+        self.force_block(K)
+
+    def node_values(self, z, p):
+        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
+        if self.accelerations == "variables":
+            qdd = self.layout.view(z, "qdd")
+        else:
+            qdd = self.model.forward_dynamics(self.t, q, qd, u, p)
+        return q, qd, qdd, u
+
+    def defects(self, z, p):
+        q, qd, qdd, u = self.node_values(z, p)
+        h, times = self.h, np.repeat(self.t[1:], self.n)
+        out = [("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 2 * (qd[:, :-1] + qd[:, 1:])), times),
+               ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times)]
+        if self.accelerations == "variables":
+            out.append(("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)),
+                        np.repeat(self.t, self.n)))
+        return out
+
+    def trajectory_variables(self, trajectory):
+        q, qd, qdd, u = trajectory(self.t)
+        values = {"q": q, "qd": qd, "qdd": qdd}
+        if self.nu:
+            values["u"] = u
+        return values
+
+    def interpolant(self, z):
+        p = self.design_values(z)
+        q, qd, qdd, u = (np.asarray(v) if v is not None else None for v in self.node_values(z, p))
+        return piecewise_polynomial_from_nodes(self.t, q, qd, qdd, u)

@@ -1,0 +1,171 @@
+"""The NLP handed to a solver: a Transcription with scaling, traced once with CasADi.
+
+    minimize    s_f * sum(cost_terms(z))
+    subject to  lbg <= g(z) <= ubg  (scaled row by row by s_g),  lbz <= z <= ubz,  z = s_z * y
+
+The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic:
+* variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
+  the largest magnitude of the block in the starting point (at least 1e-3 of the largest overall);
+* constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
+* cost: divided by the largest entry of its scaled gradient when that exceeds 1.
+``scaling=False`` leaves everything at 1: a test and lesson 06 show the difference it makes.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from .derivatives import ComplexStepJacobian, LagrangianHessian
+
+
+class NLP:
+    """A scaled NLP over a formulation.
+
+    Parameters
+    ----------
+    transcription : Transcription
+    z0 : array
+        Starting point (unscaled).
+    scaling : bool
+    """
+
+    def __init__(self, transcription, z0, scaling: bool = True):
+        self.transcription = transcription
+        self.layout = transcription.layout
+        self.n_z = self.layout.size
+        self.lbz, self.ubz = self.layout.lower(), self.layout.upper()
+        self.lbg, self.ubg = transcription.constraint_bounds()
+        self.n_g = self.lbg.size
+        self.z0 = np.clip(np.asarray(z0, dtype=float), self.lbz, self.ubz)
+        self._trace()
+        self.scaling = bool(scaling)
+        self.s_z, self.s_g, self.s_f = np.ones(self.n_z), np.ones(self.n_g), 1.0
+        self._numeric = None
+        if self.scaling:
+            self._choose_scaling()
+
+    # -- tracing ---------------------------------------------------------------------------
+    def _trace(self):
+        z = ca.SX.sym("z", self.n_z)
+        cost_terms, g = self.transcription.evaluate(z)
+        self.n_f = cost_terms.numel()
+        self._z_sym, self._f_terms_sym, self._g_sym = z, cost_terms, g
+        self.jac_pattern = _to_scipy(ca.jacobian(ca.vertcat(cost_terms, g), z).sparsity())
+        lam = ca.SX.sym("lam", self.n_g)
+        lagrangian = ca.sum1(cost_terms) + ca.dot(lam, g)
+        self.hess_pattern = _to_scipy(ca.hessian(lagrangian, z)[0].sparsity())
+        self.cost_is_linear = ca.hessian(ca.sum1(cost_terms), z)[0].nnz() == 0
+
+    @property
+    def jacobian_nonzeros(self) -> int:
+        """Nonzeros of the constraint Jacobian dg/dz."""
+        return int(self.jac_pattern[self.n_f:].nnz)
+
+    def constraint_jacobian_pattern(self) -> sp.csr_matrix:
+        return sp.csr_matrix(self.jac_pattern[self.n_f:])
+
+    # -- scaling -----------------------------------------------------------------------------
+    def _choose_scaling(self):
+        s_z = np.ones(self.n_z)
+        overall = max(np.max(np.abs(self.z0), initial=0.0), 1e-12)
+        for b in self.layout.blocks.values():
+            lo, hi = b.lower, b.upper
+            if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and b.size:
+                s = np.maximum(np.abs(lo), np.abs(hi))
+            else:
+                s = np.full(b.size, np.max(np.abs(self.z0[b.slice]), initial=0.0))
+            s_z[b.slice] = np.maximum(s, 1e-3 * overall)
+        s_z[s_z == 0] = 1.0
+        self.s_z = s_z
+        J = self.numeric().jacobian_unscaled(self.z0) @ sp.diags(s_z)
+        J = sp.csr_matrix(J)
+        row_max = np.zeros(J.shape[0])
+        if J.nnz:
+            row_max = np.maximum.reduceat(np.abs(J.data), J.indptr[:-1]) * (np.diff(J.indptr) > 0)
+        grad_f, row_g = row_max[: self.n_f], row_max[self.n_f:]
+        self.s_g = 1.0 / np.where(row_g > 1e-12, row_g, 1.0)
+        f_max = np.max(np.abs(np.asarray(J[: self.n_f].sum(axis=0)).ravel()), initial=0.0)
+        self.s_f = 1.0 / f_max if f_max > 1.0 else 1.0
+
+    # -- scaled problem data ---------------------------------------------------------------
+    def scaled_bounds(self):
+        return (self.lbz / self.s_z, self.ubz / self.s_z, self.lbg * self.s_g, self.ubg * self.s_g)
+
+    def to_scaled(self, z):
+        return np.asarray(z, dtype=float) / self.s_z
+
+    def from_scaled(self, y):
+        return np.asarray(y, dtype=float) * self.s_z
+
+    def casadi_problem(self):
+        """Symbolic scaled problem: (y, f, g) as CasADi SX."""
+        y = ca.SX.sym("y", self.n_z)
+        z_of_y = y * ca.DM(self.s_z)
+        f = self.s_f * ca.sum1(ca.substitute(self._f_terms_sym, self._z_sym, z_of_y))
+        g = ca.substitute(self._g_sym, self._z_sym, z_of_y) * ca.DM(self.s_g)
+        return y, f, g
+
+    def numeric(self) -> "NumericNLP":
+        if self._numeric is None:
+            self._numeric = NumericNLP(self)
+        return self._numeric
+
+    def evaluate(self, z):
+        """Unscaled (cost, g) at z by NumPy (the SciPy path's evaluation)."""
+        f_terms, g = self.transcription.evaluate(np.asarray(z))
+        return float(np.real(np.sum(f_terms))), np.real(np.asarray(g))
+
+
+class NumericNLP:
+    """NumPy evaluation of a scaled NLP with exact sparse derivatives (the SciPy path)."""
+
+    def __init__(self, nlp: NLP):
+        self.nlp = nlp
+        n_f = nlp.n_f
+
+        def stacked(z):
+            f_terms, g = nlp.transcription.evaluate(z)
+            return np.concatenate([np.ravel(f_terms), np.ravel(g)])
+
+        self._stacked = stacked
+        self.jacobian_unscaled = ComplexStepJacobian(stacked, nlp.jac_pattern)
+        self.hessian_unscaled = LagrangianHessian(self.jacobian_unscaled, nlp.hess_pattern)
+        self._n_f = n_f
+
+    # scaled interface, y = z / s_z
+    def cost(self, y):
+        nlp = self.nlp
+        f_terms, _ = nlp.transcription.evaluate(nlp.from_scaled(y))
+        return float(nlp.s_f * np.sum(f_terms))
+
+    def constraints(self, y):
+        nlp = self.nlp
+        _, g = nlp.transcription.evaluate(nlp.from_scaled(y))
+        return np.asarray(g, dtype=float) * nlp.s_g
+
+    def _jac(self, y):
+        return self.jacobian_unscaled(self.nlp.from_scaled(y))
+
+    def cost_gradient(self, y):
+        nlp = self.nlp
+        J = self._jac(y)
+        return np.asarray(J[: self._n_f].sum(axis=0)).ravel() * nlp.s_z * nlp.s_f
+
+    def constraint_jacobian(self, y):
+        nlp = self.nlp
+        J = self._jac(y)[self._n_f:]
+        return sp.csr_matrix(sp.diags(nlp.s_g) @ J @ sp.diags(nlp.s_z))
+
+    def lagrangian_hessian(self, y, cost_weight, multipliers):
+        """Hessian of cost_weight * f(y) + multipliers . g(y) in scaled variables."""
+        nlp = self.nlp
+        weights = np.concatenate([np.full(self._n_f, cost_weight * nlp.s_f), multipliers * nlp.s_g])
+        H = self.hessian_unscaled(nlp.from_scaled(y), weights)
+        S = sp.diags(nlp.s_z)
+        return sp.csr_matrix(S @ H @ S)
+
+
+def _to_scipy(sparsity: ca.Sparsity) -> sp.csc_matrix:
+    rows, cols = sparsity.get_triplet()
+    return sp.csc_matrix((np.ones(len(rows), dtype=bool), (rows, cols)), shape=sparsity.shape)

@@ -1,0 +1,261 @@
+"""The continuous dynamic response optimization problem (Wang & Arora, Section 2).
+
+    find     design b (bounds), forces u(t) (bounds), trajectory q(t)
+    minimize J = integral_0^T L(t, q, qd, qdd, u, b) dt + Phi(q(T), qd(T), b) + max_t |r(t, ...)|
+    subject  R(t, q, qd, qdd, u, b) = 0                          equations of motion (the model)
+             boundary conditions  e_lo <= e(q(0), qd(0), q(T), qd(T), b) <= e_hi
+             time-independent     g_lo <= g(b) <= g_hi                       (Eq. 2.2.2)
+             point-wise           c_lo <= c(t, q, qd, qdd, u, b) <= c_hi   for all t (Eq. 2.2.3-2.2.8)
+
+The max term is handled with an artificial variable beta (minimize beta, -beta <= r(t_j) <= beta at
+every grid point). Point-wise constraints are imposed at the grid points in every formulation.
+
+User functions receive a :class:`Response` (times, trajectory blocks of shape (n, K), forces, and the
+parameter mapping ``p`` with design values) and return a row (K,) or a block (m, K), written with
+:mod:`dynopt_lite.xp` so that they also work on CasADi symbols.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .models.base import Model
+from .validation import check_array, check_bounds, check_finite_scalar
+
+
+@dataclass
+class Response:
+    """Trajectory values at K time points (what user functions of a Problem receive)."""
+
+    t: np.ndarray
+    q: object
+    qd: object
+    qdd: object
+    u: object
+    p: Mapping
+
+
+@dataclass
+class DesignVariable:
+    """A model parameter chosen as design variable: bounds and starting value, SI units."""
+
+    name: str
+    lower: float
+    upper: float
+    start: float
+
+    def __post_init__(self):
+        self.lower = float(self.lower)
+        self.upper = float(self.upper)
+        check_bounds(f"design variable {self.name}", self.lower, self.upper, ())
+        self.start = check_finite_scalar(f"design variable {self.name} start", self.start)
+        if not self.lower <= self.start <= self.upper:
+            raise ValueError(f"design variable {self.name}: start {self.start} lies outside its bounds "
+                             f"[{self.lower}, {self.upper}]")
+
+
+@dataclass
+class PathConstraint:
+    """Point-wise constraint ``lower <= fn(response) <= upper`` at every grid point.
+
+    ``fn`` returns a row (K,) or a block (m, K); ``lower``/``upper`` are scalars or length-m arrays
+    (use -inf/inf for one-sided constraints).
+    """
+
+    name: str
+    fn: Callable[[Response], object]
+    lower: object = -np.inf
+    upper: object = np.inf
+    size: int = 1
+
+
+@dataclass
+class DesignConstraint:
+    """Time-independent constraint ``lower <= fn(p) <= upper`` on the design (Eq. 2.2.2)."""
+
+    name: str
+    fn: Callable[[Mapping], Sequence]
+    lower: object = -np.inf
+    upper: object = np.inf
+    size: int = 1
+
+
+@dataclass
+class BoundaryCondition:
+    """``lower <= fn(q0, qd0, qT, qdT, p) <= upper`` (default: an equation, both bounds zero).
+
+    ``fn`` receives the initial and final states as flat vectors (length n) and returns a list of
+    scalars (or a flat vector) of length ``size``. Covers given initial or final values, final
+    functions (an end-effector position), periodicity and periodicity through a map (an impact).
+    """
+
+    name: str
+    fn: Callable
+    size: int
+    lower: object = 0.0
+    upper: object = 0.0
+
+
+@dataclass
+class Cost:
+    """Cost J = integral + terminal + peak (any may be None).
+
+    integral : fn(response) -> row (K,), integrated over [0, T] with the formulation's quadrature
+    terminal : fn(qT, qdT, p) -> scalar
+    peak     : fn(response) -> row (K,); the term max_j |peak(t_j)| via an artificial variable
+    peak_name : constraint-group name of the min-max bound (e.g. ``"peak_acceleration"``)
+    """
+
+    integral: Callable | None = None
+    terminal: Callable | None = None
+    peak: Callable | None = None
+    peak_name: str = "peak"
+
+
+@dataclass
+class Problem:
+    """A dynamic response optimization problem on a model.
+
+    Parameters
+    ----------
+    model : Model
+    horizon : float
+        Final time T in s (> 0); the problem lives on [0, T].
+    design : sequence of DesignVariable
+        Parameters of the model that are optimization variables (empty: a pure simulation or
+        optimal-control problem).
+    force_bounds : (lower, upper), arrays of length nu
+        Bounds of the discretized forces (only for models with forces).
+    initial_state : (q0, qd0) or None
+        Shortcut for a boundary condition fixing the initial state.
+    final_state : (qT, qdT) or None
+        Shortcut fixing the final state (use None entries inside to leave a part free).
+    boundary_conditions, design_constraints, path_constraints : sequences
+    cost : Cost or None
+        None: a feasibility problem (with no design variables, a simulation).
+    name : str
+    """
+
+    model: Model
+    horizon: float
+    design: Sequence[DesignVariable] = ()
+    force_bounds: tuple | None = None
+    initial_state: tuple | None = None
+    final_state: tuple | None = None
+    boundary_conditions: Sequence[BoundaryCondition] = ()
+    design_constraints: Sequence[DesignConstraint] = ()
+    path_constraints: Sequence[PathConstraint] = ()
+    cost: Cost | None = None
+    name: str = "problem"
+    force_start: object = None
+    _bcs: list = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self):
+        if not isinstance(self.model, Model):
+            raise TypeError(f"model must be a dynopt_lite Model; got {type(self.model).__name__}")
+        self.model.validate()
+        self.horizon = check_finite_scalar("horizon T", self.horizon, positive=True)
+        names = [d.name for d in self.design]
+        for d in self.design:
+            if not isinstance(d, DesignVariable):
+                raise TypeError(f"design entries must be DesignVariable; got {type(d).__name__}")
+            if d.name not in self.model.parameters:
+                raise ValueError(f"design variable {d.name!r} is not a parameter of model "
+                                 f"{self.model.name!r}; allowed: {', '.join(self.model.parameters)}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"design variable names must be unique; got {names}")
+        n, nu = self.model.n, self.model.nu
+        if nu:
+            lower, upper = self.force_bounds if self.force_bounds is not None else (-np.inf, np.inf)
+            self.force_bounds = check_bounds("force_bounds", lower, upper, (nu,))
+            start = np.zeros(nu) if self.force_start is None else self.force_start
+            self.force_start = np.clip(check_array("force_start", start, (nu,)), *self.force_bounds)
+        elif self.force_bounds is not None:
+            raise ValueError(f"force_bounds given, but model {self.model.name!r} has no forces")
+        bcs = []
+        if self.initial_state is not None:
+            q0, v0 = (check_array("initial_state q0", self.initial_state[0], (n,)),
+                      check_array("initial_state qd0", self.initial_state[1], (n,)))
+            self.initial_state = (q0, v0)
+            bcs.append(BoundaryCondition("initial_state", _fix_state(q0, v0, final=False), 2 * n))
+        if self.final_state is not None:
+            qT, vT = self.final_state
+            parts = []
+            if qT is not None:
+                parts.append(("q", check_array("final_state qT", qT, (n,))))
+            if vT is not None:
+                parts.append(("qd", check_array("final_state qdT", vT, (n,))))
+            bcs.append(BoundaryCondition("final_state", _fix_final(parts), n * len(parts)))
+        bcs.extend(self.boundary_conditions)
+        self._bcs = bcs
+        seen = set()
+        for group in [*bcs, *self.design_constraints, *self.path_constraints]:
+            if group.name in seen:
+                raise ValueError(f"constraint group names must be unique; {group.name!r} repeats")
+            seen.add(group.name)
+            check_bounds(f"constraint {group.name}", group.lower, group.upper, (group.size,))
+        if self.cost is not None and not isinstance(self.cost, Cost):
+            raise TypeError(f"cost must be a dynopt_lite Cost or None; got {type(self.cost).__name__}")
+
+    # -- conveniences used by formulations and solvers ------------------------------------
+    @property
+    def all_boundary_conditions(self) -> list[BoundaryCondition]:
+        """Boundary conditions including those from initial_state/final_state."""
+        return list(self._bcs)
+
+    @property
+    def design_names(self) -> list[str]:
+        return [d.name for d in self.design]
+
+    def design_start(self) -> np.ndarray:
+        return np.array([d.start for d in self.design], dtype=float)
+
+    def design_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return (np.array([d.lower for d in self.design], dtype=float),
+                np.array([d.upper for d in self.design], dtype=float))
+
+    def parameters(self, design_values) -> dict:
+        """The model's parameter mapping with the design variables set to ``design_values``."""
+        values = dict(self.model.parameters)
+        for d, value in zip(self.design, list(design_values) if np.ndim(design_values) == 1
+                            else [design_values[i] for i in range(len(self.design))]):
+            values[d.name] = value
+        return values
+
+    def with_design(self, design_values, **changes) -> "Problem":
+        """The same problem with the starting design replaced (bounds kept)."""
+        new_design = [DesignVariable(d.name, d.lower, d.upper, v)
+                      for d, v in zip(self.design, design_values)]
+        return self.replace(design=new_design, **changes)
+
+    def replace(self, **changes) -> "Problem":
+        """A copy with some fields replaced (re-validated)."""
+        fields = {k: getattr(self, k) for k in ("model", "horizon", "design", "force_bounds",
+                                                  "initial_state", "final_state", "boundary_conditions",
+                                                  "design_constraints", "path_constraints", "cost",
+                                                  "name", "force_start")}
+        fields.update(changes)
+        return Problem(**fields)
+
+
+def _fix_state(q0, v0, final: bool):
+    target = np.concatenate([q0, v0])
+
+    def fn(q_start, v_start, q_end, v_end, p):
+        from . import xp
+        q, v = (q_end, v_end) if final else (q_start, v_start)
+        return xp.concat([q, v]) - xp.vector(target, like=q)
+    return fn
+
+
+def _fix_final(parts):
+    def fn(q_start, v_start, q_end, v_end, p):
+        from . import xp
+        values = []
+        for kind, target in parts:
+            actual = q_end if kind == "q" else v_end
+            values.append(actual - xp.vector(target, like=actual))
+        return xp.concat(values)
+    return fn

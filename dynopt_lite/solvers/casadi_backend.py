@@ -1,0 +1,53 @@
+"""CasADi path: the NLP built symbolically once and solved by IPOPT or sqpmethod (+ qrqp).
+
+IPOPT gets exact sparse first and second derivatives from CasADi's algorithmic differentiation.
+``sqpmethod`` is a sparse SQP (the nearest open relative of the report's SNOPT). Its QP solver qrqp
+needs a positive definite Hessian: on problems with an indefinite Lagrangian Hessian (the suspension,
+where K(p) q is bilinear) the exact Hessian is regularized (``convexify_strategy="regularize"``) by
+default; ``hessian_approximation="limited-memory"`` is the other option. Both are practical on small
+problems only.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from . import RawResult
+
+IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "ipopt.tol": 1e-8,
+                  "ipopt.max_iter": 3000}
+SQP_DEFAULTS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
+                                                    "print_info": False, "error_on_fail": False},
+                "print_header": False, "print_iteration": False, "print_status": False, "print_time": 0,
+                "convexify_strategy": "regularize", "max_iter": 500, "error_on_fail": False}
+
+
+def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
+    """Solve the scaled NLP with CasADi's ``nlpsol``."""
+    y, f, g = nlp.casadi_problem()
+    opts = dict(IPOPT_DEFAULTS if solver == "ipopt" else SQP_DEFAULTS)
+    if verbose:
+        opts.update({"ipopt.print_level": 5, "print_time": 1} if solver == "ipopt"
+                    else {"print_iteration": True, "print_status": True})
+    opts.update(options)
+    if solver == "ipopt":
+        opts.setdefault("ipopt.mumps_scaling", 0)
+    try:
+        nlpsol = ca.nlpsol("dynopt", solver, {"x": y, "f": f, "g": g}, opts)
+    except RuntimeError as err:
+        raise ValueError(f"CasADi rejected the options for {solver}: {_short(err)}") from None
+    lby, uby, lbg, ubg = nlp.scaled_bounds()
+    try:
+        out = nlpsol(x0=y0, lbx=lby, ubx=uby, lbg=lbg, ubg=ubg)
+    except RuntimeError as err:
+        return RawResult(np.asarray(y0, dtype=float), False, "solver_error", _short(err), 0)
+    stats = nlpsol.stats()
+    status = str(stats.get("return_status", "unknown"))
+    iterations = int(stats.get("iter_count", 0))
+    return RawResult(np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status,
+                     iterations)
+
+
+def _short(err: Exception) -> str:
+    text = str(err).strip().splitlines()
+    return text[-1] if text else repr(err)

@@ -1,0 +1,67 @@
+"""SciPy path: ``trust-constr`` with exact sparse derivatives, or dense ``SLSQP``.
+
+Values come from NumPy evaluation of the formulation; Jacobians from coloured complex steps and
+Hessians of the Lagrangian from coloured differences of those exact gradients
+(:mod:`dynopt_lite.derivatives`). SLSQP is dense (memory n^2, work n^3 per iteration): it warns above
+about a thousand variables.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import Bounds, NonlinearConstraint, minimize
+
+from . import RawResult
+
+SLSQP_WARN_SIZE = 1000
+
+
+def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
+    """Solve the scaled NLP with scipy.optimize.minimize."""
+    numeric = nlp.numeric()
+    lby, uby, lbg, ubg = nlp.scaled_bounds()
+    bounds = Bounds(lby, uby)
+    if solver == "slsqp":
+        if nlp.n_z > SLSQP_WARN_SIZE:
+            warnings.warn(f"SLSQP is dense: {nlp.n_z} variables means O(n^2) memory and O(n^3) work per "
+                          "iteration; use solver='trust-constr' or the casadi backend", stacklevel=3)
+        equality = lbg == ubg
+        constraints = []
+        for rows in (np.flatnonzero(equality), np.flatnonzero(~equality)):
+            if rows.size:
+                constraints.append(NonlinearConstraint(
+                    lambda y, rows=rows: numeric.constraints(y)[rows], lbg[rows], ubg[rows],
+                    jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray()))
+        opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose}
+        opts.update(options)
+        result = minimize(numeric.cost, y0, jac=numeric.cost_gradient, bounds=bounds,
+                          constraints=constraints, method="SLSQP", options=opts)
+        return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
+                         int(result.nit))
+    zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
+    cost_hess = ((lambda y: zero) if nlp.cost_is_linear
+                 else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g))))
+    constraint = NonlinearConstraint(numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian,
+                                     hess=lambda y, v: numeric.lagrangian_hessian(y, 0.0, v))
+    opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
+    opts.update(options)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="delta_grad == 0.0")
+        warnings.filterwarnings("ignore", message="Singular Jacobian")
+        result = minimize(numeric.cost, y0, jac=numeric.cost_gradient, hess=cost_hess, bounds=bounds,
+                          constraints=[constraint], method="trust-constr", options=opts)
+    success = result.status in (1, 2) and result.constr_violation < 1e-6
+    status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
+        result.status, str(result.status))
+    if result.status in (1, 2) and not success:
+        status = "infeasible"
+    return RawResult(result.x, success, status, str(result.message), int(result.nit))
+
+
+def _slsqp_status(result) -> str:
+    return {0: "converged", 1: "function_evaluation_limit", 2: "too_many_constraints",
+            3: "iteration_limit_in_line_search", 4: "inequality_constraints_incompatible",
+            5: "singular_matrix_in_lsq", 6: "singular_matrix_c", 7: "rank_deficient_equality",
+            8: "positive_directional_derivative", 9: "iteration_limit"}.get(result.status, str(result.status))
