@@ -6,6 +6,8 @@
   problem): choose stiffness k and damping c to minimize the peak force transmitted to the base,
   max_t |k q + c qd|, subject to a rattle-space limit |q(t)| <= q_max. Soft springs transmit little
   force but move far, so the displacement limit is active and the optimum is interior in k.
+  The bounds are chosen so that the stiff corner (k, c at their upper bounds, a second local
+  minimum of this nonconvex problem for wider bounds) is excluded.
 """
 from __future__ import annotations
 
@@ -28,11 +30,11 @@ def transmitted_force(response):
 
 
 def isolator_problem(horizon: float = ISOLATOR_HORIZON, displacement_limit: float = ISOLATOR_DISPLACEMENT_LIMIT,
-                     start=(4.0, 0.4)) -> Problem:
+                     start=(2.0, 0.5)) -> Problem:
     """Design k (N/m) and c (N s/m) for the least peak transmitted force under |q| <= limit."""
     return Problem(
         Oscillator(), horizon,
-        design=[DesignVariable("k", 0.1, 40.0, start[0]), DesignVariable("c", 0.05, 8.0, start[1])],
+        design=[DesignVariable("k", 0.1, 10.0, start[0]), DesignVariable("c", 0.05, 2.0, start[1])],
         initial_state=([0.0], [0.0]),
         path_constraints=[PathConstraint("displacement", lambda r: r.q[0, :],
                                          -displacement_limit, displacement_limit)],

@@ -300,7 +300,7 @@ def _mass_rows(arm: ArmData, frames, masses, like, symbolic):
     zeros, no_gravity = [0.0] * N_JOINTS, (0.0, 0.0, 0.0)
     if not symbolic:
         units = np.eye(N_JOINTS).reshape((N_JOINTS, N_JOINTS) + (1,) * (like.ndim - 1))
-        return _stack(_rnea(arm, frames, zeros, list(units), masses, no_gravity), like[:1], False)
+        return _stack(_rnea(arm, frames, zeros, list(units), masses, no_gravity), like, False)
     columns = [_rnea(arm, frames, zeros, [float(i == j) for i in range(N_JOINTS)], masses, no_gravity)
                for j in range(N_JOINTS)]
     return [[columns[j][i] for j in range(N_JOINTS)] for i in range(N_JOINTS)]

@@ -3,7 +3,7 @@
 IPOPT gets exact sparse first and second derivatives from CasADi's algorithmic differentiation.
 ``sqpmethod`` is a sparse SQP (the nearest open relative of the report's SNOPT). Its QP solver qrqp
 needs a positive definite Hessian: on problems with an indefinite Lagrangian Hessian (the suspension,
-where K(p) q is bilinear) the exact Hessian is regularized (``convexify_strategy="regularize"``) by
+where K(p) q is bilinear) the exact Hessian is convexified by clipping its eigenvalues (``convexify_strategy="eigen-clip"``; "regularize" stalled on the oscillator isolator) by
 default; ``hessian_approximation="limited-memory"`` is the other option. Both are practical on small
 problems only.
 """
@@ -19,7 +19,7 @@ IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "i
 SQP_DEFAULTS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
                                                     "print_info": False, "error_on_fail": False},
                 "print_header": False, "print_iteration": False, "print_status": False, "print_time": 0,
-                "convexify_strategy": "regularize", "max_iter": 500, "error_on_fail": False}
+                "convexify_strategy": "eigen-clip", "max_iter": 500, "error_on_fail": False}
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
