@@ -130,7 +130,7 @@ class Solution:
                 f"{self.stats.get('wall_time_s', float('nan')):.3g} s)")
         if design:
             text += f"\n  design: {design}"
-        worst = self.worst_violations()
+        worst = [w for w in self.worst_violations() if not self.success or w[1] > 1e-6]
         if worst:
             text += "\n  worst violations at the grid points: " + "; ".join(
                 f"{name} by {amount:.3g}" + (f" at t = {time:.4g} s" if time is not None else "")

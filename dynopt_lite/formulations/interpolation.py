@@ -62,3 +62,35 @@ def cubic_hermite(t_nodes, q, qd, qdd_nodes, u):
         acc = acc_linear(t) if acc_linear is not None else e00 * q0 + e10 * v0 + e01 * q1 + e11 * v1
         return pos, vel, acc, (force(t) if force is not None else None)
     return at
+
+
+def _quadratic(values_node, values_mid, k, s):
+    """Quadratic through (node k, midpoint k, node k+1) at s = tau / h in [0, 1]."""
+    a, m, b = values_node[:, k], values_mid[:, k], values_node[:, k + 1]
+    return a * (1 - s) * (1 - 2 * s) + 4 * m * s * (1 - s) + b * s * (2 * s - 1)
+
+
+def hermite_simpson(t_nodes, node, mid):
+    """HS-consistent interpolant (Kelly 2017, Section 4.3): with f = d/dt of each state and f
+    quadratic through its node, midpoint and node values, the state is the cubic
+    x(tau) = x_k + f_k tau + (-3 f_k + 4 f_m - f_{k+1}) tau^2 / (2 h) + (2 f_k - 4 f_m + 2 f_{k+1}) tau^3 / (3 h^2).
+
+    node, mid : lists (q, qd, qdd, u) at the nodes (n, N+1) and midpoints (n, N); u may be None.
+    """
+    q, qd, qdd, u = node
+    q_m, qd_m, qdd_m, u_m = mid
+
+    def state(x, f, f_m, k, tau, h):
+        f0, fm, f1 = f[:, k], f_m[:, k], f[:, k + 1]
+        return (x[:, k] + f0 * tau + (-3 * f0 + 4 * fm - f1) * tau**2 / (2 * h)
+                + (2 * f0 - 4 * fm + 2 * f1) * tau**3 / (3 * h**2))
+
+    def at(t):
+        t, k, tau, h = _interval(t_nodes, t)
+        s = tau / h
+        pos = state(q, qd, qd_m, k, tau, h)
+        vel = state(qd, qdd, qdd_m, k, tau, h)
+        acc = _quadratic(qdd, qdd_m, k, s)
+        force = _quadratic(u, u_m, k, s) if u is not None else None
+        return pos, vel, acc, force
+    return at

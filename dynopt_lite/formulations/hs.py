@@ -1,0 +1,107 @@
+"""HS: Hermite-Simpson collocation of the first-order equations, separated form (Section 5.2).
+
+With x = (q, qd), f = (qd, qdd), nodes k = 0..N and midpoints m = k + 1/2 as variables:
+
+    x_m     - (x_k + x_{k+1}) / 2 - h/8 (f_k - f_{k+1})   = 0     (Hermite interpolation)
+    x_{k+1} -  x_k - h/6 (f_k + 4 f_m + f_{k+1})          = 0     (Simpson quadrature)
+
+qdd at nodes and midpoints comes from forward dynamics (``accelerations="eliminated"``) or is a
+variable with the residual R = 0 imposed there (``accelerations="variables"``). Forces are variables
+at nodes and midpoints (piecewise quadratic). Fourth order in q at the nodes. Integral costs use
+Simpson's rule with the midpoints, so they stay fourth order too.
+
+Decision vector (blocks): q, qd (n, N+1) | q_mid, qd_mid (n, N) | [qdd (n, N+1), qdd_mid (n, N)]
+    | u (nu, N+1) | u_mid (nu, N)
+Constraints: midpoint_q, midpoint_qd, simpson_q, simpson_qd (n N each) | [eom (n(N+1)), eom_mid (n N)]
+Interpolant: q, qd cubic on each interval (the Hermite-Simpson polynomial), qdd and u quadratic.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import xp
+from ..problem import Response
+from ..validation import check_choice
+from .base import Transcription
+from .interpolation import hermite_simpson
+
+
+class HS(Transcription):
+    """Hermite-Simpson collocation (first-order form, separated)."""
+
+    name = "hs"
+    order = 4
+
+    def __init__(self, problem, nodes, accelerations: str = "eliminated"):
+        self.accelerations = check_choice("accelerations", accelerations, ("eliminated", "variables"))
+        super().__init__(problem, nodes)
+        self.t_mid = (self.t[:-1] + self.t[1:]) / 2
+
+    def declare(self):
+        n, K = self.n, self.nodes
+        self.layout.add("q", n, K)
+        self.layout.add("qd", n, K)
+        self.layout.add("q_mid", n, K - 1)
+        self.layout.add("qd_mid", n, K - 1)
+        if self.accelerations == "variables":
+            self.layout.add("qdd", n, K)
+            self.layout.add("qdd_mid", n, K - 1)
+        self.force_block(K)
+        self.force_block(K - 1, "u_mid")
+
+    def _values(self, z, p, where: str):
+        suffix = "" if where == "node" else "_mid"
+        t = self.t if where == "node" else (self.t[:-1] + self.t[1:]) / 2
+        q, qd = self.layout.view(z, "q" + suffix), self.layout.view(z, "qd" + suffix)
+        u = self.forces(z, "u" + suffix)
+        if self.accelerations == "variables":
+            qdd = self.layout.view(z, "qdd" + suffix)
+        else:
+            qdd = self.model.forward_dynamics(t, q, qd, u, p)
+        return t, q, qd, qdd, u
+
+    def node_values(self, z, p):
+        return self._values(z, p, "node")[1:]
+
+    def defects(self, z, p):
+        _, q, qd, qdd, u = self._values(z, p, "node")
+        t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
+        h = self.h
+        times = np.repeat(self.t[1:], self.n)
+        out = [
+            ("midpoint_q", xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - h / 8 * (qd[:, :-1] - qd[:, 1:])), times),
+            ("midpoint_qd", xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - h / 8 * (qdd[:, :-1] - qdd[:, 1:])), times),
+            ("simpson_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 6 * (qd[:, :-1] + 4 * qd_m + qd[:, 1:])), times),
+            ("simpson_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 6 * (qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:])), times),
+        ]
+        if self.accelerations == "variables":
+            out.append(("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)), np.repeat(self.t, self.n)))
+            out.append(("eom_mid", xp.flatten(self.model.residual(t_m, q_m, qd_m, qdd_m, u_m, p)),
+                        np.repeat(t_m, self.n)))
+        return out
+
+    def integral_terms(self, z, p, fn):
+        """Simpson's rule with the midpoints: h/6 (L_k + 4 L_m + L_{k+1})."""
+        t, q, qd, qdd, u = self._values(z, p, "node")
+        t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
+        at_nodes = fn(Response(t, q, qd, qdd, u, p))
+        at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p))
+        w_nodes = np.full(self.nodes, self.h / 3)
+        w_nodes[[0, -1]] = self.h / 6
+        return xp.concat([xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)),
+                          xp.flatten(at_mids * (4 * self.h / 6))])
+
+    def trajectory_variables(self, trajectory):
+        t_mid = (self.t[:-1] + self.t[1:]) / 2
+        q, qd, qdd, u = trajectory(self.t)
+        q_m, qd_m, qdd_m, u_m = trajectory(t_mid)
+        values = {"q": q, "qd": qd, "q_mid": q_m, "qd_mid": qd_m, "qdd": qdd, "qdd_mid": qdd_m}
+        if self.nu:
+            values.update({"u": u, "u_mid": u_m})
+        return values
+
+    def interpolant(self, z):
+        p = self.design_values(z)
+        node = [np.asarray(v) if v is not None else None for v in self._values(z, p, "node")[1:]]
+        mid = [np.asarray(v) if v is not None else None for v in self._values(z, p, "mid")[1:]]
+        return hermite_simpson(self.t, node, mid)

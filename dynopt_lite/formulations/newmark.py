@@ -1,0 +1,80 @@
+"""Newmark: the Newmark relations as constraints on nodal q, qd, qdd (Wang & Arora, Section 6.2).
+
+Variables at every grid point j = 0..N: displacements, velocities and accelerations. Constraints:
+
+    R(t_j, q_j, qd_j, qdd_j, u_j) = 0                                            (j = 0..N)
+    q_{k+1}  - q_k  - h qd_k - h^2/2 ((1 - 2 beta) qdd_k + 2 beta qdd_{k+1}) = 0   (k = 0..N-1)
+    qd_{k+1} - qd_k - h ((1 - gamma) qdd_k + gamma qdd_{k+1}) = 0
+
+beta = 1/4, gamma = 1/2 (average acceleration, the default) is unconditionally stable and second order;
+it is exactly trapezoidal collocation with accelerations as variables (a test shows it). Other choices
+(gamma != 1/2) are first order.
+
+Decision vector (blocks): q (n, N+1) | qd (n, N+1) | qdd (n, N+1) | u (nu, N+1)
+Constraints: eom (n (N+1)) | newmark_q (n N) | newmark_qd (n N)
+Interpolant: qdd and u piecewise linear, qd quadratic, q cubic (exact for average acceleration).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import xp
+from ..validation import check_finite_scalar
+from .base import Transcription
+from .interpolation import piecewise_polynomial_from_nodes
+
+
+def newmark_relations(q, qd, qdd, h: float, beta: float, gamma: float):
+    """Residuals of the Newmark displacement and velocity updates on every interval.
+
+    Blocks (n, N+1) in, blocks (n, N) out. Shared with the conventional formulation, whose time
+    stepping solves these same relations one interval at a time.
+    """
+    a0, a1 = qdd[:, :-1], qdd[:, 1:]
+    r_q = q[:, 1:] - q[:, :-1] - h * qd[:, :-1] - h**2 / 2 * ((1 - 2 * beta) * a0 + 2 * beta * a1)
+    r_qd = qd[:, 1:] - qd[:, :-1] - h * ((1 - gamma) * a0 + gamma * a1)
+    return r_q, r_qd
+
+
+class Newmark(Transcription):
+    """Newmark's method with nodal q, qd, qdd as variables."""
+
+    name = "newmark"
+    order = 2
+
+    def __init__(self, problem, nodes, beta: float = 0.25, gamma: float = 0.5):
+        self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
+        self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
+        if self.beta > 0.5 or self.gamma > 1.0:
+            raise ValueError(f"Newmark parameters must satisfy 0 <= beta <= 1/2 and 0 <= gamma <= 1; "
+                             f"got beta = {beta}, gamma = {gamma}")
+        super().__init__(problem, nodes)
+
+    def declare(self):
+        for name in ("q", "qd", "qdd"):
+            self.layout.add(name, self.n, self.nodes)
+        self.force_block(self.nodes)
+
+    def node_values(self, z, p):
+        view = self.layout.view
+        return view(z, "q"), view(z, "qd"), view(z, "qdd"), self.forces(z)
+
+    def defects(self, z, p):
+        q, qd, qdd, u = self.node_values(z, p)
+        r_q, r_qd = newmark_relations(q, qd, qdd, self.h, self.beta, self.gamma)
+        steps = np.repeat(self.t[1:], self.n)
+        return [("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)), np.repeat(self.t, self.n)),
+                ("newmark_q", xp.flatten(r_q), steps),
+                ("newmark_qd", xp.flatten(r_qd), steps)]
+
+    def trajectory_variables(self, trajectory):
+        q, qd, qdd, u = trajectory(self.t)
+        values = {"q": q, "qd": qd, "qdd": qdd}
+        if self.nu:
+            values["u"] = u
+        return values
+
+    def interpolant(self, z):
+        q, qd, qdd, u = (np.asarray(v) if v is not None else None
+                         for v in self.node_values(z, self.design_values(z)))
+        return piecewise_polynomial_from_nodes(self.t, q, qd, qdd, u)
