@@ -18,6 +18,7 @@ from .solvers import DEFAULT_SOLVER, SOLVERS, RawResult
 from .validation import check_choice
 
 FEASIBILITY_TOLERANCE = 1e-6
+WARM_START_MU_INIT = 1e-4
 
 
 def _trajectory_source(problem: Problem, initial_guess):
@@ -76,7 +77,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     solver : str, optional
         casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" (default) or "slsqp".
     initial_guess : "simulation" (default), "interpolation", or a Solution (warm start, any
-        formulation or grid)
+        formulation or grid; with IPOPT the initial barrier parameter is then 1e-4 unless given)
     scaling : bool
         Automatic scaling of variables, constraints and cost (see :mod:`dynopt_lite.nlp`).
     formulation_options : dict, optional
@@ -110,6 +111,12 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
         from .solvers.casadi_backend import solve as backend_solve
     else:
         from .solvers.scipy_backend import solve as backend_solve
+    options = dict(options)
+    if isinstance(initial_guess, Solution) and backend == "casadi" and solver == "ipopt":
+        # a good primal start is wasted if the barrier starts large: measured on the isolator,
+        # hs at 101 nodes warm-started from tr at 51 nodes takes 8 iterations with mu_init = 1e-4
+        # against 17 cold (and 25 with IPOPT's default mu_init = 0.1)
+        options.setdefault("ipopt.mu_init", WARM_START_MU_INIT)
     raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
     solve_time = time.perf_counter() - start
     return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time)

@@ -1,0 +1,132 @@
+"""Hermite: piecewise cubic Hermite interpolation with Gauss collocation (Wang & Arora, Section 6.3).
+
+The nodal displacements q_k and velocities qd_k are the trajectory variables. On interval
+k = 0..N-1, with s = (t - t_k) / h in [0, 1], the displacement is the cubic Hermite polynomial
+
+    q(s)   =  H00(s) q_k + H10(s) h qd_k + H01(s) q_{k+1} + H11(s) h qd_{k+1}
+    H00 = 2s^3 - 3s^2 + 1,  H10 = s^3 - 2s^2 + s,  H01 = -2s^3 + 3s^2,  H11 = s^3 - s^2
+
+so q(t) is C1 on [0, T] by construction, and qd(t) = q'(s) / h, qdd(t) = q''(s) / h^2 are its
+derivatives. The equations of motion
+
+    R(t_c, q(t_c), qd(t_c), qdd(t_c), u(t_c); p) = 0,   t_c = t_k + s_c h,  s_c = 1/2 -+ sqrt(3)/6
+
+are imposed at the two Gauss-Legendre points of every interval, with u(t_c) linear between the nodal
+forces. Every quantity at a collocation point is a fixed linear combination of the nodal blocks:
+``q_c = q @ S_q + qd @ S_qd``, where the sparse stencils S (N+1, 2N) repeat the 2 x 4 matrix of
+basis values ``HERMITE_BASIS[d]`` (derivative d = 0, 1, 2 at the two Gauss points) on every interval.
+Counting: 2n N collocation equations plus the 2n initial conditions for 2n (N+1) unknowns, so
+simulation mode is a square system.
+
+Accelerations at the nodes (:meth:`Hermite.node_values`) are *not* the Hermite second derivative,
+which jumps at every node (the one-sided values differ by O(h^2)); they are the forward dynamics
+qdd_k = M^-1 (B u_k - h(t_k, q_k, qd_k)) of the nodal state, i.e. the acceleration the equations of
+motion assign to (q_k, qd_k, u_k). It is single-valued, satisfies R = 0 at the grid point as in every
+other formulation (point-wise constraints and peak costs on qdd then compare like for like), and it
+inherits the nodal accuracy of q and qd.
+
+Decision vector (blocks): q (n, N+1) | qd (n, N+1) | u (nu, N+1)
+Constraints: eom (2 n N) at the Gauss points, ordered interval by interval (point 1, point 2)
+Interpolant: the cubic Hermite q and its derivatives qd (quadratic) and qdd (linear, discontinuous
+at the nodes); it satisfies R = 0 exactly at the Gauss points when u is linear. u piecewise linear.
+
+Order: two-point Gauss collocation of a C1 cubic spline is a superconvergent collocation method
+(as the 2-stage Gauss Runge-Kutta method it is equivalent to for linear problems): the nodal
+displacement error on the oscillator decreases as h^4 (measured 4.00 between 101 and 801 nodes);
+between the nodes it is O(h^4) for q as well, while qdd of the interpolant is only O(h^2).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .. import xp
+from .base import Transcription
+from .interpolation import cubic_hermite
+
+#: the two Gauss-Legendre points on [0, 1]
+GAUSS_POINTS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
+
+
+def hermite_basis(s) -> np.ndarray:
+    """Cubic Hermite basis and its s-derivatives at the points ``s`` of [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (3, len(s), 4)
+        ``[d, c, j]``: d-th derivative in s of basis function j at point c, for the coefficients
+        j = (q_k, h qd_k, q_{k+1}, h qd_{k+1}) of the interval.
+    """
+    s = np.asarray(s, dtype=float)
+    one, zero = np.ones_like(s), np.zeros_like(s)
+    values = [2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2]
+    slopes = [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + one, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]
+    curvatures = [12 * s - 6, 6 * s - 4, -12 * s + 6 + zero, 6 * s - 2]
+    return np.array([np.stack(values, axis=-1), np.stack(slopes, axis=-1), np.stack(curvatures, axis=-1)])
+
+
+#: basis values at the Gauss points, (derivative, point, coefficient)
+HERMITE_BASIS = hermite_basis(GAUSS_POINTS)
+
+
+def interval_stencil(left, right, intervals: int) -> sp.csr_matrix:
+    """Sparse (N+1, P N) matrix that maps a nodal block to P points inside each interval.
+
+    Column ``P k + c`` (point c of interval k) gets ``left[c]`` from node k and ``right[c]`` from node
+    k + 1, so ``block @ stencil`` evaluates sum(left * x_k + right * x_{k+1}) on every interval.
+    """
+    N = intervals
+    left = sp.csr_matrix(np.atleast_2d(left))
+    right = sp.csr_matrix(np.atleast_2d(right))
+    return sp.csr_matrix(sp.kron(sp.eye(N + 1, N), left) + sp.kron(sp.eye(N + 1, N, k=-1), right))
+
+
+class Hermite(Transcription):
+    """Cubic Hermite interpolation of q, equations of motion at two Gauss points per interval."""
+
+    name = "hermite"
+    order = 4
+
+    def declare(self):
+        n, K, N, h = self.n, self.nodes, self.N, self.h
+        self.layout.add("q", n, K)
+        self.layout.add("qd", n, K)
+        self.force_block(K)
+        # q^(d)(t_c) = q @ from_q[d] + qd @ from_qd[d]: the basis (in s) scaled to time, Eq. of 6.3
+        B = HERMITE_BASIS
+        self.from_q = [interval_stencil(B[d][:, 0], B[d][:, 2], N) / h**d for d in range(3)]
+        self.from_qd = [interval_stencil(B[d][:, 1], B[d][:, 3], N) * h / h**d for d in range(3)]
+        self.force_stencil = interval_stencil(1.0 - GAUSS_POINTS, GAUSS_POINTS, N)
+        self.t_collocation = (self.t[:-1, None] + h * GAUSS_POINTS[None, :]).ravel()
+
+    def collocation_values(self, z):
+        """(q, qd, qdd, u) at the 2N Gauss points: blocks (n, 2N) (u: (nu, 2N) or None)."""
+        q, qd = self.layout.view(z, "q"), self.layout.view(z, "qd")
+        values = [xp.matmul_right(q, self.from_q[d]) + xp.matmul_right(qd, self.from_qd[d]) for d in range(3)]
+        u = self.forces(z)
+        u_c = xp.matmul_right(u, self.force_stencil) if u is not None else None
+        return values[0], values[1], values[2], u_c
+
+    def node_values(self, z, p):
+        """Nodal q and qd (variables) and the forward-dynamics qdd (see the module docstring)."""
+        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
+        return q, qd, self.model.forward_dynamics(self.t, q, qd, u, p), u
+
+    def defects(self, z, p):
+        """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""
+        q, qd, qdd, u = self.collocation_values(z)
+        residual = self.model.residual(self.t_collocation, q, qd, qdd, u, p)
+        return [("eom", xp.flatten(residual), np.repeat(self.t_collocation, self.n))]
+
+    def trajectory_variables(self, trajectory):
+        q, qd, _, u = trajectory(self.t)
+        values = {"q": q, "qd": qd}
+        if self.nu:
+            values["u"] = u
+        return values
+
+    def interpolant(self, z):
+        """Cubic Hermite q through (q_k, qd_k) with its own derivatives; u linear."""
+        z = np.asarray(z)
+        q, qd = self.layout.view(z, "q"), self.layout.view(z, "qd")
+        return cubic_hermite(self.t, q, qd, None, self.forces(z))
