@@ -25,11 +25,40 @@ def _trajectory_source(problem: Problem, initial_guess):
     """(callable t -> (q, qd, qdd, u), design) for the requested initial guess."""
     if isinstance(initial_guess, Solution):
         return initial_guess.interpolant, initial_guess.design_vector
+    if callable(initial_guess):
+        return _checked_trajectory(problem, initial_guess), problem.design_start()
     check_choice("initial_guess", initial_guess, ("simulation", "interpolation"))
     design = problem.design_start()
     if initial_guess == "simulation" and problem.initial_state is not None:
         return simulate(problem, design, rtol=1e-8, atol=1e-10), design
     return _interpolation(problem), design
+
+
+def _checked_trajectory(problem: Problem, trajectory):
+    """Wrap a user trajectory t -> (q, qd, qdd, u), checking the shapes it returns."""
+    n, nu = problem.model.n, problem.model.nu
+
+    def at(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        values = trajectory(t)
+        if not isinstance(values, (tuple, list)) or len(values) != 4:
+            raise TypeError("initial_guess callable must return a tuple (q, qd, qdd, u)")
+        out = []
+        for name, value, rows in zip(("q", "qd", "qdd", "u"), values, (n, n, n, nu)):
+            if name == "u" and nu == 0:
+                out.append(None)
+                continue
+            if value is None and name == "u":
+                value = np.repeat(problem.force_start[:, None], t.size, axis=1)
+            value = np.asarray(value, dtype=float)
+            if value.shape != (rows, t.size):
+                raise ValueError(f"initial_guess callable: {name} must have shape ({rows}, {t.size}) for "
+                                 f"{t.size} times; got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"initial_guess callable: {name} contains NaN or infinite values")
+            out.append(value)
+        return tuple(out)
+    return at
 
 
 def _interpolation(problem: Problem):
@@ -76,8 +105,9 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     backend : {"casadi", "scipy"}
     solver : str, optional
         casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" (default) or "slsqp".
-    initial_guess : "simulation" (default), "interpolation", or a Solution (warm start, any
-        formulation or grid; with IPOPT the initial barrier parameter is then 1e-4 unless given)
+    initial_guess : "simulation" (default), "interpolation", a Solution (warm start, any
+        formulation or grid; with IPOPT the initial barrier parameter is then 1e-4 unless given), or a
+        callable t -> (q, qd, qdd, u) returning blocks (n, K), (n, K), (n, K), (nu, K) (u may be None)
     scaling : bool
         Automatic scaling of variables, constraints and cost (see :mod:`dynopt_lite.nlp`).
     formulation_options : dict, optional

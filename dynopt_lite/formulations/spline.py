@@ -25,8 +25,8 @@ linear. The accelerations at the nodes are the spline's, which satisfy R = 0 the
 Order: second. On a linear model the nodal values obey q_{j+1} - 2 q_j + q_{j-1} =
 h^2 (qdd_{j-1} + 4 qdd_j + qdd_{j+1}) / 6, Newmark's linear-acceleration relation, and spline
 collocation at the knots is known to be O(h^2) only (optimal O(h^4) needs a modified scheme).
-Measured on the oscillator: nodal displacement error order 2.00 between 101 and 801 nodes, with an
-error constant about 2.5 times smaller than CD's and 4.5 times smaller than TR's.
+Measured on the oscillator (T = 10 s): nodal displacement error order 1.95, 1.98, 2.00, 2.00 from
+51 to 801 nodes, error 3.8e-3 m at 101 nodes (CD 4.3e-3 m, TR 7.6e-3 m, Hermite 1.6e-6 m).
 """
 from __future__ import annotations
 
