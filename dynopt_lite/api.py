@@ -149,10 +149,12 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
         options.setdefault("ipopt.mu_init", WARM_START_MU_INIT)
     raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
     solve_time = time.perf_counter() - start
-    return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time)
+    return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time,
+                     formulation_options or {})
 
 
-def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time):
+def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time,
+              formulation_options):
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
     amounts, times = _grid_violations(transcription, g)
@@ -180,7 +182,8 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
     return Solution(problem=problem, formulation=transcription.name, backend=backend, solver=solver,
                     nodes=transcription.nodes, design=design, cost=cost, status=status, message=message,
                     success=success, t=transcription.t, q=q, qd=qd, qdd=qdd, u=u, stats=stats,
-                    violations=amounts, violation_times=times, interpolant=transcription.interpolant(z), z=z)
+                    violations=amounts, violation_times=times, interpolant=transcription.interpolant(z), z=z,
+                    formulation_options=dict(formulation_options))
 
 
 def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int = 101,
@@ -225,4 +228,5 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
     raw = RawResult(z, success, "converged" if success else "newton_not_converged",
                     f"Newton: residual {residual_norm:.3g} after {iterations} iterations", iterations)
     raw.y = z  # unscaled NLP: y == z
-    return _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0)
+    return _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0,
+                     formulation_options)

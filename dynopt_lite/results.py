@@ -63,6 +63,7 @@ class Solution:
     violation_times: dict = field(default_factory=dict)
     interpolant: object = None
     z: np.ndarray | None = None
+    formulation_options: dict = field(default_factory=dict)
     _verification: Verification | None = field(default=None, repr=False)
 
     @property
@@ -89,7 +90,7 @@ class Solution:
             force = (lambda t: self.interpolant(t)[3])
         state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
         trajectory = simulate(problem, self.design_vector, force=force, initial_state=state,
-                              rtol=rtol, atol=atol, max_step=min(problem.horizon / 1000, (self.t[1] - self.t[0]) / 4))
+                              rtol=rtol, atol=atol)
         times = np.linspace(0.0, problem.horizon, (self.nodes - 1) * samples_per_interval + 1)
         q, qd, qdd, u = trajectory(times)
         params = problem.parameters(self.design_vector)

@@ -62,7 +62,7 @@ def constant(values, like):
     A 1-D NumPy array becomes a CasADi row ``(1, K)`` when ``like`` is symbolic, so that it combines
     with symbolic rows; a 2-D array keeps its shape.
     """
-    if not is_symbolic(like):
+    if is_symbolic(values) or not is_symbolic(like):
         return values
     values = np.asarray(values, dtype=float)
     if values.ndim == 1:

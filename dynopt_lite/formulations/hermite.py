@@ -20,20 +20,30 @@ simulation mode is a square system.
 
 Accelerations at the nodes (:meth:`Hermite.node_values`) are *not* the Hermite second derivative,
 which jumps at every node (the one-sided values differ by O(h^2)); they are the forward dynamics
-qdd_k = M^-1 (B u_k - h(t_k, q_k, qd_k)) of the nodal state, i.e. the acceleration the equations of
-motion assign to (q_k, qd_k, u_k). It is single-valued, satisfies R = 0 at the grid point as in every
+of the nodal state, qdd_k solving R(t_k, q_k, qd_k, qdd_k, u_k; p) = 0, i.e. the acceleration the
+equations of motion assign to (q_k, qd_k, u_k). It is single-valued, satisfies R = 0 at the grid point as in every
 other formulation (point-wise constraints and peak costs on qdd then compare like for like), and it
 inherits the nodal accuracy of q and qd.
 
 Decision vector (blocks): q (n, N+1) | qd (n, N+1) | u (nu, N+1)
 Constraints: eom (2 n N) at the Gauss points, ordered interval by interval (point 1, point 2)
 Interpolant: the cubic Hermite q and its derivatives qd (quadratic) and qdd (linear, discontinuous
-at the nodes); it satisfies R = 0 exactly at the Gauss points when u is linear. u piecewise linear.
+at the nodes); it satisfies R = 0 exactly at the Gauss points (u there is the same linear
+interpolant). u piecewise linear.
 
-Order: two-point Gauss collocation of a C1 cubic spline is a superconvergent collocation method
-(as the 2-stage Gauss Runge-Kutta method it is equivalent to for linear problems): the nodal
-displacement error on the oscillator decreases as h^4 (measured 4.00 between 101 and 801 nodes);
-between the nodes it is O(h^4) for q as well, while qdd of the interpolant is only O(h^2).
+Order: this is collocation of the second-order equations by C1 piecewise cubics at the Gauss points
+(a collocation Runge-Kutta-Nystrom method); like Gauss collocation of first-order systems it
+superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature. Measured on the
+oscillator (T = 10 s): nodal displacement error 1.6e-6 m at 101 nodes (CD 4.3e-3 m), orders 3.95,
+4.03, 4.01, 4.00, 4.00 from 26 to 801 nodes; between the nodes q is O(h^4) as well, while qdd of the
+interpolant is O(h^2).
+
+Stability: unlike Gauss collocation of the first-order form, it is only conditionally stable. On
+qdd = -omega^2 q the one-step amplification has modulus 1 for omega h < 3, exceeds 1 for
+3 < omega h < 2 sqrt(3), is 1 again up to omega h = 6 and grows beyond (to 7 + 4 sqrt(3) ~ 13.9 per
+step as omega h -> infinity). So h must resolve the model's highest natural frequency: omega_max h < 3
+(compare CD: 2; Spline, i.e. linear acceleration: 2 sqrt(3)); on the 5-DOF suspension
+(omega_max = 66 rad/s) Hermite simulation diverges at h = 0.1 s.
 """
 from __future__ import annotations
 
@@ -57,11 +67,10 @@ def hermite_basis(s) -> np.ndarray:
         ``[d, c, j]``: d-th derivative in s of basis function j at point c, for the coefficients
         j = (q_k, h qd_k, q_{k+1}, h qd_{k+1}) of the interval.
     """
-    s = np.asarray(s, dtype=float)
-    one, zero = np.ones_like(s), np.zeros_like(s)
+    s = np.atleast_1d(np.asarray(s, dtype=float))
     values = [2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2]
-    slopes = [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + one, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]
-    curvatures = [12 * s - 6, 6 * s - 4, -12 * s + 6 + zero, 6 * s - 2]
+    slopes = [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]
+    curvatures = [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2]
     return np.array([np.stack(values, axis=-1), np.stack(slopes, axis=-1), np.stack(curvatures, axis=-1)])
 
 
@@ -92,10 +101,11 @@ class Hermite(Transcription):
         self.layout.add("q", n, K)
         self.layout.add("qd", n, K)
         self.force_block(K)
-        # q^(d)(t_c) = q @ from_q[d] + qd @ from_qd[d]: the basis (in s) scaled to time, Eq. of 6.3
+        # d-th time derivative at the Gauss points = q @ from_q[d] + qd @ from_qd[d] (Section 6.3):
+        # the basis in s with d/dt = (1/h) d/ds, and the velocity coefficients h qd_k, h qd_{k+1}
         B = HERMITE_BASIS
         self.from_q = [interval_stencil(B[d][:, 0], B[d][:, 2], N) / h**d for d in range(3)]
-        self.from_qd = [interval_stencil(B[d][:, 1], B[d][:, 3], N) * h / h**d for d in range(3)]
+        self.from_qd = [interval_stencil(B[d][:, 1], B[d][:, 3], N) * h ** (1 - d) for d in range(3)]
         self.force_stencil = interval_stencil(1.0 - GAUSS_POINTS, GAUSS_POINTS, N)
         self.t_collocation = (self.t[:-1, None] + h * GAUSS_POINTS[None, :]).ravel()
 

@@ -22,9 +22,11 @@ Constraints: eom (n (N+1)) at the grid points
 Interpolant: the spline and its first two derivatives (scipy.interpolate.BSpline); u piecewise
 linear. The accelerations at the nodes are the spline's, which satisfy R = 0 there.
 
-Order: second. On a linear model the nodal values obey q_{j+1} - 2 q_j + q_{j-1} =
-h^2 (qdd_{j-1} + 4 qdd_j + qdd_{j+1}) / 6, Newmark's linear-acceleration relation, and spline
-collocation at the knots is known to be O(h^2) only (optimal O(h^4) needs a modified scheme).
+Order and stability: second order. The spline's acceleration is linear between the nodes, so the
+nodal values satisfy exactly qd_{j+1} = qd_j + h (qdd_j + qdd_{j+1}) / 2 and
+q_{j+1} = q_j + h qd_j + h^2 (2 qdd_j + qdd_{j+1}) / 6, with R = 0 at every node: the Spline
+formulation *is* Newmark's linear-acceleration method (beta = 1/6, gamma = 1/2), for any model
+(a test checks this to round-off). It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46.
 Measured on the oscillator (T = 10 s): nodal displacement error order 1.95, 1.98, 2.00, 2.00 from
 51 to 801 nodes, error 3.8e-3 m at 101 nodes (CD 4.3e-3 m, TR 7.6e-3 m, Hermite 1.6e-6 m).
 """

@@ -88,7 +88,7 @@ class Model:
         Models with a cheaper route may override this.
         """
         n = self.n
-        K = np.shape(t)[0]
+        K = q.shape[1]
         zero = xp.zeros(n, K, like=q)
         r0 = self.residual(t, q, qd, zero, u, p)
         columns = []

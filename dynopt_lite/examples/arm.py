@@ -1,0 +1,161 @@
+"""The lifting task of the 9-DOF arm benchmark (``benchmarks/arm_9dof.md``): predictive dynamics.
+
+Find the joint torques tau(t) (the model's forces u, bounded by the torque limits) and the motion q(t)
+of the right arm that carries a load from rest at q0 to rest with the grip point at a shelf target:
+
+    minimize   integral_0^T  sum_i (tau_i / tau_max_i)^2 + w_a sum_i qdd_i^2  dt
+    subject to inverse_dynamics(q, qd, qdd; m_load) - tau = 0          (the model residual)
+               q(0) = q0, qd(0) = 0, qd(T) = 0                          (rest at both ends)
+               grip_position(q(T)) = target                            ("final_grip_position", 3 rows)
+               lower <= q(t_j) <= upper at every grid point            ("joint_range", 9 rows per point)
+               -tau_max <= tau <= tau_max                              (force bounds)
+
+with w_a = 1e-4 s^4 (the spec's regularization: without it the light distal segments leave the cost
+surface nearly flat). Everything user-written here goes through :mod:`dynopt_lite.xp` (or the arm's
+own functions, which do), so the same problem runs on the SciPy and the CasADi paths.
+
+Initial guess
+-------------
+The built-in guesses are poor for this task: "simulation" lets the arm fall under gravity with zero
+torques and "interpolation" stays at q0 (the final posture is not given). :func:`initial_guess` gives
+a better one: a small bounded least-squares inverse kinematics (:func:`target_posture`) picks a final
+posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
+and the torques are the inverse dynamics of that path. ``solve`` accepts a trajectory source only as a
+Solution, so the guess is wrapped in one (:func:`initial_guess`); pass ``"ipopt.mu_init": 0.1`` with it,
+since ``solve`` lowers IPOPT's initial barrier parameter for any Solution (meant for true warm starts).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .. import xp
+from ..models.arm import Arm, grip_position, inverse_dynamics
+from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
+from ..results import Solution
+
+TARGET = (0.45, -0.20, 0.25)
+#: IPOPT options to use with :func:`initial_guess` (see the module docstring)
+COLD_START_OPTIONS = {"ipopt.mu_init": 0.1}
+
+
+def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET,
+                    acceleration_weight: float = 1e-4) -> Problem:
+    """The spec's lifting task as a Problem (no design variables: an optimal-control problem).
+
+    Parameters
+    ----------
+    load_mass : float
+        Point mass carried at the grip point, kg.
+    duration : float
+        Duration T of the motion, s.
+    target : 3 floats
+        Final grip-point position in the world frame (x forward, y left, z up, origin at the SC
+        joint), m.
+    acceleration_weight : float
+        Weight w_a of the acceleration term of the cost, s^4 (per (rad/s^2)^2).
+    """
+    arm = Arm(load_mass=load_mass)
+    target = np.asarray(target, dtype=float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise ValueError(f"target must be 3 finite coordinates in m; got {target!r}")
+    if not np.isfinite(acceleration_weight) or acceleration_weight < 0:
+        raise ValueError(f"acceleration_weight must be finite and >= 0; got {acceleration_weight!r}")
+    limits = arm.torque_limits.copy()
+    q0, rest = arm.task["q_initial"].copy(), np.zeros(arm.n)
+
+    def final_grip_position(q_start, qd_start, q_end, qd_end, p):
+        grip = grip_position(q_end, model=arm)
+        return xp.flatten(grip) - xp.vector(target, like=grip)
+
+    def effort(response):
+        total = 0.0
+        for i in range(arm.n):
+            total = total + (response.u[i, :] / float(limits[i])) ** 2
+            if acceleration_weight:
+                total = total + acceleration_weight * response.qdd[i, :] ** 2
+        return total
+
+    return Problem(
+        arm, duration, force_bounds=(-limits, limits),
+        initial_state=(q0, rest), final_state=(None, rest),
+        boundary_conditions=[BoundaryCondition("final_grip_position", final_grip_position, 3)],
+        path_constraints=[PathConstraint("joint_range", lambda r: r.q, arm.lower, arm.upper, arm.n)],
+        cost=Cost(integral=effort), name="arm_lifting")
+
+
+def target_grip(problem: Problem) -> np.ndarray:
+    """The target of the problem's "final_grip_position" condition, m (read back from the condition)."""
+    bc = next(b for b in problem.boundary_conditions if b.name == "final_grip_position")
+    zeros = np.zeros(problem.model.n)
+    return grip_position(zeros, model=problem.model) - bc.fn(zeros, zeros, zeros, zeros, {})
+
+
+def target_posture(problem: Problem, margin: float = 0.05, regularization: float = 0.003) -> np.ndarray:
+    """A final posture that puts the grip on the target: bounded least-squares inverse kinematics.
+
+    Minimizes |grip(q) - target|^2 + regularization^2 |q - q0|^2 (the least joint travel, a unique
+    answer for the redundant arm) over the joint ranges shrunk by ``margin`` rad (an interior start
+    for interior-point solvers). Returns q (9,), rad.
+    """
+    arm, target = problem.model, target_grip(problem)
+    q0 = problem.initial_state[0]
+    lower, upper = arm.lower + margin, arm.upper - margin
+
+    def residual(q):
+        return np.concatenate([grip_position(q, model=arm) - target, regularization * (q - q0)])
+
+    start = np.clip(q0, lower, upper)
+    start[2] = np.clip(1.0, lower[2], upper[2])     # shoulder flexed forward: the target is in front
+    return least_squares(residual, start, bounds=(lower, upper), xtol=1e-12, ftol=1e-12).x
+
+
+def minimum_jerk(q_start, q_end, duration: float, load_mass: float, model=None):
+    """Rest-to-rest quintic path q_start -> q_end in joint space, as a callable t -> (q, qd, qdd, u)
+    with u the inverse dynamics of the path (N m)."""
+    q_start, q_end = np.asarray(q_start, dtype=float), np.asarray(q_end, dtype=float)
+    delta = (q_end - q_start)[:, None]
+
+    def at(t):
+        s = np.clip(np.atleast_1d(np.asarray(t, dtype=float)) / duration, 0.0, 1.0)[None, :]
+        q = q_start[:, None] + delta * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        qd = delta * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+        qdd = delta * (60 * s - 180 * s**2 + 120 * s**3) / duration**2
+        return q, qd, qdd, inverse_dynamics(q, qd, qdd, load_mass, model=model)
+    return at
+
+
+def initial_guess(problem: Problem, q_final=None) -> Solution:
+    """The minimum-jerk guess toward :func:`target_posture`, wrapped as a Solution for ``solve``.
+
+    Only ``interpolant`` (and the empty design) of the returned object are meaningful; its torques
+    are clipped to the force bounds.
+    """
+    arm = problem.model
+    q_final = target_posture(problem) if q_final is None else np.asarray(q_final, dtype=float)
+    path = minimum_jerk(problem.initial_state[0], q_final, problem.horizon,
+                        arm.parameters["load_mass"], model=arm)
+    lower, upper = problem.force_bounds
+
+    def trajectory(t):
+        q, qd, qdd, u = path(t)
+        return q, qd, qdd, np.clip(u, lower[:, None], upper[:, None])
+
+    t = np.linspace(0.0, problem.horizon, 3)
+    q, qd, qdd, u = trajectory(t)
+    return Solution(problem=problem, formulation="guess", backend="none", solver="minimum_jerk", nodes=3,
+                    design={}, cost=float("nan"), status="guess", message="minimum-jerk initial guess",
+                    success=False, t=t, q=q, qd=qd, qdd=qdd, u=u, stats={}, interpolant=trajectory)
+
+
+def grip_error(solution: Solution) -> dict:
+    """Final grip-point errors of a solution, m: at the grid (``"grid"``) and after re-simulation with
+    the formulation's force interpolant (``"simulated"``), as Euclidean distances to the target; and
+    the worst component after re-simulation (``"simulated_component"``, = the verification's
+    max_violation["final_grip_position"])."""
+    arm, target = solution.problem.model, target_grip(solution.problem)
+    verification = solution.verify()
+    q_end = verification.trajectory(np.array([solution.problem.horizon]))[0][:, 0]
+    return {"grid": float(np.linalg.norm(grip_position(solution.q[:, -1], model=arm) - target)),
+            "simulated": float(np.linalg.norm(grip_position(q_end, model=arm) - target)),
+            "simulated_component": float(verification.max_violation["final_grip_position"])}

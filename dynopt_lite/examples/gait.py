@@ -1,0 +1,293 @@
+"""One periodic step of the planar five-link walker (benchmark ``gait_5link``).
+
+Specification: ``/work/shared/benchmarks/gait_5link.md``; the model is
+:class:`dynopt_lite.models.gait.Gait` (absolute link angles, stance foot pinned at the origin).
+With step length S and speed V, T = S / V::
+
+    find      q(t), tau(t) on [0, T]                          (no design variables, no initial state)
+    minimize  J = integral_0^T sum_j tau_j^2 dt                N^2 m^2 s                 [cost]
+    subject   M(q) qdd + h(q, qd) = B tau                      single stance (the model)
+              (q(0), qd(0)) = heel_strike(q(T), qd(T))         periodic through the impact  [periodicity]
+              swing foot(T) = (S, 0)                            heel strike at S              [landing]
+              y_swing(t_j) >= 0                                 foot above ground             [foot_clearance]
+              0 <= knee flexion(t_j) <= pi (both knees)        no hyperextension             [knee_flexion]
+              |tau| <= 150 N m (stance ankle), 250 N m (knees, hips)   simple bounds on the forces
+
+The initial swing-foot position is *not* constrained: with periodicity, the trailing foot at t = 0 is
+the old stance foot, at (-S, 0) relative to the new one, automatically (the relabelling makes
+y_swing(0) = -y_swing(T)); constraining it too makes the constraint Jacobian rank-deficient.
+
+Admissibility (:func:`admissibility`) is checked on every optimum: stance vertical force >= 0,
+|Fx / Fy| <= mu = 0.8 for the stance force and for the heel-strike impulse, impulse pointing up,
+swing foot arriving with downward velocity, trailing foot leaving with upward velocity >= 0.
+``step_problem(admissibility_constraints=True)`` imposes them as constraints (groups
+``stance_force``, ``impulse_friction``, ``impulse_up``, ``foot_arrival``, ``trailing_takeoff``).
+
+The API's "interpolation" guess needs given end states, which this problem lacks:
+:func:`initial_guess` returns a hand-made walking-like trajectory as a Solution that
+:func:`dynopt_lite.solve` accepts as ``initial_guess``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import xp
+from ..models.gait import Gait
+from ..problem import BoundaryCondition, Cost, PathConstraint, Problem, Response
+from ..results import Solution
+
+#: Step length S (m) and walking speed V (m/s) of the benchmark (T = S / V = 0.5 s).
+STEP_LENGTH = 0.6
+SPEED = 1.2
+#: Knee flexion rows of the joint angles (stance knee, swing knee).
+KNEE_ROWS = (1, 4)
+#: Upper bound of knee flexion, rad. Absolute angles are not wrapped: flexion above pi means the shank
+#: has swung through the folded position and lies in front of the thigh line again, which is the
+#: hyperextension the benchmark forbids ("the shank does not pass the thigh line forward"). Without
+#: it IPOPT finds steps whose swing shank turns almost a full revolution (flexion 6 rad, measured).
+MAX_KNEE_FLEXION = np.pi
+#: Names of the admissibility checks (keys of :func:`admissibility`'s ``checks``).
+ADMISSIBILITY_CHECKS = ("stance_vertical_force", "stance_friction", "impulse_up", "impulse_friction",
+                        "foot_arrival_downward", "trailing_foot_takeoff")
+
+
+def _column(v):
+    """A flat state vector (NumPy (n,) or CasADi (n, 1)) as a one-point block (n, 1)."""
+    return v if xp.is_symbolic(v) else np.reshape(np.asarray(v), (-1, 1))
+
+
+def torque_effort(response: Response):
+    """Sum of the five squared joint torques at every time point, N^2 m^2 (the integrand of the cost)."""
+    u = response.u
+    return sum(u[j, :] ** 2 for j in range(5))
+
+
+def _periodicity(model: Gait):
+    def fn(q0, qd0, qT, qdT, p):
+        q_plus, qd_plus, _ = model.heel_strike(_column(qT), _column(qdT), p)
+        return xp.concat([_column(q0) - q_plus, _column(qd0) - qd_plus])
+    fn.__doc__ = "(q(0), qd(0)) - heel_strike(q(T), qd(T)), rad and rad/s (10 rows)."
+    return fn
+
+
+def _landing(model: Gait, step_length: float):
+    def fn(q0, qd0, qT, qdT, p):
+        foot = model.swing_foot_position(_column(qT), p)
+        return xp.concat([foot[0, 0] - step_length, foot[1, 0]])
+    fn.__doc__ = "Swing foot at T minus (S, 0), m (2 rows)."
+    return fn
+
+
+def _foot_height(model: Gait):
+    def fn(response):
+        return model.swing_foot_position(response.q, response.p)[1, :]
+    fn.__doc__ = "Swing-foot height y, m."
+    return fn
+
+
+def _knee_flexion(model: Gait):
+    def fn(response):
+        phi = model.joint_angles(response.q)
+        return xp.stack([phi[KNEE_ROWS[0], :], phi[KNEE_ROWS[1], :]], like=response.q)
+    fn.__doc__ = "Stance and swing knee flexion, rad (>= 0: not hyperextended)."
+    return fn
+
+
+def _stance_force_cone(model: Gait, mu: float):
+    def fn(response):
+        F = model.stance_ground_force(response.q, response.qd, response.qdd, response.p)
+        return xp.stack([F[1, :], mu * F[1, :] - F[0, :], mu * F[1, :] + F[0, :]], like=response.q)
+    fn.__doc__ = "Fy, mu Fy - Fx, mu Fy + Fx, N (all >= 0: unilateral, inside the friction cone)."
+    return fn
+
+
+def _impact_conditions(model: Gait, mu: float):
+    """Boundary-condition functions on the impact at T (all >= 0 when admissible)."""
+    def impulse_friction(q0, qd0, qT, qdT, p):
+        _, _, impulse = model.impact_velocities(_column(qT), _column(qdT), p)
+        return xp.concat([mu * impulse[1, 0] - impulse[0, 0], mu * impulse[1, 0] + impulse[0, 0]])
+
+    def impulse_up(q0, qd0, qT, qdT, p):
+        _, _, impulse = model.impact_velocities(_column(qT), _column(qdT), p)
+        return xp.concat([impulse[1, 0]])
+
+    def foot_arrival(q0, qd0, qT, qdT, p):
+        return xp.concat([-model.swing_foot_velocity(_column(qT), _column(qdT), p)[1, 0]])
+
+    def trailing_takeoff(q0, qd0, qT, qdT, p):
+        _, trailing, _ = model.impact_velocities(_column(qT), _column(qdT), p)
+        return xp.concat([trailing[1, 0]])
+    return impulse_friction, impulse_up, foot_arrival, trailing_takeoff
+
+
+def step_problem(step_length: float = STEP_LENGTH, speed: float = SPEED, *,
+                 admissibility_constraints: bool = False, model: Gait | None = None) -> Problem:
+    """The periodic step of the benchmark: T = step_length / speed.
+
+    Parameters
+    ----------
+    step_length : float
+        S, m: the swing foot lands at (S, 0).
+    speed : float
+        V, m/s; the step time is T = S / V.
+    admissibility_constraints : bool
+        Impose the admissibility conditions as constraints (see the module docstring).
+    model : Gait, optional
+        Default: the model with ``data/gait_5link.json``.
+    """
+    for name, value in (("step_length", step_length), ("speed", speed)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"step_problem: {name} must be a real number; got {value!r}")
+        if not np.isfinite(value) or value <= 0:
+            raise ValueError(f"step_problem: {name} must be a finite number > 0; got {value!r}")
+    model = Gait() if model is None else model
+    step_length, horizon = float(step_length), float(step_length) / float(speed)
+    limits = model.torque_limits
+    mu = float(model.task["friction_coefficient"])
+    bcs = [BoundaryCondition("periodicity", _periodicity(model), 10),
+           BoundaryCondition("landing", _landing(model, step_length), 2)]
+    path = [PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf),
+            PathConstraint("knee_flexion", _knee_flexion(model), 0.0, MAX_KNEE_FLEXION, size=2)]
+    if admissibility_constraints:
+        friction, up, arrival, takeoff = _impact_conditions(model, mu)
+        bcs += [BoundaryCondition("impulse_friction", friction, 2, 0.0, np.inf),
+                BoundaryCondition("impulse_up", up, 1, 0.0, np.inf),
+                BoundaryCondition("foot_arrival", arrival, 1, 0.0, np.inf),
+                BoundaryCondition("trailing_takeoff", takeoff, 1, 0.0, np.inf)]
+        path.append(PathConstraint("stance_force", _stance_force_cone(model, mu), 0.0, np.inf, size=3))
+    return Problem(model, horizon, force_bounds=(-limits, limits), boundary_conditions=bcs,
+                   path_constraints=path, cost=Cost(integral=torque_effort),
+                   name=f"gait_step_S{step_length:g}_V{float(speed):g}")
+
+
+# -- initial guess ------------------------------------------------------------------------------
+def double_support(model: Gait, step_length: float, swing_knee: float = 0.0) -> np.ndarray:
+    """Heel-strike configuration, q (5,): feet at (0, 0) and (S, 0), straight stance leg, upright
+    trunk, leading knee flexed by ``swing_knee`` rad (Newton on the leading thigh and leg angles)."""
+    p = model.parameters
+    ll, lt = p["l_leg"], p["l_thigh"]
+    alpha = np.arcsin(step_length / 2 / (ll + lt))
+    q = np.array([-alpha, -alpha, 0.0, alpha, alpha - swing_knee])
+    for _ in range(50):
+        foot = model.swing_foot_position(q[:, None])[:, 0] - [step_length, 0.0]
+        if np.max(np.abs(foot)) < 1e-13:
+            break
+        # d(foot)/d(theta_4, theta_5) with theta_5 = theta_4 - swing_knee
+        d4 = np.array([lt * np.cos(q[3]) + ll * np.cos(q[4]), lt * np.sin(q[3]) + ll * np.sin(q[4])])
+        q[3] -= foot[1] / d4[1] if abs(d4[1]) > 1e-12 else 0.0
+        q[4] = q[3] - swing_knee
+        # keep the foot at x = S by leaning the stance side
+        foot = model.swing_foot_position(q[:, None])[:, 0] - [step_length, 0.0]
+        dx = -(ll + lt) * np.cos(q[0])
+        q[0] -= foot[0] / dx
+        q[1] = q[0]
+    return q
+
+
+def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
+    """A walking-like trajectory t -> (q, qd, qdd, u) for the initial guess (not dynamically consistent).
+
+    q moves from relabel(q_T) to q_T (q_T the double-support configuration of :func:`double_support`)
+    along a cosine blend, with a swing-knee flexion bump ``clearance_knee sin^2(pi t / T)`` (rad) for
+    foot clearance; u is the inverse dynamics of that motion, clipped to the torque bounds.
+    """
+    model, T = problem.model, problem.horizon
+    step_length = _step_length_of(problem)
+    qT = double_support(model, step_length)
+    q0 = qT[::-1].copy()
+    lower, upper = problem.force_bounds
+
+    def at(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        w = np.pi / T
+        s = (1 - np.cos(w * t)) / 2
+        sd, sdd = w * np.sin(w * t) / 2, w**2 * np.cos(w * t) / 2
+        b, bd, bdd = np.sin(w * t) ** 2, w * np.sin(2 * w * t), 2 * w**2 * np.cos(2 * w * t)
+        knee = np.zeros((5, 1))
+        knee[4] = -clearance_knee                      # swing leg rotates back: knee flexion
+        q = q0[:, None] + (qT - q0)[:, None] * s + knee * b
+        qd = (qT - q0)[:, None] * sd + knee * bd
+        qdd = (qT - q0)[:, None] * sdd + knee * bdd
+        u = np.clip(model.inverse_dynamics(q, qd, qdd), lower[:, None], upper[:, None])
+        return q, qd, qdd, u
+    return at
+
+
+def _step_length_of(problem: Problem) -> float:
+    """S of a step problem, read back from its ``landing`` condition (upright: swing foot at the origin)."""
+    for bc in problem.boundary_conditions:
+        if bc.name == "landing":
+            upright = np.zeros(problem.model.n)
+            return -float(np.ravel(bc.fn(upright, upright, upright, upright, problem.model.parameters))[0])
+    raise ValueError(f"problem {problem.name!r} has no 'landing' boundary condition (not a step_problem)")
+
+
+def initial_guess(problem: Problem, clearance_knee: float = 0.6) -> Solution:
+    """:func:`guess_trajectory` wrapped as a Solution, the only custom-trajectory form that
+    :func:`dynopt_lite.solve` accepts as ``initial_guess``.
+
+    Pass ``**{"ipopt.mu_init": 0.1}`` to the solve: a Solution as guess otherwise sets the warm-start
+    barrier 1e-4, which suits a converged neighbour, not a rough guess.
+    """
+    at = guess_trajectory(problem, clearance_knee)
+    t = np.linspace(0.0, problem.horizon, 21)
+    q, qd, qdd, u = at(t)
+    return Solution(problem=problem, formulation="guess", backend="none", solver="none", nodes=t.size,
+                    design={}, cost=float("nan"), status="guess", message="hand-made initial guess",
+                    success=False, t=t, q=q, qd=qd, qdd=qdd, u=u, stats={}, interpolant=at)
+
+
+# -- admissibility --------------------------------------------------------------------------------
+def admissibility(solution: Solution, samples_per_interval: int = 10) -> dict:
+    """Admissibility of a step optimum (the benchmark's list), from the solution's own interpolant.
+
+    Returns
+    -------
+    dict
+        ``checks``: name -> bool for each of :data:`ADMISSIBILITY_CHECKS`; ``admissible``: all of
+        them; and the values behind them: ``min_stance_vertical_force`` (N), ``max_stance_friction_ratio``
+        |Fx/Fy| (over the samples), ``impulse`` (Ix, Iy) N s, ``impulse_friction_ratio``,
+        ``arrival_velocity`` (vx, vy) of the swing foot at T (m/s), ``trailing_foot_velocity``
+        (vx, vy) after impact (m/s), ``friction_coefficient``.
+    """
+    problem = solution.problem
+    model: Gait = problem.model
+    mu = float(model.task["friction_coefficient"])
+    times = np.linspace(0.0, problem.horizon, (solution.nodes - 1) * samples_per_interval + 1)
+    q, qd, qdd, _ = solution.interpolant(times)
+    F = np.asarray(model.stance_ground_force(q, qd, qdd))
+    # at the nodes too: the formulation's own accelerations there
+    Fn = np.asarray(model.stance_ground_force(solution.q, solution.qd, solution.qdd))
+    fy = np.concatenate([F[1], Fn[1]])
+    fx = np.concatenate([F[0], Fn[0]])
+    ratio = np.abs(fx) / np.where(fy > 0, fy, np.nan)
+    qT, qdT = solution.q[:, -1:], solution.qd[:, -1:]
+    _, trailing, impulse = (np.asarray(v)[:, 0] for v in model.impact_velocities(qT, qdT))
+    arrival = np.asarray(model.swing_foot_velocity(qT, qdT))[:, 0]
+    impulse_ratio = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else np.inf
+    max_ratio = float(np.nanmax(ratio)) if np.all(fy > 0) else np.inf
+    checks = {"stance_vertical_force": bool(fy.min() >= 0),
+              "stance_friction": bool(max_ratio <= mu),
+              "impulse_up": bool(impulse[1] > 0),
+              "impulse_friction": bool(impulse_ratio <= mu),
+              "foot_arrival_downward": bool(arrival[1] < 0),
+              "trailing_foot_takeoff": bool(trailing[1] >= -1e-9)}
+    return {"admissible": all(checks.values()), "checks": checks,
+            "min_stance_vertical_force": float(fy.min()), "max_stance_friction_ratio": max_ratio,
+            "impulse": impulse, "impulse_friction_ratio": float(impulse_ratio),
+            "arrival_velocity": arrival, "trailing_foot_velocity": trailing, "friction_coefficient": mu}
+
+
+def landing_error(solution: Solution) -> dict:
+    """Re-simulated landing: swing foot at T from :meth:`Solution.verify` minus (S, 0), and the
+    periodicity residual of the re-simulated end state (max abs, rad and rad/s)."""
+    problem = solution.problem
+    check = solution.verify()
+    q, qd, _, _ = check.trajectory(np.array([problem.horizon]))
+    foot = np.asarray(problem.model.swing_foot_position(q))[:, 0]
+    return {"foot": foot, "error": foot - [_step_length_of(problem), 0.0],
+            "periodicity_residual": check.max_violation["periodicity"]}
+
+
+__all__ = ["STEP_LENGTH", "SPEED", "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
+           "initial_guess", "guess_trajectory", "double_support", "landing_error"]

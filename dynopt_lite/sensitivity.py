@@ -1,0 +1,255 @@
+"""Newmark time stepping and its design sensitivity analysis: the inside of the conventional
+formulation (Wang & Arora, Section 4: 4.1 the nested problem, 4.2 gradient evaluation).
+
+The simulation. On the uniform grid t_k = k h (k = 0..N) Newmark's method (Bathe 1982) advances
+the nodal values y_k = (q_k, qd_k, qdd_k) by the relations of Section 6.2, written once in
+:func:`dynopt_lite.formulations.newmark.newmark_relations`:
+
+    q_{k+1}  = q_k + h qd_k + h^2 (1/2 - beta) qdd_k + h^2 beta qdd_{k+1}         (N1)
+    qd_{k+1} = qd_k + h (1 - gamma) qdd_k + h gamma qdd_{k+1}                    (N2)
+    R(t_{k+1}, q_{k+1}, qd_{k+1}, qdd_{k+1}, u, b) = 0                          (N3)
+
+with (q_0, qd_0) given and qdd_0 from R(t_0, q_0, qd_0, qdd_0, u, b) = 0 (forward dynamics). By
+(N1)-(N2), q_{k+1} = q^p_{k+1} + beta h^2 qdd_{k+1} and qd_{k+1} = qd^p_{k+1} + gamma h qdd_{k+1},
+where the predictors (q^p, qd^p) are (N1)-(N2) with qdd_{k+1} = 0; (N3) is then an equation in
+qdd_{k+1} alone, solved by Newton's method with the step matrix
+
+    S_{k+1} = R_qdd + gamma h R_qd + beta h^2 R_q        (partials of R at node k+1)    (N4)
+
+obtained by the complex step on the residual (exact to round-off; the residual is complex-safe).
+
+Design sensitivity analysis of the discrete recursion (Section 4.2). For functions
+psi(b) = G(y_0..y_N, b) of the nodal response (the cost and every constraint of the formulation):
+
+* direct differentiation: differentiate (N1)-(N3) with respect to b,
+
+      S_0 dqdd_0 = -R_b,0 ;   S_{k+1} dqdd_{k+1} = -(R_b + R_q dq^p_{k+1} + R_qd dqd^p_{k+1})    (D1)
+      (dq^p, dqd^p)_{k+1} = (N1)-(N2) applied to (dq_k, dqd_k, dqdd_k, 0)                      (D2)
+
+  then dpsi/db = G_b + sum_k (G_q dq_k + G_qd dqd_k + G_qdd dqdd_k): one recursion with nb columns.
+* adjoint method: the same linear recursion run backwards (its transpose). With adjoint loads
+  (qbar_k, qdbar_k, qddbar_k) initialised to (G_q, G_qd, G_qdd)^T at node k, for k = N..1:
+
+      S_k^T lambda_k = qddbar_k + beta h^2 qbar_k + gamma h qdbar_k                           (A1)
+      (qbar, qdbar, qddbar)_{k-1} += P^T (qbar_k - R_q^T lambda_k, qdbar_k - R_qd^T lambda_k)   (A2)
+
+  with P the predictor map of (D2), and at k = 0: S_0 = R_qdd,0. Then
+  dpsi/db = G_b - sum_k R_b,k^T lambda_k: one recursion with one column per function.
+
+The direct method costs a recursion per design variable, the adjoint method one per function; both
+reuse the same factorizable matrices S_k. Array shapes: K = N + 1 nodes, n coordinates, nb design
+variables, m functions; per-node partials are stacked as (K, n, n), (K, n, nb), (K, n, m).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import xp
+from .formulations.newmark import newmark_relations
+from .problem import Response
+
+COMPLEX_STEP = 1e-30
+
+
+class NewmarkConvergenceError(RuntimeError):
+    """Newton's method on the Newmark step equation (N3) did not converge."""
+
+
+# -- the Newmark relations (N1)-(N2), from the one source shared with the Newmark formulation --------
+def newmark_update(q, qd, qdd, qdd_next, h: float, beta: float, gamma: float):
+    """(q_{k+1}, qd_{k+1}) by (N1)-(N2) for column blocks (rows, 1) (NumPy or CasADi).
+
+    The relations of :func:`~dynopt_lite.formulations.newmark.newmark_relations` have unit coefficient
+    on q_{k+1} and qd_{k+1}, so q_{k+1} = -r_q evaluated with q_{k+1} = 0 (likewise qd_{k+1}).
+    """
+    zero = 0 * q
+    r_q, r_qd = newmark_relations(xp.hstack([q, zero]), xp.hstack([qd, zero]),
+                                  xp.hstack([qdd, qdd_next]), h, beta, gamma)
+    return -r_q, -r_qd
+
+
+def _advance(q, qd, qdd, qdd_next, h, beta, gamma):
+    """:func:`newmark_update` for NumPy arrays of any (equal) shape, entry by entry."""
+    shape = np.shape(q)
+    column = lambda x: np.reshape(np.broadcast_to(x, shape), (-1, 1))  # noqa: E731
+    q1, qd1 = newmark_update(column(q), column(qd), column(qdd), column(qdd_next), h, beta, gamma)
+    return np.reshape(q1, shape), np.reshape(qd1, shape)
+
+
+def newmark_coefficients(h: float, beta: float, gamma: float):
+    """Coefficients of the linear relations (N1)-(N2), read off :func:`newmark_update`.
+
+    Returns
+    -------
+    corrector : (float, float)
+        d q_{k+1} / d qdd_{k+1} = beta h^2 and d qd_{k+1} / d qdd_{k+1} = gamma h.
+    predictor : ndarray (2, 3)
+        The predictor map P: (q^p, qd^p)_{k+1} = P (q_k, qd_k, qdd_k) entry by entry.
+    """
+    corrector = tuple(float(c) for c in _advance(0.0, 0.0, 0.0, 1.0, h, beta, gamma))
+    units = np.eye(3)
+    predictor = np.array([_advance(*units[j], 0.0, h, beta, gamma) for j in range(3)]).T
+    return corrector, predictor
+
+
+# -- the simulation -------------------------------------------------------------------------------
+@dataclass
+class NewmarkResponse(Response):
+    """Nodal response of Newmark's method (a :class:`~dynopt_lite.problem.Response`, so the problem's
+    functions accept it), with the Newton iterations of every step (entry 0: forward dynamics)."""
+
+    newton_iterations: np.ndarray = None
+
+
+def integrate_newmark(model, t, q0, qd0, u, p, beta: float = 0.25, gamma: float = 0.5,
+                      tol: float = 1e-12, max_iter: int = 25) -> NewmarkResponse:
+    """Integrate the model's equations of motion by Newmark's method (N1)-(N3) on the grid ``t``.
+
+    Parameters
+    ----------
+    model : Model
+    t : ndarray (K,)
+        Uniform grid, s.
+    q0, qd0 : array (n,)
+        Initial state (SI).
+    u : ndarray (nu, K) or None
+        Forces at the nodes (held as given).
+    p : mapping
+        Parameter values (real numbers).
+    beta, gamma : float
+        Newmark parameters (1/4, 1/2: average acceleration, unconditionally stable, second order).
+    tol : float
+        Newton stops when its correction is below ``tol * (1 + |qdd_{k+1}|)`` (so a model linear in
+        the state takes 2 iterations per step: the second confirms the first).
+    max_iter : int
+
+    Raises
+    ------
+    NewmarkConvergenceError
+        When a step's Newton iteration does not converge (the time and residual are named).
+    """
+    n, K = model.n, t.size
+    h = float(t[1] - t[0])
+    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    q, qd, qdd = np.zeros((n, K)), np.zeros((n, K)), np.zeros((n, K))
+    q[:, 0], qd[:, 0] = q0, qd0
+    u0 = u[:, :1] if u is not None else None
+    qdd[:, 0] = np.real(model.forward_dynamics(t[:1], q[:, :1], qd[:, :1], u0, p))[:, 0]
+    iterations = np.zeros(K, dtype=int)
+    for k in range(K - 1):
+        q_pred, qd_pred = P @ np.array([q[:, k], qd[:, k], qdd[:, k]])          # predictors of (N1)-(N2)
+
+        def residual(a, k=k, q_pred=q_pred, qd_pred=qd_pred):
+            """R of (N3) at trial accelerations a, block (n, J): one trial per column."""
+            J = a.shape[1]
+            uk = np.repeat(u[:, k + 1:k + 2], J, axis=1) if u is not None else None
+            return model.residual(np.full(J, t[k + 1]), q_pred[:, None] + c_q * a,
+                                  qd_pred[:, None] + c_qd * a, a, uk, p)
+
+        # Newton from the previous acceleration; one block of n + 1 trial columns gives R (column 0)
+        # and S_{k+1} of (N4) (complex steps along e_1..e_n in the other columns)
+        a = qdd[:, k].copy()
+        directions = np.hstack([np.zeros((n, 1)), 1j * COMPLEX_STEP * np.eye(n)])
+        for iteration in range(1, max_iter + 1):
+            block = residual(a[:, None] + directions)
+            r, S = np.real(block[:, 0]), np.imag(block[:, 1:]) / COMPLEX_STEP
+            correction = np.linalg.solve(S, r)
+            a = a - correction
+            if np.linalg.norm(correction) <= tol * (1.0 + np.linalg.norm(a)):
+                break
+        else:
+            raise NewmarkConvergenceError(
+                f"Newmark: Newton did not converge at t = {t[k + 1]:.6g} s after {max_iter} iterations "
+                f"(last correction {np.linalg.norm(correction):.3g}); reduce the time step or raise "
+                f"newton_max_iter")
+        qdd[:, k + 1] = np.real(a)
+        q[:, k + 1], qd[:, k + 1] = q_pred + c_q * qdd[:, k + 1], qd_pred + c_qd * qdd[:, k + 1]
+        iterations[k + 1] = iteration
+    return NewmarkResponse(t, q, qd, qdd, u, p, newton_iterations=iterations)
+
+
+# -- partial derivatives of the residual at every node (vectorized complex steps) ----------------------
+@dataclass
+class ResidualPartials:
+    """R_q, R_qd, R_qdd (K, n, n) and R_b (K, n, nb) at the nodes of a response."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    b: np.ndarray
+
+    def step_matrices(self, h: float, beta: float, gamma: float) -> np.ndarray:
+        """S_k of (N4) for k >= 1, and S_0 = R_qdd at the initial node (q_0, qd_0 fixed)."""
+        (c_q, c_qd), _ = newmark_coefficients(h, beta, gamma)
+        S = self.qdd + c_qd * self.qd + c_q * self.q
+        S[0] = self.qdd[0]
+        return S
+
+
+def residual_partials(model, response: Response, design_names) -> ResidualPartials:
+    """Partials of R at every node by complex steps: 3 n + nb residual evaluations on all nodes."""
+    t, q, qd, qdd, u, p = response.t, response.q, response.qd, response.qdd, response.u, response.p
+    n, K = q.shape
+
+    def derivative(dq=0.0, dqd=0.0, dqdd=0.0, params=p):
+        r = model.residual(t, q + dq, qd + dqd, qdd + dqdd, u, params)
+        return (np.imag(r) / COMPLEX_STEP).T                  # (K, n)
+
+    blocks = {}
+    for kind in ("q", "qd", "qdd"):
+        out = np.empty((K, n, n))
+        for i in range(n):
+            step = np.zeros((n, K), dtype=complex)
+            step[i, :] = 1j * COMPLEX_STEP
+            out[:, :, i] = derivative(**{f"d{kind}": step})
+        blocks[kind] = out
+    Rb = np.empty((K, n, len(design_names)))
+    for j, name in enumerate(design_names):
+        params = dict(p)
+        params[name] = p[name] + 1j * COMPLEX_STEP
+        Rb[:, :, j] = derivative(params=params)
+    return ResidualPartials(blocks["q"], blocks["qd"], blocks["qdd"], Rb)
+
+
+# -- design sensitivity analysis (Section 4.2) -----------------------------------------------------
+def direct_sensitivities(partials: ResidualPartials, h: float, beta: float = 0.25, gamma: float = 0.5):
+    """Direct differentiation (D1)-(D2): dq/db, dqd/db, dqdd/db at the nodes, each (K, n, nb)."""
+    K, n, nb = partials.b.shape
+    S = partials.step_matrices(h, beta, gamma)
+    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    dq, dqd, dqdd = (np.zeros((K, n, nb)) for _ in range(3))
+    dqdd[0] = -np.linalg.solve(S[0], partials.b[0])            # q_0, qd_0 do not depend on b
+    for k in range(K - 1):
+        dq_pred, dqd_pred = np.tensordot(P, np.array([dq[k], dqd[k], dqdd[k]]), axes=1)   # (D2)
+        load = partials.b[k + 1] + partials.q[k + 1] @ dq_pred + partials.qd[k + 1] @ dqd_pred
+        dqdd[k + 1] = -np.linalg.solve(S[k + 1], load)                                  # (D1)
+        dq[k + 1], dqd[k + 1] = dq_pred + c_q * dqdd[k + 1], dqd_pred + c_qd * dqdd[k + 1]
+    return dq, dqd, dqdd
+
+
+def adjoint_gradients(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25,
+                      gamma: float = 0.5) -> np.ndarray:
+    """Adjoint method (A1)-(A2): the implicit part sum_k (dpsi/dy_k)(dy_k/db) of m functions, (m, nb).
+
+    Parameters
+    ----------
+    partials : ResidualPartials
+    G_q, G_qd, G_qdd : ndarray (K, n, m)
+        Partials of the m functions with respect to the nodal values (transposed per node).
+    """
+    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    S = partials.step_matrices(h, beta, gamma)
+    q_bar, qd_bar, qdd_bar = (np.array(G, dtype=float, copy=True) for G in (G_q, G_qd, G_qdd))
+    K = q_bar.shape[0]
+    total = np.zeros((partials.b.shape[2], q_bar.shape[2]))
+    for k in range(K - 1, 0, -1):
+        lam = np.linalg.solve(S[k].T, qdd_bar[k] + c_q * q_bar[k] + c_qd * qd_bar[k])     # (A1)
+        total -= partials.b[k].T @ lam
+        pred_bar = (q_bar[k] - partials.q[k].T @ lam, qd_bar[k] - partials.qd[k].T @ lam)
+        for j, target in enumerate((q_bar, qd_bar, qdd_bar)):                             # (A2)
+            target[k - 1] += P[0, j] * pred_bar[0] + P[1, j] * pred_bar[1]
+    lam0 = np.linalg.solve(S[0].T, qdd_bar[0])
+    total -= partials.b[0].T @ lam0
+    return total.T

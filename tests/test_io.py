@@ -1,0 +1,39 @@
+"""Saved solutions and tables load back unchanged (bit for bit)."""
+import numpy as np
+import pytest
+
+import dynopt_lite as dl
+from dynopt_lite.examples.oscillator import isolator_problem
+from dynopt_lite.io import load_solution, load_table, save_solution, save_table
+
+
+def test_solution_round_trip_is_bit_for_bit(tmp_path):
+    problem = isolator_problem()
+    solution = dl.solve(problem, "hs", 41, "casadi")
+    path = save_solution(solution, tmp_path / "isolator")
+    loaded = load_solution(path, problem)
+    for key in ("t", "q", "qd", "qdd", "z"):
+        assert np.array_equal(getattr(loaded, key), getattr(solution, key))
+    for key in ("design", "cost", "status", "success", "stats", "violations", "formulation_options"):
+        assert getattr(loaded, key) == getattr(solution, key)
+    t = np.linspace(0, problem.horizon, 333)
+    for a, b in zip(loaded(t)[:3], solution(t)[:3]):
+        assert np.array_equal(a, b)
+    assert loaded.verify().peak == solution.verify().peak
+
+
+def test_table_round_trip(tmp_path):
+    rows = [{"formulation": "tr", "cost": 0.1 + 0.2, "design": {"k": 1 / 3}, "success": True}]
+    assert load_table(save_table(rows, tmp_path / "t.json")) == rows
+
+
+def test_bad_files_are_reported(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_solution(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, x=np.zeros(2))
+    with pytest.raises(ValueError, match="not a dynopt_lite solution file"):
+        load_solution(bad)
+    (tmp_path / "bad.json").write_text("{nope")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_table(tmp_path / "bad.json")
