@@ -158,8 +158,11 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
     amounts, times = _grid_violations(transcription, g)
-    worst = max(amounts.values(), default=0.0)
-    success = raw.success and worst <= FEASIBILITY_TOLERANCE * max(1.0, 1.0)
+    # feasibility is judged in the units the solver saw (rows scaled by s_g; unscaled without
+    # scaling), so that rows with large natural scales (1/h^2 in collocated equations of motion)
+    # are not held to a tighter standard than the solver's own tolerance
+    scaled_excess = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0) * nlp.s_g
+    success = raw.success and float(np.max(scaled_excess, initial=0.0)) <= FEASIBILITY_TOLERANCE
     status = raw.status
     if raw.success and not success:
         status = "infeasible_at_grid"
@@ -192,7 +195,9 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
 
     The design is fixed at the problem's starting design; the forces at its starting forces. The
     defects and boundary conditions form a square nonlinear system in the trajectory variables,
-    solved by Newton's method with an exact sparse Jacobian and a sparse direct solve.
+    solved by Newton's method with an exact sparse Jacobian and a sparse direct solve, until the
+    residual relative to the size of the equations' terms is below ``tolerance`` or stagnates
+    (success needs at most 1e-10).
     """
     check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
     start = time.perf_counter()
@@ -213,20 +218,28 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
         raise ValueError(f"simulation mode needs a square system: {nlp.n_g} equations for {free.size} "
                          f"unknowns (give exactly the initial state as boundary condition)")
     jac = nlp.numeric().jacobian_unscaled
-    residual_norm, iterations = np.inf, 0
+    iterations, previous = 0, np.inf
+    # Newton until the residual (relative to the size of the equations' terms, |J| |z|) reaches
+    # ``tolerance`` or stops decreasing: round-off sets a floor that grows with 1/h^2
     for iterations in range(1, max_iterations + 1):
         _, g = nlp.evaluate(z)
-        residual_norm = float(np.max(np.abs(g), initial=0.0))
-        if residual_norm <= tolerance:
+        J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+        term_size = np.asarray(abs(J) @ np.abs(z[free])).ravel() + np.abs(g) + 1e-300
+        relative = float(np.max(np.abs(g) / np.maximum(term_size, 1.0), initial=0.0))
+        if relative <= tolerance or relative >= previous / 2:
             iterations -= 1
             break
-        J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+        previous = relative
         z[free] -= spla.spsolve(J, g)
     _, g = nlp.evaluate(z)
+    J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+    term_size = np.asarray(abs(J) @ np.abs(z[free])).ravel() + np.abs(g)
+    relative = float(np.max(np.abs(g) / np.maximum(term_size, 1.0), initial=0.0))
     residual_norm = float(np.max(np.abs(g), initial=0.0))
-    success = residual_norm <= max(tolerance, 1e-9)
+    success = relative <= max(tolerance, 1e-10)
     raw = RawResult(z, success, "converged" if success else "newton_not_converged",
-                    f"Newton: residual {residual_norm:.3g} after {iterations} iterations", iterations)
+                    f"Newton: residual {residual_norm:.3g} (relative {relative:.3g}) after {iterations} "
+                    "iterations", iterations)
     raw.y = z  # unscaled NLP: y == z
     return _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0,
                      formulation_options)

@@ -130,8 +130,18 @@ def matmul_right(block, matrix):
     This applies a fixed time stencil (differences, basis functions) to every row at once.
     """
     if is_symbolic(block):
-        return ca.mtimes(block, ca.DM(matrix.toarray() if hasattr(matrix, "toarray") else matrix))
+        return ca.mtimes(block, _sparse_dm(matrix))
     return (matrix.T @ block.T).T if hasattr(matrix, "toarray") else block @ matrix
+
+
+def _sparse_dm(matrix):
+    """A constant matrix as a CasADi DM, keeping SciPy sparsity (a dense DM would make tracing O(N^2))."""
+    if not hasattr(matrix, "tocoo"):
+        return ca.DM(np.asarray(matrix, dtype=float))
+    coo = matrix.tocsr().tocoo()  # duplicates summed
+    pattern = ca.Sparsity.triplet(coo.shape[0], coo.shape[1], coo.row.tolist(), coo.col.tolist())
+    order = np.lexsort((coo.row, coo.col))  # CasADi stores nonzeros column by column
+    return ca.DM(pattern, coo.data[order].astype(float).tolist())
 
 
 def matvec(matrix, block):

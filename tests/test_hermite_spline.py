@@ -200,3 +200,14 @@ def test_conditional_stability(formulation, stable, unstable):
         nodes = int(round(40.0 * omega / omega_h)) + 1
         peak = np.max(np.abs(dynopt_lite.simulate_formulation(problem, formulation, nodes).q))
         assert (peak < 1.05) if bounded else (peak > 100.0), (formulation, omega_h, peak)
+
+
+def test_spline_equals_the_newmark_formulation_on_a_multi_dof_model():
+    from dynopt_lite.models.suspension import Suspension
+    model = Suspension()
+    problem = Problem(model, 2.0, initial_state=(np.zeros(model.n), np.zeros(model.n)))
+    spline = dynopt_lite.simulate_formulation(problem, "spline", 101)
+    newmark = dynopt_lite.simulate_formulation(problem, "newmark", 101, beta=1 / 6, gamma=0.5)
+    assert spline.success and newmark.success
+    for a, b in ((spline.q, newmark.q), (spline.qd, newmark.qd), (spline.qdd, newmark.qdd)):
+        assert np.max(np.abs(a - b)) < 1e-10 * max(1.0, np.max(np.abs(b)))

@@ -26,11 +26,15 @@ since ``solve`` lowers IPOPT's initial barrier parameter for any Solution (meant
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
+import casadi as ca
 import numpy as np
+from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 from .. import xp
-from ..models.arm import Arm, grip_position, inverse_dynamics
+from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
 
@@ -159,3 +163,58 @@ def grip_error(solution: Solution) -> dict:
     return {"grid": float(np.linalg.norm(grip_position(solution.q[:, -1], model=arm) - target)),
             "simulated": float(np.linalg.norm(grip_position(q_end, model=arm) - target)),
             "simulated_component": float(verification.max_violation["final_grip_position"])}
+
+
+# -- re-simulation in windows (the arm is open-loop unstable: see the module docstring) ---------
+@lru_cache(maxsize=4)
+def _forward_dynamics_function(data: ArmData) -> ca.Function:
+    """Forward dynamics (q, qd, tau, load_mass) -> qdd as a CasADi Function of the arm's own
+    equations (the same code as :func:`dynopt_lite.models.arm.forward_dynamics`, evaluated by CasADi:
+    about a hundred times faster than the NumPy path for one time point)."""
+    q, qd, tau = (ca.SX.sym(name, N_JOINTS) for name in ("q", "qd", "tau"))
+    load = ca.SX.sym("load_mass")
+    return ca.Function("arm_forward_dynamics", [q, qd, tau, load],
+                       [forward_dynamics(q, qd, tau, load, model=data)])
+
+
+def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
+    """Re-simulate the solution's torques in ``windows`` consecutive windows, each started from the
+    solution's own grid state at the window's first node.
+
+    ``windows = 1`` is the open-loop check of :meth:`Solution.verify`; ``windows = N`` restarts at every
+    node, so it measures the local (one-interval) defects of the transcription. The torques are the
+    formulation's force interpolant, as in ``verify``. Window boundaries are grid nodes (``windows``
+    must divide N).
+
+    Returns
+    -------
+    dict with
+        ``state_defect`` : worst |q_sim - q_grid| at the window ends, rad
+        ``grip_distance`` : |grip(q_sim(T)) - target| of the last window, m
+        ``final_speed`` : max |qd_sim(T)|, rad/s
+    """
+    arm, problem = solution.problem.model, solution.problem
+    N = solution.nodes - 1
+    if not isinstance(windows, int) or windows < 1 or N % windows:
+        raise ValueError(f"windows must be a positive divisor of the number of intervals N = {N}; got {windows!r}")
+    fd, load = _forward_dynamics_function(arm.data), float(arm.parameters["load_mass"])
+
+    def force(t):
+        return np.ravel(solution.interpolant(np.array([t]))[3])
+
+    def rhs(t, x):
+        return np.concatenate([x[N_JOINTS:], np.ravel(fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load))])
+
+    step, defect, x_end = N // windows, 0.0, None
+    for first in range(0, N, step):
+        last = first + step
+        x0 = np.concatenate([solution.q[:, first], solution.qd[:, first]])
+        ode = solve_ivp(rhs, (solution.t[first], solution.t[last]), x0, method="DOP853", rtol=rtol, atol=atol)
+        if not ode.success:
+            raise RuntimeError(f"resimulate_windows: the integrator failed: {ode.message}")
+        x_end = ode.y[:, -1]
+        defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
+    grip = grip_position(x_end[:N_JOINTS], model=arm)
+    return {"state_defect": defect,
+            "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
+            "final_speed": float(np.max(np.abs(x_end[N_JOINTS:])))}

@@ -213,6 +213,11 @@ class Conventional:
         """(cost, g, dcost/dz (nz), dg/dz (n_g, nz)) with the DSA ``method`` ("direct" or "adjoint")."""
         method = self.choose_method(method)
         entry = self._evaluated(z)
+        if method not in entry:
+            entry[method] = self._gradients(entry, method)
+        return (entry["cost"], entry["g"]) + entry[method]
+
+    def _gradients(self, entry, method):
         self.counts["gradients"] += 1
         layout, K, n = self.functions.layout, self.nodes, self.n
         G = self._function_jacobian(entry["w"])                     # (m, size of w), m = 1 + n_g
@@ -227,7 +232,7 @@ class Conventional:
             implicit = adjoint_gradients(partials, *per_node, self.h, self.beta, self.gamma)
         dz = np.hstack([columns["design"].toarray() + implicit] +
                        ([columns["peak"].toarray()] if self.has_peak else []))
-        return entry["cost"], entry["g"], dz[0], dz[1:]
+        return dz[0], dz[1:]
 
     def finite_differences(self, z, step: float = FD_STEP):
         """(cost, g, dcost/dz, dg/dz) by central differences, step ``step * max(1, |z_i|)``."""
