@@ -160,9 +160,12 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
     amounts, times = _grid_violations(transcription, g)
     # feasibility is judged in the units the solver saw (rows scaled by s_g; unscaled without
     # scaling), so that rows with large natural scales (1/h^2 in collocated equations of motion)
-    # are not held to a tighter standard than the solver's own tolerance
+    # are not held to a tighter standard than the solver's own tolerance; and relative to the
+    # bound's size, as IPOPT relaxes bounds by 1e-8 |bound|
     scaled_excess = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0) * nlp.s_g
-    success = raw.success and float(np.max(scaled_excess, initial=0.0)) <= FEASIBILITY_TOLERANCE
+    bound_size = np.maximum(1.0, np.nan_to_num(np.maximum(np.abs(nlp.lbg), np.abs(nlp.ubg)) * nlp.s_g,
+                                               posinf=1.0))
+    success = raw.success and bool(np.all(scaled_excess <= FEASIBILITY_TOLERANCE * bound_size))
     status = raw.status
     if raw.success and not success:
         status = "infeasible_at_grid"

@@ -60,7 +60,10 @@ def load_solution(path, problem=None) -> Solution:
     for key in _ARRAYS:
         fields[key] = arrays.get(key)
     solution = Solution(**fields)
-    if problem is not None and solution.z is not None and solution.formulation != "conventional":
+    if solution.formulation == "conventional":
+        from .formulations.interpolation import cubic_hermite
+        solution.interpolant = cubic_hermite(solution.t, solution.q, solution.qd, solution.qdd, solution.u)
+    elif problem is not None and solution.z is not None:
         from .formulations import get_formulation
         transcription = get_formulation(solution.formulation)(problem, solution.nodes,
                                                               **solution.formulation_options)

@@ -5,7 +5,8 @@
 
 The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic:
 * variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
-  the largest magnitude of the block in the starting point (at least 1e-3 of the largest overall);
+  the largest magnitude of the block in the starting point (1 when that is zero; at least 1e-3 of
+  the largest magnitude overall);
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
 * cost: divided by the largest entry of its scaled gradient when that exceeds 1.
 ``scaling=False`` leaves everything at 1: a test and lesson 06 show the difference it makes.
@@ -74,7 +75,8 @@ class NLP:
             if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and b.size:
                 s = np.maximum(np.abs(lo), np.abs(hi))
             else:
-                s = np.full(b.size, np.max(np.abs(self.z0[b.slice]), initial=0.0))
+                block_max = np.max(np.abs(self.z0[b.slice]), initial=0.0)
+                s = np.full(b.size, block_max if block_max > 0 else 1.0)  # nothing known: unit scale
             s_z[b.slice] = np.maximum(s, 1e-3 * overall)
         s_z[s_z == 0] = 1.0
         self.s_z = s_z

@@ -175,7 +175,7 @@ class OscillatorExplorer(Panel):
         verdict = ("<span style='color:#070'>feasible</span>" if result.feasible else
                    "<span style='color:#b00'>violates " + ", ".join(
                        f"{k} by {v:.3g}" for k, v in result.violations.items() if v > 0) + "</span>")
-        peak = "" if result.peak is None else f"peak {self.problem.cost.peak_name} = <b>{result.peak:.4g}</b>; "
+        peak = "" if result.peak is None else f"max |{self.problem.cost.peak_name}| = <b>{result.peak:.4g}</b>; "
         limit = "" if result.displacement_limit is None else f" (limit {result.displacement_limit:.3g} m)"
         self.status.value = (f"{peak}max |q| = {result.peak_displacement:.4g} m{limit}: {verdict}")
         self._show(fig)
@@ -248,7 +248,7 @@ class IsolatorResolver(Panel):
     def _draw(self, solution: Solution, check: Verification) -> None:
         problem = solution.problem
         design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
-        worst = max(check.max_violation.values(), default=0.0)
+        worst = ", ".join(f"{name} {amount:.2g}" for name, amount in check.max_violation.items())
         colour = "#070" if solution.success else "#b00"
         self.status.value = (
             f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
@@ -256,7 +256,7 @@ class IsolatorResolver(Panel):
             f"{solution.stats.get('wall_time_s', float('nan')):.2g} s)<br>"
             f"design: <b>{design}</b>; cost {solution.cost:.5g}<br>"
             f"verify(): true peak {check.peak if check.peak is None else format(check.peak, '.5g')}, "
-            f"worst violation between grid points {worst:.2g}"
+            f"worst violations between grid points: {worst}"
             + ("" if solution.success else f"<br>{_escape(solution.message)}"))
         fig, (ax_q, ax_f) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 4.5))
         fine = check.times
@@ -266,7 +266,7 @@ class IsolatorResolver(Panel):
         for sign in (1, -1):
             ax_q.axhline(sign * self.limit.value, color="C3", ls="--", label="limit" if sign > 0 else None)
         ax_q.set_ylabel("q (m)")
-        ax_q.legend(loc="upper right", fontsize="small")
+        ax_q.legend(loc="lower right", fontsize="small")
         if problem.cost is not None and problem.cost.peak is not None:
             p = problem.parameters(solution.design_vector)
             force = problem.cost.peak(Response(solution.t, solution.q, solution.qd, solution.qdd, solution.u, p))

@@ -100,8 +100,20 @@ def flatten(block):
     return np.ravel(block, order="F")
 
 
+def _flat_items(vectors):
+    """Items of ``vectors`` with nested lists and tuples flattened (their elements are scalars,
+    vectors or symbols)."""
+    for v in vectors:
+        if isinstance(v, (list, tuple)):
+            yield from _flat_items(v)
+        else:
+            yield v
+
+
 def concat(vectors):
-    """Concatenate flat vectors or scalars (NumPy or CasADi columns) into one flat vector."""
+    """Concatenate flat vectors or scalars (NumPy or CasADi columns; nested lists of them are
+    flattened) into one flat vector."""
+    vectors = list(_flat_items(vectors))
     if any(is_symbolic(v) for v in vectors):
         parts = [v if is_symbolic(v) or isinstance(v, ca.DM) else ca.DM(np.ravel(v)) for v in vectors]
         return ca.vertcat(*[ca.vec(v) for v in parts if v.numel() > 0])

@@ -6,7 +6,7 @@ equations of motion (Eq. 2.1.2) by Newmark's method (:mod:`dynopt_lite.sensitivi
 points, and the problem's functions are evaluated at the grid points exactly as in the simultaneous
 formulations (:class:`~dynopt_lite.formulations.base.Transcription` is reused for that):
 
-    find      b (nb), and beta (1, only with a peak cost)
+    find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
     minimize  psi_0 = integral (trapezoidal at the nodes) + terminal + beta
     subject   boundary conditions on the integrated end states (the fixed initial state is not a
               constraint: the integration imposes it), design constraints (Eq. 2.2.2), point-wise
@@ -18,20 +18,26 @@ function); ``"auto"`` (default) picks the one with fewer recursions. Point-wise 
 number of functions m = 1 + n_g grow with the grid, so "auto" means "direct" unless nb > m.
 
 Decision vector z: design b (nb) | beta (1, with a peak cost; ``stats["peak_index"] = nb``).
+The constraint Jacobian dg/dz is dense (n_g x nz; ``stats["jac_nnz"]`` counts all its entries).
 Constraint vector g: as in formulations/base.py without the formulation defects (and without the
 initial-state group). Forces u, if the model has any, stay fixed at ``problem.force_start``: the
 report's conventional formulation optimizes design variables only (Section 2.1).
 
 Backends
 --------
-* ``"scipy"``: SLSQP (dense SQP, suits the few variables here) or trust-constr with BFGS Hessian
-  approximations, both with the DSA gradients and the dense Jacobian.
+* ``"scipy"``: SLSQP (dense SQP, suits the few variables here; the recommended SciPy solver) or
+  trust-constr with BFGS Hessian approximations, both with the DSA gradients and the dense Jacobian.
+  trust-constr's interior point stops on its ``gtol`` test while the barrier parameter is still large
+  (with SciPy's defaults the isolator's cost came out 6e-4 too high after 212 iterations), so here the
+  barrier starts at 1e-8 (``initial_barrier_parameter``, ``initial_barrier_tolerance``; override as
+  options): 11 iterations, cost within 1e-6 of SLSQP's.
 * ``"casadi"``: the same recursion is built symbolically and IPOPT (or sqpmethod) gets exact first and
   second derivatives by algorithmic differentiation. Each step's equation (N3) is solved by a fixed
   number of Newton steps from qdd_k (``newton_steps``): for models whose residual is affine in
   (q, qd, qdd) one step is exact, and ``"auto"`` uses 1; otherwise ``"auto"`` uses 4 and AD
   differentiates the truncated iteration (its derivatives converge with it). The reported
   trajectories and values are always those of the converged numeric Newmark response.
+  ``sqpmethod`` uses the QP solver ipqp here (see :data:`SQP_QP_DEFAULTS`).
 
 Both backends work in variables scaled like :mod:`dynopt_lite.nlp` (design by its bound magnitude,
 rows by the largest entry of the scaled Jacobian at the start, cost by its largest gradient entry).
@@ -49,7 +55,7 @@ from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
 
 from .. import xp
 from ..derivatives import ComplexStepJacobian
-from ..problem import Problem, Response
+from ..problem import Problem
 from ..results import Solution
 from ..sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients,
                            direct_sensitivities, integrate_newmark, newmark_update, residual_partials)
@@ -59,6 +65,10 @@ from .base import Transcription
 from .interpolation import cubic_hermite
 
 GRADIENT_METHODS = ("auto", "direct", "adjoint")
+#: sqpmethod's QP solver here: the QP is dense (nz variables, every grid-point row) and qrqp's active
+#: set took 1.5 s per QP on the isolator (nz = 3, 303 rows); CasADi's interior-point ipqp takes ms
+SQP_QP_DEFAULTS = {"qpsol": "ipqp", "qpsol_options": {"print_iter": False, "print_header": False,
+                                                      "print_info": False, "error_on_fail": False}}
 FEASIBILITY_TOLERANCE = 1e-6
 FD_STEP = 1e-6
 
@@ -322,6 +332,9 @@ def newmark_response(problem: Problem, design=None, nodes: int = 101, beta: floa
     nodes = check_nodes(nodes)
     t = np.linspace(0.0, problem.horizon, nodes)
     design = problem.design_start() if design is None else np.asarray(design, dtype=float)
+    if design.shape != (len(problem.design),):
+        raise ValueError(f"design must have {len(problem.design)} entries "
+                         f"({', '.join(problem.design_names)}); got shape {design.shape}")
     u = np.tile(problem.force_start[:, None], (1, nodes)) if problem.model.nu else None
     q0, qd0 = problem.initial_state
     return integrate_newmark(problem.model, t, q0, qd0, u, problem.parameters(design), beta, gamma)
@@ -395,10 +408,6 @@ def design_gradients(problem: Problem, design=None, nodes: int = 101, method: st
 
 
 # -- solving ------------------------------------------------------------------------------------
-_FORMULATION_OPTIONS = ("gradient", "beta", "gamma", "newton_tol", "newton_max_iter", "newton_steps",
-                        "initial_design", "scaling")
-
-
 def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy", solver: str = "slsqp",
                        verbose: bool = False, gradient: str = "auto", beta: float = 0.25, gamma: float = 0.5,
                        newton_tol: float = 1e-12, newton_max_iter: int = 25, newton_steps="auto",
@@ -421,8 +430,10 @@ def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy
         Newton's method per step of the numeric integration.
     newton_steps : "auto" or int
         Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
-    initial_design : array (nb,), optional
-        Starting design (default ``problem.design_start()``); the starting beta is max_j |r(t_j)|.
+    initial_design : array (nb,) or Solution, optional
+        Starting design (default ``problem.design_start()``; a Solution of any formulation: its
+        design, a warm start); the starting beta is max_j |r(t_j)|. (``solve``'s ``initial_guess``
+        and ``scaling`` arguments do not reach this function: pass these as formulation options.)
     scaling : bool
         Scale variables, rows and cost (both backends).
     **options
@@ -438,7 +449,7 @@ def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy
     build_start = time.perf_counter()
     conv = Conventional(problem, nodes, beta, gamma, newton_tol, newton_max_iter)
     method = conv.choose_method(gradient)
-    z0 = conv.start(initial_design)
+    z0 = conv.start(initial_design.design_vector if isinstance(initial_design, Solution) else initial_design)
     s_z, s_g, s_f = conv.scaling(z0, scaling, method)
     if backend == "casadi":
         steps = conv.newton_steps(newton_steps)
@@ -450,6 +461,8 @@ def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy
     try:
         if backend == "casadi":
             from ..solvers.casadi_backend import solve as casadi_solve
+            if solver == "sqpmethod" and "qpsol" not in options:
+                options = {**options, **SQP_QP_DEFAULTS}
             raw = casadi_solve(scaled, solver, z0 / s_z, options, verbose=verbose)
         else:
             raw = _solve_scipy(conv, solver, method, z0, s_z, s_g, s_f, options, verbose)
@@ -458,7 +471,9 @@ def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy
     solve_time = time.perf_counter() - solve_start
     z = np.clip(raw.y * s_z, conv.lbz, conv.ubz)
     stats = {"newton_steps": steps} if backend == "casadi" else {"gradient": method}
-    return _solution(conv, z, raw, backend, solver, build_time, solve_time, stats)
+    options_used = {"gradient": gradient, "beta": conv.beta, "gamma": conv.gamma, "newton_tol": conv.newton_tol,
+                    "newton_max_iter": conv.newton_max_iter, "newton_steps": newton_steps, "scaling": scaling}
+    return _solution(conv, z, raw, backend, solver, build_time, solve_time, stats, s_g, options_used)
 
 
 class _ScaledCasadiProblem:
@@ -496,7 +511,8 @@ def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options,
         status = "converged" if result.success else f"slsqp_status_{result.status}"
         return RawResult(result.x, bool(result.success), status, str(result.message), int(result.nit))
     constraint = NonlinearConstraint(scaled_g, lbg, ubg, jac=scaled_jac, hess=BFGS())
-    opts = {"maxiter": 2000, "gtol": 1e-9, "xtol": 1e-12, "verbose": 2 if verbose else 0}
+    opts = {"maxiter": 2000, "gtol": 1e-12, "xtol": 1e-12, "verbose": 2 if verbose else 0,
+            "initial_barrier_parameter": 1e-8, "initial_barrier_tolerance": 1e-8}
     opts.update(options)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
@@ -508,8 +524,12 @@ def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options,
     return RawResult(result.x, success, status, str(result.message), int(result.nit))
 
 
-def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time, solve_time, extra):
-    """A Solution at z: values from the converged numeric Newmark response, violations at the nodes."""
+def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time, solve_time, extra, s_g,
+              formulation_options):
+    """A Solution at z: values from the converged numeric Newmark response, violations at the nodes.
+
+    Feasibility is judged as in :func:`dynopt_lite.api.solve`: in the row units the solver saw
+    (rows scaled by ``s_g``); the reported violations are in SI units."""
     problem, f = conv.problem, conv.functions
     try:
         entry = conv._evaluated(z)
@@ -523,8 +543,7 @@ def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time
         violations[group.name] = float(part.max()) if part.size else 0.0
         times[group.name] = (float(group.times[int(np.argmax(part))])
                              if group.times is not None and part.size else None)
-    worst = max(violations.values(), default=0.0)
-    success = raw.success and worst <= FEASIBILITY_TOLERANCE
+    success = bool(raw.success) and float(np.max(excess * s_g, initial=0.0)) <= FEASIBILITY_TOLERANCE
     status, message = raw.status, raw.message
     if raw.success and not success:
         status = "infeasible_at_grid"
@@ -547,4 +566,4 @@ def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time
                     success=success, t=conv.t, q=response.q, qd=response.qd, qdd=response.qdd,
                     u=response.u, stats=stats, violations=violations, violation_times=times,
                     interpolant=cubic_hermite(conv.t, response.q, response.qd, response.qdd, response.u),
-                    z=z)
+                    z=z, formulation_options=formulation_options)
