@@ -5,16 +5,16 @@ Dynamic Digital Human Models": the conventional (nested) formulation with design
 TR and HS collocation of the first-order equations, and CD, Newmark, Hermite and Spline directly on the
 second-order equations, solved by SciPy or CasADi.
 """
-from .api import simulate_formulation, solve
+from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
 from .problem import (BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint,
                       Problem, Response)
-from .results import Solution, Verification
+from .results import Solution, Verification, check_design
 from .simulation import simulate
 from .solvers import SOLVERS
 
 __version__ = "0.1.0"
 
-__all__ = ["solve", "simulate_formulation", "simulate", "Problem", "DesignVariable", "PathConstraint",
+__all__ = ["solve", "simulate_formulation", "simulate", "transcribe", "check_design", "Problem", "DesignVariable", "PathConstraint",
            "DesignConstraint", "BoundaryCondition", "Cost", "Response", "Solution", "Verification",
            "FORMULATIONS", "SOLVERS"]

@@ -192,6 +192,14 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
                     formulation_options=dict(formulation_options))
 
 
+def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **formulation_options):
+    """The Transcription of ``problem`` by a simultaneous formulation: its layout, constraint groups,
+    ``evaluate(z)``, ``constraint_values(z)``, ``jacobian(z)`` and ``jacobian_blocks()``."""
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+    return get_formulation(formulation)(problem, nodes, **formulation_options)
+
+
 def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int = 101,
                          tolerance: float = 1e-12, max_iterations: int = 20, **formulation_options) -> Solution:
     """Simulation by optimization: solve the square system of a simultaneous formulation.

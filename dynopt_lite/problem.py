@@ -219,9 +219,9 @@ class Problem:
     def parameters(self, design_values) -> dict:
         """The model's parameter mapping with the design variables set to ``design_values``."""
         values = dict(self.model.parameters)
-        for d, value in zip(self.design, list(design_values) if np.ndim(design_values) == 1
-                            else [design_values[i] for i in range(len(self.design))]):
-            values[d.name] = value
+        for i, d in enumerate(self.design):
+            value = design_values[i]
+            values[d.name] = float(value) if isinstance(value, (np.floating, np.integer)) else value
         return values
 
     def with_design(self, design_values, **changes) -> "Problem":

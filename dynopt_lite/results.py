@@ -79,48 +79,22 @@ class Solution:
         items = sorted(self.violations.items(), key=lambda kv: -kv[1])
         return [(k, v, self.violation_times.get(k)) for k, v in items[:count] if v > 0]
 
+    def response(self) -> Response:
+        """The solution at the grid points as a Response (what the problem's functions receive)."""
+        return Response(self.t, self.q, self.qd, self.qdd, self.u, self.problem.parameters(self.design_vector))
+
     def verify(self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
         """Re-simulate the optimal design (and forces) and check every constraint group between grid
-        points; the result is cached on the Solution."""
-        if self._verification is not None:
-            return self._verification
-        problem = self.problem
-        force = None
-        if problem.model.nu:
-            force = (lambda t: self.interpolant(t)[3])
-        state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
-        trajectory = simulate(problem, self.design_vector, force=force, initial_state=state,
-                              rtol=rtol, atol=atol)
-        times = np.linspace(0.0, problem.horizon, (self.nodes - 1) * samples_per_interval + 1)
-        q, qd, qdd, u = trajectory(times)
-        params = problem.parameters(self.design_vector)
-        response = Response(times, q, qd, qdd, u, params)
-        violation, worst_time = {}, {}
-        for pc in problem.path_constraints:
-            values = np.atleast_2d(np.real(pc.fn(response)))
-            lower = np.broadcast_to(pc.lower, (pc.size,))[:, None]
-            upper = np.broadcast_to(pc.upper, (pc.size,))[:, None]
-            excess = np.maximum(np.maximum(lower - values, values - upper), 0.0).max(axis=0)
-            violation[pc.name] = float(excess.max())
-            worst_time[pc.name] = float(times[int(np.argmax(excess))])
-        for dc in problem.design_constraints:
-            values = np.real(np.ravel(np.array(dc.fn(params), dtype=complex)))
-            excess = np.maximum(np.maximum(np.broadcast_to(dc.lower, values.shape) - values,
-                                           values - np.broadcast_to(dc.upper, values.shape)), 0.0)
-            violation[dc.name], worst_time[dc.name] = float(excess.max()), None
-        for bc in problem.all_boundary_conditions:
-            values = np.real(np.ravel(bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], params)))
-            excess = np.maximum(np.maximum(np.broadcast_to(bc.lower, values.shape) - values,
-                                           values - np.broadcast_to(bc.upper, values.shape)), 0.0)
-            violation[bc.name], worst_time[bc.name] = float(excess.max()), None
-        peak = None
-        if problem.cost is not None and problem.cost.peak is not None:
-            r = np.abs(np.real(np.ravel(problem.cost.peak(response))))
-            peak = float(r.max())
-            bound = self.z[self.stats["peak_index"]] if self.z is not None else self.cost
-            violation[problem.cost.peak_name] = max(0.0, peak - float(bound))
-            worst_time[problem.cost.peak_name] = float(times[int(np.argmax(r))])
-        self._verification = Verification(peak, violation, worst_time, trajectory, times)
+        points (see :func:`check_design`); the result is cached on the Solution."""
+        if self._verification is None:
+            problem = self.problem
+            force = (lambda t: self.interpolant(t)[3]) if problem.model.nu else None
+            state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
+            bound = self.z[self.stats["peak_index"]] if self.z is not None and self.stats.get("peak_index") is not None \
+                else self.cost
+            self._verification = check_design(problem, self.design_vector, force=force, initial_state=state,
+                                              peak_bound=float(bound), samples=(self.nodes - 1) * samples_per_interval + 1,
+                                              rtol=rtol, atol=atol)
         return self._verification
 
     def summary(self) -> str:
@@ -137,3 +111,63 @@ class Solution:
                 f"{name} by {amount:.3g}" + (f" at t = {time:.4g} s" if time is not None else "")
                 for name, amount, time in worst)
         return text
+
+
+def _excess(values, lower, upper):
+    values = np.real(np.asarray(values, dtype=complex if np.iscomplexobj(values) else float))
+    return np.maximum(np.maximum(np.asarray(lower) - values, values - np.asarray(upper)), 0.0)
+
+
+def check_design(problem, design=None, force=None, initial_state=None, peak_bound: float | None = None,
+                 samples: int = 2001, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
+    """Simulate a design with a tight-tolerance integrator and check every constraint group.
+
+    Parameters
+    ----------
+    problem : Problem
+    design : array, optional
+        Design variable values (default: the problem's starting design).
+    force : callable t -> (nu, K), optional
+        Force history (default: the problem's constant starting forces).
+    initial_state : (q0, qd0), optional
+        Default: the problem's initial state.
+    peak_bound : float, optional
+        The artificial variable beta of a solution; its group's violation is max |r(t)| - beta.
+        Without it the peak group reports 0 and only ``peak`` is set.
+    samples : int
+        Number of uniformly spaced times on [0, T] where the constraints are checked.
+
+    Returns
+    -------
+    Verification
+        The true peak of the min-max response and the worst violation of each group (SI), with the
+        time it occurs.
+    """
+    design = problem.design_start() if design is None else np.asarray(design, dtype=float)
+    trajectory = simulate(problem, design, force=force, initial_state=initial_state, rtol=rtol, atol=atol)
+    times = np.linspace(0.0, problem.horizon, samples)
+    q, qd, qdd, u = trajectory(times)
+    params = problem.parameters(design)
+    response = Response(times, q, qd, qdd, u, params)
+    violation, worst_time = {}, {}
+    for pc in problem.path_constraints:
+        values = np.atleast_2d(np.real(pc.fn(response)))
+        excess = _excess(values, np.broadcast_to(pc.lower, (pc.size,))[:, None],
+                         np.broadcast_to(pc.upper, (pc.size,))[:, None]).max(axis=0)
+        violation[pc.name] = float(excess.max())
+        worst_time[pc.name] = float(times[int(np.argmax(excess))])
+    for dc in problem.design_constraints:
+        values = np.real(np.ravel(np.array(dc.fn(params), dtype=complex)))
+        violation[dc.name] = float(_excess(values, dc.lower, dc.upper).max())
+        worst_time[dc.name] = None
+    for bc in problem.all_boundary_conditions:
+        values = np.real(np.ravel(bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], params)))
+        violation[bc.name] = float(_excess(values, bc.lower, bc.upper).max())
+        worst_time[bc.name] = None
+    peak = None
+    if problem.cost is not None and problem.cost.peak is not None:
+        r = np.abs(np.real(np.ravel(problem.cost.peak(response))))
+        peak = float(r.max())
+        violation[problem.cost.peak_name] = max(0.0, peak - peak_bound) if peak_bound is not None else 0.0
+        worst_time[problem.cost.peak_name] = float(times[int(np.argmax(r))])
+    return Verification(peak, violation, worst_time, trajectory, times)

@@ -37,3 +37,17 @@ def test_bad_files_are_reported(tmp_path):
     (tmp_path / "bad.json").write_text("{nope")
     with pytest.raises(ValueError, match="not valid JSON"):
         load_table(tmp_path / "bad.json")
+
+
+def test_check_design_and_transcription_helpers():
+    problem = isolator_problem()
+    start = dl.check_design(problem)
+    assert start.peak > 0 and set(start.max_violation) >= {"displacement", "peak_force"}
+    transcription = dl.transcribe(problem, "tr", 21)
+    z = np.linspace(0.1, 1.0, transcription.layout.size)
+    values = transcription.constraint_values(z)
+    assert values["peak_force"].shape == (21, 2) and values["displacement"].shape == (21, 1)
+    J = transcription.jacobian(z)
+    assert J.shape == (transcription.n_constraints, transcription.layout.size)
+    rows, cols = transcription.jacobian_blocks()
+    assert all(stop > start for _, start, stop in rows + cols)

@@ -264,10 +264,31 @@ class Transcription:
 
     def jacobian_blocks(self):
         """Labelled row groups and column blocks, for sparsity plots: (rows, cols) lists of
-        (name, start, stop)."""
-        rows = [(g.name, g.start, g.start + g.size) for g in self.groups]
-        cols = [(b.name, b.start, b.start + b.size) for b in self.layout.blocks.values()]
+        (name, start, stop); empty groups and blocks are left out."""
+        rows = [(g.name, g.start, g.start + g.size) for g in self.groups if g.size]
+        cols = [(b.name, b.start, b.start + b.size) for b in self.layout.blocks.values() if b.size]
         return rows, cols
+
+    def constraint_values(self, z) -> dict:
+        """The constraint vector at a numeric z, split by group: name -> array (peak rows as
+        (K, 2): r - beta and r + beta at each grid point; path groups as (K, m))."""
+        _, g = self.evaluate(np.asarray(z, dtype=float))
+        g = np.real(np.asarray(g)).ravel()
+        out = {}
+        for group in self.groups:
+            values = g[group.slice]
+            if group.kind == "peak":
+                values = values.reshape(-1, 2)
+            elif group.kind == "path":
+                values = values.reshape(self.nodes, -1)
+            out[group.name] = values
+        return out
+
+    def jacobian(self, z):
+        """Sparse constraint Jacobian dg/dz at a numeric z (exact, by coloured complex steps)."""
+        from ..nlp import NLP
+        nlp = NLP(self, z, scaling=False)
+        return nlp.numeric().jacobian_unscaled(np.asarray(z, dtype=float))[nlp.n_f:]
 
 
 def _as_block(values, like):
