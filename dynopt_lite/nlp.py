@@ -31,8 +31,15 @@ class NLP:
     scaling : bool
     """
 
-    def __init__(self, transcription, z0, scaling: bool = True):
+    def __init__(self, transcription, z0, scaling: bool = True, parameters=()):
         self.transcription = transcription
+        model_parameters = transcription.problem.model.parameters
+        design_names = set(transcription.problem.design_names)
+        for name in parameters:
+            if name not in model_parameters or name in design_names:
+                raise ValueError(f"NLP parameter {name!r} must be a model parameter that is not a design "
+                                 f"variable; allowed: {', '.join(k for k in model_parameters if k not in design_names)}")
+        self.parameter_names = tuple(parameters)
         self.layout = transcription.layout
         self.n_z = self.layout.size
         self.lbz, self.ubz = self.layout.lower(), self.layout.upper()
@@ -49,7 +56,13 @@ class NLP:
     # -- tracing ---------------------------------------------------------------------------
     def _trace(self):
         z = ca.SX.sym("z", self.n_z)
-        cost_terms, g = self.transcription.evaluate(z)
+        self._p_sym = ca.SX.sym("p", len(self.parameter_names))
+        self.transcription.symbolic_parameters = {name: self._p_sym[i]
+                                                  for i, name in enumerate(self.parameter_names)}
+        try:
+            cost_terms, g = self.transcription.evaluate(z)
+        finally:
+            self.transcription.symbolic_parameters = None
         self.n_f = cost_terms.numel()
         self._z_sym, self._f_terms_sym, self._g_sym = z, cost_terms, g
         self.jac_pattern = _to_scipy(ca.jacobian(ca.vertcat(cost_terms, g), z).sparsity())
@@ -107,6 +120,29 @@ class NLP:
         f = self.s_f * ca.sum1(ca.substitute(self._f_terms_sym, self._z_sym, z_of_y))
         g = ca.substitute(self._g_sym, self._z_sym, z_of_y) * ca.DM(self.s_g)
         return y, f, g
+
+    def parameter_symbols(self):
+        """The CasADi symbol of the NLP parameters (empty when there are none)."""
+        return self._p_sym
+
+    def parameter_values(self) -> np.ndarray:
+        """Current values of the NLP parameters, read from the transcription's problem."""
+        params = self.transcription.problem.model.parameters
+        return np.array([params[name] for name in self.parameter_names], dtype=float)
+
+    def rebind(self, transcription) -> "NLP":
+        """The same traced and scaled NLP for a problem of identical structure (other bounds or
+        parameter values): no re-tracing. Used to re-solve from widgets."""
+        if [(g.name, g.size) for g in transcription.groups] != [(g.name, g.size) for g in self.transcription.groups] \
+                or transcription.layout.size != self.n_z:
+            raise ValueError("rebind: the new problem's constraint groups or variables differ in structure")
+        new = object.__new__(NLP)
+        new.__dict__.update(self.__dict__)
+        new.transcription = transcription
+        new.lbz, new.ubz = transcription.layout.lower(), transcription.layout.upper()
+        new.lbg, new.ubg = transcription.constraint_bounds()
+        new._numeric = None
+        return new
 
     def numeric(self) -> "NumericNLP":
         if self._numeric is None:

@@ -184,9 +184,17 @@ class Transcription:
     def forces(self, z, name: str = "u"):
         return self.layout.view(z, name) if self.nu else None
 
+    #: parameter name -> CasADi symbol while an NLP with symbolic parameters is traced (else None)
+    symbolic_parameters = None
+
     def design_values(self, z) -> dict:
+        """The model's parameter mapping with the design variables taken from z (and, while an NLP
+        with parameters is being traced, those parameters as symbols)."""
         b = self.layout.blocks["design"]
-        return self.problem.parameters([z[b.start + i] for i in range(self.nb)])
+        values = self.problem.parameters([z[b.start + i] for i in range(self.nb)])
+        if self.symbolic_parameters:
+            values.update(self.symbolic_parameters)
+        return values
 
     def evaluate(self, z):
         """(cost terms, g) at the decision vector z (NumPy or CasADi); the cost is sum(cost terms)."""

@@ -16,3 +16,4 @@ class RawResult:
     status: str
     message: str
     iterations: int
+    multipliers: tuple | None = None

@@ -22,8 +22,8 @@ SQP_DEFAULTS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_h
                 "convexify_strategy": "eigen-clip", "max_iter": 500, "error_on_fail": False}
 
 
-def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
-    """Solve the scaled NLP with CasADi's ``nlpsol``."""
+def build(nlp, solver: str, options: dict, verbose: bool = False):
+    """CasADi ``nlpsol`` over the scaled NLP (with its parameters as ``p``)."""
     y, f, g = nlp.casadi_problem()
     opts = dict(IPOPT_DEFAULTS if solver == "ipopt" else SQP_DEFAULTS)
     if verbose:
@@ -32,20 +32,41 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     opts.update(options)
     if solver == "ipopt":
         opts.setdefault("ipopt.mumps_scaling", 0)
+    problem = {"x": y, "f": f, "g": g}
+    if len(nlp.parameter_names):
+        problem["p"] = nlp.parameter_symbols()
     try:
-        nlpsol = ca.nlpsol("dynopt", solver, {"x": y, "f": f, "g": g}, opts)
+        return ca.nlpsol("dynopt", solver, problem, opts)
     except RuntimeError as err:
         raise ValueError(f"CasADi rejected the options for {solver}: {_short(err)}") from None
+
+
+def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
+    """Call a built ``nlpsol`` with the NLP's current bounds and parameter values.
+
+    ``multipliers`` : optional (lam_x, lam_g) of a previous solve of the same NLP (warm start).
+    """
     lby, uby, lbg, ubg = nlp.scaled_bounds()
+    args = {"x0": y0, "lbx": lby, "ubx": uby, "lbg": lbg, "ubg": ubg}
+    if len(nlp.parameter_names):
+        args["p"] = nlp.parameter_values()
+    if multipliers is not None:
+        args["lam_x0"], args["lam_g0"] = multipliers
     try:
-        out = nlpsol(x0=y0, lbx=lby, ubx=uby, lbg=lbg, ubg=ubg)
+        out = nlpsol(**args)
     except RuntimeError as err:
         return RawResult(np.asarray(y0, dtype=float), False, "solver_error", _short(err), 0)
     stats = nlpsol.stats()
     status = str(stats.get("return_status", "unknown"))
-    iterations = int(stats.get("iter_count", 0))
-    return RawResult(np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status,
-                     iterations)
+    raw = RawResult(np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status,
+                    int(stats.get("iter_count", 0)))
+    raw.multipliers = (np.ravel(np.array(out["lam_x"])), np.ravel(np.array(out["lam_g"])))
+    return raw
+
+
+def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
+    """Build and solve the scaled NLP with CasADi's ``nlpsol``."""
+    return run(build(nlp, solver, options, verbose), nlp, y0)
 
 
 def _short(err: Exception) -> str:
