@@ -278,16 +278,33 @@ def admissibility(solution: Solution, samples_per_interval: int = 10) -> dict:
             "arrival_velocity": arrival, "trailing_foot_velocity": trailing, "friction_coefficient": mu}
 
 
-def landing_error(solution: Solution) -> dict:
-    """Re-simulated landing: swing foot at T from :meth:`Solution.verify` minus (S, 0), and the
-    periodicity residual of the re-simulated end state (max abs, rad and rad/s)."""
+def resimulation_check(solution: Solution) -> dict:
+    """The step re-simulated (:meth:`Solution.verify`: forward dynamics from the solution's own initial
+    state with its torque interpolant, stopped at T) against the two things the step must achieve.
+
+    Returns
+    -------
+    dict
+        ``foot``: re-simulated swing foot (x, y) at T, m; ``landing_error``: foot minus (S, 0), m;
+        ``landing_distance``: its norm, m; ``periodicity_residual_q`` (rad) and
+        ``periodicity_residual_qd`` (rad/s): max abs of heel_strike(re-simulated q(T), qd(T)) minus the
+        solution's initial state; ``grid_periodicity_residual``: the same at the solution's own grid
+        end state (the NLP's constraint, SI mix).
+    """
     problem = solution.problem
-    check = solution.verify()
-    q, qd, _, _ = check.trajectory(np.array([problem.horizon]))
-    foot = np.asarray(problem.model.swing_foot_position(q))[:, 0]
-    return {"foot": foot, "error": foot - [_step_length_of(problem), 0.0],
-            "periodicity_residual": check.max_violation["periodicity"]}
+    model: Gait = problem.model
+    trajectory = solution.verify().trajectory
+    q, qd, _, _ = trajectory(np.array([problem.horizon]))
+    foot = np.asarray(model.swing_foot_position(q))[:, 0]
+    error = foot - [_step_length_of(problem), 0.0]
+    q_plus, qd_plus, _ = (np.asarray(v) for v in model.heel_strike(q, qd))
+    grid = np.ravel(_periodicity(model)(solution.q[:, 0], solution.qd[:, 0], solution.q[:, -1],
+                                         solution.qd[:, -1], model.parameters))
+    return {"foot": foot, "landing_error": error, "landing_distance": float(np.hypot(*error)),
+            "periodicity_residual_q": float(np.max(np.abs(q_plus[:, 0] - solution.q[:, 0]))),
+            "periodicity_residual_qd": float(np.max(np.abs(qd_plus[:, 0] - solution.qd[:, 0]))),
+            "grid_periodicity_residual": float(np.max(np.abs(grid)))}
 
 
 __all__ = ["STEP_LENGTH", "SPEED", "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
-           "initial_guess", "guess_trajectory", "double_support", "landing_error"]
+           "initial_guess", "guess_trajectory", "double_support", "resimulation_check"]

@@ -479,6 +479,8 @@ def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy
 class _ScaledCasadiProblem:
     """What :func:`dynopt_lite.solvers.casadi_backend.solve` needs of an NLP."""
 
+    parameter_names = ()          # no NLP parameters: the model parameters are fixed numbers here
+
     def __init__(self, y, f, g, conv, s_z, s_g):
         self._problem, self.conv, self.s_z, self.s_g = (y, f, g), conv, s_z, s_g
 
