@@ -7,6 +7,7 @@ second-order equations, solved by SciPy or CasADi.
 """
 from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
+from .formulations.conventional import design_gradients, newmark_response
 from .problem import (BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint,
                       Problem, Response)
 from .results import Solution, Verification, check_design
@@ -15,6 +16,7 @@ from .solvers import SOLVERS
 
 __version__ = "0.1.0"
 
-__all__ = ["solve", "simulate_formulation", "simulate", "transcribe", "check_design", "Problem", "DesignVariable", "PathConstraint",
+__all__ = ["solve", "simulate_formulation", "simulate", "transcribe", "check_design", "newmark_response",
+           "design_gradients", "Problem", "DesignVariable", "PathConstraint",
            "DesignConstraint", "BoundaryCondition", "Cost", "Response", "Solution", "Verification",
            "FORMULATIONS", "SOLVERS"]

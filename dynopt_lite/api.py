@@ -252,5 +252,9 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
                     f"Newton: residual {residual_norm:.3g} (relative {relative:.3g}) after {iterations} "
                     "iterations", iterations)
     raw.y = z  # unscaled NLP: y == z
-    return _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0,
-                     formulation_options)
+    solution = _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start,
+                         0.0, formulation_options)
+    # a square system is solved when Newton's relative residual is at round-off, whatever the
+    # absolute size of rows with 1/h^2 factors
+    solution.success, solution.status = raw.success, raw.status
+    return solution

@@ -23,9 +23,30 @@ swing foot arriving with downward velocity, trailing foot leaving with upward ve
 ``step_problem(admissibility_constraints=True)`` imposes them as constraints (groups
 ``stance_force``, ``impulse_friction``, ``impulse_up``, ``foot_arrival``, ``trailing_takeoff``).
 
-The API's "interpolation" guess needs given end states, which this problem lacks:
-:func:`initial_guess` returns a hand-made walking-like trajectory as a Solution that
-:func:`dynopt_lite.solve` accepts as ``initial_guess``.
+The foot-clearance rows at t = 0 and T are implied by periodicity and landing (y(0) = -y(T) = 0), so
+they are active and dependent there; IPOPT copes with that (measured), unlike with an explicit
+initial-foot equation.
+
+Initial guess and local optima
+------------------------------
+The API's "interpolation" guess is a straight line between given end states, which this problem
+lacks (it becomes q = 0, qd = 0 throughout); from it IPOPT converges to a local optimum with
+J = 1385 N^2 m^2 s (HS, 41 nodes) whose stance force leaves the friction cone, and with the
+admissibility constraints to J = 1400 with |Fx/Fy| = 1.1 between the grid points. From the
+walking-like :func:`initial_guess` (double-support end configurations, a swing-knee bump for
+clearance, inverse-dynamics torques) every formulation reaches the admissible optimum J = 1210.8
+(HS, 321 nodes), in which the swing foot skims the ground (y = 0 at several grid points) during
+the last quarter of the step. :func:`initial_guess` wraps the trajectory as a Solution, the only
+custom-trajectory form :func:`dynopt_lite.solve` accepts; pass ``**{"ipopt.mu_init": 0.1}`` with it,
+since a Solution guess otherwise gets the warm-start barrier 1e-4, from which IPOPT also ends at the
+J = 1385 optimum (measured).
+
+Verification
+------------
+:func:`resimulation_check` re-simulates the step open loop. The walker is unstable (the error of the
+re-simulation grows about 25-fold per 0.1 s late in the step), so the landing error depends on the
+accuracy of the torque interpolant far more than the cost does: within 2 cm only for the
+fourth-order trajectories (HS from 81 nodes, Hermite from 41) and for TR/Newmark from 321 nodes.
 """
 from __future__ import annotations
 
@@ -46,6 +67,9 @@ KNEE_ROWS = (1, 4)
 #: hyperextension the benchmark forbids ("the shank does not pass the thigh line forward"). Without
 #: it IPOPT finds steps whose swing shank turns almost a full revolution (flexion 6 rad, measured).
 MAX_KNEE_FLEXION = np.pi
+#: Slack of every admissibility check, in the check's SI unit (N, 1, N s, m/s): the NLP's feasibility
+#: tolerance, so that a condition imposed as a constraint and active at the optimum passes.
+ADMISSIBILITY_TOLERANCE = 1e-6
 #: Names of the admissibility checks (keys of :func:`admissibility`'s ``checks``).
 ADMISSIBILITY_CHECKS = ("stance_vertical_force", "stance_friction", "impulse_up", "impulse_friction",
                         "foot_arrival_downward", "trailing_foot_takeoff")
@@ -266,12 +290,13 @@ def admissibility(solution: Solution, samples_per_interval: int = 10) -> dict:
     arrival = np.asarray(model.swing_foot_velocity(qT, qdT))[:, 0]
     impulse_ratio = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else np.inf
     max_ratio = float(np.nanmax(ratio)) if np.all(fy > 0) else np.inf
-    checks = {"stance_vertical_force": bool(fy.min() >= 0),
-              "stance_friction": bool(max_ratio <= mu),
+    tol = ADMISSIBILITY_TOLERANCE
+    checks = {"stance_vertical_force": bool(fy.min() >= -tol),
+              "stance_friction": bool(max_ratio <= mu + tol),
               "impulse_up": bool(impulse[1] > 0),
-              "impulse_friction": bool(impulse_ratio <= mu),
-              "foot_arrival_downward": bool(arrival[1] < 0),
-              "trailing_foot_takeoff": bool(trailing[1] >= -1e-9)}
+              "impulse_friction": bool(impulse_ratio <= mu + tol),
+              "foot_arrival_downward": bool(arrival[1] <= tol),
+              "trailing_foot_takeoff": bool(trailing[1] >= -tol)}
     return {"admissible": all(checks.values()), "checks": checks,
             "min_stance_vertical_force": float(fy.min()), "max_stance_friction_ratio": max_ratio,
             "impulse": impulse, "impulse_friction_ratio": float(impulse_ratio),

@@ -255,8 +255,8 @@ class Transcription:
         return groups
 
     def constraint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.concatenate([g.lower for g in self.groups]),
-                np.concatenate([g.upper for g in self.groups]))
+        return (np.concatenate([g.lower for g in self.groups] + [np.zeros(0)]),
+                np.concatenate([g.upper for g in self.groups] + [np.zeros(0)]))
 
     def initial_guess(self, trajectory, design) -> np.ndarray:
         """Decision vector representing ``trajectory`` with design ``design``."""
