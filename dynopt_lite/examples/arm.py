@@ -167,6 +167,32 @@ def grip_error(solution: Solution) -> dict:
 
 # -- re-simulation in windows (the arm is open-loop unstable: see the module docstring) ---------
 @lru_cache(maxsize=4)
+def _linearization_function(data: ArmData) -> ca.Function:
+    """(q, qd, tau, load_mass) -> (d qdd / d q, d qdd / d qd) of the forward dynamics."""
+    q, qd, tau = (ca.SX.sym(name, N_JOINTS) for name in ("q", "qd", "tau"))
+    load = ca.SX.sym("load_mass")
+    qdd = forward_dynamics(q, qd, tau, load, model=data)
+    return ca.Function("arm_linearization", [q, qd, tau, load], [ca.jacobian(qdd, q), ca.jacobian(qdd, qd)])
+
+
+def open_loop_growth_rates(solution: Solution) -> np.ndarray:
+    """Largest real part of the eigenvalues of the open-loop linearization (torques held fixed),
+    1/s, at every grid point: x = (q, qd), d(delta x)/dt = [[0, I], [dqdd/dq, dqdd/dqd]] delta x.
+
+    Positive values mean that small errors grow like exp(rate t) when the optimal torques are
+    replayed without feedback (what :meth:`Solution.verify` does).
+    """
+    arm = solution.problem.model
+    jac, load = _linearization_function(arm.data), float(arm.parameters["load_mass"])
+    rates = []
+    for k in range(solution.nodes):
+        d_q, d_qd = (np.asarray(m) for m in jac(solution.q[:, k], solution.qd[:, k], solution.u[:, k], load))
+        A = np.block([[np.zeros((N_JOINTS, N_JOINTS)), np.eye(N_JOINTS)], [d_q, d_qd]])
+        rates.append(np.max(np.linalg.eigvals(A).real))
+    return np.array(rates)
+
+
+@lru_cache(maxsize=4)
 def _forward_dynamics_function(data: ArmData) -> ca.Function:
     """Forward dynamics (q, qd, tau, load_mass) -> qdd as a CasADi Function of the arm's own
     equations (the same code as :func:`dynopt_lite.models.arm.forward_dynamics`, evaluated by CasADi:
