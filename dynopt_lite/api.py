@@ -4,6 +4,7 @@ system whose solution is the response, the report's point (iii))."""
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -29,8 +30,12 @@ def _trajectory_source(problem: Problem, initial_guess):
         return _checked_trajectory(problem, initial_guess), problem.design_start()
     check_choice("initial_guess", initial_guess, ("simulation", "interpolation"))
     design = problem.design_start()
-    if initial_guess == "simulation" and problem.initial_state is not None:
-        return simulate(problem, design, rtol=1e-8, atol=1e-10), design
+    if initial_guess == "simulation":
+        if problem.initial_state is not None:
+            return simulate(problem, design, rtol=1e-8, atol=1e-10), design
+        warnings.warn(f"initial_guess='simulation' needs an initial state, which problem {problem.name!r} "
+                      "does not fix; using 'interpolation' (give a callable t -> (q, qd, qdd, u) for a better "
+                      "start)", stacklevel=3)
     return _interpolation(problem), design
 
 
@@ -142,7 +147,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     else:
         from .solvers.scipy_backend import solve as backend_solve
     options = dict(options)
-    if isinstance(initial_guess, Solution) and backend == "casadi" and solver == "ipopt":
+    if isinstance(initial_guess, Solution) and initial_guess.success and backend == "casadi" and solver == "ipopt":
         # a good primal start is wasted if the barrier starts large: measured on the isolator,
         # hs at 101 nodes warm-started from tr at 51 nodes takes 8 iterations with mu_init = 1e-4
         # against 17 cold (and 25 with IPOPT's default mu_init = 0.1)

@@ -1,9 +1,14 @@
 """The lifting task of the 9-DOF arm (benchmarks/arm_9dof.md): builder, formulations, backends.
 
-Measured on the task (IPOPT, minimum-jerk initial guess; see dynopt_lite/examples/arm.py), the
-regularized effort J converges to J* = 0.03700 (HS, Hermite at 41 and 81 nodes agree to 1e-5) and the
-second-order formulations differ from it at 21 nodes by at most 1.1 % (TR/Newmark +1.08 %, CD -0.52 %,
-Spline +0.56 %), decreasing as h^2. The tolerances below are about twice those measured errors.
+Grid convergence of the regularized effort J, measured with IPOPT from the minimum-jerk guess at 21,
+41 and 81 nodes: TR (= Newmark) 0.0373988, 0.0371121, 0.0370380 (error ratios 3.9, 4.0: second
+order); CD 0.0368088, 0.0369619, 0.0370000; Spline 0.0372075, 0.0370627, 0.0370254; HS 0.0370106,
+0.0370120, 0.0370126. Richardson extrapolation of TR, CD and Spline from 41 and 81 nodes gives
+J* = 0.037013 (0.0370133, 0.0370127, 0.0370130), which HS approaches from below. Relative errors at 21
+nodes: TR +1.04 %, Spline +0.53 %, CD -0.55 %, HS -0.007 %. The tolerances are about twice those
+(2 % for the second-order formulations, 0.05 % for HS): tight enough that a transcription error of
+the order of the first neglected term shows, loose enough for IPOPT's tolerance (1e-8) and platform
+round-off, which move J by less than 1e-7 relative.
 
 The arm is open-loop unstable along the optimal motion (the linearization has real eigenvalues of
 20-25 1/s: the load sits on the axis of the almost inertia-free forearm rotation), so a re-simulation
@@ -17,13 +22,14 @@ import pytest
 
 from dynopt_lite import api
 from dynopt_lite.examples.arm import (COLD_START_OPTIONS, TARGET, initial_guess, lifting_problem,
-                                      minimum_jerk, resimulate_windows, target_grip, target_posture)
+                                      minimum_jerk, open_loop_growth_rates, resimulate_windows,
+                                      target_grip, target_posture)
 from dynopt_lite.models.arm import grip_position, inverse_dynamics
 
 NODES = 21
-EFFORT_LIMIT = 0.03700          # J* from HS and Hermite at 41 and 81 nodes (dimensionless s)
-EFFORT_RTOL_21 = 0.02           # second-order formulations at 21 nodes: measured <= 1.1 %
-EFFORT_RTOL_HS_21 = 0.002       # HS at 21 nodes: measured 0.03 %
+EFFORT_LIMIT = 0.037013         # J* by Richardson extrapolation (see the module docstring), s
+EFFORT_RTOL_21 = 0.02           # second-order formulations at 21 nodes: measured <= 1.04 %
+EFFORT_RTOL_HS_21 = 5e-4        # HS at 21 nodes: measured 0.007 %
 GRIP_TOLERANCE = 0.01           # m, the task's 1 cm
 VARIABLES = {"accelerations": "variables"}
 
@@ -41,7 +47,7 @@ def guess(problem):
 @pytest.fixture(scope="module")
 def solutions(problem, guess):
     """IPOPT at 21 nodes for the fast formulations (each builds and solves in a few seconds)."""
-    cases = {"tr": VARIABLES, "newmark": None, "cd": None, "hs": VARIABLES}
+    cases = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES}
     return {name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options,
                             **COLD_START_OPTIONS)
             for name, options in cases.items()}
@@ -104,7 +110,7 @@ def test_minimum_jerk_guess_is_consistent(problem, guess):
 
 
 # -- the optimum across formulations ------------------------------------------------------------
-@pytest.mark.parametrize("name", ["tr", "newmark", "cd", "hs"])
+@pytest.mark.parametrize("name", ["tr", "newmark", "cd", "spline", "hs"])
 def test_solves_and_satisfies_constraints_at_grid(solutions, name):
     solution = solutions[name]
     assert solution.success, solution.summary()
@@ -115,7 +121,8 @@ def test_solves_and_satisfies_constraints_at_grid(solutions, name):
 
 
 @pytest.mark.parametrize("name, rtol", [("tr", EFFORT_RTOL_21), ("newmark", EFFORT_RTOL_21),
-                                        ("cd", EFFORT_RTOL_21), ("hs", EFFORT_RTOL_HS_21)])
+                                        ("cd", EFFORT_RTOL_21), ("spline", EFFORT_RTOL_21),
+                                        ("hs", EFFORT_RTOL_HS_21)])
 def test_effort_agrees_across_formulations(solutions, name, rtol):
     assert solutions[name].cost == pytest.approx(EFFORT_LIMIT, rel=rtol)
 
@@ -134,6 +141,12 @@ def test_resimulated_grip_within_1cm(solutions, name):
     check = resimulate_windows(solutions[name], windows=10)
     assert check["grip_distance"] < GRIP_TOLERANCE
     assert check["final_speed"] < 0.5
+
+
+def test_open_loop_replay_is_unstable(solutions):
+    """Why verify() cannot confirm the grip: errors grow like exp(20 t) without feedback."""
+    rates = open_loop_growth_rates(solutions["tr"])
+    assert rates.min() > 10.0
 
 
 def test_windowed_resimulation_validates_input(solutions):

@@ -21,8 +21,22 @@ torques and "interpolation" stays at q0 (the final posture is not given). :func:
 a better one: a small bounded least-squares inverse kinematics (:func:`target_posture`) picks a final
 posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
 and the torques are the inverse dynamics of that path. ``solve`` accepts a trajectory source only as a
-Solution, so the guess is wrapped in one (:func:`initial_guess`); pass ``"ipopt.mu_init": 0.1`` with it,
-since ``solve`` lowers IPOPT's initial barrier parameter for any Solution (meant for true warm starts).
+Solution, so the guess is wrapped in one; pass :data:`COLD_START_OPTIONS` (``ipopt.mu_init = 0.1``)
+with it, since ``solve`` lowers IPOPT's initial barrier parameter for any Solution (meant for true
+warm starts).
+
+Verification
+------------
+The arm is open-loop unstable along the optimal motion: with the torques held fixed, the linearized
+dynamics has real eigenvalues of 18-25 1/s at every grid point (:func:`open_loop_growth_rates`; the
+fastest mode is the forearm rotation, whose inertia is tiny because the load sits on its axis, coupled
+to wrist flexion). Replaying the optimal torques over the whole second without feedback, as
+:meth:`Solution.verify` does, amplifies any error, the integrator's included, by about e^20: the
+re-simulated grip lands decimetres from the target for every formulation and grid (measured 0.2 to
+1.2 m; an initial perturbation of 1e-8 rad alone grows to 1e-4 rad by t = 0.5 s). The meaningful check is
+:func:`resimulate_windows`: re-simulate in windows started from the grid states (0.1 s windows:
+amplification about e^2.5), which measures the transcription's own defects; at 21 nodes the grip ends
+0.5 mm (TR), 1.2 mm (CD), 2e-3 mm (HS) from the target.
 """
 from __future__ import annotations
 

@@ -36,10 +36,9 @@ admissibility constraints to J = 1400 with |Fx/Fy| = 1.1 between the grid points
 walking-like :func:`initial_guess` (double-support end configurations, a swing-knee bump for
 clearance, inverse-dynamics torques) every formulation reaches the admissible optimum J = 1210.8
 (HS, 321 nodes), in which the swing foot skims the ground (y = 0 at several grid points) during
-the last quarter of the step. :func:`initial_guess` wraps the trajectory as a Solution, the only
-custom-trajectory form :func:`dynopt_lite.solve` accepts; pass ``**{"ipopt.mu_init": 0.1}`` with it,
-since a Solution guess otherwise gets the warm-start barrier 1e-4, from which IPOPT also ends at the
-J = 1385 optimum (measured).
+the last quarter of the step. Pass :func:`initial_guess` as ``initial_guess=`` (a callable
+t -> (q, qd, qdd, u)); wrapped as a Solution it would get the warm-start barrier
+``ipopt.mu_init = 1e-4``, from which IPOPT ends at the J = 1385 optimum too (measured).
 
 Verification
 ------------
@@ -185,27 +184,17 @@ def step_problem(step_length: float = STEP_LENGTH, speed: float = SPEED, *,
 
 
 # -- initial guess ------------------------------------------------------------------------------
-def double_support(model: Gait, step_length: float, swing_knee: float = 0.0) -> np.ndarray:
-    """Heel-strike configuration, q (5,): feet at (0, 0) and (S, 0), straight stance leg, upright
-    trunk, leading knee flexed by ``swing_knee`` rad (Newton on the leading thigh and leg angles)."""
+def double_support(model: Gait, step_length: float) -> np.ndarray:
+    """Heel-strike configuration, q (5,): feet at (0, 0) and (S, 0), both legs straight and
+    symmetric (theta = -alpha on the stance side, +alpha on the swing side, with
+    sin alpha = S / (2 (l_leg + l_thigh))), trunk upright."""
     p = model.parameters
-    ll, lt = p["l_leg"], p["l_thigh"]
-    alpha = np.arcsin(step_length / 2 / (ll + lt))
-    q = np.array([-alpha, -alpha, 0.0, alpha, alpha - swing_knee])
-    for _ in range(50):
-        foot = model.swing_foot_position(q[:, None])[:, 0] - [step_length, 0.0]
-        if np.max(np.abs(foot)) < 1e-13:
-            break
-        # d(foot)/d(theta_4, theta_5) with theta_5 = theta_4 - swing_knee
-        d4 = np.array([lt * np.cos(q[3]) + ll * np.cos(q[4]), lt * np.sin(q[3]) + ll * np.sin(q[4])])
-        q[3] -= foot[1] / d4[1] if abs(d4[1]) > 1e-12 else 0.0
-        q[4] = q[3] - swing_knee
-        # keep the foot at x = S by leaning the stance side
-        foot = model.swing_foot_position(q[:, None])[:, 0] - [step_length, 0.0]
-        dx = -(ll + lt) * np.cos(q[0])
-        q[0] -= foot[0] / dx
-        q[1] = q[0]
-    return q
+    length = p["l_leg"] + p["l_thigh"]
+    if not 0 < step_length < 2 * length:
+        raise ValueError(f"double_support: step_length must lie in (0, {2 * length:.4g}) m (two leg "
+                         f"lengths); got {step_length!r}")
+    alpha = np.arcsin(step_length / (2 * length))
+    return np.array([-alpha, -alpha, 0.0, alpha, alpha])
 
 
 def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
@@ -214,6 +203,8 @@ def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
     q moves from relabel(q_T) to q_T (q_T the double-support configuration of :func:`double_support`)
     along a cosine blend, with a swing-knee flexion bump ``clearance_knee sin^2(pi t / T)`` (rad) for
     foot clearance; u is the inverse dynamics of that motion, clipped to the torque bounds.
+    The swing foot rises to 10 cm but dips 1.6 cm below the ground late in the step (a bent knee on a
+    leg reaching forward lowers the foot); IPOPT repairs that in the first iterations.
     """
     model, T = problem.model, problem.horizon
     step_length = _step_length_of(problem)
@@ -246,19 +237,11 @@ def _step_length_of(problem: Problem) -> float:
     raise ValueError(f"problem {problem.name!r} has no 'landing' boundary condition (not a step_problem)")
 
 
-def initial_guess(problem: Problem, clearance_knee: float = 0.6) -> Solution:
-    """:func:`guess_trajectory` wrapped as a Solution, the only custom-trajectory form that
-    :func:`dynopt_lite.solve` accepts as ``initial_guess``.
-
-    Pass ``**{"ipopt.mu_init": 0.1}`` to the solve: a Solution as guess otherwise sets the warm-start
-    barrier 1e-4, which suits a converged neighbour, not a rough guess.
-    """
-    at = guess_trajectory(problem, clearance_knee)
-    t = np.linspace(0.0, problem.horizon, 21)
-    q, qd, qdd, u = at(t)
-    return Solution(problem=problem, formulation="guess", backend="none", solver="none", nodes=t.size,
-                    design={}, cost=float("nan"), status="guess", message="hand-made initial guess",
-                    success=False, t=t, q=q, qd=qd, qdd=qdd, u=u, stats={}, interpolant=at)
+def initial_guess(problem: Problem, clearance_knee: float = 0.6):
+    """The initial guess of a step problem for :func:`dynopt_lite.solve`: the callable of
+    :func:`guess_trajectory` (pass it as ``initial_guess=``; IPOPT then starts with its default
+    barrier parameter 0.1, which this rough guess needs)."""
+    return guess_trajectory(problem, clearance_knee)
 
 
 # -- admissibility --------------------------------------------------------------------------------

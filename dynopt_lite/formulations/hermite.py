@@ -51,6 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import xp
+from ..problem import Response
 from .base import Transcription
 from .interpolation import cubic_hermite
 
@@ -127,6 +128,13 @@ class Hermite(Transcription):
         q, qd, qdd, u = self.collocation_values(z)
         residual = self.model.residual(self.t_collocation, q, qd, qdd, u, p)
         return [("eom", xp.flatten(residual), np.repeat(self.t_collocation, self.n))]
+
+    def integral_terms(self, z, p, fn):
+        """Two-point Gauss quadrature at the collocation points, h/2 (L(g1) + L(g2)) per interval:
+        fourth order like the trajectory (the grid-point trapezoid rule would be second order)."""
+        q, qd, qdd, u = self.collocation_values(z)
+        values = fn(Response(self.t_collocation, q, qd, qdd, u, p))
+        return xp.flatten(values * (self.h / 2))
 
     def trajectory_variables(self, trajectory):
         q, qd, _, u = trajectory(self.t)

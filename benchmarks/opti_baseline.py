@@ -1,0 +1,235 @@
+"""The plain baseline: the suspension benchmark's TR transcription written straightforwardly with
+CasADi's ``Opti`` stack, as a user who has read the benchmark specification
+(``/work/shared/benchmarks/suspension_5dof.md``) and the CasADi documentation would write it.
+
+It is *not* part of the library and shares none of its code paths: no dynopt_lite formulation, no
+scaling, no xp namespace, no SX tracing. Only the **numbers** come from the library's data file and
+model object (``Suspension.parameters``, ``suspension_limits``, the design bounds and start), so no
+value is written twice. The equations are written plainly here:
+
+    x = (q, qd) in R^10 at the N + 1 grid points t_k = k h, h = T / N
+    qdd = M^-1 (F(t) - C(p) qd - K(p) q),  K = D^T diag(k) D,  C = D^T diag(c) D   (spec, "Model")
+    x_{k+1} = x_k + h/2 (f(t_k, x_k, p) + f(t_{k+1}, x_{k+1}, p))                  (trapezoidal rule)
+    x_0 = 0
+    minimize beta  s.t.  -beta <= zdd1(t_k) <= beta,  |D q_k - y(t_k)| <= limits,  static sags,
+                          simple bounds on p
+
+Everything is ``MX`` (Opti's default), one ``opti.subject_to`` per interval and per grid point.
+
+Pinned so that the comparison with the library is like for like:
+* start: the response of the starting design simulated by ``scipy.integrate.solve_ivp`` (DOP853,
+  rtol 1e-8, atol 1e-10, max_step T/200, the library's "simulation" guess settings), the starting
+  design, beta = max_k |zdd1(t_k)|;
+* IPOPT options: the library's tolerances ``tol = 1e-8``, ``max_iter = 3000`` and silent output; all
+  other IPOPT options at IPOPT's defaults (a plain user sets nothing else: in particular no
+  ``mumps_scaling`` and no variable scaling; IPOPT's own gradient-based scaling stays on).
+
+``solve_baseline`` times the model build (Opti calls), the start and the solve separately;
+``check_against_library`` asserts the same optimum as the library's TR within 1e-6 relative.
+
+Run ``python benchmarks/opti_baseline.py --nodes 200`` for a one-off check.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from dynopt_lite.examples.suspension import suspension_limits, suspension_problem
+
+#: IPOPT options of the baseline: the library's tolerances (solvers/casadi_backend.IPOPT_DEFAULTS),
+#: everything else IPOPT's default.
+BASELINE_IPOPT = {"ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                  "print_time": 0}
+
+
+def _numbers():
+    """Every number of the benchmark, read from the library's data file via its model object."""
+    problem = suspension_problem()
+    model = problem.model
+    par = dict(model.parameters)
+    limits = suspension_limits(model)
+    lower, upper = problem.design_bounds()
+    return {"par": par, "limits": limits, "lower": lower, "upper": upper, "start": problem.design_start(),
+            "names": problem.design_names, "T": problem.horizon}
+
+
+def road(t, par):
+    """Road height and rate under the front and rear wheel, (y_f, y_r, dy_f, dy_r), written plainly."""
+    v, h, Lb, x0, L = par["v"], par["h"], par["Lb"], par["x0"], par["a"] + par["b"]
+
+    def bump(x):
+        inside = (x >= x0) & (x <= x0 + Lb)
+        y = np.where(inside, h / 2 * (1 - np.cos(2 * math.pi * (x - x0) / Lb)), 0.0)
+        dy = np.where(inside, h / 2 * 2 * math.pi / Lb * np.sin(2 * math.pi * (x - x0) / Lb), 0.0)
+        return y, dy
+
+    y_f, s_f = bump(v * t)
+    y_r, s_r = bump(v * t - L)
+    return y_f, y_r, v * s_f, v * s_r
+
+
+def matrices(par):
+    """M and D (numeric) of the spec: delta = D q - y."""
+    a, b, d = par["a"], par["b"], par["d"]
+    M = np.diag([par["m1"], par["m2"], par["I"], par["m4"], par["m5"]])
+    D = np.array([[1, -1, -d, 0, 0],
+                  [0, 1, a, -1, 0],
+                  [0, 1, -b, 0, -1],
+                  [0, 0, 0, 1, 0],
+                  [0, 0, 0, 0, 1]], dtype=float)
+    return M, D
+
+
+def _simulate_start(nums, N):
+    """The start: response of the starting design on the grid (plain solve_ivp), beta0."""
+    par = dict(nums["par"])
+    par.update(dict(zip(nums["names"], nums["start"])))
+    M, D = matrices(par)
+    kvec = np.array([par[k] for k in ("k1", "k2", "k3", "k4", "k5")])
+    cvec = np.array([par[c] for c in ("c1", "c2", "c3", "c4", "c5")])
+    K, C = D.T @ np.diag(kvec) @ D, D.T @ np.diag(cvec) @ D
+    Minv = np.linalg.inv(M)
+
+    def accel(t, q, qd):
+        y_f, y_r, dy_f, dy_r = road(np.atleast_1d(t), par)
+        y = np.zeros((5, y_f.size)); y[3], y[4] = y_f, y_r
+        dy = np.zeros((5, y_f.size)); dy[3], dy[4] = dy_f, dy_r
+        F = D.T @ (np.diag(kvec) @ y + np.diag(cvec) @ dy)
+        return Minv @ (F - C @ qd - K @ q)
+
+    def rhs(t, x):
+        q, qd = x[:5, None], x[5:, None]
+        return np.concatenate([x[5:], accel(t, q, qd)[:, 0]])
+
+    T = nums["T"]
+    ode = solve_ivp(rhs, (0.0, T), np.zeros(10), method="DOP853", rtol=1e-8, atol=1e-10, dense_output=True,
+                    max_step=T / 200)
+    t = np.linspace(0.0, T, N + 1)
+    X = ode.sol(t)
+    zdd1 = accel(t, X[:5], X[5:])[0]
+    return X, float(np.max(np.abs(zdd1)))
+
+
+def build_opti(N: int, options: dict | None = None):
+    """The Opti problem of TR on N intervals, written plainly. Returns (opti, X, p, beta, nums)."""
+    nums = _numbers()
+    par, lim, T = nums["par"], nums["limits"], nums["T"]
+    h = T / N
+    t = np.linspace(0.0, T, N + 1)
+    y_f, y_r, dy_f, dy_r = road(t, par)
+    M, D = matrices(par)
+    Minv = np.linalg.inv(M)
+
+    opti = ca.Opti()
+    X = opti.variable(10, N + 1)          # states (q, qd) at the grid points
+    p = opti.variable(6)                  # k1, c1, k2, c2, k3, c3
+    beta = opti.variable()                # peak |zdd1|
+
+    # dynamics xdot = f(x, p, road) as a Function, called at every node
+    x_s, p_s, r_s = ca.MX.sym("x", 10), ca.MX.sym("p", 6), ca.MX.sym("r", 4)
+    kvec = ca.vertcat(p_s[0], p_s[2], p_s[4], par["k4"], par["k5"])
+    cvec = ca.vertcat(p_s[1], p_s[3], p_s[5], par["c4"], par["c5"])
+    K = ca.mtimes([D.T, ca.diag(kvec), D])
+    C = ca.mtimes([D.T, ca.diag(cvec), D])
+    q_s, qd_s = x_s[:5], x_s[5:]
+    y = ca.vertcat(0, 0, 0, r_s[0], r_s[1])
+    dy = ca.vertcat(0, 0, 0, r_s[2], r_s[3])
+    F = ca.mtimes(D.T, kvec * y + cvec * dy)
+    qdd_s = ca.mtimes(Minv, F - ca.mtimes(C, qd_s) - ca.mtimes(K, q_s))
+    f = ca.Function("f", [x_s, p_s, r_s], [ca.vertcat(qd_s, qdd_s)])
+
+    rk = [ca.DM([y_f[k], y_r[k], dy_f[k], dy_r[k]]) for k in range(N + 1)]
+    xdot = [f(X[:, k], p, rk[k]) for k in range(N + 1)]
+
+    opti.minimize(beta)
+    opti.subject_to(X[:, 0] == 0)
+    for k in range(N):
+        opti.subject_to(X[:, k + 1] == X[:, k] + h / 2 * (xdot[k] + xdot[k + 1]))
+    limits = np.array([lim["seat_travel"], lim["front_stroke"], lim["rear_stroke"], lim["front_tyre"],
+                       lim["rear_tyre"]])
+    for k in range(N + 1):
+        delta = ca.mtimes(D, X[:5, k]) - ca.DM([0, 0, 0, y_f[k], y_r[k]])
+        opti.subject_to(opti.bounded(-limits, delta, limits))
+        opti.subject_to(opti.bounded(-beta, xdot[k][5], beta))     # zdd1 = xdot row 5
+    W_f = par["g"] * (par["m2"] * par["b"] + par["m1"] * (par["b"] + par["d"])) / (par["a"] + par["b"])
+    W_r = par["g"] * (par["m2"] * par["a"] + par["m1"] * (par["a"] - par["d"])) / (par["a"] + par["b"])
+    opti.subject_to(par["m1"] * par["g"] / p[0] <= lim["seat_sag"])
+    opti.subject_to(W_f / p[2] <= lim["front_sag"])
+    opti.subject_to(W_r / p[4] <= lim["rear_sag"])
+    opti.subject_to(opti.bounded(nums["lower"], p, nums["upper"]))
+
+    opts = dict(BASELINE_IPOPT)
+    opts.update(options or {})
+    opti.solver("ipopt", opts)
+    return opti, X, p, beta, nums
+
+
+def solve_baseline(N: int, options: dict | None = None) -> dict:
+    """Build, start and solve the baseline at N intervals; times in s."""
+    t0 = time.perf_counter()
+    opti, X, p, beta, nums = build_opti(N, options)
+    t1 = time.perf_counter()
+    X0, beta0 = _simulate_start(nums, N)
+    opti.set_initial(X, X0)
+    opti.set_initial(p, nums["start"])
+    opti.set_initial(beta, beta0)
+    t2 = time.perf_counter()
+    try:
+        sol = opti.solve()
+        stats, ok = sol.stats(), True
+        cost, design = float(sol.value(beta)), np.array(sol.value(p)).ravel()
+    except RuntimeError:
+        stats, ok = opti.stats(), False
+        cost, design = float(opti.debug.value(beta)), np.array(opti.debug.value(p)).ravel()
+    t3 = time.perf_counter()
+    return {"N": N, "success": ok and bool(stats.get("success", False)),
+            "status": str(stats.get("return_status")), "cost": cost,
+            "design": dict(zip(nums["names"], design.tolist())), "iterations": int(stats.get("iter_count", 0)),
+            "build_time_s": (t1 - t0) + (t2 - t1), "model_build_s": t1 - t0, "start_s": t2 - t1,
+            "solve_time_s": t3 - t2, "total_s": t3 - t0, "n_variables": int(opti.nx), "n_constraints": int(opti.ng),
+            "ipopt_timing": {k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_"))},
+            "n_calls": {k: int(v) for k, v in stats.items() if k.startswith("n_call_")}}
+
+
+def library_tr(N: int) -> dict:
+    """The library's TR optimum at N intervals (CasADi, IPOPT defaults of the library)."""
+    from dynopt_lite.api import solve
+    sol = solve(suspension_problem(), "tr", N + 1, "casadi")
+    return {"cost": float(sol.cost), "design": dict(sol.design), "success": bool(sol.success),
+            "iterations": sol.stats["iterations"]}
+
+
+def relative_difference(baseline: dict, library: dict) -> float:
+    """Largest relative difference of cost and design between two optima."""
+    diffs = [abs(baseline["cost"] - library["cost"]) / abs(library["cost"])]
+    diffs += [abs(baseline["design"][k] - v) / abs(v) for k, v in library["design"].items()]
+    return float(max(diffs))
+
+
+def check_against_library(N: int, tolerance: float = 1e-6, baseline: dict | None = None,
+                          library: dict | None = None) -> float:
+    """Assert the baseline reaches the library's TR optimum within ``tolerance`` (relative)."""
+    baseline = solve_baseline(N) if baseline is None else baseline
+    library = library_tr(N) if library is None else library
+    if not (baseline["success"] and library["success"]):
+        raise AssertionError(f"N = {N}: baseline {baseline['status']}, library success {library['success']}")
+    diff = relative_difference(baseline, library)
+    if diff > tolerance:
+        raise AssertionError(f"N = {N}: baseline and library optima differ by {diff:.3g} (relative) > {tolerance:g}")
+    return diff
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--nodes", type=int, default=200, help="number of intervals N")
+    args = parser.parse_args()
+    base = solve_baseline(args.nodes)
+    lib = library_tr(args.nodes)
+    print({k: base[k] for k in ("status", "cost", "iterations", "model_build_s", "start_s", "solve_time_s")})
+    print("library", lib)
+    print(f"relative difference {relative_difference(base, lib):.3g}")
