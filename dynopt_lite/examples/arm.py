@@ -167,10 +167,15 @@ def initial_guess(problem: Problem, q_final=None) -> Solution:
 
 
 def grip_error(solution: Solution) -> dict:
-    """Final grip-point errors of a solution, m: at the grid (``"grid"``) and after re-simulation with
-    the formulation's force interpolant (``"simulated"``), as Euclidean distances to the target; and
-    the worst component after re-simulation (``"simulated_component"``, = the verification's
-    max_violation["final_grip_position"])."""
+    """Final grip-point errors of a solution, m, through :meth:`Solution.verify` (open loop).
+
+    Returns the Euclidean distance to the target at the grid (``"grid"``) and after the open-loop
+    re-simulation (``"simulated"``), and the worst component after it (``"simulated_component"``, the
+    verification's max_violation["final_grip_position"]). Slow (about 100 s: ``verify`` integrates the
+    NumPy forward dynamics with at least 1000 steps) and, for this unstable task, dominated by the
+    amplification of round-off (see the module docstring): use :func:`resimulate_windows` to judge
+    a transcription.
+    """
     arm, target = solution.problem.model, target_grip(solution.problem)
     verification = solution.verify()
     q_end = verification.trajectory(np.array([solution.problem.horizon]))[0][:, 0]
@@ -200,7 +205,7 @@ def open_loop_growth_rates(solution: Solution) -> np.ndarray:
     jac, load = _linearization_function(arm.data), float(arm.parameters["load_mass"])
     rates = []
     for k in range(solution.nodes):
-        d_q, d_qd = (np.asarray(m) for m in jac(solution.q[:, k], solution.qd[:, k], solution.u[:, k], load))
+        d_q, d_qd = (m.full() for m in jac(solution.q[:, k], solution.qd[:, k], solution.u[:, k], load))
         A = np.block([[np.zeros((N_JOINTS, N_JOINTS)), np.eye(N_JOINTS)], [d_q, d_qd]])
         rates.append(np.max(np.linalg.eigvals(A).real))
     return np.array(rates)
@@ -243,7 +248,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         return np.ravel(solution.interpolant(np.array([t]))[3])
 
     def rhs(t, x):
-        return np.concatenate([x[N_JOINTS:], np.ravel(fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load))])
+        return np.concatenate([x[N_JOINTS:], fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load).full().ravel()])
 
     step, defect, x_end = N // windows, 0.0, None
     for first in range(0, N, step):

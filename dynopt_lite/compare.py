@@ -1,0 +1,459 @@
+"""One benchmark, every formulation, every backend: the comparison table of the report's Section 8.
+
+:func:`compare` solves a problem (by name, e.g. ``"suspension"``, or a :class:`~dynopt_lite.Problem`)
+with each formulation on each backend and returns one *row* per solve: a dict of JSON types with
+
+    formulation, backend, solver, nodes, status, success, cost, design (name -> SI value),
+    iterations, wall_time_s, n_variables, n_equality, n_inequality, jac_nnz,
+    verification: {peak_seat_acceleration, max_violation: {group -> worst violation, SI}}
+
+plus ``problem``, ``message`` and ``build_time_s``. The verification is the a-posteriori check of
+:meth:`Solution.verify`: the optimal design re-simulated with a tight-tolerance integrator, its true
+peak and the worst violation of each constraint group between the grid points (0 when satisfied).
+:func:`format_table` prints rows as aligned tables; :func:`write_csv`, :func:`write_json` and
+:func:`write_report` store them (the report adds the figures of :mod:`dynopt_lite.plotting`).
+
+Solver defaults (:func:`default_solver`): IPOPT on CasADi, trust-constr on SciPy except for the
+conventional formulation, where SciPy uses SLSQP (few variables; see its module). Every IPOPT solve
+here gets ``ipopt.bound_relax_factor = 0`` (:data:`SOLVER_OPTIONS`): IPOPT otherwise relaxes each
+bound by 1e-8 in the solver's scaled units, and with the automatic scaling of :mod:`dynopt_lite.nlp`
+that let the min-max bound of CD slip by 0.06 m/s^2 at 801 nodes (the reported cost 2.5 % below the
+peak at the grid points). With the option the cost equals the grid peak; iterations and times barely
+change.
+
+Measured on the suspension (IPOPT, 2 shared cores; cost in m/s^2, time of the solver call in s):
+
+    nodes  tr      hs      cd      newmark  hermite  spline  conventional   spread  worst re-sim
+    201    2.5345  2.5043  2.4723  2.5345   2.5040   2.5088  2.5345         2.5 %   rear_tyre 6.0 % (cd)
+    401    2.5109  2.5049  2.4977  2.5109   2.5049   2.5066  2.5109         0.53 %  rear_tyre 1.0 % (cd)
+    601    2.5133  2.5113  2.5085  2.5133   2.5113   2.5118  2.5133         0.19 %  rear_tyre 0.47 % (cd)
+    801    2.5163  2.5150  2.5134  2.5163   2.5150   2.5153  2.5163         0.12 %  rear_tyre 0.31 % (cd)
+
+(the worst re-simulated violation is given in per cent of its limit). Hence the default grid
+:data:`dynopt_lite.examples.suspension.DEFAULT_NODES` = 401.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .formulations import FORMULATIONS
+from .problem import Problem
+from .solvers import DEFAULT_SOLVER, SOLVERS
+from .validation import check_choice, check_nodes
+
+#: Keys of every row, in table order (besides ``problem``, ``message`` and ``build_time_s``).
+ROW_KEYS = ("formulation", "backend", "solver", "nodes", "status", "success", "cost", "design", "iterations",
+            "wall_time_s", "n_variables", "n_equality", "n_inequality", "jac_nnz", "verification")
+BACKENDS = tuple(SOLVERS)
+#: Options given to every solve with that solver (override with ``options``).
+SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 0.0}}
+#: Name of the verification's peak entry for a registered problem ("peak" for other problems).
+PEAK_KEYS = {"suspension": "peak_seat_acceleration"}
+
+
+def _suspension(**overrides) -> Problem:
+    from .examples.suspension import suspension_problem
+    return suspension_problem(**overrides)
+
+
+def _suspension_nodes() -> int:
+    from .examples.suspension import DEFAULT_NODES
+    return DEFAULT_NODES
+
+
+#: Benchmark problems by name: (builder, default number of grid points).
+PROBLEMS: dict[str, tuple[Callable[..., Problem], Callable[[], int]]] = {
+    "suspension": (_suspension, _suspension_nodes),
+}
+
+
+def get_problem(name: str, **overrides) -> Problem:
+    """The registered benchmark problem ``name`` (see :data:`PROBLEMS`)."""
+    check_choice("problem", name, PROBLEMS)
+    return PROBLEMS[name][0](**overrides)
+
+
+def default_nodes(problem) -> int:
+    """The default grid of a registered problem (by name or Problem), else 101."""
+    name = problem if isinstance(problem, str) else getattr(problem, "name", None)
+    return PROBLEMS[name][1]() if name in PROBLEMS else 101
+
+
+def default_solver(formulation: str, backend: str) -> str:
+    """IPOPT on CasADi; trust-constr on SciPy, SLSQP for the conventional formulation."""
+    check_choice("backend", backend, BACKENDS)
+    if backend == "scipy" and formulation == "conventional":
+        return "slsqp"
+    return DEFAULT_SOLVER[backend]
+
+
+def _resolve_problem(problem) -> tuple[Problem, str]:
+    if isinstance(problem, str):
+        return get_problem(problem), problem
+    if isinstance(problem, Problem):
+        return problem, problem.name
+    raise TypeError(f"problem must be a registered name ({', '.join(map(repr, PROBLEMS))}) or a dynopt_lite "
+                    f"Problem; got {type(problem).__name__}")
+
+
+def _names(field: str, values, allowed: Sequence[str]) -> list[str]:
+    if isinstance(values, str):
+        values = [v.strip() for v in values.split(",") if v.strip()]
+    values = list(values)
+    if not values:
+        raise ValueError(f"{field}: give at least one of {', '.join(map(repr, allowed))}")
+    for value in values:
+        check_choice(field[:-1] if field.endswith("s") else field, value, allowed)
+    return values
+
+
+def _json_number(value):
+    """A float for JSON, None when missing or not finite (JSON has no NaN)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def verification_entry(solution, peak_key: str = "peak") -> dict:
+    """The a-posteriori check of a Solution as JSON types: ``{peak_key: true peak, "max_violation":
+    {group: worst violation (SI, 0 when satisfied)}}`` for the problem's path, design, peak and
+    boundary-condition groups (the initial state, which the re-simulation imposes, left out)."""
+    check = solution.verify()
+    violations = {name: _json_number(value) for name, value in check.max_violation.items()
+                  if name != "initial_state"}
+    return {peak_key: _json_number(check.peak), "max_violation": violations}
+
+
+def row_from_solution(solution, problem_name: str | None = None, verify: bool = True) -> dict:
+    """One row of the comparison table from a Solution (see the module docstring)."""
+    stats = solution.stats
+    name = problem_name if problem_name is not None else getattr(solution.problem, "name", None)
+    row = {"problem": name, "formulation": solution.formulation, "backend": solution.backend,
+           "solver": solution.solver, "nodes": int(solution.nodes), "status": str(solution.status),
+           "success": bool(solution.success), "cost": _json_number(solution.cost),
+           "design": {k: _json_number(v) for k, v in solution.design.items()},
+           "iterations": int(stats["iterations"]) if stats.get("iterations") is not None else None,
+           "wall_time_s": _json_number(stats.get("wall_time_s")),
+           "build_time_s": _json_number(stats.get("build_time_s")),
+           "n_variables": int(stats["n_variables"]), "n_equality": int(stats["n_equality"]),
+           "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"]),
+           "message": str(solution.message), "verification": None}
+    if verify:
+        try:
+            row["verification"] = verification_entry(solution, PEAK_KEYS.get(name, "peak"))
+        except Exception as err:    # noqa: BLE001 - a failed re-simulation is reported, not raised
+            row["message"] += f"; verification failed: {type(err).__name__}: {err}"
+    return row
+
+
+def _error_row(problem_name, formulation, backend, solver, nodes, err: BaseException) -> dict:
+    where = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
+    location = f" ({Path(where.filename).name}:{where.lineno})" if where else ""
+    return {"problem": problem_name, "formulation": formulation, "backend": backend, "solver": solver,
+            "nodes": nodes, "status": "error", "success": False, "cost": None, "design": {},
+            "iterations": None, "wall_time_s": None, "build_time_s": None, "n_variables": None,
+            "n_equality": None, "n_inequality": None, "jac_nnz": None,
+            "message": f"{type(err).__name__}: {err}{location}", "verification": None}
+
+
+def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | None = None,
+              solver: str | None = None, options: Mapping | None = None, formulation_options: Mapping | None = None,
+              verify: bool = True):
+    """Solve one (formulation, backend) pair; returns ``(row, solution)``.
+
+    ValueError and TypeError (bad input) propagate; any other failure of the solve becomes a row with
+    status ``"error"`` and a message naming the exception (solution None).
+    """
+    from .api import solve
+    problem, name = _resolve_problem(problem)
+    nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
+    check_choice("formulation", formulation, FORMULATIONS)
+    solver = default_solver(formulation, backend) if solver is None else solver
+    check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
+    opts = {**SOLVER_OPTIONS.get(solver, {}), **dict(options or {})}
+    try:
+        solution = solve(problem, formulation, nodes=nodes, backend=backend, solver=solver,
+                         formulation_options=dict(formulation_options or {}) or None, **opts)
+    except (ValueError, TypeError) as err:
+        if isinstance(err, np.linalg.LinAlgError):
+            return _error_row(name, formulation, backend, solver, nodes, err), None
+        raise
+    except Exception as err:        # noqa: BLE001 - one failed solve must not lose the whole table
+        return _error_row(name, formulation, backend, solver, nodes, err), None
+    return row_from_solution(solution, name, verify=verify), solution
+
+
+def compare(problem="suspension", nodes: int | None = None, formulations: Iterable[str] | str = FORMULATIONS,
+            backends: Iterable[str] | str = BACKENDS, progress: Callable[[str], None] | None = None,
+            solvers: Mapping[str, str] | None = None, options: Mapping[str, Mapping] | None = None,
+            solutions: list | None = None) -> list[dict]:
+    """Solve ``problem`` with every formulation on every backend; one row per solve.
+
+    Parameters
+    ----------
+    problem : str or Problem
+        A registered name (``"suspension"``) or a Problem.
+    nodes : int, optional
+        Grid points N + 1 (default: the problem's default grid, :func:`default_nodes`).
+    formulations, backends : sequence of str or comma-separated str
+        Default: all seven formulations on both backends (SciPy's trust-constr is slow on the
+        suspension: minutes per formulation already at 101 nodes).
+    progress : callable(str), optional
+        Called with a one-line message before and after every solve.
+    solvers : mapping backend -> solver, optional
+        Instead of :func:`default_solver` (e.g. ``{"scipy": "slsqp"}``).
+    options : mapping solver -> options, optional
+        Extra solver options, merged over :data:`SOLVER_OPTIONS` (e.g. ``{"ipopt": {"ipopt.max_iter": 200}}``).
+    solutions : list, optional
+        If given, the Solution of every row (None for failed ones) is appended to it.
+
+    Returns
+    -------
+    list of dict
+        Rows in the order formulation-major, backend-minor (see the module docstring for the keys).
+    """
+    problem, name = _resolve_problem(problem)
+    nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
+    formulations = _names("formulations", formulations, FORMULATIONS)
+    backends = _names("backends", backends, BACKENDS)
+    solvers = dict(solvers or {})
+    for backend, solver in solvers.items():
+        check_choice("backend", backend, BACKENDS)
+        check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable taking one string; got {type(progress).__name__}")
+    say = progress or (lambda message: None)
+    rows, total, count = [], len(formulations) * len(backends), 0
+    for formulation in formulations:
+        for backend in backends:
+            count += 1
+            solver = solvers.get(backend) or default_solver(formulation, backend)
+            say(f"[{count}/{total}] {name}: {formulation} on {backend} ({solver}), {nodes} nodes ...")
+            start = time.perf_counter()
+            row, solution = solve_row(problem, formulation, backend, nodes, solver,
+                                      (options or {}).get(solver))
+            rows.append(row)
+            if solutions is not None:
+                solutions.append(solution)
+            say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}"
+                + (f", cost {row['cost']:.6g}" if row["cost"] is not None else "")
+                + f" ({time.perf_counter() - start:.1f} s with set-up and re-simulation)")
+    return rows
+
+
+# -- output ---------------------------------------------------------------------------------------
+def _fmt(value, spec: str) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return format(value, spec)
+
+
+def worst_violation(row: Mapping, limits: Mapping | None = None) -> tuple[str, float, float | None] | None:
+    """The row's most violated group in the re-simulation: (name, amount SI, amount / limit or None).
+
+    With ``limits`` (group -> limit, SI) groups are ranked by the fraction of their limit."""
+    check = row.get("verification") or {}
+    violations = {k: v for k, v in (check.get("max_violation") or {}).items() if v}
+    if not violations:
+        return None
+
+    def fraction(name):
+        limit = (limits or {}).get(name)
+        return violations[name] / limit if limit else None
+
+    key = (lambda k: fraction(k) if fraction(k) is not None else -1.0) if limits else violations.get
+    name = max(violations, key=key)
+    return name, violations[name], fraction(name)
+
+
+def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
+    """Rows as two aligned tables: the optima (cost, design, re-simulation) and the solver effort.
+
+    ``limits`` (group -> limit in SI, e.g. :func:`dynopt_lite.examples.suspension.group_limits`)
+    adds the worst re-simulated violation in per cent of its limit."""
+    rows = list(rows)
+    design_names = []
+    for row in rows:
+        for key in row.get("design") or {}:
+            if key not in design_names:
+                design_names.append(key)
+    peak_key = next((k for row in rows for k in (row.get("verification") or {}) if k != "max_violation"),
+                    "peak")
+    optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
+               + ["re-sim " + peak_key.replace("_", " "), "worst re-sim violation"]]
+    effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
+               "equality", "inequality", "jac nnz"]]
+    for row in rows:
+        check = row.get("verification") or {}
+        worst = worst_violation(row, limits)
+        if worst is None:
+            worst_text = "none" if check else "-"
+        else:
+            name, amount, fraction = worst
+            worst_text = f"{name} {amount:.3g}" + (f" ({100 * fraction:.2f} %)" if fraction is not None else "")
+        design = row.get("design") or {}
+        optimum.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]), row["status"],
+                        _fmt(row.get("cost"), ".5f")] + [_fmt(design.get(k), ".6g") for k in design_names]
+                       + [_fmt(check.get(peak_key), ".5f"), worst_text])
+        effort.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]),
+                       _fmt(row.get("success"), ""), _fmt(row.get("iterations"), "d"),
+                       _fmt(row.get("wall_time_s"), ".2f"), _fmt(row.get("n_variables"), "d"),
+                       _fmt(row.get("n_equality"), "d"), _fmt(row.get("n_inequality"), "d"),
+                       _fmt(row.get("jac_nnz"), "d")])
+    return (_align(optimum, 5) + "\n\n" + _align(effort, 4)
+            + "\n\ncost and re-sim peak in m/s^2 for the suspension; design in SI (N/m, N s/m); "
+              "re-sim: the optimal design re-simulated with a tight-tolerance integrator")
+
+
+def _align(table: list[list[str]], first_numeric: int) -> str:
+    widths = [max(len(str(r[i])) for r in table) for i in range(len(table[0]))]
+
+    def line(cells):
+        return "  ".join(str(c).rjust(w) if i >= first_numeric else str(c).ljust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([line(table[0]), rule] + [line(r) for r in table[1:]])
+
+
+def flatten_row(row: Mapping) -> dict:
+    """A row with nested objects flattened to dotted keys (``design.k1``,
+    ``verification.max_violation.seat_travel``): one CSV record."""
+    out = {}
+
+    def walk(prefix, value):
+        if isinstance(value, Mapping):
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else str(key), item)
+        else:
+            out[prefix] = value
+    for key in ("problem",) + ROW_KEYS[:7] + ROW_KEYS[8:14] + ("build_time_s", "message"):
+        if key in row:
+            out[key] = row[key]
+    for key in ("design", "verification"):
+        walk(key, row.get(key) or {})
+    return out
+
+
+def write_csv(rows: Sequence[Mapping], path) -> Path:
+    """Write rows as CSV (one record per row, nested fields as dotted columns)."""
+    path = Path(path)
+    records = [flatten_row(row) for row in rows]
+    columns = []
+    for record in records:
+        for key in record:
+            if key not in columns:
+                columns.append(key)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
+        writer.writeheader()
+        for record in records:
+            writer.writerow({k: ("" if v is None else v) for k, v in record.items()})
+    return path
+
+
+def write_json(rows, path) -> Path:
+    """Write rows (a list, or one row) as JSON; readable back with :func:`dynopt_lite.io.load_table`."""
+    path = Path(path)
+    path.write_text(json.dumps(rows, indent=1, allow_nan=False))
+    return path
+
+
+def jacobian_structure(problem: Problem, formulation: str, nodes: int):
+    """The constraint Jacobian pattern of a formulation and its labelled blocks.
+
+    Returns ``(pattern, (row_groups, column_blocks))``: a sparse boolean matrix and lists of
+    (name, start, stop). Simultaneous formulations: the NLP's pattern
+    (:meth:`dynopt_lite.nlp.NLP.constraint_jacobian_pattern`) and ``transcription.jacobian_blocks()``.
+    Conventional: its Jacobian with respect to (design, beta) is dense (every response depends on every
+    design variable), so the pattern is full.
+    """
+    import scipy.sparse as sp
+
+    check_choice("formulation", formulation, FORMULATIONS)
+    if formulation == "conventional":
+        from .formulations.conventional import Conventional
+        conv = Conventional(problem, nodes)
+        rows = [(g.name, g.start, g.start + g.size) for g in conv.functions.groups if g.size]
+        cols = [("design", 0, conv.nb)] + ([("peak", conv.nb, conv.nb + 1)] if conv.has_peak else [])
+        return sp.csr_matrix(np.ones((conv.n_g, conv.nz), dtype=bool)), (rows, cols)
+    from .formulations import get_formulation
+    from .nlp import NLP
+    transcription = get_formulation(formulation)(problem, nodes)
+    z0 = transcription.layout.pack({"design": problem.design_start()})
+    nlp = NLP(transcription, z0, scaling=False)
+    return nlp.constraint_jacobian_pattern(), transcription.jacobian_blocks()
+
+
+def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
+    """The successful row with the lowest re-simulated peak (the design the figures show), or None."""
+    good = [r for r in rows if r.get("success") and r.get("design")]
+    if not good:
+        return None
+
+    def peak(row):
+        check = row.get("verification") or {}
+        value = next((v for k, v in check.items() if k != "max_violation"), None)
+        return value if value is not None else math.inf
+    return min(good, key=peak)
+
+
+def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 41,
+                 limits: Mapping | None = None) -> list[Path]:
+    """Write ``table.csv``, ``table.json``, ``table.txt`` and the figures to ``directory``.
+
+    Figures (PNG, matplotlib; call ``matplotlib.use("Agg")`` first where there is no display):
+    ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated)
+    and ``sparsity_<formulation>.png`` for every formulation in the rows (pattern at
+    ``sparsity_nodes`` grid points, so the structure stays visible; the table has the counts at the
+    solve's grid).
+    """
+    from . import plotting
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    rows = list(rows)
+    written = [write_csv(rows, directory / "table.csv"), write_json(rows, directory / "table.json")]
+    text = directory / "table.txt"
+    text.write_text(format_table(rows, limits) + "\n")
+    written.append(text)
+    if problem is None:
+        name = next((r.get("problem") for r in rows if r.get("problem")), None)
+        if name not in PROBLEMS:
+            return written
+        problem = get_problem(name)
+    elif isinstance(problem, str):
+        problem = get_problem(problem)
+    import matplotlib.pyplot as plt
+
+    best = reference_row(rows)
+    designs = {"starting design": problem.design_start()}
+    if best is not None:
+        designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = \
+            [best["design"][k] for k in problem.design_names]
+    fig = plotting.plot_responses(problem, designs)
+    written.append(_save(fig, directory / "responses.png"))
+    plt.close(fig)
+    for formulation in dict.fromkeys(r["formulation"] for r in rows):
+        nodes = min(sparsity_nodes, max(r["nodes"] for r in rows if r["formulation"] == formulation))
+        pattern, blocks = jacobian_structure(problem, formulation, nodes)
+        fig = plotting.plot_sparsity(pattern, blocks, title=f"{formulation}: constraint Jacobian at {nodes} "
+                                     f"grid points ({pattern.nnz} nonzeros)")
+        written.append(_save(fig, directory / f"sparsity_{formulation}.png"))
+        plt.close(fig)
+    return written
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    return path

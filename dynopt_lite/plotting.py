@@ -1,0 +1,143 @@
+"""Figures (presentation only): responses of designs and labelled Jacobian sparsity patterns.
+
+Every function draws numbers that the library computes (:func:`dynopt_lite.results.check_design`
+for responses, :func:`dynopt_lite.compare.jacobian_structure` or an NLP's pattern for sparsity) and
+returns the matplotlib Figure. Pass ``ax`` (or ``axes``) to draw into your own figure. Where there is no
+display (CI, the command line) call ``matplotlib.use("Agg")`` before the first plot.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_responses(problem, designs: Mapping[str, Sequence[float]] | Sequence, labels: Sequence[str] | None = None,
+                   axes=None, samples: int = 2001):
+    """Re-simulated responses of several designs: the min-max response and every path constraint
+    relative to its limit.
+
+    Parameters
+    ----------
+    problem : Problem
+        With a peak cost and/or path constraints (e.g. the suspension).
+    designs : mapping label -> design vector (SI, in ``problem.design_names`` order), or a sequence of
+        design vectors with ``labels``
+    axes : pair of Axes, optional
+        (top: the min-max response, e.g. the seat acceleration in m/s^2; bottom: each path constraint
+        divided by its limit, so that +-1 are the limits).
+    samples : int
+        Time points of the plot.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .problem import Response
+    from .results import check_design
+
+    if not isinstance(designs, Mapping):
+        designs = list(designs)
+        labels = list(labels) if labels is not None else [f"design {i + 1}" for i in range(len(designs))]
+        if len(labels) != len(designs):
+            raise ValueError(f"plot_responses: {len(designs)} designs but {len(labels)} labels")
+        designs = dict(zip(labels, designs))
+    if not designs:
+        raise ValueError("plot_responses: give at least one design")
+    plt = _pyplot()
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True, constrained_layout=True)
+    fig = axes[0].figure
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = ("-", "--", ":", "-.")
+    cost = problem.cost
+    for index, (label, design) in enumerate(designs.items()):
+        design = np.asarray(design, dtype=float)
+        check = check_design(problem, design, samples=samples)
+        t = check.times
+        q, qd, qdd, u = check.trajectory(t)
+        response = Response(t, q, qd, qdd, u, problem.parameters(design))
+        style = styles[index % len(styles)]
+        if cost is not None and cost.peak is not None:
+            r = np.real(np.ravel(cost.peak(response)))
+            axes[0].plot(t, r, style, color="k" if index == 0 else colours[0],
+                         label=f"{label}: peak {check.peak:.3g}")
+        for j, pc in enumerate(problem.path_constraints):
+            values = np.atleast_2d(np.real(pc.fn(response)))
+            limit = np.max(np.abs(np.concatenate([np.ravel(np.broadcast_to(pc.lower, (pc.size,))),
+                                                  np.ravel(np.broadcast_to(pc.upper, (pc.size,)))])))
+            limit = limit if np.isfinite(limit) and limit > 0 else 1.0
+            for row in values:
+                axes[1].plot(t, row / limit, style, color=colours[j % len(colours)], lw=1.2,
+                             label=f"{pc.name} ({label})" if index < 2 else None)
+    peak_name = cost.peak_name.replace("_", " ") if cost is not None and cost.peak is not None else "response"
+    axes[0].set_ylabel(f"{peak_name}" + (" (m/s$^2$)" if getattr(problem, "name", "") == "suspension" else ""))
+    axes[0].axhline(0.0, color="0.7", lw=0.8)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"{getattr(problem, 'name', 'problem')}: re-simulated responses")
+    for level in (-1.0, 1.0):
+        axes[1].axhline(level, color="r", lw=1.0, ls="--")
+    axes[1].set_ylabel("path constraint / limit")
+    axes[1].set_xlabel("t (s)")
+    axes[1].legend(loc="upper right", fontsize=7, ncol=2)
+    return fig
+
+
+def plot_sparsity(pattern, blocks=None, ax=None, title: str | None = None, markersize: float | None = None):
+    """Spy plot of a constraint Jacobian with labelled row groups and column blocks.
+
+    Parameters
+    ----------
+    pattern : sparse matrix or array
+        The nonzero pattern (e.g. ``NLP.constraint_jacobian_pattern()``).
+    blocks : (row_groups, column_blocks), optional
+        Lists of (name, start, stop), e.g. ``transcription.jacobian_blocks()``; drawn as boundary
+        lines with the names at the block centres.
+    ax : Axes, optional
+    title : str, optional
+    markersize : float, optional
+        Default: chosen from the matrix size.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import scipy.sparse as sp
+
+    plt = _pyplot()
+    matrix = sp.coo_matrix(pattern)
+    n_rows, n_cols = matrix.shape
+    if ax is None:
+        aspect = n_rows / max(n_cols, 1)
+        width = 8.0
+        height = float(np.clip(width * aspect, 4.0, 11.0))
+        fig, ax = plt.subplots(figsize=(width, height), constrained_layout=True)
+    fig = ax.figure
+    if markersize is None:
+        markersize = float(np.clip(300.0 / max(n_rows, n_cols, 1), 0.3, 4.0))
+    ax.plot(matrix.col, matrix.row, "s", ms=markersize, color="C0", mec="none")
+    ax.set_xlim(-0.5, n_cols - 0.5)
+    ax.set_ylim(n_rows - 0.5, -0.5)
+    ax.set_aspect("auto")
+    if blocks is not None:
+        row_groups, column_blocks = blocks
+        for _, start, _ in row_groups[1:]:
+            ax.axhline(start - 0.5, color="0.5", lw=0.6)
+        for _, start, _ in column_blocks[1:]:
+            ax.axvline(start - 0.5, color="0.5", lw=0.6)
+        ax.set_yticks([(a + b - 1) / 2 for _, a, b in row_groups])
+        ax.set_yticklabels([f"{name} ({b - a})" for name, a, b in row_groups], fontsize=7)
+        ax.xaxis.tick_top()
+        ax.set_xticks([(a + b - 1) / 2 for _, a, b in column_blocks])
+        ax.set_xticklabels([f"{name} ({b - a})" for name, a, b in column_blocks], fontsize=7, rotation=30,
+                           ha="left")
+    ax.set_xlabel(f"variables ({n_cols})")
+    ax.set_ylabel(f"constraints ({n_rows})")
+    if title:
+        ax.set_title(title, fontsize=9, pad=24 if blocks is not None else 6)
+    return fig
