@@ -10,6 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .feasibility import grid_violations, is_feasible, verdict
 from .formulations import FORMULATIONS, get_formulation
 from .nlp import NLP
 from .problem import Problem
@@ -18,7 +19,6 @@ from .simulation import constant_force, simulate
 from .solvers import DEFAULT_SOLVER, SOLVERS, RawResult
 from .validation import check_choice
 
-FEASIBILITY_TOLERANCE = 1e-6
 WARM_START_MU_INIT = 1e-4
 
 
@@ -82,18 +82,6 @@ def _interpolation(problem: Problem):
         qd = np.repeat(((qT - q0) / T)[:, None], t.size, axis=1)
         return q, qd, np.zeros_like(q), (force(t) if force is not None else None)
     return at
-
-
-def _grid_violations(transcription, g):
-    lower, upper = transcription.constraint_bounds()
-    excess = np.maximum(np.maximum(lower - g, g - upper), 0.0)
-    amounts, times = {}, {}
-    for group in transcription.groups:
-        part = excess[group.slice]
-        amounts[group.name] = float(part.max()) if part.size else 0.0
-        times[group.name] = (float(group.times[int(np.argmax(part))])
-                             if group.times is not None and part.size else None)
-    return amounts, times
 
 
 def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: str = "casadi",
@@ -162,27 +150,9 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
               formulation_options):
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
-    amounts, times = _grid_violations(transcription, g)
-    # feasibility is judged in the units the solver saw (rows scaled by s_g; unscaled without
-    # scaling), so that rows with large natural scales (1/h^2 in collocated equations of motion)
-    # are not held to a tighter standard than the solver's own tolerance; and relative to the
-    # bound's size, as IPOPT relaxes bounds by 1e-8 |bound|
-    scaled_excess = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0) * nlp.s_g
-    bound_size = np.maximum(1.0, np.nan_to_num(np.maximum(np.abs(nlp.lbg), np.abs(nlp.ubg)) * nlp.s_g,
-                                               posinf=1.0))
-    success = raw.success and bool(np.all(scaled_excess <= FEASIBILITY_TOLERANCE * bound_size))
-    status = raw.status
-    if raw.success and not success:
-        status = "infeasible_at_grid"
-    message = raw.message
-    if not success:
-        bad = sorted(((v, k) for k, v in amounts.items() if v > 0), reverse=True)[:3]
-        if bad:
-            message += "; worst violated groups: " + ", ".join(
-                f"{k} by {v:.3g}" + (f" at t = {times[k]:.4g} s" if times[k] is not None else "")
-                for v, k in bad)
-    p = transcription.design_values(z)
-    q, qd, qdd, u = (np.real(np.asarray(v)) if v is not None else None for v in transcription.node_values(z, p))
+    amounts, times = grid_violations(transcription.groups, nlp.lbg, nlp.ubg, g)
+    success, status, message = verdict(raw, amounts, times, is_feasible(nlp.lbg, nlp.ubg, g, nlp.s_g))
+    q, qd, qdd, u = transcription.numeric_node_values(z)
     n_eq = int(np.sum(nlp.lbg == nlp.ubg))
     stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
              "n_variables": nlp.n_z, "n_equality": n_eq, "n_inequality": nlp.n_g - n_eq,

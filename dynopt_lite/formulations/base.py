@@ -196,6 +196,11 @@ class Transcription:
             values.update(self.symbolic_parameters)
         return values
 
+    def numeric_node_values(self, z):
+        """(q, qd, qdd, u) at the grid points as real NumPy arrays (u None without forces)."""
+        values = self.node_values(np.asarray(z, dtype=float), self.design_values(z))
+        return tuple(np.real(np.asarray(v)) if v is not None else None for v in values)
+
     def evaluate(self, z):
         """(cost terms, g) at the decision vector z (NumPy or CasADi); the cost is sum(cost terms)."""
         problem, p = self.problem, self.design_values(z)

@@ -56,6 +56,4 @@ class CD(Transcription):
         return values
 
     def interpolant(self, z):
-        q, qd, qdd, u = (np.asarray(v) if v is not None else None
-                         for v in self.node_values(z, self.design_values(z)))
-        return cubic_hermite(self.t, q, qd, qdd, u)
+        return cubic_hermite(self.t, *self.numeric_node_values(z))

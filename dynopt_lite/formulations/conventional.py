@@ -55,6 +55,7 @@ from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
 
 from .. import xp
 from ..derivatives import ComplexStepJacobian
+from ..feasibility import FEASIBILITY_TOLERANCE, grid_violations, is_feasible, verdict
 from ..problem import Problem
 from ..results import Solution
 from ..sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients,
@@ -69,7 +70,6 @@ GRADIENT_METHODS = ("auto", "direct", "adjoint")
 #: set took 1.5 s per QP on the isolator (nz = 3, 303 rows); CasADi's interior-point ipqp takes ms
 SQP_QP_DEFAULTS = {"qpsol": "ipqp", "qpsol_options": {"print_iter": False, "print_header": False,
                                                       "print_info": False, "error_on_fail": False}}
-FEASIBILITY_TOLERANCE = 1e-6
 FD_STEP = 1e-6
 
 
@@ -538,23 +538,8 @@ def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time
     except NewmarkConvergenceError as err:
         raise RuntimeError(f"conventional: the final design does not simulate: {err}") from None
     cost, g, response = entry["cost"], entry["g"], entry["response"]
-    excess = np.maximum(np.maximum(conv.lbg - g, g - conv.ubg), 0.0)
-    violations, times = {}, {}
-    for group in f.groups:
-        part = excess[group.slice]
-        violations[group.name] = float(part.max()) if part.size else 0.0
-        times[group.name] = (float(group.times[int(np.argmax(part))])
-                             if group.times is not None and part.size else None)
-    success = bool(raw.success) and float(np.max(excess * s_g, initial=0.0)) <= FEASIBILITY_TOLERANCE
-    status, message = raw.status, raw.message
-    if raw.success and not success:
-        status = "infeasible_at_grid"
-    if not success:
-        bad = sorted(((v, k) for k, v in violations.items() if v > 0), reverse=True)[:3]
-        if bad:
-            message += "; worst violated groups: " + ", ".join(
-                f"{k} by {v:.3g}" + (f" at t = {times[k]:.4g} s" if times[k] is not None else "")
-                for v, k in bad)
+    violations, times = grid_violations(f.groups, conv.lbg, conv.ubg, g)
+    success, status, message = verdict(raw, violations, times, is_feasible(conv.lbg, conv.ubg, g, s_g))
     n_eq = int(np.sum(conv.lbg == conv.ubg))
     stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
              "n_variables": conv.nz, "n_equality": n_eq, "n_inequality": conv.n_g - n_eq,

@@ -75,6 +75,4 @@ class Newmark(Transcription):
         return values
 
     def interpolant(self, z):
-        q, qd, qdd, u = (np.asarray(v) if v is not None else None
-                         for v in self.node_values(z, self.design_values(z)))
-        return piecewise_polynomial_from_nodes(self.t, q, qd, qdd, u)
+        return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))

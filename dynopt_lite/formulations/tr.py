@@ -69,6 +69,4 @@ class TR(Transcription):
         return values
 
     def interpolant(self, z):
-        p = self.design_values(z)
-        q, qd, qdd, u = (np.asarray(v) if v is not None else None for v in self.node_values(z, p))
-        return piecewise_polynomial_from_nodes(self.t, q, qd, qdd, u)
+        return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))
