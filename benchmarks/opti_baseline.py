@@ -171,14 +171,14 @@ def build_opti(N: int, options: dict | None = None):
 
 def solve_baseline(N: int, options: dict | None = None) -> dict:
     """Build, start and solve the baseline at N intervals; times in s."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     opti, X, p, beta, nums = build_opti(N, options)
     t1 = time.perf_counter()
     X0, beta0 = _simulate_start(nums, N)
     opti.set_initial(X, X0)
     opti.set_initial(p, nums["start"])
     opti.set_initial(beta, beta0)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     try:
         sol = opti.solve()
         stats, ok = sol.stats(), True
@@ -186,12 +186,12 @@ def solve_baseline(N: int, options: dict | None = None) -> dict:
     except RuntimeError:
         stats, ok = opti.stats(), False
         cost, design = float(opti.debug.value(beta)), np.array(opti.debug.value(p)).ravel()
-    t3 = time.perf_counter()
+    t3, c3 = time.perf_counter(), time.process_time()
     return {"N": N, "success": ok and bool(stats.get("success", False)),
             "status": str(stats.get("return_status")), "cost": cost,
             "design": dict(zip(nums["names"], design.tolist())), "iterations": int(stats.get("iter_count", 0)),
             "build_time_s": (t1 - t0) + (t2 - t1), "model_build_s": t1 - t0, "start_s": t2 - t1,
-            "solve_time_s": t3 - t2, "total_s": t3 - t0, "n_variables": int(opti.nx), "n_constraints": int(opti.ng),
+            "solve_time_s": t3 - t2, "total_s": t3 - t0, "build_cpu_s": c2 - c0, "solve_cpu_s": c3 - c2, "n_variables": int(opti.nx), "n_constraints": int(opti.ng),
             "ipopt_timing": {k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_"))},
             "n_calls": {k: int(v) for k, v in stats.items() if k.startswith("n_call_")}}
 

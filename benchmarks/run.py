@@ -107,12 +107,35 @@ def _ipopt_stats(record) -> dict:
     return out
 
 
+def _instrument_backend_cpu():
+    """Wrap the backends' solve functions to measure their process (CPU) time."""
+    from dynopt_lite.formulations import conventional
+    from dynopt_lite.solvers import casadi_backend, scipy_backend
+    record = {"solve_cpu_s": 0.0}
+
+    def timed(fn):
+        def wrapper(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                record["solve_cpu_s"] += time.process_time() - start
+        return wrapper
+
+    casadi_backend.solve = timed(casadi_backend.solve)
+    scipy_backend.solve = timed(scipy_backend.solve)
+    conventional._solve_scipy = timed(conventional._solve_scipy)
+    return record
+
+
 def _library(spec) -> dict:
     import numpy as np
     from dynopt_lite.api import solve
     from dynopt_lite.examples.suspension import suspension_problem
     problem = suspension_problem()
     record = _instrument_casadi() if spec["backend"] == "casadi" else {}
+    cpu = _instrument_backend_cpu()
+    cpu_start = time.process_time()
     profiler = None
     if spec.get("profile"):
         import cProfile
@@ -120,6 +143,7 @@ def _library(spec) -> dict:
         profiler.enable()
     sol = solve(problem, spec["formulation"], spec["N"] + 1, spec["backend"], spec["solver"],
                 **spec.get("options", {}))
+    cpu_total = time.process_time() - cpu_start
     if profiler is not None:
         profiler.disable()
     stats = sol.stats
@@ -127,7 +151,8 @@ def _library(spec) -> dict:
            "design": {k: float(v) for k, v in sol.design.items()}, "iterations": int(stats["iterations"]),
            "build_s": float(stats["build_time_s"]), "solve_s": float(stats["wall_time_s"]),
            "n_variables": int(stats["n_variables"]), "n_equality": int(stats["n_equality"]),
-           "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"])}
+           "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"]),
+           "solve_cpu_s": cpu["solve_cpu_s"], "build_cpu_s": cpu_total - cpu["solve_cpu_s"]}
     ipopt = _ipopt_stats(record)
     if ipopt:
         out["ipopt"] = ipopt
@@ -154,6 +179,7 @@ def _baseline(spec) -> dict:
     return {"status": r["status"], "success": r["success"], "cost": r["cost"], "design": r["design"],
             "iterations": r["iterations"], "build_s": r["build_time_s"], "model_build_s": r["model_build_s"],
             "start_s": r["start_s"], "solve_s": r["solve_time_s"], "n_variables": r["n_variables"],
+            "build_cpu_s": r["build_cpu_s"], "solve_cpu_s": r["solve_cpu_s"],
             "ipopt": {**r["ipopt_timing"], **r["n_calls"]}}
 
 
@@ -213,6 +239,15 @@ def run_spec(spec: dict, timeout: float) -> dict:
     env = dict(os.environ)
     env.update({"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                 "PYTHONPATH": os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])})
+    for attempt in range(3):
+        result = _run_once(spec, timeout, env)
+        if result.get("returncode", 0) >= 0:     # killed by a signal (not by our timeout): retry
+            return result
+        print(f"    worker killed by signal {-result['returncode']}; retrying", flush=True)
+    return result
+
+
+def _run_once(spec, timeout, env) -> dict:
     start = time.perf_counter()
     try:
         proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(spec)],
@@ -223,7 +258,7 @@ def run_spec(spec: dict, timeout: float) -> dict:
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     if proc.returncode != 0 or not lines:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        return {"status": "error", "success": False, "error": " | ".join(tail),
+        return {"status": "error", "success": False, "error": " | ".join(tail), "returncode": proc.returncode,
                 "wall_s": time.perf_counter() - start}
     return json.loads(lines[-1][len("RESULT "):])
 

@@ -3,12 +3,14 @@
 Grid convergence of the regularized effort J, measured with IPOPT from the minimum-jerk guess at 21,
 41 and 81 nodes: TR (= Newmark) 0.0373988, 0.0371121, 0.0370380 (error ratios 3.9, 4.0: second
 order); CD 0.0368088, 0.0369619, 0.0370000; Spline 0.0372075, 0.0370627, 0.0370254; HS 0.0370106,
-0.0370120, 0.0370126. Richardson extrapolation of TR, CD and Spline from 41 and 81 nodes gives
-J* = 0.037013 (0.0370133, 0.0370127, 0.0370130), which HS approaches from below. Relative errors at 21
-nodes: TR +1.04 %, Spline +0.53 %, CD -0.55 %, HS -0.007 %. The tolerances are about twice those
-(2 % for the second-order formulations, 0.05 % for HS): tight enough that a transcription error of
-the order of the first neglected term shows, loose enough for IPOPT's tolerance (1e-8) and platform
-round-off, which move J by less than 1e-7 relative.
+0.0370120, 0.0370126; Hermite 0.0370151, 0.0370121 (21, 41). Richardson extrapolation of TR, CD and
+Spline from 41 and 81 nodes gives J* = 0.037013 (0.0370133, 0.0370127, 0.0370130), which the
+fourth-order HS and Hermite match to 3e-5 relative. Relative errors at 21 nodes: TR +1.04 %,
+Spline +0.53 %, CD -0.55 %, HS -0.007 %, Hermite +0.006 %. The tolerances are about twice those for
+the second-order formulations (2 %) and several times those for HS and Hermite (0.05 %, which also
+covers the 3e-5 uncertainty of J*): tight enough that a transcription error of the order of the
+leading error term shows, loose enough for IPOPT's tolerance (1e-8) and platform round-off, which move
+J by less than 1e-7 relative.
 
 The arm is open-loop unstable along the optimal motion (the linearization has real eigenvalues of
 20-25 1/s: the load sits on the axis of the almost inertia-free forearm rotation), so a re-simulation
@@ -21,15 +23,15 @@ import numpy as np
 import pytest
 
 from dynopt_lite import api
-from dynopt_lite.examples.arm import (COLD_START_OPTIONS, TARGET, initial_guess, lifting_problem,
-                                      minimum_jerk, open_loop_growth_rates, resimulate_windows,
-                                      target_grip, target_posture)
+from dynopt_lite.examples.arm import (TARGET, initial_guess, lifting_problem, minimum_jerk,
+                                      open_loop_growth_rates, resimulate_windows, target_grip,
+                                      target_posture)
 from dynopt_lite.models.arm import grip_position, inverse_dynamics
 
 NODES = 21
 EFFORT_LIMIT = 0.037013         # J* by Richardson extrapolation (see the module docstring), s
 EFFORT_RTOL_21 = 0.02           # second-order formulations at 21 nodes: measured <= 1.04 %
-EFFORT_RTOL_HS_21 = 5e-4        # HS at 21 nodes: measured 0.007 %
+EFFORT_RTOL_FOURTH_21 = 5e-4    # HS and Hermite at 21 nodes: measured 0.007 % and 0.006 %
 GRIP_TOLERANCE = 0.01           # m, the task's 1 cm
 VARIABLES = {"accelerations": "variables"}
 
@@ -46,10 +48,9 @@ def guess(problem):
 
 @pytest.fixture(scope="module")
 def solutions(problem, guess):
-    """IPOPT at 21 nodes for the fast formulations (each builds and solves in a few seconds)."""
-    cases = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES}
-    return {name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options,
-                            **COLD_START_OPTIONS)
+    """IPOPT at 21 nodes for every formulation (TR and HS with accelerations as variables)."""
+    cases = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES, "hermite": None}
+    return {name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options)
             for name, options in cases.items()}
 
 
@@ -110,7 +111,7 @@ def test_minimum_jerk_guess_is_consistent(problem, guess):
 
 
 # -- the optimum across formulations ------------------------------------------------------------
-@pytest.mark.parametrize("name", ["tr", "newmark", "cd", "spline", "hs"])
+@pytest.mark.parametrize("name", ["tr", "newmark", "cd", "spline", "hs", "hermite"])
 def test_solves_and_satisfies_constraints_at_grid(solutions, name):
     solution = solutions[name]
     assert solution.success, solution.summary()
@@ -122,7 +123,8 @@ def test_solves_and_satisfies_constraints_at_grid(solutions, name):
 
 @pytest.mark.parametrize("name, rtol", [("tr", EFFORT_RTOL_21), ("newmark", EFFORT_RTOL_21),
                                         ("cd", EFFORT_RTOL_21), ("spline", EFFORT_RTOL_21),
-                                        ("hs", EFFORT_RTOL_HS_21)])
+                                        ("hs", EFFORT_RTOL_FOURTH_21),
+                                        ("hermite", EFFORT_RTOL_FOURTH_21)])
 def test_effort_agrees_across_formulations(solutions, name, rtol):
     assert solutions[name].cost == pytest.approx(EFFORT_LIMIT, rel=rtol)
 
@@ -135,7 +137,7 @@ def test_newmark_average_acceleration_is_trapezoidal(solutions):
     np.testing.assert_allclose(newmark.u, tr.u, atol=1e-4)
 
 
-@pytest.mark.parametrize("name", ["tr", "cd", "hs"])
+@pytest.mark.parametrize("name", ["tr", "cd", "spline", "hs", "hermite"])
 def test_resimulated_grip_within_1cm(solutions, name):
     """The optimal torques, re-simulated in 0.1 s windows from the grid states, end within 1 cm."""
     check = resimulate_windows(solutions[name], windows=10)
@@ -156,4 +158,16 @@ def test_windowed_resimulation_validates_input(solutions):
 
 # -- the SciPy path ----------------------------------------------------------------------------
 def test_scipy_agrees_with_casadi(problem, guess):
-    pytest.skip("measured below")
+    """The SciPy path (NumPy evaluation, complex-step derivatives) accepts IPOPT's optimum at 6 nodes.
+
+    A cold SciPy solve is far too slow for a test on this 9-DOF model (measured at 11 nodes, TR:
+    trust-constr 60 iterations in 17 min, SLSQP 145 iterations in 10 min, both to within 4e-6 of
+    IPOPT's effort): SLSQP is started from IPOPT's solution instead and must stay there.
+    """
+    casadi = api.solve(problem, "cd", 6, initial_guess=guess)
+    scipy = api.solve(problem, "cd", 6, backend="scipy", solver="slsqp", initial_guess=casadi)
+    assert casadi.success and scipy.success, scipy.summary()
+    assert scipy.stats["iterations"] <= 10
+    assert scipy.cost == pytest.approx(casadi.cost, rel=1e-5)
+    np.testing.assert_allclose(scipy.q, casadi.q, atol=2e-3)
+    np.testing.assert_allclose(scipy.u, casadi.u, atol=2e-3)

@@ -21,9 +21,10 @@ torques and "interpolation" stays at q0 (the final posture is not given). :func:
 a better one: a small bounded least-squares inverse kinematics (:func:`target_posture`) picks a final
 posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
 and the torques are the inverse dynamics of that path. ``solve`` accepts a trajectory source only as a
-Solution, so the guess is wrapped in one; pass :data:`COLD_START_OPTIONS` (``ipopt.mu_init = 0.1``)
-with it, since ``solve`` lowers IPOPT's initial barrier parameter for any Solution (meant for true
-warm starts).
+Solution, so the guess is wrapped in one, marked unsuccessful so that ``solve`` keeps IPOPT's cold
+initial barrier parameter (measured: a warm-start barrier of 1e-4 changes nothing here, 16 iterations
+for TR and 18 for CD at 21 nodes either way). The guess matters: from "simulation", IPOPT needs 366 (TR) and 297 (CD)
+iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937 instead of 0.03740).
 
 Verification
 ------------
@@ -53,8 +54,6 @@ from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
 
 TARGET = (0.45, -0.20, 0.25)
-#: IPOPT options to use with :func:`initial_guess` (see the module docstring)
-COLD_START_OPTIONS = {"ipopt.mu_init": 0.1}
 
 
 def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET,
