@@ -92,7 +92,10 @@ class LagrangianHessian:
         P = (P + P.T).tocsc()
         n = P.shape[0]
         nnz_per_col = np.diff(P.indptr)
-        threshold = max(20, n // 10)
+        # dense: the design-variable and peak columns, far fuller than an ordinary state column
+        # (whose count grows with the number of DOF: 27-63 for the 9-DOF arm)
+        typical = float(np.median(nnz_per_col[nnz_per_col > 0])) if np.any(nnz_per_col) else 0.0
+        threshold = max(20, n // 10, int(4 * typical))
         self.dense = np.flatnonzero(nnz_per_col > threshold)
         is_dense = np.zeros(n, dtype=bool)
         is_dense[self.dense] = True

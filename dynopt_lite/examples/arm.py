@@ -170,10 +170,10 @@ def grip_error(solution: Solution) -> dict:
 
     Returns the Euclidean distance to the target at the grid (``"grid"``) and after the open-loop
     re-simulation (``"simulated"``), and the worst component after it (``"simulated_component"``, the
-    verification's max_violation["final_grip_position"]). Slow (about 100 s: ``verify`` integrates the
-    NumPy forward dynamics with at least 1000 steps) and, for this unstable task, dominated by the
-    amplification of round-off (see the module docstring): use :func:`resimulate_windows` to judge
-    a transcription.
+    verification's max_violation["final_grip_position"]). For this unstable task the re-simulated
+    values are dominated by the amplification of small errors (see the module docstring; measured
+    0.46 m for TR at 21 nodes, 0.70 m for HS at 41): use :func:`resimulate_windows` to judge a
+    transcription.
     """
     arm, target = solution.problem.model, target_grip(solution.problem)
     verification = solution.verify()
