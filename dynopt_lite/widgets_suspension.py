@@ -1,0 +1,87 @@
+"""A panel for lesson 07: re-solve the suspension design when a slider moves (presentation only).
+
+    suspension_panel()   sliders for bump height h (m), speed v (m/s), seat-travel limit (m), a
+                         formulation and a grid size; each change re-solves through
+                         :class:`dynopt_lite.resolve.Resolver` (NLP built once per formulation and grid,
+                         ``h`` and ``v`` as NLP parameters, the limit as new bounds, warm start).
+
+The panel follows :mod:`dynopt_lite.widgets`: widgets as attributes (``height``, ``speed``,
+``seat_travel``, ``formulation``, ``nodes``; ``continuous_update=False``), ``status``, ``output``,
+``widget``, ``result`` (the last Solution) and ``update()``. Tests set ``.value`` without a browser.
+"""
+from __future__ import annotations
+
+import ipywidgets as w
+import matplotlib.pyplot as plt
+
+from .compare import SOLVER_OPTIONS
+from .examples.suspension import suspension_problem
+from .resolve import Resolver
+from .widgets import Panel, _escape
+
+__all__ = ["SuspensionPanel", "suspension_panel"]
+
+
+class SuspensionPanel(Panel):
+    """Bump height, speed, seat-travel limit, formulation and grid -> the optimal design."""
+
+    def __init__(self, formulation: str = "cd", nodes: int = 51, node_choices=(51, 101, 201, 401),
+                 formulations=("cd", "tr", "hs", "newmark", "hermite", "spline"), **options):
+        self.options = {**SOLVER_OPTIONS["ipopt"], "ipopt.max_iter": 500, **options}
+        self._resolvers: dict = {}
+        style = {"description_width": "initial"}
+        self.height = w.FloatSlider(value=0.05, min=0.02, max=0.08, step=0.005, description="bump h (m)",
+                                    readout_format=".3f", continuous_update=False, style=style)
+        self.speed = w.FloatSlider(value=10.0, min=5.0, max=20.0, step=1.0, description="speed v (m/s)",
+                                   continuous_update=False, style=style)
+        self.seat_travel = w.FloatSlider(value=0.01, min=0.005, max=0.03, step=0.001,
+                                         description="seat travel limit (m)", readout_format=".3f",
+                                         continuous_update=False, style=style)
+        self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation")
+        choices = sorted(set(node_choices) | {int(nodes)})
+        self.nodes = w.Dropdown(options=choices, value=int(nodes), description="nodes N + 1")
+        self.status = w.HTML()
+        self.output = w.Output()
+        self.widget = w.VBox([w.HBox([self.height, self.speed, self.seat_travel]),
+                              w.HBox([self.formulation, self.nodes]), self.status, self.output])
+        self._connect([self.height, self.speed, self.seat_travel, self.formulation, self.nodes])
+        self.update()
+
+    def problem(self):
+        """The suspension problem of the current slider values."""
+        return suspension_problem(h=self.height.value, v=self.speed.value, seat_travel=self.seat_travel.value)
+
+    def _resolver(self, problem) -> Resolver:
+        key = (self.formulation.value, self.nodes.value)
+        if key not in self._resolvers:
+            self._resolvers[key] = Resolver(problem, key[0], key[1], parameters=("h", "v"), **self.options)
+        return self._resolvers[key]
+
+    def update(self) -> None:
+        """Re-solve for the current values (warm start from the previous optimum) and redraw."""
+        try:
+            problem = self.problem()
+            solution = self._resolver(problem).solve(problem)
+            self.result, self.error = solution, None
+            colour = "#070" if solution.success else "#b00"
+            design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
+            self.status.value = (f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
+                                 f"({solution.formulation}, {solution.nodes} nodes, "
+                                 f"{solution.stats.get('iterations')} iterations): peak seat acceleration "
+                                 f"<b>{solution.cost:.4g}</b> m/s²<br>{design}")
+            fig, ax = plt.subplots(figsize=(8, 3))
+            ax.plot(solution.t, solution.qdd[0], label="seat acceleration zdd1")
+            ax.axhline(solution.cost, color="0.5", ls=":")
+            ax.axhline(-solution.cost, color="0.5", ls=":")
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel("m/s²")
+            ax.legend(loc="upper right")
+            fig.tight_layout()
+            self._show(fig)
+        except Exception as exc:  # show the message in the panel
+            self._fail(exc)
+
+
+def suspension_panel(formulation: str = "cd", nodes: int = 51, **options) -> SuspensionPanel:
+    """The panel of lesson 07 (see the module docstring); ``options`` go to IPOPT via CasADi."""
+    return SuspensionPanel(formulation, nodes, **options)
