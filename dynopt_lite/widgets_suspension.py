@@ -25,7 +25,7 @@ __all__ = ["SuspensionPanel", "suspension_panel"]
 class SuspensionPanel(Panel):
     """Bump height, speed, seat-travel limit, formulation and grid -> the optimal design."""
 
-    def __init__(self, formulation: str = "cd", nodes: int = 51, node_choices=(51, 101, 201, 401),
+    def __init__(self, formulation: str = "cd", nodes: int = 101, node_choices=(101, 201, 401, 801),
                  formulations=("cd", "tr", "hs", "newmark", "hermite", "spline"), **options):
         self.options = {**SOLVER_OPTIONS["ipopt"], "ipopt.max_iter": 500, **options}
         self._resolvers: dict = {}
@@ -82,6 +82,6 @@ class SuspensionPanel(Panel):
             self._fail(exc)
 
 
-def suspension_panel(formulation: str = "cd", nodes: int = 51, **options) -> SuspensionPanel:
+def suspension_panel(formulation: str = "cd", nodes: int = 101, **options) -> SuspensionPanel:
     """The panel of lesson 07 (see the module docstring); ``options`` go to IPOPT via CasADi."""
     return SuspensionPanel(formulation, nodes, **options)

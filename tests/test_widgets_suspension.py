@@ -9,7 +9,7 @@ from dynopt_lite import widgets_suspension  # noqa: E402
 
 
 def test_moving_the_bump_height_resolves():
-    panel = widgets_suspension.suspension_panel("cd", 51)
+    panel = widgets_suspension.suspension_panel("cd", 101)
     first = panel.result
     assert panel.error is None, panel.error
     assert first.success, first.message
