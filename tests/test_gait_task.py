@@ -115,7 +115,7 @@ def test_boundary_conditions_trace_in_casadi():
     for bc in bcs:
         symbolic = ca.Function("bc", [x], [bc.fn(q0, qd0, qT, qdT, model.parameters)])
         numeric = bc.fn(values[0:5], values[5:10], values[10:15], values[15:20], model.parameters)
-        np.testing.assert_allclose(np.ravel(symbolic(values)), np.ravel(numeric), rtol=1e-10, atol=1e-10,
+        np.testing.assert_allclose(symbolic(values).full().ravel(), np.ravel(numeric), rtol=1e-10, atol=1e-10,
                                    err_msg=bc.name)
 
 
