@@ -44,7 +44,7 @@ from dynopt_lite.examples.suspension import suspension_limits, suspension_proble
 #: IPOPT options of the baseline: the library's tolerances (solvers/casadi_backend.IPOPT_DEFAULTS),
 #: everything else IPOPT's default.
 BASELINE_IPOPT = {"ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                  "print_time": 0}
+                  "print_time": 0, "record_time": True}     # record_time: timings in stats(), no output
 
 
 def _numbers():
@@ -192,7 +192,8 @@ def solve_baseline(N: int, options: dict | None = None) -> dict:
             "design": dict(zip(nums["names"], design.tolist())), "iterations": int(stats.get("iter_count", 0)),
             "build_time_s": (t1 - t0) + (t2 - t1), "model_build_s": t1 - t0, "start_s": t2 - t1,
             "solve_time_s": t3 - t2, "total_s": t3 - t0, "build_cpu_s": c2 - c0, "solve_cpu_s": c3 - c2, "n_variables": int(opti.nx), "n_constraints": int(opti.ng),
-            "ipopt_timing": {k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_"))},
+            "ipopt_timing": {k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_"))
+                             or k == "iter_count"},
             "n_calls": {k: int(v) for k, v in stats.items() if k.startswith("n_call_")}}
 
 

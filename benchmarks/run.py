@@ -79,12 +79,29 @@ def _instrument_casadi():
     record = {}
     original = casadi_backend.build
 
+    class TimedSolver:
+        """The nlpsol, with its call timed (wall and CPU); ``run`` only calls it and reads stats()."""
+
+        def __init__(self, solver):
+            self.solver = solver
+
+        def __call__(self, **kwargs):
+            wall, cpu = time.perf_counter(), time.process_time()
+            try:
+                return self.solver(**kwargs)
+            finally:
+                record["t_wall_total"] = time.perf_counter() - wall
+                record["t_proc_total"] = time.process_time() - cpu
+
+        def stats(self):
+            return self.solver.stats()
+
     def build(*args, **kwargs):
         start = time.perf_counter()
         solver = original(*args, **kwargs)
         record["nlpsol_create_s"] = time.perf_counter() - start
         record["nlpsol"] = solver
-        return solver
+        return TimedSolver(solver)
 
     casadi_backend.build = build
     return record
@@ -95,9 +112,9 @@ def _ipopt_stats(record) -> dict:
     if solver is None:
         return {}
     stats = solver.stats()
-    out = {"nlpsol_create_s": record.get("nlpsol_create_s")}
+    out = {k: record[k] for k in ("nlpsol_create_s", "t_wall_total", "t_proc_total") if k in record}
     for key, value in stats.items():
-        if key.startswith(("t_wall_", "t_proc_", "n_call_")) or key in ("iter_count", "return_status"):
+        if key.startswith(("t_wall_nlp", "t_proc_nlp", "n_call_nlp")) or key in ("iter_count", "return_status"):
             out[key] = value if isinstance(value, str) else float(value)
     total = out.get("t_wall_total")
     if total is not None:
@@ -288,7 +305,9 @@ def machine() -> dict:
 
 
 def plan(args) -> list[dict]:
-    """The list of measurement specs (without repeats), cheapest first within each part."""
+    """The list of measurement specs (without repeats). Order: IPOPT, the baseline comparison, the
+    gradient study, then the SciPy solves from the cheapest (conventional; N = 200) to the most
+    expensive (trust-constr at N = 400), so that a run stopped early still has the main tables."""
     nodes = [int(n) for n in args.nodes.split(",")]
     formulations = [f for f in args.formulations.split(",") if f]
     solvers = [s for s in args.solvers.split(",") if s]
@@ -306,20 +325,31 @@ def plan(args) -> list[dict]:
                     continue
                 if solver == "sqpmethod" and N > args.slsqp_max_n:
                     continue
-                specs.append({"kind": "library", "formulation": f, "backend": backend, "solver": solver_name,
-                              "N": N})
+                spec = {"kind": "library", "formulation": f, "backend": backend, "solver": solver_name, "N": N}
+                if args.profile:
+                    spec["profile"] = True
+                specs.append(spec)
+    extra = []
     if not args.no_baseline and "casadi" in backends:
         for N in nodes:
-            specs.append({"kind": "comparison", "N": N})
+            extra.append({"kind": "comparison", "N": N})
     if not args.no_gradients:
         for nb in args.gradient_nb:
             for method in ("direct", "adjoint"):
-                specs.append({"kind": "gradients", "method": method, "N": args.gradient_n, "nb": nb})
+                extra.append({"kind": "gradients", "method": method, "N": args.gradient_n, "nb": nb})
         for N in args.gradient_nodes:
             for method in ("direct", "adjoint"):
                 if N != args.gradient_n:
-                    specs.append({"kind": "gradients", "method": method, "N": N, "nb": 6})
-    return specs
+                    extra.append({"kind": "gradients", "method": method, "N": N, "nb": 6})
+
+    def priority(spec):
+        if spec["kind"] != "library":
+            return (1, 0, 0)
+        if spec["backend"] == "casadi":
+            return (0, 0, 0)
+        simultaneous = spec["formulation"] != "conventional"
+        return (2, int(simultaneous), spec["N"] if simultaneous else 0)
+    return sorted(specs + extra, key=priority)          # sorted() is stable: the order within a class stays
 
 
 def _median_result(runs: list[dict]) -> dict:
@@ -339,13 +369,17 @@ def _median_result(runs: list[dict]) -> dict:
     return out
 
 
-def per_iteration(r: dict) -> float | None:
+def per_iteration(r: dict, cpu: bool = False) -> float | None:
+    """Seconds per iteration: IPOPT's run (without creating nlpsol) / iter_count, else solve / nit;
+    ``cpu``: process time instead of wall time."""
     if not r or r.get("status") in ("timeout", "error") or not r.get("iterations"):
         return None
     ip = r.get("ipopt", {})
-    if "t_wall_total" in ip and ip.get("iter_count"):
-        return ip["t_wall_total"] / ip["iter_count"]
-    return r["solve_s"] / r["iterations"]
+    key = "t_proc_total" if cpu else "t_wall_total"
+    if key in ip and ip.get("iter_count"):
+        return ip[key] / ip["iter_count"]
+    total = r.get("solve_cpu_s") if cpu else r.get("solve_s")
+    return total / r["iterations"] if total is not None else None
 
 
 def execute(args, specs, results: dict, save) -> None:
@@ -356,7 +390,9 @@ def execute(args, specs, results: dict, save) -> None:
         repeats = args.repeats
         if spec["kind"] == "library" and spec["backend"] == "scipy" and spec["formulation"] != "conventional":
             repeats = args.scipy_repeats
-        timeout = args.budget if spec["kind"] == "library" and spec["backend"] == "scipy" else args.casadi_timeout
+        timeout = args.casadi_timeout
+        if spec["kind"] == "library" and spec["backend"] == "scipy":
+            timeout = args.slsqp_budget if spec["solver"] == "slsqp" else args.budget
         for i in range(repeats):
             s = dict(spec, repeat=i)
             key = _key(s)
@@ -429,6 +465,7 @@ def _fmt(v, spec=".3g"):
 
 def report(results: dict, meta: dict | None = None) -> str:
     g = grouped(results)
+    ms = lambda v: v * 1e3 if v is not None else None  # noqa: E731
     lines = []
     if meta:
         lines.append(f"Machine: {meta.get('cpu')}, {meta.get('nproc')} cores, {meta.get('memory_gb')} GB; "
@@ -439,9 +476,9 @@ def report(results: dict, meta: dict | None = None) -> str:
     # main table
     lines.append("### Every formulation and solver (median of the repeats; N intervals)")
     lines.append("")
-    lines.append("| formulation | solver | N | status | iter | build s | solve s | s/iter | IPOPT internal % "
-                 "| peak MB | +MB | cost |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    lines.append("| formulation | solver | N | status | iter | build s | solve s | solve CPU s | ms/iter "
+                 "| CPU ms/iter | nlpsol create s | IPOPT internal % | peak MB | +MB | cost |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lib = {k: v for k, v in g.items() if k[0] == "library" and k[6] == ""}
     order = {f: i for i, f in enumerate(FORMULATIONS)}
     solver_order = {"ipopt": 0, "sqpmethod": 1, "trust-constr": 2, "slsqp": 3}
@@ -452,17 +489,19 @@ def report(results: dict, meta: dict | None = None) -> str:
         status = r.get("status", "")
         if status == "timeout":
             status = f"timeout > {r.get('timeout_s', 0):.0f} s"
-        lines.append(f"| {key[1]} | {key[2]} | {key[4]} | {status} | {_fmt(r.get('iterations'), 'd') if r.get('iterations') is not None else '-'} "
-                     f"| {_fmt(r.get('build_s'))} | {_fmt(r.get('solve_s'))} | {_fmt(per_iteration(r))} "
-                     f"| {_fmt(internal, '.0f')} | {_fmt(r.get('peak_mb'), '.0f')} | {_fmt(r.get('delta_mb'), '.0f')} "
-                     f"| {_fmt(r.get('cost'), '.6f')} |")
+        it = r.get("iterations")
+        lines.append(f"| {key[1]} | {key[2]} | {key[4]} | {status} | {it if it is not None else '-'} "
+                     f"| {_fmt(r.get('build_s'))} | {_fmt(r.get('solve_s'))} | {_fmt(r.get('solve_cpu_s'))} "
+                     f"| {_fmt(ms(per_iteration(r)))} | {_fmt(ms(per_iteration(r, cpu=True)))} "
+                     f"| {_fmt(ip.get('nlpsol_create_s'))} | {_fmt(internal, '.0f')} "
+                     f"| {_fmt(r.get('peak_mb'), '.0f')} | {_fmt(r.get('delta_mb'), '.0f')} | {_fmt(r.get('cost'), '.6f')} |")
     lines.append("")
     # exponents
-    lines.append("### Fitted exponents against N (least squares on log-log, all measured N)")
+    lines.append("### Fitted exponents against N (least squares on log-log over the converged N)")
     lines.append("")
-    lines.append("| formulation | solver | N measured | iterations | solve-time exponent | time/iteration exponent "
-                 "| time/iteration exponent 200 -> 1600 |")
-    lines.append("|---|---|---|---|---|---|---|")
+    lines.append("| formulation | solver | N measured | iterations | solve (wall) | solve (CPU) | per iteration (wall) "
+                 "| per iteration (CPU) | per iteration 200 -> 1600 (wall / CPU) |")
+    lines.append("|---|---|---|---|---|---|---|---|---|")
     pairs = sorted({(k[1], k[2]) for k in lib}, key=lambda p: (solver_order.get(p[1], 9), order.get(p[0], 9)))
     exponents = {}
     for f, s in pairs:
@@ -470,14 +509,21 @@ def report(results: dict, meta: dict | None = None) -> str:
                       key=lambda x: x[0])
         ns = [n for n, _ in rows]
         e_solve = fit_exponent(ns, [r["solve_s"] for _, r in rows])
+        e_solve_cpu = fit_exponent(ns, [r.get("solve_cpu_s") for _, r in rows])
         e_iter = fit_exponent(ns, [per_iteration(r) for _, r in rows])
-        two = None
+        e_iter_cpu = fit_exponent(ns, [per_iteration(r, cpu=True) for _, r in rows])
+        two = two_cpu = None
         d = dict(rows)
         if 200 in d and 1600 in d:
             two = math.log(per_iteration(d[1600]) / per_iteration(d[200])) / math.log(8)
-        exponents[(f, s)] = {"solve": e_solve, "per_iteration": e_iter, "per_iteration_200_1600": two}
-        lines.append(f"| {f} | {s} | {','.join(map(str, ns)) or '-'} | {','.join(str(r['iterations']) for _, r in rows) or '-'} "
-                     f"| {_fmt(e_solve, '.2f')} | {_fmt(e_iter, '.2f')} | {_fmt(two, '.2f')} |")
+            two_cpu = math.log(per_iteration(d[1600], True) / per_iteration(d[200], True)) / math.log(8)
+        exponents[(f, s)] = {"solve": e_solve, "solve_cpu": e_solve_cpu, "per_iteration": e_iter,
+                             "per_iteration_cpu": e_iter_cpu, "per_iteration_200_1600": two,
+                             "per_iteration_200_1600_cpu": two_cpu}
+        lines.append(f"| {f} | {s} | {','.join(map(str, ns)) or '-'} "
+                     f"| {','.join(str(r['iterations']) for _, r in rows) or '-'} "
+                     f"| {_fmt(e_solve, '.2f')} | {_fmt(e_solve_cpu, '.2f')} | {_fmt(e_iter, '.2f')} "
+                     f"| {_fmt(e_iter_cpu, '.2f')} | {_fmt(two, '.2f')} / {_fmt(two_cpu, '.2f')} |")
     lines.append("")
     # comparison
     comp = {k[4]: {} for k in g if k[6] == "comparison"}
@@ -488,42 +534,64 @@ def report(results: dict, meta: dict | None = None) -> str:
         sys.path.insert(0, str(HERE))
         import opti_baseline
         lines.append("### Library TR (CasADi/IPOPT) versus the plain Opti baseline "
-                     f"(both with {COMPARISON_OPTIONS}; median of the repeats)")
+                     f"(both with {COMPARISON_OPTIONS}; median of the repeats; ratios = baseline / library)")
         lines.append("")
         lines.append("| N | library iter | library build s | library solve s | library total s | baseline iter "
-                     "| baseline build s | baseline solve s | baseline total s | total ratio | solve ratio "
-                     "| s/iter ratio | optimum rel. diff |")
-        lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+                     "| baseline build s | baseline solve s | baseline total s | total ratio | total ratio (CPU) "
+                     "| solve ratio | per-iteration ratio (wall / CPU) | optimum rel. diff |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for N in sorted(comp):
             L, B = comp[N].get("library"), comp[N].get("baseline")
             if not L or not B or "solve_s" not in L or "solve_s" not in B:
+                status = " / ".join(f"{k} {v.get('status')}" for k, v in comp[N].items())
+                lines.append(f"| {N} | {status} |" + " |" * 12)
                 continue
             lt, bt = L["build_s"] + L["solve_s"], B["build_s"] + B["solve_s"]
+            lc, bc = L["build_cpu_s"] + L["solve_cpu_s"], B["build_cpu_s"] + B["solve_cpu_s"]
             diff = opti_baseline.relative_difference(B, L) if L.get("success") and B.get("success") else None
+
+            def pi(cpu):
+                b, l_ = per_iteration(B, cpu), per_iteration(L, cpu)
+                return b / l_ if b and l_ else None
             lines.append(f"| {N} | {L['iterations']} | {_fmt(L['build_s'])} | {_fmt(L['solve_s'])} | {_fmt(lt)} "
                          f"| {B['iterations']} | {_fmt(B['build_s'])} | {_fmt(B['solve_s'])} | {_fmt(bt)} "
-                         f"| {_fmt(bt / lt, '.2f')} | {_fmt(B['solve_s'] / L['solve_s'], '.2f')} "
-                         f"| {_fmt(per_iteration(B) / per_iteration(L), '.2f')} | {_fmt(diff, '.1e')} |")
+                         f"| {_fmt(bt / lt, '.2f')} | {_fmt(bc / lc, '.2f')} | {_fmt(B['solve_s'] / L['solve_s'], '.2f')} "
+                         f"| {_fmt(pi(False), '.2f')} / {_fmt(pi(True), '.2f')} | {_fmt(diff, '.1e')} |")
         lines.append("")
     # gradients
     grads = {k: r for k, r in g.items() if k[0] == "gradients"}
     if grads:
-        lines.append("### Conventional formulation: gradient cost, direct versus adjoint (values + gradients of "
-                     "all 1 + n_g functions)")
+        lines.append("### Conventional formulation: gradient cost, direct versus adjoint (values and gradients of "
+                     "all m = 1 + n_g functions, one Newmark simulation)")
         lines.append("")
         lines.append("| N | nb | functions m | direct s | adjoint s | adjoint / direct | direct +MB | adjoint +MB |")
         lines.append("|---|---|---|---|---|---|---|---|")
         for N, nb in sorted({(k[4], k[5]) for k in grads}):
-            d, a = grads.get(("gradients", "", "", "direct", N, nb, "")), grads.get(("gradients", "", "", "adjoint", N, nb, ""))
-            dt = d.get("time_s") if d else None
-            at = a.get("time_s") if a else None
+            d = grads.get(("gradients", "", "", "direct", N, nb, ""))
+            a = grads.get(("gradients", "", "", "adjoint", N, nb, ""))
+            dt, at = (d or {}).get("time_s"), (a or {}).get("time_s")
             m = (d or a or {}).get("n_functions")
-            lines.append(f"| {N} | {nb} | {_fmt(m, 'd') if m else '-'} | {_fmt(dt)} | {_fmt(at) if at else (a or {}).get('status', '-')} "
+            lines.append(f"| {N} | {nb} | {m if m else '-'} | {_fmt(dt) if dt else (d or {}).get('status', '-')} "
+                         f"| {_fmt(at) if at else (a or {}).get('status', '-')} "
                          f"| {_fmt(at / dt if at and dt else None, '.1f')} | {_fmt((d or {}).get('delta_mb'), '.0f')} "
                          f"| {_fmt((a or {}).get('delta_mb'), '.0f')} |")
         lines.append("")
     lines.extend(targets(g, exponents))
+    for key, r in sorted((k, r) for k, r in lib.items() if r.get("profile")):
+        lines.append(f"### cProfile: {key[1]} {key[2]} N = {key[4]} (top functions by own time)")
+        lines.append("")
+        lines.append("```")
+        lines.extend(_profile_rows(r["profile"]))
+        lines.append("```")
+        lines.append("")
     return "\n".join(lines)
+
+
+def _profile_rows(text: str, limit: int = 18) -> list[str]:
+    rows = text.splitlines()
+    start = next((i for i, line in enumerate(rows) if line.strip().startswith("ncalls")), 0)
+    head = [line.strip() for line in rows[:start] if "function calls" in line]
+    return head + rows[start:start + 1 + limit]
 
 
 def targets(g, exponents) -> list[str]:
@@ -532,14 +600,16 @@ def targets(g, exponents) -> list[str]:
     comp_B = g.get(("baseline", "", "", "", 800, 0, "comparison"))
     if comp_L and comp_B and "solve_s" in comp_L and "solve_s" in comp_B:
         ratio = (comp_B["build_s"] + comp_B["solve_s"]) / (comp_L["build_s"] + comp_L["solve_s"])
-        lines.append(f"* TR at N = 800, library versus plain Opti baseline (build + solve): {ratio:.2f}x "
-                     f"-> {'MET' if ratio >= 2 else 'NOT MET'} (target >= 2x)")
+        ratio_cpu = ((comp_B["build_cpu_s"] + comp_B["solve_cpu_s"]) / (comp_L["build_cpu_s"] + comp_L["solve_cpu_s"]))
+        lines.append(f"* TR at N = 800, plain Opti baseline / library (build + solve): {ratio:.2f}x wall, "
+                     f"{ratio_cpu:.2f}x CPU -> {'MET' if min(ratio, ratio_cpu) >= 2 else 'NOT MET'} (target >= 2x)")
     for f in SIMULTANEOUS:
         e = exponents.get((f, "ipopt"))
         if e and e.get("per_iteration_200_1600") is not None:
-            v = e["per_iteration_200_1600"]
-            lines.append(f"* {f}: time per IPOPT iteration ~ N^{v:.2f} between N = 200 and 1600 (fit over all N: "
-                         f"N^{_fmt(e['per_iteration'], '.2f')}) -> {'MET' if v <= 1.2 else 'NOT MET'} (target <= 1.2)")
+            v, c = e["per_iteration_200_1600"], e["per_iteration_200_1600_cpu"]
+            lines.append(f"* {f}: time per IPOPT iteration ~ N^{v:.2f} wall, N^{c:.2f} CPU between N = 200 and 1600 "
+                         f"(fit over all N: N^{_fmt(e['per_iteration'], '.2f')} / N^{_fmt(e['per_iteration_cpu'], '.2f')}) "
+                         f"-> {'MET' if max(v, c) <= 1.2 else 'NOT MET'} (target <= 1.2)")
     for f in SIMULTANEOUS:
         tc = g.get(("library", f, "trust-constr", "", 200, 0, ""))
         ip = g.get(("library", f, "ipopt", "", 200, 0, ""))
@@ -548,10 +618,11 @@ def targets(g, exponents) -> list[str]:
                 lines.append(f"* {f}: trust-constr at N = 200 over the budget ({tc.get('timeout_s'):.0f} s) -> NOT MET")
             elif "solve_s" in tc:
                 ratio = tc["solve_s"] / ip["solve_s"]
-                lines.append(f"* {f}: trust-constr / IPOPT solve time at N = 200 = {ratio:.0f}x "
-                             f"({tc['iterations']} vs {ip['iterations']} iterations; per iteration "
-                             f"{per_iteration(tc) / per_iteration(ip):.0f}x) -> {'MET' if ratio <= 20 else 'NOT MET'} "
-                             "(target <= 20x)")
+                ratio_cpu = tc["solve_cpu_s"] / ip["solve_cpu_s"]
+                lines.append(f"* {f}: trust-constr / IPOPT solve time at N = 200 = {ratio:.0f}x wall, {ratio_cpu:.0f}x CPU "
+                             f"({tc['iterations']} vs {ip['iterations']} iterations, status {tc['status']}; per "
+                             f"iteration {per_iteration(tc, True) / per_iteration(ip, True):.0f}x CPU) -> "
+                             f"{'MET' if max(ratio, ratio_cpu) <= 20 else 'NOT MET'} (target <= 20x)")
     lines.append("")
     return lines
 
@@ -565,6 +636,8 @@ def main(argv=None):
                         help=f"comma-separated, of {', '.join(SOLVER_PAIRS)}")
     parser.add_argument("--quick", action="store_true", help="smoke run: N = 100, 200; one repeat")
     parser.add_argument("--budget", type=float, default=900.0, help="seconds per SciPy solve (then killed)")
+    parser.add_argument("--slsqp-budget", type=float, default=300.0,
+                        help="seconds per SLSQP solve (dense: 'only where it finishes in a few minutes')")
     parser.add_argument("--casadi-timeout", type=float, default=3600.0, help="seconds per CasADi solve")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--scipy-repeats", type=int, default=1,
@@ -573,7 +646,9 @@ def main(argv=None):
     parser.add_argument("--slsqp-max-n", type=int, default=200)
     parser.add_argument("--gradient-n", type=int, default=200, help="N of the direct/adjoint study over nb")
     parser.add_argument("--gradient-nb", default=",".join(map(str, GRADIENT_NB)))
-    parser.add_argument("--gradient-nodes", default="100,200,400", help="N of the direct/adjoint study at nb = 6")
+    parser.add_argument("--gradient-nodes", default="100,200,400,800", help="N of the direct/adjoint study at nb = 6")
+    parser.add_argument("--profile", action="store_true",
+                        help="cProfile every library solve (slows Python code); top functions in the JSON and report")
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-gradients", action="store_true")
     parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
@@ -594,6 +669,7 @@ def main(argv=None):
         args.repeats = 1
         args.gradient_nb, args.gradient_nodes, args.gradient_n = "1,6,16", "100", 100
         args.budget = min(args.budget, 300.0)
+        args.casadi_timeout = min(args.casadi_timeout, 180.0)   # N = 100 is under-resolved: see README
     args.gradient_nb = [int(x) for x in str(args.gradient_nb).split(",") if x]
     args.gradient_nodes = [int(x) for x in str(args.gradient_nodes).split(",") if x]
 

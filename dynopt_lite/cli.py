@@ -105,7 +105,7 @@ def _run(args) -> int:
         for backend, solvers in SOLVERS.items():
             print(f"backend {backend}: solvers " + ", ".join(solvers))
         return EXIT_OK
-    from .validation import check_choice
+    from .validation import check_choice, check_nodes
     check_choice("problem", args.problem, harness.PROBLEMS)
     nodes = _positive_int("--nodes", args.nodes)
     max_iter = _positive_int("--max-iter", args.max_iter)
@@ -118,7 +118,7 @@ def _run(args) -> int:
         check_choice("backend", args.backend, SOLVERS)
         solver = args.solver or harness.default_solver(args.formulation, args.backend)
         check_choice(f"solver for backend {args.backend!r}", solver, SOLVERS[args.backend])
-        grid = nodes if nodes is not None else harness.default_nodes(args.problem)
+        grid = check_nodes(nodes if nodes is not None else harness.default_nodes(args.problem))
         progress(f"{args.problem}: {args.formulation} on {args.backend} ({solver}), {grid} nodes ...")
         row, _ = harness.solve_row(problem, args.formulation, args.backend, grid, solver,
                                    _iteration_options([solver], max_iter).get(solver))

@@ -291,7 +291,7 @@ def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
     peak_key = next((k for row in rows for k in (row.get("verification") or {}) if k != "max_violation"),
                     "peak")
     optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
-               + ["re-sim " + peak_key.replace("_", " "), "worst re-sim violation"]]
+               + ["re-sim peak", "worst re-sim violation"]]
     effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
                "equality", "inequality", "jac nnz"]]
     for row in rows:
@@ -408,7 +408,7 @@ def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
     return min(good, key=peak)
 
 
-def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 41,
+def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 11,
                  limits: Mapping | None = None) -> list[Path]:
     """Write ``table.csv``, ``table.json``, ``table.txt`` and the figures to ``directory``.
 

@@ -74,15 +74,20 @@ def plot_responses(problem, designs: Mapping[str, Sequence[float]] | Sequence, l
             limit = limit if np.isfinite(limit) and limit > 0 else 1.0
             for row in values:
                 axes[1].plot(t, row / limit, style, color=colours[j % len(colours)], lw=1.2,
-                             label=f"{pc.name} ({label})" if index < 2 else None)
-    peak_name = cost.peak_name.replace("_", " ") if cost is not None and cost.peak is not None else "response"
-    axes[0].set_ylabel(f"{peak_name}" + (" (m/s$^2$)" if getattr(problem, "name", "") == "suspension" else ""))
+                             label=pc.name if index == 0 else None)
+        axes[1].plot([], [], style, color="0.3", label=label)        # line style = design
+    response_name = "min-max response"
+    if cost is not None and cost.peak is not None:
+        response_name = getattr(cost.peak, "__name__", cost.peak_name).replace("_", " ")
+    unit = " (m/s$^2$)" if getattr(problem, "name", "") == "suspension" else ""
+    axes[0].set_ylabel(response_name + unit)
     axes[0].axhline(0.0, color="0.7", lw=0.8)
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[0].set_title(f"{getattr(problem, 'name', 'problem')}: re-simulated responses")
+    axes[0].set_title(f"{getattr(problem, 'name', 'problem')}: responses re-simulated with a tight-tolerance "
+                      "integrator")
     for level in (-1.0, 1.0):
         axes[1].axhline(level, color="r", lw=1.0, ls="--")
-    axes[1].set_ylabel("path constraint / limit")
+    axes[1].set_ylabel("path constraint / its limit")
     axes[1].set_xlabel("t (s)")
     axes[1].legend(loc="upper right", fontsize=7, ncol=2)
     return fig
@@ -113,31 +118,54 @@ def plot_sparsity(pattern, blocks=None, ax=None, title: str | None = None, marke
     matrix = sp.coo_matrix(pattern)
     n_rows, n_cols = matrix.shape
     if ax is None:
-        aspect = n_rows / max(n_cols, 1)
         width = 8.0
-        height = float(np.clip(width * aspect, 4.0, 11.0))
+        height = float(np.clip(width * n_rows / max(n_cols, 1), 4.0, 11.0))
         fig, ax = plt.subplots(figsize=(width, height), constrained_layout=True)
     fig = ax.figure
-    if markersize is None:
-        markersize = float(np.clip(300.0 / max(n_rows, n_cols, 1), 0.3, 4.0))
+    if markersize is None:       # about one cell of the matrix, in points
+        box = ax.get_position()
+        cell = min(box.width * fig.get_figwidth() / max(n_cols, 1), box.height * fig.get_figheight() / max(n_rows, 1))
+        markersize = float(np.clip(72.0 * cell, 0.5, 5.0))
     ax.plot(matrix.col, matrix.row, "s", ms=markersize, color="C0", mec="none")
     ax.set_xlim(-0.5, n_cols - 0.5)
     ax.set_ylim(n_rows - 0.5, -0.5)
-    ax.set_aspect("auto")
     if blocks is not None:
         row_groups, column_blocks = blocks
         for _, start, _ in row_groups[1:]:
             ax.axhline(start - 0.5, color="0.5", lw=0.6)
         for _, start, _ in column_blocks[1:]:
             ax.axvline(start - 0.5, color="0.5", lw=0.6)
-        ax.set_yticks([(a + b - 1) / 2 for _, a, b in row_groups])
-        ax.set_yticklabels([f"{name} ({b - a})" for name, a, b in row_groups], fontsize=7)
+        positions, labels = _block_labels(row_groups, n_rows)
+        ax.set_yticks(positions)
+        ax.set_yticklabels(labels, fontsize=7)
         ax.xaxis.tick_top()
-        ax.set_xticks([(a + b - 1) / 2 for _, a, b in column_blocks])
-        ax.set_xticklabels([f"{name} ({b - a})" for name, a, b in column_blocks], fontsize=7, rotation=30,
-                           ha="left")
+        positions, labels = _block_labels(column_blocks, n_cols)
+        ax.set_xticks(positions)
+        ax.set_xticklabels(labels, fontsize=7, rotation=30, ha="left")
     ax.set_xlabel(f"variables ({n_cols})")
     ax.set_ylabel(f"constraints ({n_rows})")
     if title:
         ax.set_title(title, fontsize=9, pad=24 if blocks is not None else 6)
     return fig
+
+
+def _block_labels(blocks, total: int, smallest: float = 0.03):
+    """Tick positions and labels "name (size)" at block centres; runs of blocks smaller than
+    ``smallest`` of the total share one label, so that names do not overprint."""
+    positions, labels, run = [], [], []
+
+    def flush():
+        if run:
+            start, stop = run[0][1], run[-1][2]
+            positions.append((start + stop - 1) / 2)
+            labels.append(", ".join(name for name, _, _ in run) + f" ({stop - start})")
+            run.clear()
+    for name, start, stop in blocks:
+        if stop - start < smallest * total:
+            run.append((name, start, stop))
+            continue
+        flush()
+        positions.append((start + stop - 1) / 2)
+        labels.append(f"{name} ({stop - start})")
+    flush()
+    return positions, labels

@@ -17,10 +17,12 @@ at the N + 1 grid points t_j of every formulation. The starting design (k1, c1, 
 (2e4, 1e3, 3e4, 2e3, 3e4, 2e3) is infeasible (seat travel and rear tyre deflection): the optimizer must
 repair it.
 
-Grid: the wheel-hop mode is near 10 Hz, so grids with h above about 0.015 s (N = 100 here: h = 0.025 s)
-under-resolve it and give designs whose re-simulated peak is far above the optimum.
+Grid: the wheel-hop mode is near 10 Hz (omega about 66 rad/s), so grids with h above about 0.015 s
+under-resolve it. At N = 100 (h = 0.025 s) TR's grid response of the optimal design misses the tyre
+deflections by about half their limit, TR's grid problem has no feasible point that IPOPT can find,
+and the design it returns re-simulates at three to four times the optimal peak.
 :data:`DEFAULT_NODES` is the project's default grid, chosen so that the a-posteriori re-simulation
-confirms the optimum (see the module constant's comment for the measurements).
+confirms the optimum of every formulation (see the constant's comment for the measurements).
 """
 from __future__ import annotations
 
@@ -32,12 +34,13 @@ from ..datafiles import field
 from ..models.suspension import DESIGN_VARIABLES, RELATIVE_DISPLACEMENT_NAMES, Suspension
 from ..problem import Cost, DesignConstraint, DesignVariable, PathConstraint, Problem
 
-#: Default number of grid points N + 1 (h = T / N = 2.5 ms at N = 1000).
-#: Measured with IPOPT (see compare.py's docstring): at N = 200 (h = 12.5 ms) the formulations spread
-#: by several per cent (CD about 2 % below TR) and the re-simulated peak lies a few per cent above the
-#: grid cost; the default grid is the coarsest on which all seven formulations agree within 1.5 % and the
-#: re-simulation confirms the design within 3 %.
-DEFAULT_NODES = 801
+#: Default number of grid points N + 1: 401, h = T / N = 6.25 ms (omega_hop h = 0.41).
+#: Measured with IPOPT (table in :mod:`dynopt_lite.compare`): the coarsest measured grid on which
+#: all seven formulations agree on the optimal peak within 1.5 % (0.53 %) and the re-simulation
+#: confirms every optimum (true peak within 0.6 % of the cost, worst violation 1.0 % of its limit).
+#: At 201 nodes CD sits 2.5 % below TR and re-simulates 6 % over the rear tyre limit; 801 nodes
+#: (spread 0.12 %) costs twice the time.
+DEFAULT_NODES = 401
 
 #: Limit names accepted as overrides (SI, m): the benchmark's ``limits`` entries.
 LIMIT_NAMES = ("seat_travel", "suspension_stroke", "seat_sag", "front_sag", "rear_sag")
