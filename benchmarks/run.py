@@ -319,7 +319,7 @@ def plan(args) -> list[dict]:
             continue
         for N in nodes:
             for f in formulations:
-                if solver == "trust-constr" and f != "conventional" and N > args.trust_constr_max_n:
+                if solver == "trust-constr" and N > args.trust_constr_max_n:
                     continue
                 if solver == "slsqp" and f != "conventional" and N > args.slsqp_max_n:
                     continue
@@ -383,9 +383,19 @@ def per_iteration(r: dict, cpu: bool = False) -> float | None:
 
 
 def execute(args, specs, results: dict, save) -> None:
+    over_budget = {}      # (formulation, solver) -> smallest N that timed out: larger N are skipped
+    for r in results.values():
+        s = r.get("spec", {})
+        if r.get("status") == "timeout" and s.get("kind") == "library":
+            pair = (s["formulation"], s["solver"])
+            over_budget[pair] = min(over_budget.get(pair, s["N"]), s["N"])
     for spec in specs:
         if spec["kind"] == "comparison":
             _comparison(args, spec["N"], results, save)
+            continue
+        if spec["kind"] == "library" and spec["N"] > over_budget.get((spec["formulation"], spec["solver"]), math.inf):
+            print(f"  skip {spec['formulation']} {spec['solver']} N = {spec['N']}: a smaller N ran over the budget",
+                  flush=True)
             continue
         repeats = args.repeats
         if spec["kind"] == "library" and spec["backend"] == "scipy" and spec["formulation"] != "conventional":
@@ -404,6 +414,9 @@ def execute(args, specs, results: dict, save) -> None:
             save()
             _progress(s, r)
             if r.get("status") in ("timeout", "error"):
+                if r.get("status") == "timeout" and spec["kind"] == "library":
+                    pair = (spec["formulation"], spec["solver"])
+                    over_budget[pair] = min(over_budget.get(pair, spec["N"]), spec["N"])
                 break  # do not repeat a solve that ran out of budget or failed
 
 

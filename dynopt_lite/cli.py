@@ -126,8 +126,8 @@ def _run(args) -> int:
                  + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else ""))
         rows, document = [row], row
     else:
-        backends = harness._names("backends", args.backends, tuple(SOLVERS))
-        formulations = harness._names("formulations", args.formulations, FORMULATIONS)
+        backends = harness.parse_names("backends", args.backends, tuple(SOLVERS))
+        formulations = harness.parse_names("formulations", args.formulations, FORMULATIONS)
         solver_names = {harness.default_solver(f, b) for f in formulations for b in backends}
         rows = harness.compare(problem, nodes=nodes, formulations=formulations, backends=backends,
                                progress=progress, options=_iteration_options(solver_names, max_iter))

@@ -21,16 +21,27 @@ that let the min-max bound of CD slip by 0.06 m/s^2 at 801 nodes (the reported c
 peak at the grid points). With the option the cost equals the grid peak; iterations and times barely
 change.
 
-Measured on the suspension (IPOPT, 2 shared cores; cost in m/s^2, time of the solver call in s):
+Measured on the suspension with IPOPT (2 cores shared with other jobs, so times are rough): cost
+in m/s^2, then iterations / seconds in the solver call; "spread" is max/min - 1 of the seven costs,
+"worst re-sim" the largest re-simulated violation in per cent of its limit.
 
     nodes  tr      hs      cd      newmark  hermite  spline  conventional   spread  worst re-sim
-    201    2.5345  2.5043  2.4723  2.5345   2.5040   2.5088  2.5345         2.5 %   rear_tyre 6.0 % (cd)
-    401    2.5109  2.5049  2.4977  2.5109   2.5049   2.5066  2.5109         0.53 %  rear_tyre 1.0 % (cd)
-    601    2.5133  2.5113  2.5085  2.5133   2.5113   2.5118  2.5133         0.19 %  rear_tyre 0.47 % (cd)
-    801    2.5163  2.5150  2.5134  2.5163   2.5150   2.5153  2.5163         0.12 %  rear_tyre 0.31 % (cd)
+    201    2.5345  2.5043  2.4723  2.5345   2.5040   2.5088  2.5345         2.5 %   6.0 % (cd, rear_tyre)
+    401    2.5109  2.5049  2.4977  2.5109   2.5049   2.5066  2.5109         0.53 %  1.0 % (cd, rear_tyre)
+    601    2.5133  2.5113  2.5085  2.5133   2.5113   2.5118  2.5133         0.19 %  0.47 % (cd, rear_tyre)
+    801    2.5163  2.5150  2.5134  2.5163   2.5150   2.5153  2.5163         0.12 %  0.31 % (cd, rear_tyre)
 
-(the worst re-simulated violation is given in per cent of its limit). Hence the default grid
-:data:`dynopt_lite.examples.suspension.DEFAULT_NODES` = 401.
+    201    36/1.1  44/3.9  39/2.8  38/2.3   39/3.1   36/1.2  38/6.9
+    401    41/4.4  48/9.9  46/3.0  64/6.3   54/7.6   47/3.3  50/10.6
+    601    65/6.9  58/17   58/6.2  63/7.9   203/33   54/7.6  62/17
+    801    61/8.0  74/23   66/7.0  72/8.7   276/25   61/6.0  55/16
+
+Hence the default grid :data:`dynopt_lite.examples.suspension.DEFAULT_NODES` = 401: the coarsest of
+these on which the formulations agree within 1.5 % and the re-simulation confirms every optimum
+(true peaks within 0.6 % of the costs). The SciPy path is far slower here: trust-constr with exact
+Hessians took 254 s for 100 iterations (not converged) of CD at 101 nodes, and 208 s (195
+iterations) for TR at 81 nodes on a 1 s horizon even when started at IPOPT's optimum; SLSQP solves
+the first 0.6 s at 49 nodes in 8 to 40 iterations (seconds to half a minute per formulation).
 """
 from __future__ import annotations
 
@@ -104,7 +115,8 @@ def _resolve_problem(problem) -> tuple[Problem, str]:
                     f"Problem; got {type(problem).__name__}")
 
 
-def _names(field: str, values, allowed: Sequence[str]) -> list[str]:
+def parse_names(field: str, values, allowed: Sequence[str]) -> list[str]:
+    """A list of names from a sequence or a comma-separated string, each checked against ``allowed``."""
     if isinstance(values, str):
         values = [v.strip() for v in values.split(",") if v.strip()]
     values = list(values)
@@ -223,8 +235,8 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
     """
     problem, name = _resolve_problem(problem)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
-    formulations = _names("formulations", formulations, FORMULATIONS)
-    backends = _names("backends", backends, BACKENDS)
+    formulations = parse_names("formulations", formulations, FORMULATIONS)
+    backends = parse_names("backends", backends, BACKENDS)
     solvers = dict(solvers or {})
     for backend, solver in solvers.items():
         check_choice("backend", backend, BACKENDS)
