@@ -1,0 +1,121 @@
+"""The command line ``dynopt-lite`` (in-process through ``main`` and once as ``python -m dynopt_lite``)."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dynopt_lite.cli import main
+from dynopt_lite.compare import ROW_KEYS
+from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS
+
+ROOT = Path(__file__).resolve().parent.parent
+#: a small grid where CD and Spline solve the suspension in well under a second
+NODES = "101"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def check_row(row):
+    assert set(ROW_KEYS) <= set(row)
+    assert set(row["design"]) == {"k1", "c1", "k2", "c2", "k3", "c3"}
+    assert set(row["verification"]) == {"peak_seat_acceleration", "max_violation"}
+    assert set(row["verification"]["max_violation"]) == set(CONSTRAINT_GROUPS)
+    assert all(value >= 0 for value in row["verification"]["max_violation"].values())
+
+
+def test_solve_json(capsys):
+    code, out, err = run(capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi",
+                         "--nodes", NODES, "--json")
+    assert code == 0, err
+    row = json.loads(out)                       # exactly one JSON document
+    check_row(row)
+    assert (row["formulation"], row["backend"], row["solver"], row["nodes"]) == ("cd", "casadi", "ipopt", 101)
+    assert row["success"] and row["status"] == "Solve_Succeeded"
+    assert row["n_variables"] > 0 and row["jac_nnz"] > 0 and row["iterations"] > 0
+    assert "cd on casadi" in err                 # progress on stderr
+
+
+def test_solve_table(capsys):
+    code, out, err = run(capsys, "solve", "suspension", "-f", "spline", "--nodes", NODES)
+    assert code == 0, err
+    lines = out.splitlines()
+    header = lines[0].split()
+    assert header[:6] == ["formulation", "backend", "solver", "nodes", "status", "cost"]
+    assert lines[1].startswith("-----------")
+    assert lines[2].split()[:4] == ["spline", "casadi", "ipopt", "101"]
+
+
+def test_failed_solve_exits_1(capsys):
+    code, out, err = run(capsys, "solve", "suspension", "-f", "cd", "--nodes", NODES, "--max-iter", "3", "--json")
+    assert code == 1
+    row = json.loads(out)
+    assert not row["success"] and row["status"] == "Maximum_Iterations_Exceeded"
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["solve", "suspension", "-f", "euler"], "formulation must be one of"),
+    (["solve", "suspension", "-f", "cd", "-b", "matlab"], "backend must be one of"),
+    (["solve", "suspension", "-f", "cd", "-b", "scipy", "-s", "ipopt"], "solver for backend 'scipy'"),
+    (["solve", "suspension", "-f", "cd", "--nodes", "two"], "--nodes must be an integer"),
+    (["solve", "suspension", "-f", "cd", "--nodes", "2"], "nodes must be >= 3"),
+    (["solve", "rocket", "-f", "cd"], "problem must be one of 'suspension'"),
+    (["solve", "suspension"], "--formulation"),
+    (["compare", "suspension", "--formulations", "tr,rk4"], "formulation must be one of"),
+    (["compare", "suspension", "--backends", ""], "backends: give at least one"),
+    (["simulate"], "invalid choice"),
+    ([], "required"),
+])
+def test_usage_errors_exit_2_with_one_line(capsys, argv, fragment):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and fragment in err, err
+    assert "Traceback" not in err
+
+
+def test_help_and_list(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "compare" in out
+    code, out, _ = run(capsys, "list")
+    assert code == 0 and "suspension" in out and "hermite" in out
+
+
+def test_compare_json_and_out(capsys, tmp_path):
+    out_dir = tmp_path / "report"
+    code, out, err = run(capsys, "compare", "suspension", "--nodes", NODES, "--formulations", "cd,spline",
+                         "--backends", "casadi", "--json", "--out", str(out_dir))
+    assert code == 0, err
+    rows = json.loads(out)
+    assert [row["formulation"] for row in rows] == ["cd", "spline"]
+    for row in rows:
+        check_row(row)
+    for name in ("table.csv", "table.json", "table.txt", "responses.png", "sparsity_cd.png",
+                 "sparsity_spline.png"):
+        assert (out_dir / name).stat().st_size > 0, name
+    assert json.loads((out_dir / "table.json").read_text()) == rows
+    header = (out_dir / "table.csv").read_text().splitlines()[0].split(",")
+    assert {"formulation", "cost", "design.k1", "verification.peak_seat_acceleration",
+            "verification.max_violation.rear_tyre"} <= set(header)
+    assert err.count("[1/2]") == 2 and err.count("[2/2]") == 2      # before and after each solve
+
+
+def test_python_dash_m(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+           "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, "-m", "dynopt_lite", "solve", "suspension", "--formulation", "cd",
+                           "--backend", "casadi", "--nodes", NODES, "--json"],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    assert done.returncode == 0, done.stderr
+    check_row(json.loads(done.stdout))
+    bad = subprocess.run([sys.executable, "-m", "dynopt_lite", "solve", "suspension", "-f", "nope"],
+                         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
