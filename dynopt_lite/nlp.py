@@ -5,8 +5,11 @@
 
 The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic:
 * variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
-  the largest magnitude of the block in the starting point (1 when that is zero; at least 1e-3 of
-  the largest magnitude overall);
+  the largest magnitude of the block in the starting point (1 when that is zero). There is no floor
+  relative to other blocks: an earlier floor of 1e-3 of the largest magnitude overall gave the
+  suspension's displacements a scale of 30 m (from stiffnesses of 3e4 N/m), hence min-max rows scaled
+  by 4e-8, and IPOPT's 1e-8 bound relaxation let CD's peak bound slip by 0.25 m/s^2 (10 %) at 1601
+  nodes while reporting success; per-block scales give 0.02 % and fewer iterations (59 against 81);
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
 * cost: divided by the largest entry of its scaled gradient when that exceeds 1.
 ``scaling=False`` leaves everything at 1: a test and lesson 06 show the difference it makes.
@@ -82,7 +85,6 @@ class NLP:
     # -- scaling -----------------------------------------------------------------------------
     def _choose_scaling(self):
         s_z = np.ones(self.n_z)
-        overall = max(np.max(np.abs(self.z0), initial=0.0), 1e-12)
         for b in self.layout.blocks.values():
             lo, hi = b.lower, b.upper
             if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and b.size:
@@ -90,7 +92,7 @@ class NLP:
             else:
                 block_max = np.max(np.abs(self.z0[b.slice]), initial=0.0)
                 s = np.full(b.size, block_max if block_max > 0 else 1.0)  # nothing known: unit scale
-            s_z[b.slice] = np.maximum(s, 1e-3 * overall)
+            s_z[b.slice] = s
         s_z[s_z == 0] = 1.0
         self.s_z = s_z
         J = self.numeric().jacobian_unscaled(self.z0) @ sp.diags(s_z)
