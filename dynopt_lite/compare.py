@@ -36,6 +36,10 @@ in m/s^2, then iterations / seconds in the solver call; "spread" is max/min - 1 
     601    65/6.9  58/17   58/6.2  63/7.9   203/33   54/7.6  62/17
     801    61/8.0  74/23   66/7.0  72/8.7   276/25   61/6.0  55/16
 
+    (the iteration rows were measured before the per-block variable scaling of :mod:`dynopt_lite.nlp`;
+    with it, at 401 nodes: 50/2.0, 46/5.0, 45/1.2, 50/2.2, 45/5.4, 47/2.2, 50/7.8, costs unchanged
+    to the digits shown)
+
 Hence the default grid :data:`dynopt_lite.examples.suspension.DEFAULT_NODES` = 401: the coarsest of
 these on which the formulations agree within 1.5 % and the re-simulation confirms every optimum
 (true peaks within 0.6 % of the costs). The SciPy path is far slower here: trust-constr with exact

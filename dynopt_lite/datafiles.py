@@ -19,18 +19,27 @@ def load_data(name: str, directory: str | Path | None = None) -> dict:
     FileNotFoundError
         When the file does not exist (the message lists the available files).
     ValueError
-        When the file is not valid JSON (the message gives line and column).
+        When the file is not valid JSON (the message gives line and column) or not UTF-8 text.
+    TypeError
+        When ``name`` is not a non-empty str or ``directory`` not a str or Path.
     """
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"data file name must be a non-empty str (the file's name without .json); got {name!r}")
+    if directory is not None and not isinstance(directory, (str, Path)):
+        raise TypeError(f"directory must be a str or Path (a folder holding <name>.json); got {directory!r}")
     folder = Path(directory) if directory is not None else DATA_DIR
     path = folder / f"{name}.json"
     if not path.is_file():
         available = sorted(p.stem for p in folder.glob("*.json")) if folder.is_dir() else []
         raise FileNotFoundError(f"data file {path} not found; available: {', '.join(available) or 'none'}")
     try:
-        return json.loads(path.read_text())
+        return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as err:
         raise ValueError(f"data file {path} is not valid JSON: {err.msg} at line {err.lineno}, "
                          f"column {err.colno}") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(f"data file {path} is not UTF-8 text: byte {err.object[err.start]:#04x} at "
+                         f"offset {err.start}") from None
 
 
 def field(data: dict, *keys: str, source: str = "data file"):

@@ -47,9 +47,11 @@ class DesignVariable:
     start: float
 
     def __post_init__(self):
-        self.lower = float(self.lower)
-        self.upper = float(self.upper)
-        check_bounds(f"design variable {self.name}", self.lower, self.upper, ())
+        if not isinstance(self.name, str):
+            raise TypeError(f"design variable name must be a str (a parameter name of the model); "
+                            f"got {type(self.name).__name__} {self.name!r}")
+        lower, upper = check_bounds(f"design variable {self.name}", self.lower, self.upper, ())
+        self.lower, self.upper = float(lower), float(upper)
         self.start = check_finite_scalar(f"design variable {self.name} start", self.start)
         if not self.lower <= self.start <= self.upper:
             raise ValueError(f"design variable {self.name}: start {self.start} lies outside its bounds "
@@ -157,6 +159,10 @@ class Problem:
             raise TypeError(f"model must be a dynopt_lite Model; got {type(self.model).__name__}")
         self.model.validate()
         self.horizon = check_finite_scalar("horizon T", self.horizon, positive=True)
+        self.design = _sequence_of("design", self.design, DesignVariable)
+        self.boundary_conditions = _sequence_of("boundary_conditions", self.boundary_conditions, BoundaryCondition)
+        self.design_constraints = _sequence_of("design_constraints", self.design_constraints, DesignConstraint)
+        self.path_constraints = _sequence_of("path_constraints", self.path_constraints, PathConstraint)
         names = [d.name for d in self.design]
         for d in self.design:
             if not isinstance(d, DesignVariable):
@@ -168,7 +174,8 @@ class Problem:
             raise ValueError(f"design variable names must be unique; got {names}")
         n, nu = self.model.n, self.model.nu
         if nu:
-            lower, upper = self.force_bounds if self.force_bounds is not None else (-np.inf, np.inf)
+            lower, upper = (_pair("force_bounds", self.force_bounds, "(lower, upper)")
+                            if self.force_bounds is not None else (-np.inf, np.inf))
             self.force_bounds = check_bounds("force_bounds", lower, upper, (nu,))
             start = np.zeros(nu) if self.force_start is None else self.force_start
             self.force_start = np.clip(check_array("force_start", start, (nu,)), *self.force_bounds)
@@ -176,12 +183,12 @@ class Problem:
             raise ValueError(f"force_bounds given, but model {self.model.name!r} has no forces")
         bcs = []
         if self.initial_state is not None:
-            q0, v0 = (check_array("initial_state q0", self.initial_state[0], (n,)),
-                      check_array("initial_state qd0", self.initial_state[1], (n,)))
+            q0, v0 = _pair("initial_state", self.initial_state, "(q0, qd0)")
+            q0, v0 = check_array("initial_state q0", q0, (n,)), check_array("initial_state qd0", v0, (n,))
             self.initial_state = (q0, v0)
             bcs.append(BoundaryCondition("initial_state", _fix_state(q0, v0, final=False), 2 * n))
         if self.final_state is not None:
-            qT, vT = self.final_state
+            qT, vT = _pair("final_state", self.final_state, "(qT, qdT)")
             parts = []
             if qT is not None:
                 parts.append(("q", check_array("final_state qT", qT, (n,))))
@@ -195,9 +202,67 @@ class Problem:
             if group.name in seen:
                 raise ValueError(f"constraint group names must be unique; {group.name!r} repeats")
             seen.add(group.name)
+            size = group.size
+            if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
+                raise TypeError(f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
+                                f"or per condition); got {type(size).__name__} {size!r}")
+            if size < 1:
+                raise ValueError(f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
+                                 f"or per condition); got {size}")
+            group.size = int(size)
+            if not callable(group.fn):
+                raise TypeError(f"constraint {group.name}: fn must be callable; got {type(group.fn).__name__}")
             check_bounds(f"constraint {group.name}", group.lower, group.upper, (group.size,))
         if self.cost is not None and not isinstance(self.cost, Cost):
             raise TypeError(f"cost must be a dynopt_lite Cost or None; got {type(self.cost).__name__}")
+        self._check_output_sizes()
+
+    def _check_output_sizes(self) -> None:
+        """Evaluate the user functions once, numerically, at three times of a zero trajectory and check
+        that each returns as many rows as its ``size`` says (a mismatch would otherwise surface as a
+        dimension error deep inside the NLP assembly). A function that cannot be evaluated there is
+        left to the solve to report."""
+        n, K = self.model.n, 3
+        times = np.linspace(0.0, self.horizon, K)
+        zeros = np.zeros((n, K))
+        u = np.repeat(self.force_start[:, None], K, axis=1) if self.model.nu else None
+        p = self.parameters(self.design_start())
+        response = Response(times, zeros, zeros.copy(), zeros.copy(), u, p)
+
+        def rows_of(fn, *args):
+            try:
+                with np.errstate(all="ignore"):
+                    return np.shape(np.asarray(fn(*args), dtype=complex))
+            except Exception:  # noqa: BLE001 - not evaluable at a zero trajectory: the solve will tell
+                return None
+
+        def expect(kind, name, shape, wanted, what):
+            if shape is not None and shape != wanted:
+                raise ValueError(f"{kind} {name!r} returns shape {shape}, but {what}")
+
+        for pc in self.path_constraints:
+            shape = rows_of(pc.fn, response)
+            shape = (1, *shape) if shape is not None and len(shape) == 1 else shape
+            expect("path constraint", pc.name, shape, (pc.size, K),
+                   f"its size is {pc.size}: fn must return a block ({pc.size}, K) for K time points"
+                   + (" (or a row (K,))" if pc.size == 1 else ""))
+        for dc in self.design_constraints:
+            shape = rows_of(dc.fn, p)
+            shape = (int(np.prod(shape)),) if shape is not None else None
+            expect("design constraint", dc.name, shape, (dc.size,),
+                   f"its size is {dc.size}: fn must return {dc.size} value(s)")
+        for bc in self._bcs:
+            shape = rows_of(bc.fn, zeros[:, 0], zeros[:, 0], zeros[:, -1], zeros[:, -1], p)
+            shape = (int(np.prod(shape)),) if shape is not None else None
+            expect("boundary condition", bc.name, shape, (bc.size,),
+                   f"its size is {bc.size}: fn must return {bc.size} value(s)")
+        if self.cost is not None:
+            for term in ("peak", "integral"):
+                fn = getattr(self.cost, term)
+                if fn is not None:
+                    shape = rows_of(fn, response)
+                    shape = (1, *shape) if shape is not None and len(shape) == 1 else shape
+                    expect("cost term", term, shape, (1, K), "it must return a row (K,) for K time points")
 
     # -- conveniences used by formulations and solvers ------------------------------------
     @property
@@ -238,6 +303,24 @@ class Problem:
                                                   "name", "force_start")}
         fields.update(changes)
         return Problem(**fields)
+
+
+def _sequence_of(field_name: str, value, kind) -> list:
+    """``value`` as a list whose entries are all ``kind`` (a TypeError naming the field otherwise)."""
+    if isinstance(value, kind) or isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise TypeError(f"{field_name} must be a sequence of {kind.__name__}; got {type(value).__name__}")
+    value = list(value)
+    for entry in value:
+        if not isinstance(entry, kind):
+            raise TypeError(f"{field_name} entries must be {kind.__name__}; got {type(entry).__name__} {entry!r}")
+    return value
+
+
+def _pair(field_name: str, value, what: str) -> tuple:
+    """``value`` as a 2-tuple (a TypeError naming the field and the expected form otherwise)."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise TypeError(f"{field_name} must be a pair {what}; got {value!r}")
+    return tuple(value)
 
 
 def _fix_state(q0, v0, final: bool):
