@@ -1,0 +1,175 @@
+"""The table of bad inputs in docs/bad_inputs.md, row by row.
+
+Each row of the table names a case id, the input, what it gets (an exception type, or ``Solution:
+<status>`` for a solve that fails) and a fragment of the message (``...`` stands for text left out;
+the pieces must appear in that order). The test reads the table from the doc and runs the case of
+each row, so the table and the tests cannot drift apart: a row without a case, or a case without a
+row, fails :func:`test_table_and_cases_agree`.
+"""
+import builtins
+import copy
+import json
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+import dynopt_lite as dl
+from dynopt_lite.datafiles import load_data
+from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
+from dynopt_lite.examples.suspension import suspension_problem
+from dynopt_lite.models import Oscillator
+from dynopt_lite.models.suspension import Suspension
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "bad_inputs.md"
+ROW = re.compile(r"^\| `(?P<id>[a-z0-9-]+)` \| (?P<input>.+?) \| `(?P<gets>[^`]+)` \| `(?P<message>[^`]+)` \|\s*$")
+
+
+def documented_rows() -> list[dict]:
+    rows = []
+    for line in DOC.read_text().splitlines():
+        if line.startswith("| `"):
+            match = ROW.match(line)
+            assert match, f"malformed table row in {DOC.name}: {line}"
+            rows.append(match.groupdict())
+    return rows
+
+
+# -- the cases ----------------------------------------------------------------------------------
+def _suspension_data(path, value) -> dict:
+    data = copy.deepcopy(load_data("suspension_5dof"))
+    entry = data
+    for key in path[:-1]:
+        entry = entry[key]
+    entry[path[-1]] = value
+    return data
+
+
+def _write_data(folder: Path, data=None, text=None, raw=None) -> Path:
+    target = folder / "suspension_5dof.json"
+    if raw is not None:
+        target.write_bytes(raw)
+    else:
+        target.write_text(text if text is not None else json.dumps(data))
+    return folder
+
+
+def _oscillator_constraint(size):
+    return isolator_problem().replace(path_constraints=[dl.PathConstraint("d", lambda r: r.q[0, :], -1.0, 1.0,
+                                                                          size=size)])
+
+
+CASES = {
+    # unknown names
+    "unknown-formulation": lambda tmp: dl.solve(isolator_problem(), "rk4"),
+    "unknown-backend": lambda tmp: dl.solve(isolator_problem(), "tr", backend="matlab"),
+    "unknown-solver": lambda tmp: dl.solve(isolator_problem(), "tr", backend="scipy", solver="ipopt"),
+    "unknown-design-variable": lambda tmp: isolator_problem().replace(
+        design=[dl.DesignVariable("spring", 1.0, 2.0, 1.5)]),
+    "unknown-model-parameter": lambda tmp: Oscillator().with_parameters(mass=2.0),
+    "unknown-override": lambda tmp: suspension_problem(speed=12.0),
+    "unknown-initial-guess": lambda tmp: dl.solve(isolator_problem(), "tr", initial_guess="random"),
+    "unknown-formulation-option": lambda tmp: dl.solve(isolator_problem(), "tr",
+                                                       formulation_options={"accelerations": "implicit"}),
+    "unknown-solver-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "casadi", no_such_option=1),
+    # masses and other physical parameters
+    "zero-mass": lambda tmp: Oscillator(mass=0.0),
+    "negative-mass": lambda tmp: Oscillator(mass=-1.0),
+    "negative-mass-in-data": lambda tmp: suspension_problem(data=_suspension_data(["parameters", "m2", "value"],
+                                                                                  -10.0)),
+    "zero-inertia": lambda tmp: Suspension().with_parameters(I=0.0),
+    "negative-damping": lambda tmp: Oscillator(damping=-0.1),
+    # bounds
+    "design-lower-above-upper": lambda tmp: dl.DesignVariable("k", 5.0, 1.0, 2.0),
+    "constraint-lower-above-upper": lambda tmp: isolator_problem().replace(
+        path_constraints=[dl.PathConstraint("displacement", lambda r: r.q[0, :], 1.0, -1.0)]),
+    "force-lower-above-upper": lambda tmp: dl.Problem(Oscillator(actuated=True), 1.0, force_bounds=(1.0, -1.0)),
+    "start-outside-bounds": lambda tmp: dl.DesignVariable("k", 1.0, 2.0, 3.0),
+    # horizon and grid
+    "zero-horizon": lambda tmp: isolator_problem(horizon=0.0),
+    "negative-horizon": lambda tmp: simulation_problem(horizon=-1.0),
+    "too-few-nodes": lambda tmp: dl.solve(isolator_problem(), "tr", nodes=2),
+    "too-few-nodes-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "cd", nodes=1),
+    "non-integer-nodes": lambda tmp: dl.solve(isolator_problem(), "cd", nodes=10.5),
+    # NaN and infinities
+    "nan-parameter": lambda tmp: Oscillator(stiffness=math.nan),
+    "infinite-horizon": lambda tmp: simulation_problem(horizon=math.inf),
+    "nan-initial-state": lambda tmp: dl.Problem(Oscillator(), 1.0, initial_state=([0.0], [math.nan])),
+    "infinite-initial-state": lambda tmp: dl.Problem(Oscillator(), 1.0, initial_state=([math.inf], [0.0])),
+    "nan-bound": lambda tmp: dl.DesignVariable("k", math.nan, 2.0, 1.5),
+    "infinite-limit": lambda tmp: suspension_problem(seat_travel=math.inf),
+    "nan-in-data-file": lambda tmp: suspension_problem(
+        directory=_write_data(tmp, _suspension_data(["parameters", "k4", "value"], math.nan))),
+    # data files
+    "malformed-data-file": lambda tmp: suspension_problem(directory=_write_data(tmp, text='{"parameters": {')),
+    "empty-data-file": lambda tmp: load_data("suspension_5dof", _write_data(tmp, text="")),
+    "binary-data-file": lambda tmp: load_data("suspension_5dof", _write_data(tmp, raw=b"\xff\xfe\x00{")),
+    "missing-data-file": lambda tmp: load_data("suspension_5dof", tmp),
+    "misspelt-data-file": lambda tmp: load_data("suspension"),
+    "data-file-missing-field": lambda tmp: suspension_problem(
+        directory=_write_data(tmp, {k: v for k, v in load_data("suspension_5dof").items() if k != "road"})),
+    "data-file-wrong-type": lambda tmp: suspension_problem(
+        data=_suspension_data(["parameters", "k4", "value"], "stiff")),
+    # shapes and types of the problem's parts
+    "not-a-problem": lambda tmp: dl.solve("suspension"),
+    "wrong-shape-initial-state": lambda tmp: dl.Problem(Oscillator(), 1.0, initial_state=([0.0, 1.0], [0.0])),
+    "initial-state-not-a-pair": lambda tmp: dl.Problem(Oscillator(), 1.0, initial_state=0.0),
+    "constraint-size-mismatch": lambda tmp: _oscillator_constraint(2),
+    "constraint-size-zero": lambda tmp: _oscillator_constraint(0),
+    "constraint-not-a-constraint": lambda tmp: isolator_problem().replace(path_constraints=["displacement"]),
+    # failed solves: a Solution whose status says why and whose message names the worst groups
+    "infeasible-constraints": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "conventional", 51),
+    "infeasible-constraints-simultaneous": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "hs",
+                                                                51),
+    "iteration-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_iter": 2}),
+    "iteration-limit-sqpmethod": lambda tmp: dl.solve(isolator_problem(), "tr", 21, solver="sqpmethod",
+                                                      max_iter=1),
+    "iteration-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", maxiter=3),
+    "wall-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_wall_time": 1e-6}),
+    "cpu-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_cpu_time": 1e-6}),
+}
+
+
+# -- the checks ---------------------------------------------------------------------------------
+def assert_pieces_in_order(message: str, documented: str) -> None:
+    """Every piece of ``documented`` (split at ``...``) occurs in ``message``, in order."""
+    position = 0
+    for piece in (p.strip() for p in documented.split("...")):
+        if piece:
+            found = message.find(piece, position)
+            assert found >= 0, f"documented {piece!r} not found (in order) in the message {message!r}"
+            position = found + len(piece)
+
+
+def test_table_and_cases_agree():
+    ids = [row["id"] for row in documented_rows()]
+    assert len(ids) == len(set(ids)), "a case id repeats in the table"
+    assert set(ids) == set(CASES), (f"rows without a case: {sorted(set(ids) - set(CASES))}; "
+                                    f"cases without a row: {sorted(set(CASES) - set(ids))}")
+
+
+@pytest.mark.parametrize("row", documented_rows(), ids=lambda row: row["id"])
+def test_bad_input(row, tmp_path):
+    assert row["id"] in CASES, f"table row {row['id']!r} has no case in {Path(__file__).name}"
+    case, gets = CASES[row["id"]], row["gets"]
+    if gets.startswith("Solution:"):
+        solution = case(tmp_path)
+        assert isinstance(solution, dl.Solution)
+        assert not solution.success
+        assert solution.status == gets.split(":", 1)[1].strip()
+        assert_pieces_in_order(solution.message, row["message"])
+        worst = solution.worst_violations(3)
+        assert worst, "a failed solve names its worst-violated constraint groups"
+        horizon = solution.problem.horizon
+        for name, amount, time in worst:
+            assert amount > 0 and math.isfinite(amount)
+            assert time is None or 0.0 <= time <= horizon
+        for name in re.findall(r"(\w+) by", row["message"]):
+            assert name in [w[0] for w in worst], f"{name} is not among the worst groups {worst}"
+        return
+    expected = getattr(builtins, gets)
+    with pytest.raises(Exception) as excinfo:
+        case(tmp_path)
+    assert type(excinfo.value) is expected, f"expected {gets}, got {type(excinfo.value).__name__}: {excinfo.value}"
+    assert_pieces_in_order(str(excinfo.value), row["message"])

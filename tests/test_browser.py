@@ -1,0 +1,271 @@
+"""A real-browser test of the lessons' widgets: JupyterLab served on 127.0.0.1, headless Chromium
+(Debian's package, ``apt-get install chromium``) driven by Playwright.
+
+It opens a copy of lesson 07 (the suspension design), runs all its cells from JupyterLab's Run menu
+with ``DYNOPT_LITE_FAST=1`` in the server's environment, and checks that every cell ran without a
+traceback. It then moves the bump-height slider of the lesson's re-solving panel with the keyboard
+(an arrow key on the focused slider handle, as a user would) and checks that the panel shows a new
+optimum: the readout and the peak seat acceleration change, and the re-solve succeeds.
+
+A missing browser or Playwright fails the test (it does not skip). The server runs in its own process
+group, which the fixture's finalizer stops, with the kernel it started; the test then checks that no
+process it started is left.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+LESSON = ROOT / "lessons" / "07_suspension_design.ipynb"
+CHROMIUM = Path(os.environ.get("DYNOPT_LITE_CHROMIUM", "/usr/bin/chromium"))
+SERVER_START_TIMEOUT = 60.0      # s
+RUN_ALL_TIMEOUT = 150.0          # s, the lesson in fast mode and the panel's first solve
+RESOLVE_TIMEOUT = 60.0           # s, one re-solve after the slider moved
+PEAK = re.compile(r"peak seat acceleration\s*([-+0-9.eE]+)")
+
+# JupyterLab user settings for the test: every cell attached to the page, no news or update checks
+LAB_SETTINGS = {
+    "@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
+    "@jupyterlab/apputils-extension/notification.jupyterlab-settings": {
+        "fetchNews": "false", "checkForUpdates": False, "doNotDisturbMode": True},
+}
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _processes_mentioning(marker: str) -> list[int]:
+    """Process ids whose command line contains ``marker`` (a path unique to this test run)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and int(entry.name) != os.getpid():
+            try:
+                cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            except OSError:
+                continue
+            if marker in cmdline:
+                pids.append(int(entry.name))
+    return pids
+
+
+def _children_of(pid: int) -> set[int]:
+    """Live descendants of ``pid`` (from /proc; zombies excluded)."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if fields[0] != "Z":
+                parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def lesson_copy(target: Path) -> Path:
+    """Copy lesson 07 to ``target`` (the server edits and checkpoints only the copy)."""
+    assert "suspension_panel(" in LESSON.read_text(), f"{LESSON.name} no longer shows the panel: update this test"
+    path = target / LESSON.name
+    shutil.copyfile(LESSON, path)
+    return path
+
+
+def _request(url: str, method: str = "GET", token: str = "", timeout: float = 5.0) -> int:
+    request = urllib.request.Request(url, method=method, headers={"Authorization": f"token {token}"})
+    with urllib.request.urlopen(request, timeout=timeout) as response:
+        return response.status
+
+
+@pytest.fixture
+def lab(tmp_path):
+    """A JupyterLab server on 127.0.0.1 serving a copy of lesson 07; stopped with its kernels after."""
+    work, settings, runtime = tmp_path / "lessons", tmp_path / "lab-settings", tmp_path / "runtime"
+    for folder in (work, settings, runtime, tmp_path / "workspaces", tmp_path / "config"):
+        folder.mkdir()
+    for name, values in LAB_SETTINGS.items():
+        (settings / name).parent.mkdir(parents=True, exist_ok=True)
+        (settings / name).write_text(json.dumps(values))
+    notebook = lesson_copy(work)
+    port, token = _free_port(), secrets.token_hex(16)
+    env = {key: value for key, value in os.environ.items() if key != "MPLBACKEND"}
+    env.update({"DYNOPT_LITE_FAST": "1", "OPENBLAS_NUM_THREADS": "1",
+                "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+                "JUPYTERLAB_SETTINGS_DIR": str(settings), "JUPYTERLAB_WORKSPACES_DIR": str(tmp_path / "workspaces"),
+                "JUPYTER_RUNTIME_DIR": str(runtime), "JUPYTER_CONFIG_DIR": str(tmp_path / "config")})
+    command = [sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root", "--ip=127.0.0.1",
+               f"--port={port}", "--ServerApp.port_retries=0", f"--IdentityProvider.token={token}",
+               f"--ServerApp.root_dir={work}", "--LabApp.news_url=",
+               "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"]
+    log_path = tmp_path / "jupyterlab.log"
+    log = log_path.open("w")
+    before = _children_of(os.getpid())
+    server = subprocess.Popen(command, cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+
+    def stop():
+        try:
+            _request(f"{base}/api/shutdown", "POST", token)     # shuts its kernels down, then itself
+            server.wait(timeout=20)
+        except (OSError, urllib.error.URLError, subprocess.TimeoutExpired):
+            pass
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            if server.poll() is None:
+                try:
+                    os.killpg(server.pid, sig)
+                    server.wait(timeout=10)
+                except (ProcessLookupError, subprocess.TimeoutExpired):
+                    pass
+        # kernels run in sessions of their own: find them by the runtime folder in their command line
+        leftovers = _processes_mentioning(f"{tmp_path}{os.sep}")
+        for pid in leftovers:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        log.close()
+        deadline = time.monotonic() + 15
+        while _processes_mentioning(f"{tmp_path}{os.sep}") and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _processes_mentioning(f"{tmp_path}{os.sep}"), "processes of the JupyterLab server are left running"
+        assert not leftovers, f"the server's shutdown left processes {leftovers} (killed)"
+        while _children_of(os.getpid()) - before and time.monotonic() < deadline:
+            time.sleep(0.2)       # Playwright's driver may take a moment to exit after the browser closed
+        assert not (_children_of(os.getpid()) - before), "the test left child processes running"
+
+    try:
+        deadline = time.monotonic() + SERVER_START_TIMEOUT
+        while True:
+            assert server.poll() is None, f"JupyterLab exited early:\n{log_path.read_text()[-3000:]}"
+            try:
+                if _request(f"{base}/api/status", token=token) == 200:
+                    break
+            except (OSError, urllib.error.URLError):
+                pass
+            assert time.monotonic() < deadline, f"JupyterLab did not start:\n{log_path.read_text()[-3000:]}"
+            time.sleep(0.25)
+        yield {"base": base, "token": token, "notebook": notebook.name, "log": log_path}
+    finally:
+        stop()
+
+
+def _kernel_ready(lab) -> bool:
+    """True when the server has a kernel that is idle with the page connected to it."""
+    request = urllib.request.Request(f"{lab['base']}/api/kernels",
+                                     headers={"Authorization": f"token {lab['token']}"})
+    with urllib.request.urlopen(request, timeout=5) as response:
+        kernels = json.load(response)
+    return any(k.get("execution_state") == "idle" and k.get("connections", 0) >= 1 for k in kernels)
+
+
+def _prompts(page) -> list[str]:
+    return [p.strip() for p in page.locator(".jp-CodeCell .jp-InputPrompt").all_inner_texts()]
+
+
+def _all_executed(page) -> bool:
+    """Every code cell shows an execution count (none waiting or running)."""
+    prompts = _prompts(page)
+    return bool(prompts) and all(re.fullmatch(r"\[\d+\]:", p) for p in prompts)
+
+
+def run_all_until(page, lab, done, timeout: float = RUN_ALL_TIMEOUT) -> int:
+    """Run > Run All Cells once the kernel is ready, until ``done()``; again if the cells stopped
+    unexecuted (a click that came while the page was still connecting to the kernel is lost)."""
+    deadline = time.monotonic() + timeout
+    clicked, attempts = None, 0
+    while not done():
+        now = time.monotonic()
+        if now > deadline:
+            raise AssertionError(f"the panel did not appear within {timeout} s of Run All ({attempts} "
+                                 f"clicks); prompts {_prompts(page)}; outputs:\n{_outputs_text(page)[-4000:]}\n"
+                                 f"server log:\n{lab['log'].read_text()[-3000:]}")
+        stalled = clicked is None or (now - clicked > 15 and any(p in ("[ ]:", "") for p in _prompts(page))
+                                      and "[*]:" not in _prompts(page))
+        if stalled and attempts < 3 and _kernel_ready(lab):
+            page.locator("li.lm-MenuBar-item").filter(has_text=re.compile(r"^\s*Run\s*$")).click()
+            page.locator('li.lm-Menu-item[data-command="runmenu:run-all"]').click()
+            clicked, attempts = time.monotonic(), attempts + 1
+        page.wait_for_timeout(500)
+    return attempts
+
+
+def _wait_for_change(page, locator, old_text: str, timeout: float) -> str:
+    """The locator's text once it differs from ``old_text`` (fails after ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while (text := locator.inner_text()) == old_text:
+        assert time.monotonic() < deadline, f"the panel still shows {old_text!r} after {timeout} s"
+        page.wait_for_timeout(250)
+    return text
+
+
+def _outputs_text(page) -> str:
+    return "\n".join(page.locator(".jp-OutputArea-output").all_inner_texts())
+
+
+def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
+    assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
+                               "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
+    from playwright.sync_api import expect, sync_playwright   # a missing Playwright fails here
+
+    marker = f"--dynopt-browser-test={secrets.token_hex(8)}"     # Chromium ignores it; it marks our processes
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True,
+                                             args=["--no-sandbox", "--disable-gpu", marker])
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.set_default_timeout(60_000)
+            page.goto(f"{lab['base']}/lab/tree/{lab['notebook']}?token={lab['token']}")
+            page.locator(".jp-Notebook").first.wait_for()
+            panel_cell = page.locator(".jp-CodeCell").filter(
+                has=page.locator(".widget-slider").filter(has_text="bump h")).first
+            slider = panel_cell.locator(".widget-slider").filter(has_text="bump h")
+            status = panel_cell.locator(".widget-html").filter(has_text="peak seat acceleration")
+            clicks = run_all_until(page, lab,
+                                   lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
+            outputs = _outputs_text(page)
+            assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
+            print(f"Run All clicked {clicks} time(s)")
+
+            before = status.inner_text()
+            readout = slider.locator(".widget-readout")
+            value_before = readout.inner_text()
+            match = PEAK.search(before)
+            assert match and "Solve_Succeeded" in before, before
+
+            handle = slider.locator(".noUi-handle")
+            handle.focus()
+            page.keyboard.press("ArrowRight")                # one step: h 0.050 -> 0.055 m
+            expect(readout).not_to_have_text(value_before, timeout=10_000)
+            after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
+            assert float(readout.inner_text()) > float(value_before)
+            new_match = PEAK.search(after)
+            assert new_match and "Solve_Succeeded" in after, after
+            assert float(new_match.group(1)) != float(match.group(1)), (before, after)
+        finally:
+            browser.close()
+    leftovers = _processes_mentioning(marker)
+    for pid in leftovers:
+        os.kill(pid, signal.SIGKILL)
+    assert not leftovers, f"Chromium processes {leftovers} outlived browser.close() (killed)"
