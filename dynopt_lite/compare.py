@@ -7,9 +7,21 @@ with each formulation on each backend and returns one *row* per solve: a dict of
     iterations, wall_time_s, n_variables, n_equality, n_inequality, jac_nnz,
     verification: {peak_seat_acceleration, max_violation: {group -> worst violation, SI}}
 
-plus ``problem``, ``message`` and ``build_time_s``. The verification is the a-posteriori check of
-:meth:`Solution.verify`: the optimal design re-simulated with a tight-tolerance integrator, its true
-peak and the worst violation of each constraint group between the grid points (0 when satisfied).
+plus ``problem``, ``message``, ``build_time_s`` and ``diagnostics``. The verification is the
+a-posteriori check of :meth:`Solution.verify`: the optimal design re-simulated with a tight-tolerance
+integrator, its true peak and the worst violation of each constraint group between the grid points (0
+when satisfied). ``diagnostics`` lists, for a failed solve, the worst-violated constraint groups at the
+grid points: ``[{"group", "time_s", "violation"}]`` (SI; time None for groups without a time, such as
+boundary conditions), largest first (:func:`diagnostics_entry`; empty for a successful solve).
+
+Registered problems (:data:`PROBLEMS`): ``suspension``, ``arm`` (the lifting task of
+:mod:`dynopt_lite.examples.arm`) and ``gait`` (the periodic step of :mod:`dynopt_lite.examples.gait`).
+For the two digital-human examples the harness starts every solve from the example's
+``initial_guess``, uses its ``FORMULATION_OPTIONS`` (TR and HS with accelerations as variables) and,
+for the gait, its ``SOLVER_OPTIONS`` instead of :data:`SOLVER_OPTIONS`; their rows carry the example's
+``verification_report`` as verification (no peak: the arm's windowed re-simulation, whose final grip
+point is also the row's ``final_grip_position``, and the open-loop replay labelled ``open_loop_``; the
+gait's landing error, periodicity and admissibility). Their design is ``{}``.
 :func:`format_table` prints rows as aligned tables; :func:`write_csv`, :func:`write_json` and
 :func:`write_report` store them (the report adds the figures of :mod:`dynopt_lite.plotting`).
 
@@ -84,10 +96,47 @@ def _suspension_nodes() -> int:
     return DEFAULT_NODES
 
 
+def _arm(**overrides) -> Problem:
+    from .examples.arm import lifting_problem
+    return lifting_problem(**overrides)
+
+
+def _arm_nodes() -> int:
+    from .examples.arm import DEFAULT_NODES
+    return DEFAULT_NODES
+
+
+def _gait(**overrides) -> Problem:
+    from .examples.gait import step_problem
+    return step_problem(**overrides)
+
+
+def _gait_nodes() -> int:
+    from .examples.gait import DEFAULT_NODES
+    return DEFAULT_NODES
+
+
 #: Benchmark problems by name: (builder, default number of grid points).
 PROBLEMS: dict[str, tuple[Callable[..., Problem], Callable[[], int]]] = {
     "suspension": (_suspension, _suspension_nodes),
+    "arm": (_arm, _arm_nodes),
+    "gait": (_gait, _gait_nodes),
 }
+#: How the Problems of each registered builder are named (Problem.name, or its start), so that a
+#: Problem built directly (e.g. ``lifting_problem(load_mass=5)``) is recognised as that benchmark.
+PROBLEM_NAMES = {"suspension": "suspension", "arm": "arm_lifting", "gait": "gait_step_"}
+#: Builder keywords the command line exposes for each problem (keyword -> unit).
+PROBLEM_PARAMETERS = {"arm": {"load_mass": "kg"}, "gait": {"speed": "m/s"}}
+#: Registered problems whose example module provides ``initial_guess(problem)``,
+#: ``FORMULATION_OPTIONS`` (formulation -> options), ``verification_report(solution)`` (row entries,
+#: including ``verification``) and optionally ``SOLVER_OPTIONS`` (solver -> options, replacing
+#: :data:`SOLVER_OPTIONS`).
+EXAMPLE_MODULES = {"arm": "dynopt_lite.examples.arm", "gait": "dynopt_lite.examples.gait"}
+#: Row keys besides :data:`ROW_KEYS` that a problem's rows always carry (None when not computed).
+EXTRA_ROW_KEYS = {"arm": ("final_grip_position",)}
+#: Violations (SI) at or below this are left out of ``diagnostics`` (round-off, e.g. 2e-24 on an
+#: initial-state row).
+DIAGNOSTICS_THRESHOLD = 1e-9
 
 
 def get_problem(name: str, **overrides) -> Problem:
@@ -96,10 +145,36 @@ def get_problem(name: str, **overrides) -> Problem:
     return PROBLEMS[name][0](**overrides)
 
 
+def registered_name(problem) -> str | None:
+    """The :data:`PROBLEMS` name of a problem (a name or a Problem, see :data:`PROBLEM_NAMES`), or None."""
+    name = problem if isinstance(problem, str) else getattr(problem, "name", None)
+    if not isinstance(name, str):
+        return None
+    if name in PROBLEMS:
+        return name
+    return next((key for key, prefix in PROBLEM_NAMES.items() if name.startswith(prefix)), None)
+
+
 def default_nodes(problem) -> int:
     """The default grid of a registered problem (by name or Problem), else 101."""
-    name = problem if isinstance(problem, str) else getattr(problem, "name", None)
+    name = registered_name(problem)
     return PROBLEMS[name][1]() if name in PROBLEMS else 101
+
+
+def default_formulations(problem) -> list[str]:
+    """All seven formulations; without the conventional one for problems with no design variables
+    (the arm and the gait: it optimizes design variables only)."""
+    if isinstance(problem, str):
+        problem = get_problem(problem)
+    return [f for f in FORMULATIONS if f != "conventional" or problem.design_names]
+
+
+def _example(name: str | None):
+    """The example module of a registered problem (see :data:`EXAMPLE_MODULES`), or None."""
+    if name not in EXAMPLE_MODULES:
+        return None
+    from importlib import import_module
+    return import_module(EXAMPLE_MODULES[name])
 
 
 def default_solver(formulation: str, backend: str) -> str:
@@ -114,7 +189,7 @@ def _resolve_problem(problem) -> tuple[Problem, str]:
     if isinstance(problem, str):
         return get_problem(problem), problem
     if isinstance(problem, Problem):
-        return problem, problem.name
+        return problem, registered_name(problem) or problem.name
     raise TypeError(f"problem must be a registered name ({', '.join(map(repr, PROBLEMS))}) or a dynopt_lite "
                     f"Problem; got {type(problem).__name__}")
 
@@ -152,7 +227,8 @@ def verification_entry(solution, peak_key: str = "peak") -> dict:
 def row_from_solution(solution, problem_name: str | None = None, verify: bool = True) -> dict:
     """One row of the comparison table from a Solution (see the module docstring)."""
     stats = solution.stats
-    name = problem_name if problem_name is not None else getattr(solution.problem, "name", None)
+    name = problem_name if problem_name is not None else (registered_name(solution.problem)
+                                                          or getattr(solution.problem, "name", None))
     row = {"problem": name, "formulation": solution.formulation, "backend": solution.backend,
            "solver": solution.solver, "nodes": int(solution.nodes), "status": str(solution.status),
            "success": bool(solution.success), "cost": _json_number(solution.cost),
@@ -162,13 +238,34 @@ def row_from_solution(solution, problem_name: str | None = None, verify: bool = 
            "build_time_s": _json_number(stats.get("build_time_s")),
            "n_variables": int(stats["n_variables"]), "n_equality": int(stats["n_equality"]),
            "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"]),
-           "message": str(solution.message), "verification": None}
+           "message": str(solution.message), "verification": None,
+           "diagnostics": diagnostics_entry(solution)}
+    if solution.formulation_options:
+        row["formulation_options"] = dict(solution.formulation_options)
+    example = _example(name)
+    row.update(dict.fromkeys(EXTRA_ROW_KEYS.get(name, ())))
     if verify:
         try:
-            row["verification"] = verification_entry(solution, PEAK_KEYS.get(name, "peak"))
+            if example is not None:
+                row.update(example.verification_report(solution))
+            else:
+                row["verification"] = verification_entry(solution, PEAK_KEYS.get(name, "peak"))
         except Exception as err:    # noqa: BLE001 - a failed re-simulation is reported, not raised
             row["message"] += f"; verification failed: {type(err).__name__}: {err}"
     return row
+
+
+def diagnostics_entry(solution, count: int = 5) -> list[dict]:
+    """The worst-violated constraint groups at the grid points of a failed solve, as JSON types:
+    up to ``count`` entries ``{"group", "time_s", "violation"}`` (SI units of the group; ``time_s``
+    None for untimed groups such as boundary conditions), largest first, from
+    :meth:`Solution.worst_violations` (the grid check of :mod:`dynopt_lite.feasibility`). Empty for a
+    successful solve and for violations at round-off level (:data:`DIAGNOSTICS_THRESHOLD`)."""
+    if solution.success:
+        return []
+    return [{"group": str(group), "time_s": _json_number(time_s), "violation": _json_number(amount)}
+            for group, amount, time_s in solution.worst_violations(len(solution.violations))
+            if amount > DIAGNOSTICS_THRESHOLD][:count]
 
 
 def _error_row(problem_name, formulation, backend, solver, nodes, err: BaseException) -> dict:
@@ -178,16 +275,19 @@ def _error_row(problem_name, formulation, backend, solver, nodes, err: BaseExcep
             "nodes": nodes, "status": "error", "success": False, "cost": None, "design": {},
             "iterations": None, "wall_time_s": None, "build_time_s": None, "n_variables": None,
             "n_equality": None, "n_inequality": None, "jac_nnz": None,
-            "message": f"{type(err).__name__}: {err}{location}", "verification": None}
+            "message": f"{type(err).__name__}: {err}{location}", "verification": None, "diagnostics": [],
+            **dict.fromkeys(EXTRA_ROW_KEYS.get(problem_name, ()))}
 
 
 def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | None = None,
               solver: str | None = None, options: Mapping | None = None, formulation_options: Mapping | None = None,
-              verify: bool = True):
+              verify: bool = True, initial_guess=None):
     """Solve one (formulation, backend) pair; returns ``(row, solution)``.
 
     ValueError and TypeError (bad input) propagate; any other failure of the solve becomes a row with
-    status ``"error"`` and a message naming the exception (solution None).
+    status ``"error"`` and a message naming the exception (solution None). For the arm and the gait
+    (:data:`EXAMPLE_MODULES`) ``initial_guess`` defaults to the example's guess and
+    ``formulation_options`` are merged over the example's defaults.
     """
     from .api import solve
     problem, name = _resolve_problem(problem)
@@ -195,10 +295,19 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     check_choice("formulation", formulation, FORMULATIONS)
     solver = default_solver(formulation, backend) if solver is None else solver
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
-    opts = {**SOLVER_OPTIONS.get(solver, {}), **dict(options or {})}
+    example = _example(name)
+    base_options = getattr(example, "SOLVER_OPTIONS", SOLVER_OPTIONS)
+    opts = {**base_options.get(solver, {}), **dict(options or {})}
+    extra = {}
+    if example is not None:
+        formulation_options = {**example.FORMULATION_OPTIONS.get(formulation, {}), **dict(formulation_options or {})}
+        if formulation != "conventional":
+            extra["initial_guess"] = example.initial_guess(problem) if initial_guess is None else initial_guess
+    elif initial_guess is not None:
+        extra["initial_guess"] = initial_guess
     try:
         solution = solve(problem, formulation, nodes=nodes, backend=backend, solver=solver,
-                         formulation_options=dict(formulation_options or {}) or None, **opts)
+                         formulation_options=dict(formulation_options or {}) or None, **extra, **opts)
     except (ValueError, TypeError) as err:
         if isinstance(err, np.linalg.LinAlgError):
             return _error_row(name, formulation, backend, solver, nodes, err), None
@@ -208,7 +317,7 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     return row_from_solution(solution, name, verify=verify), solution
 
 
-def compare(problem="suspension", nodes: int | None = None, formulations: Iterable[str] | str = FORMULATIONS,
+def compare(problem="suspension", nodes: int | None = None, formulations: Iterable[str] | str | None = None,
             backends: Iterable[str] | str = BACKENDS, progress: Callable[[str], None] | None = None,
             solvers: Mapping[str, str] | None = None, options: Mapping[str, Mapping] | None = None,
             solutions: list | None = None) -> list[dict]:
@@ -221,7 +330,8 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
     nodes : int, optional
         Grid points N + 1 (default: the problem's default grid, :func:`default_nodes`).
     formulations, backends : sequence of str or comma-separated str
-        Default: all seven formulations on both backends (SciPy's trust-constr is slow on the
+        Default: all seven formulations (six for the arm and the gait, which have no design variables:
+        :func:`default_formulations`) on both backends (SciPy's trust-constr is slow on the
         suspension: minutes per formulation already at 101 nodes).
     progress : callable(str), optional
         Called with a one-line message before and after every solve.
@@ -239,7 +349,8 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
     """
     problem, name = _resolve_problem(problem)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
-    formulations = parse_names("formulations", formulations, FORMULATIONS)
+    formulations = parse_names("formulations", default_formulations(problem) if formulations is None
+                               else formulations, FORMULATIONS)
     backends = parse_names("backends", backends, BACKENDS)
     solvers = dict(solvers or {})
     for backend, solver in solvers.items():
@@ -306,8 +417,9 @@ def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
                 design_names.append(key)
     peak_key = next((k for row in rows for k in (row.get("verification") or {}) if k != "max_violation"),
                     "peak")
+    is_peak = peak_key == "peak" or peak_key in PEAK_KEYS.values()
     optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
-               + ["re-sim peak", "worst re-sim violation"]]
+               + ["re-sim peak" if is_peak else f"re-sim {peak_key}", "worst re-sim violation"]]
     effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
                "equality", "inequality", "jac nnz"]]
     for row in rows:
@@ -321,15 +433,41 @@ def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
         design = row.get("design") or {}
         optimum.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]), row["status"],
                         _fmt(row.get("cost"), ".5f")] + [_fmt(design.get(k), ".6g") for k in design_names]
-                       + [_fmt(check.get(peak_key), ".5f"), worst_text])
+                       + [_fmt(check.get(peak_key), ".5f" if is_peak else ".3g"), worst_text])
         effort.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]),
                        _fmt(row.get("success"), ""), _fmt(row.get("iterations"), "d"),
                        _fmt(row.get("wall_time_s"), ".2f"), _fmt(row.get("n_variables"), "d"),
                        _fmt(row.get("n_equality"), "d"), _fmt(row.get("n_inequality"), "d"),
                        _fmt(row.get("jac_nnz"), "d")])
-    return (_align(optimum, 5) + "\n\n" + _align(effort, 4)
-            + "\n\ncost and re-sim peak in m/s^2 for the suspension; design in SI (N/m, N s/m); "
-              "re-sim: the optimal design re-simulated with a tight-tolerance integrator")
+    names = {row.get("problem") for row in rows}
+    note = TABLE_NOTES.get(names.pop()) if len(names) == 1 else None
+    return (_align(optimum, 5) + "\n\n" + _align(effort, 4) + "\n\n"
+            + (note or "cost and re-sim peak in m/s^2 for the suspension; design in SI (N/m, N s/m); "
+               "re-sim: the optimal design re-simulated with a tight-tolerance integrator"))
+
+
+#: The footnote of :func:`format_table` for rows of one problem (default: the suspension's).
+TABLE_NOTES = {
+    "arm": "cost: the effort (s); re-sim: the optimal torques re-simulated in windows of about 0.1 s "
+           "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
+           "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "
+           "violations in m, rad/s",
+    "gait": "cost in N^2 m^2 s; re-sim: the optimal torques re-simulated open loop from the solution's "
+            "initial state (landing error in m; violations in SI)",
+}
+
+
+def format_diagnostics(row: Mapping) -> str:
+    """The row's ``diagnostics`` (worst-violated constraint groups at the grid points of a failed
+    solve) as an aligned text block, or "" when there are none."""
+    entries = row.get("diagnostics") or []
+    if not entries:
+        return ""
+    table = [["group", "violation (SI)", "at t (s)"]]
+    table += [[e["group"], _fmt(e.get("violation"), ".3g"), _fmt(e.get("time_s"), ".4g")] for e in entries]
+    lines = _align(table, 1).splitlines()
+    return "\n".join([f"{row['formulation']} on {row['backend']}: worst-violated constraint groups at the grid "
+                      "points"] + ["  " + line for line in lines])
 
 
 def _align(table: list[list[str]], first_numeric: int) -> str:
@@ -351,6 +489,8 @@ def flatten_row(row: Mapping) -> dict:
         if isinstance(value, Mapping):
             for key, item in value.items():
                 walk(f"{prefix}.{key}" if prefix else str(key), item)
+        elif isinstance(value, (list, tuple)):
+            out[prefix] = json.dumps(value)
         else:
             out[prefix] = value
     for key in ("problem",) + ROW_KEYS[:7] + ROW_KEYS[8:14] + ("build_time_s", "message"):
@@ -358,6 +498,9 @@ def flatten_row(row: Mapping) -> dict:
             out[key] = row[key]
     for key in ("design", "verification"):
         walk(key, row.get(key) or {})
+    for key in ("final_grip_position", "diagnostics"):
+        if row.get(key):
+            walk(key, row[key])
     return out
 
 
@@ -429,7 +572,8 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     """Write ``table.csv``, ``table.json``, ``table.txt`` and the figures to ``directory``.
 
     Figures (PNG, matplotlib; call ``matplotlib.use("Agg")`` first where there is no display):
-    ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated)
+    ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated;
+    only for problems with design variables)
     and ``sparsity_<formulation>.png`` for every formulation in the rows (pattern at
     ``sparsity_nodes`` grid points, so the structure stays visible; the table has the counts at the
     solve's grid).
@@ -457,9 +601,10 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     if best is not None:
         designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = \
             [best["design"][k] for k in problem.design_names]
-    fig = plotting.plot_responses(problem, designs)
-    written.append(_save(fig, directory / "responses.png"))
-    plt.close(fig)
+    if problem.design_names:        # the arm and the gait have no design to re-simulate
+        fig = plotting.plot_responses(problem, designs)
+        written.append(_save(fig, directory / "responses.png"))
+        plt.close(fig)
     for formulation in dict.fromkeys(r["formulation"] for r in rows):
         nodes = min(sparsity_nodes, max(r["nodes"] for r in rows if r["formulation"] == formulation))
         pattern, blocks = jacobian_structure(problem, formulation, nodes)

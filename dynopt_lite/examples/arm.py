@@ -54,6 +54,18 @@ from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
 
 TARGET = (0.45, -0.20, 0.25)
+#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_arm_task.py``
+#: and lesson 08): the formulations agree on the effort within 1.1 % and the windowed re-simulations
+#: end within 1 cm of the target (measured 0.5 mm TR, 1.2 mm CD, 2e-3 mm HS; see
+#: :func:`verification_report`).
+DEFAULT_NODES = 21
+#: Formulation options of the command line and the harness: TR and HS with the accelerations as
+#: variables, as in the tests and lesson 08. Measured with IPOPT from :func:`initial_guess` at 11 / 21
+#: nodes: TR 14 / 16 iterations (1.0 / 1.7 s) against 65 / 69 (19 / 39 s) with eliminated
+#: accelerations, HS 15 / 16 (1.7 / 3.7 s) against 66 / 74 (40 / 81 s); the same optima.
+FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
+#: Window length of the re-simulation of :func:`verification_report`, s (amplification about e^2.5).
+WINDOW_S = 0.1
 
 
 def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET,
@@ -169,8 +181,9 @@ def grip_error(solution: Solution) -> dict:
     """Final grip-point errors of a solution, m, through :meth:`Solution.verify` (open loop).
 
     Returns the Euclidean distance to the target at the grid (``"grid"``) and after the open-loop
-    re-simulation (``"simulated"``), and the worst component after it (``"simulated_component"``, the
-    verification's max_violation["final_grip_position"]). For this unstable task the re-simulated
+    re-simulation (``"simulated"``), the worst component after it (``"simulated_component"``, the
+    verification's max_violation["final_grip_position"]) and the re-simulated grip point itself
+    (``"simulated_position"``, world frame, (3,)). For this unstable task the re-simulated
     values are dominated by the amplification of small errors (see the module docstring; measured
     0.46 m for TR at 21 nodes, 0.70 m for HS at 41): use :func:`resimulate_windows` to judge a
     transcription.
@@ -178,9 +191,11 @@ def grip_error(solution: Solution) -> dict:
     arm, target = solution.problem.model, target_grip(solution.problem)
     verification = solution.verify()
     q_end = verification.trajectory(np.array([solution.problem.horizon]))[0][:, 0]
+    simulated = grip_position(q_end, model=arm)
     return {"grid": float(np.linalg.norm(grip_position(solution.q[:, -1], model=arm) - target)),
-            "simulated": float(np.linalg.norm(grip_position(q_end, model=arm) - target)),
-            "simulated_component": float(verification.max_violation["final_grip_position"])}
+            "simulated": float(np.linalg.norm(simulated - target)),
+            "simulated_component": float(verification.max_violation["final_grip_position"]),
+            "simulated_position": np.asarray(simulated, dtype=float)}
 
 
 # -- re-simulation in windows (the arm is open-loop unstable: see the module docstring) ---------
@@ -236,6 +251,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         ``state_defect`` : worst |q_sim - q_grid| at the window ends, rad
         ``grip_distance`` : |grip(q_sim(T)) - target| of the last window, m
         ``final_speed`` : max |qd_sim(T)|, rad/s
+        ``grip_position`` : grip(q_sim(T)) of the last window, world frame, m (3,)
     """
     arm, problem = solution.problem.model, solution.problem
     N = solution.nodes - 1
@@ -261,4 +277,63 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
     grip = grip_position(x_end[:N_JOINTS], model=arm)
     return {"state_defect": defect,
             "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
-            "final_speed": float(np.max(np.abs(x_end[N_JOINTS:])))}
+            "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
+            "grip_position": np.asarray(grip, dtype=float)}
+
+
+# -- the verification entry of the command line and dynopt_lite.compare ---------------------------
+def window_count(intervals: int, horizon: float, window: float = WINDOW_S) -> int:
+    """The fewest windows for :func:`resimulate_windows` that divide the ``intervals`` N of the grid and
+    last at most ``window`` s each; N (restart at every node) when no coarser divisor qualifies."""
+    if not isinstance(intervals, (int, np.integer)) or intervals < 1:
+        raise ValueError(f"intervals must be a positive integer; got {intervals!r}")
+    if not np.isfinite(window) or window <= 0:
+        raise ValueError(f"window must be a finite number of seconds > 0; got {window!r}")
+    needed = int(np.ceil(horizon / window - 1e-9))
+    return next((w for w in range(max(needed, 1), intervals + 1) if intervals % w == 0), int(intervals))
+
+
+def verification_report(solution: Solution, window: float = WINDOW_S) -> dict:
+    """The a-posteriori check of a lifting optimum as JSON types: ``{"final_grip_position": [x, y, z],
+    "verification": {...}}`` (the entries :mod:`dynopt_lite.compare` adds to a row).
+
+    ``final_grip_position`` (m, world frame) and the verification's first entries come from
+    :func:`resimulate_windows` with windows of at most ``window`` s (:func:`window_count`), the
+    project's check of this unstable task:
+
+    - ``final_grip_error_m``: |grip(T) - target|; ``state_defect_rad``: worst |q_sim - q_grid| at the
+      window ends; ``final_speed_rad_s``: max |qd_sim(T)|; ``windows``, ``window_s``;
+    - ``max_violation``: the groups this re-simulation judges, ``final_grip_position`` (worst
+      component, m) and ``final_state`` (max |qd_sim(T)|, rad/s); ``joint_range`` between the grid
+      points only appears in the open-loop entry below.
+
+    Then, labelled ``open_loop_``, the replay of the torques over the whole horizon without restarts
+    (:meth:`Solution.verify`, through :func:`grip_error`): ``open_loop_final_grip_position``,
+    ``open_loop_final_grip_error_m``, ``open_loop_max_violation`` (every group of ``verify``) and
+    ``open_loop_min_growth_rate_1_s`` (the smallest of :func:`open_loop_growth_rates` along the grid).
+    The replay ends decimetres off for every formulation (errors grow like exp(20 t)): reported for
+    honesty, not a measure of the transcription. Also ``grid_final_grip_error_m``, the error at the last grid node.
+    """
+    problem = solution.problem
+    target = target_grip(problem)
+    intervals = int(solution.nodes) - 1
+    windows = window_count(intervals, problem.horizon, window)
+    windowed = resimulate_windows(solution, windows=windows)
+    open_loop = grip_error(solution)
+    check = solution.verify()
+    grip = windowed["grip_position"]
+    verification = {
+        "final_grip_error_m": windowed["grip_distance"],
+        "state_defect_rad": windowed["state_defect"],
+        "final_speed_rad_s": windowed["final_speed"],
+        "windows": int(windows), "window_s": float(problem.horizon / windows),
+        "max_violation": {"final_grip_position": float(np.max(np.abs(grip - target))),
+                          "final_state": windowed["final_speed"]},
+        "grid_final_grip_error_m": open_loop["grid"],
+        "open_loop_final_grip_position": [float(v) for v in open_loop["simulated_position"]],
+        "open_loop_final_grip_error_m": open_loop["simulated"],
+        "open_loop_max_violation": {name: float(value) for name, value in check.max_violation.items()
+                                    if name != "initial_state"},
+        "open_loop_min_growth_rate_1_s": float(np.min(open_loop_growth_rates(solution))),
+    }
+    return {"final_grip_position": [float(v) for v in grip], "verification": verification}

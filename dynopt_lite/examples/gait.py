@@ -59,6 +59,19 @@ from ..results import Solution
 #: Step length S (m) and walking speed V (m/s) of the benchmark (T = S / V = 0.5 s).
 STEP_LENGTH = 0.6
 SPEED = 1.2
+#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_gait_task.py``
+#: and lesson 09): every formulation within 0.6 % of the converged cost, HS and Hermite re-simulated
+#: within 2 cm of the step length (1.7 mm, 1.0 mm measured).
+DEFAULT_NODES = 81
+#: Formulation options of the command line and the harness (as in the tests): TR and HS with the
+#: accelerations as variables.
+FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
+#: IPOPT options of the command line and the harness: none. The harness's default
+#: ``ipopt.bound_relax_factor = 0`` (:data:`dynopt_lite.compare.SOLVER_OPTIONS`, chosen on the
+#: suspension) harms this problem, whose foot-clearance rows at t = 0 and T are active and dependent
+#: (see above): measured at 81 nodes from :func:`initial_guess`, TR then ends at J = 2787 instead of
+#: 1210.3, CD and Hermite fail (J about 4400), HS needs 131 iterations instead of 41.
+SOLVER_OPTIONS = {"ipopt": {}}
 #: Knee flexion rows of the joint angles (stance knee, swing knee).
 KNEE_ROWS = (1, 4)
 #: Upper bound of knee flexion, rad. Absolute angles are not wrapped: flexion above pi means the shank
@@ -314,5 +327,32 @@ def resimulation_check(solution: Solution) -> dict:
             "grid_periodicity_residual": float(np.max(np.abs(grid)))}
 
 
-__all__ = ["STEP_LENGTH", "SPEED", "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
+def verification_report(solution: Solution) -> dict:
+    """The a-posteriori check of a step optimum as JSON types: ``{"verification": {...}}`` (the entry
+    :mod:`dynopt_lite.compare` puts in a row), from :func:`resimulation_check` and :func:`admissibility`.
+
+    ``landing_error_m`` (|foot(T) - (S, 0)| after the open-loop re-simulation of :meth:`Solution.verify`),
+    ``final_foot_position`` (x, y, m), ``periodicity_residual_q_rad`` and ``periodicity_residual_qd_rad_s``
+    (heel_strike of the re-simulated end state minus the solution's initial state),
+    ``grid_periodicity_residual`` (the same at the grid), ``admissible`` and ``admissibility`` (name ->
+    bool, :data:`ADMISSIBILITY_CHECKS`), and ``max_violation`` (worst violation of each constraint group
+    in the re-simulation, SI).
+    """
+    check = resimulation_check(solution)
+    report = admissibility(solution)
+    violations = solution.verify().max_violation
+    return {"verification": {
+        "landing_error_m": check["landing_distance"],
+        "final_foot_position": [float(v) for v in check["foot"]],
+        "periodicity_residual_q_rad": check["periodicity_residual_q"],
+        "periodicity_residual_qd_rad_s": check["periodicity_residual_qd"],
+        "grid_periodicity_residual": check["grid_periodicity_residual"],
+        "admissible": bool(report["admissible"]),
+        "admissibility": {name: bool(value) for name, value in report["checks"].items()},
+        "max_violation": {name: float(value) for name, value in violations.items() if name != "initial_state"},
+    }}
+
+
+__all__ = ["STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS", "verification_report",
+           "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
            "initial_guess", "guess_trajectory", "double_support", "resimulation_check"]
