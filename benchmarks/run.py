@@ -422,7 +422,7 @@ def execute(args, specs, results: dict, save) -> None:
 
 def _comparison(args, N, results, save):
     """Library TR versus the plain Opti baseline at N, interleaved repeats, same pinned options."""
-    for i in range(args.repeats):
+    for i in range(args.baseline_repeats):
         for kind in ("library", "baseline"):
             s = {"kind": kind, "N": N, "options": COMPARISON_OPTIONS, "repeat": i, "role": "comparison"}
             if kind == "library":
@@ -652,7 +652,9 @@ def main(argv=None):
     parser.add_argument("--slsqp-budget", type=float, default=300.0,
                         help="seconds per SLSQP solve (dense: 'only where it finishes in a few minutes')")
     parser.add_argument("--casadi-timeout", type=float, default=3600.0, help="seconds per CasADi solve")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3, help="repeats of each library solve (median)")
+    parser.add_argument("--baseline-repeats", type=int, default=3,
+                        help="interleaved repeats of library TR and the Opti baseline (median)")
     parser.add_argument("--scipy-repeats", type=int, default=1,
                         help="repeats of SciPy solves of simultaneous formulations (minutes each)")
     parser.add_argument("--trust-constr-max-n", type=int, default=400)
@@ -679,7 +681,7 @@ def main(argv=None):
         return
     if args.quick:
         args.nodes = "100,200" if args.nodes == parser.get_default("nodes") else args.nodes
-        args.repeats = 1
+        args.repeats = args.baseline_repeats = 1
         args.gradient_nb, args.gradient_nodes, args.gradient_n = "1,6,16", "100", 100
         args.budget = min(args.budget, 300.0)
         args.casadi_timeout = min(args.casadi_timeout, 180.0)   # N = 100 is under-resolved: see README
