@@ -30,7 +30,8 @@ formulation); for the gait the landing error, the periodicity residuals and admi
 A failed solve (iteration limit, infeasible, ...) prints after the table the worst-violated constraint
 groups at the grid points, when in time and by how much; the JSON row has them as ``diagnostics``
 (a list of ``{"group", "time_s", "violation"}``, SI; empty for a successful solve).
-``--out DIR`` also writes the table (CSV, JSON, text) and the figures (responses of the starting and
+``--out DIR`` also writes the table (CSV, JSON, text), each Solution (``solution_<formulation>_<backend>.npz``,
+loadable bit for bit with :func:`dynopt_lite.io.load_solution`) and the figures (responses of the starting and
 optimal designs for the suspension, one labelled sparsity pattern per formulation). ``--nodes`` is
 the number of grid points N + 1.
 
@@ -92,7 +93,7 @@ def _build_parser() -> argparse.ArgumentParser:
                          "(default: the problem's default grid)")
         sub.add_argument("--json", action="store_true", help="print one JSON document on stdout")
         sub.add_argument("--out", default=None, metavar="DIR",
-                         help="also write table.csv, table.json, table.txt and the figures to DIR")
+                         help="also write table.csv, table.json, table.txt, the solutions (.npz) and the figures to DIR")
         sub.add_argument("--max-iter", default=None, help="iteration limit of the solver")
         sub.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
         sub.add_argument("--load", default=None, metavar="KG",
@@ -185,8 +186,9 @@ def _run(args) -> int:
         check_choice(f"solver for backend {args.backend!r}", solver, SOLVERS[args.backend])
         grid = check_nodes(nodes if nodes is not None else harness.default_nodes(args.problem))
         progress(f"{label}: {args.formulation} on {args.backend} ({solver}), {grid} nodes ...")
-        row, _ = harness.solve_row(problem, args.formulation, args.backend, grid, solver,
-                                   _iteration_options([solver], max_iter).get(solver))
+        row, solution = harness.solve_row(problem, args.formulation, args.backend, grid, solver,
+                                          _iteration_options([solver], max_iter).get(solver))
+        solutions = [solution] if solution is not None else []
         progress(f"{args.formulation} on {args.backend}: {row['status']}"
                  + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else ""))
         rows, document = [row], row
@@ -195,15 +197,17 @@ def _run(args) -> int:
         formulations = harness.parse_names("formulations", harness.default_formulations(problem)
                                            if args.formulations is None else args.formulations, FORMULATIONS)
         solver_names = {harness.default_solver(f, b) for f in formulations for b in backends}
+        solutions = []
         rows = harness.compare(problem, nodes=nodes, formulations=formulations, backends=backends,
-                               progress=progress, options=_iteration_options(solver_names, max_iter))
+                               progress=progress, options=_iteration_options(solver_names, max_iter),
+                               solutions=solutions)
         document = rows
     if args.out:
         progress(f"writing tables and figures to {args.out} ...")
         import matplotlib
         matplotlib.use("Agg")
         try:
-            written = harness.write_report(rows, args.out, problem, limits=limits)
+            written = harness.write_report(rows, args.out, problem, limits=limits, solutions=solutions)
         except OSError as err:
             raise UsageError(f"cannot write to {args.out}: {err.strerror or err}") from None
         progress("wrote " + ", ".join(p.name for p in written))

@@ -522,10 +522,10 @@ def write_csv(rows: Sequence[Mapping], path) -> Path:
 
 
 def write_json(rows, path) -> Path:
-    """Write rows (a list, or one row) as JSON; readable back with :func:`dynopt_lite.io.load_table`."""
-    path = Path(path)
-    path.write_text(json.dumps(rows, indent=1, allow_nan=False))
-    return path
+    """Write rows (a list, or one row) as JSON by :func:`dynopt_lite.io.save_table` (bit for bit;
+    readable back with :func:`dynopt_lite.io.load_table`)."""
+    from .io import save_table
+    return save_table(rows, path)
 
 
 def jacobian_structure(problem: Problem, formulation: str, nodes: int):
@@ -568,8 +568,12 @@ def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
 
 
 def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 11,
-                 limits: Mapping | None = None) -> list[Path]:
-    """Write ``table.csv``, ``table.json``, ``table.txt`` and the figures to ``directory``.
+                 limits: Mapping | None = None, solutions: Sequence | None = None) -> list[Path]:
+    """Write ``table.csv``, ``table.json``, ``table.txt``, the solutions and the figures to ``directory``.
+
+    ``solutions`` (optional, e.g. the list filled by :func:`compare`) are stored one file each,
+    ``solution_<formulation>_<backend>.npz`` by :func:`dynopt_lite.io.save_solution`, and load back
+    bit for bit with :func:`dynopt_lite.io.load_solution`.
 
     Figures (PNG, matplotlib; call ``matplotlib.use("Agg")`` first where there is no display):
     ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated;
@@ -587,6 +591,10 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     text = directory / "table.txt"
     text.write_text(format_table(rows, limits) + "\n")
     written.append(text)
+    if solutions:
+        from .io import save_solution
+        for solution in (s for s in solutions if s is not None):
+            written.append(save_solution(solution, directory / f"solution_{solution.formulation}_{solution.backend}.npz"))
     if problem is None:
         name = next((r.get("problem") for r in rows if r.get("problem")), None)
         if name not in PROBLEMS:

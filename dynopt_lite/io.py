@@ -74,7 +74,7 @@ def load_solution(path, problem=None) -> Solution:
 def save_table(rows: list[dict], path) -> Path:
     """Write a comparison table (list of JSON-compatible row dicts) as JSON."""
     path = Path(path)
-    path.write_text(json.dumps(rows, indent=1))
+    path.write_text(json.dumps(rows, indent=1, allow_nan=False))
     return path
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from dynopt_lite.cli import main
-from dynopt_lite.compare import ROW_KEYS
+from dynopt_lite.compare import ROW_KEYS, get_problem
+from dynopt_lite.io import load_solution
 from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,6 +106,11 @@ def test_compare_json_and_out(capsys, tmp_path):
     assert {"formulation", "cost", "design.k1", "verification.peak_seat_acceleration",
             "verification.max_violation.rear_tyre"} <= set(header)
     assert err.count("[1/2]") == 2 and err.count("[2/2]") == 2      # before and after each solve
+    problem = get_problem("suspension")
+    for row in rows:                                                  # the solutions, stored by dynopt_lite.io
+        solution = load_solution(out_dir / f"solution_{row['formulation']}_casadi.npz", problem)
+        assert solution.cost == row["cost"] and solution.nodes == row["nodes"]   # bit for bit
+        assert solution.verify().peak == pytest.approx(row["verification"]["peak_seat_acceleration"], rel=1e-6)
 
 
 def test_python_dash_m(tmp_path):
