@@ -3,8 +3,10 @@
 system whose solution is the response, the report's point (iii))."""
 from __future__ import annotations
 
+import inspect
 import time
 import warnings
+from collections.abc import Mapping
 
 import numpy as np
 import scipy.sparse as sp
@@ -17,9 +19,38 @@ from .problem import Problem
 from .results import Solution
 from .simulation import constant_force, simulate
 from .solvers import DEFAULT_SOLVER, SOLVERS, RawResult
-from .validation import check_choice
+from .validation import check_choice, check_finite_scalar, check_int, check_keys
 
 WARM_START_MU_INIT = 1e-4
+
+
+#: parameters of a formulation's constructor (or of solve_conventional) that are not its options
+_NOT_FORMULATION_OPTIONS = {"self", "problem", "nodes", "backend", "solver", "verbose"}
+
+
+def formulation_option_names(formulation: str) -> tuple[str, ...]:
+    """The options formulation ``formulation`` takes (``formulation_options`` keys), read from the
+    signature of its class's constructor (of :func:`solve_conventional` for "conventional")."""
+    check_choice("formulation", formulation, FORMULATIONS)
+    if formulation == "conventional":
+        from .formulations.conventional import solve_conventional as target
+    else:
+        target = get_formulation(formulation).__init__
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return tuple(p.name for p in inspect.signature(target).parameters.values()
+                 if p.kind in kinds and p.name not in _NOT_FORMULATION_OPTIONS)
+
+
+def _check_formulation_options(formulation: str, options) -> dict:
+    """``options`` as a dict, if a mapping holding only options of ``formulation``."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"formulation_options must be a mapping (dict) of option name to value; got "
+                        f"{type(options).__name__} {options!r}")
+    check_keys("formulation option", options, formulation_option_names(formulation),
+               f" of formulation {formulation!r}")
+    return dict(options)
 
 
 def _trajectory_source(problem: Problem, initial_guess):
@@ -118,12 +149,16 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
     if not isinstance(scaling, bool):
         raise TypeError(f"scaling must be True or False; got {scaling!r}")
+    formulation_options = _check_formulation_options(formulation, formulation_options)
+    if backend == "scipy":
+        from .solvers.scipy_backend import check_options
+        check_options(solver, options)
     if formulation == "conventional":
         from .formulations.conventional import solve_conventional
-        return solve_conventional(problem, nodes, backend, solver, verbose=verbose,
-                                  **(formulation_options or {}), **options)
+        return solve_conventional(problem, nodes, backend, solver, verbose=verbose, **formulation_options,
+                                  **options)
     start = time.perf_counter()
-    transcription = get_formulation(formulation)(problem, nodes, **(formulation_options or {}))
+    transcription = get_formulation(formulation)(problem, nodes, **formulation_options)
     source, design = _trajectory_source(problem, initial_guess)
     z0 = transcription.initial_guess(source, design)
     nlp = NLP(transcription, z0, scaling=scaling)
@@ -143,7 +178,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
     solve_time = time.perf_counter() - start
     return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time,
-                     formulation_options or {})
+                     formulation_options)
 
 
 def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time,
@@ -172,6 +207,9 @@ def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **fo
     ``evaluate(z)``, ``constraint_values(z)``, ``jacobian(z)`` and ``jacobian_blocks()``."""
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+    check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
+    check_keys("formulation option", formulation_options, formulation_option_names(formulation),
+               f" of formulation {formulation!r}")
     return get_formulation(formulation)(problem, nodes, **formulation_options)
 
 
@@ -185,7 +223,13 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
     residual relative to the size of the equations' terms is below ``tolerance`` or stagnates
     (success needs at most 1e-10).
     """
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
     check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
+    check_keys("formulation option", formulation_options, formulation_option_names(formulation),
+               f" of formulation {formulation!r}")
+    tolerance = check_finite_scalar("tolerance (Newton's relative residual)", tolerance, positive=True)
+    max_iterations = check_int("max_iterations (Newton iterations)", max_iterations, 1)
     start = time.perf_counter()
     sim_problem = problem.replace(cost=None, path_constraints=(), design_constraints=())
     transcription = get_formulation(formulation)(sim_problem, nodes, **formulation_options)

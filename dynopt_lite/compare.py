@@ -71,6 +71,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .feasibility import NEGLIGIBLE_VIOLATION
 from .formulations import FORMULATIONS
 from .problem import Problem
 from .solvers import DEFAULT_SOLVER, SOLVERS
@@ -135,8 +136,8 @@ EXAMPLE_MODULES = {"arm": "dynopt_lite.examples.arm", "gait": "dynopt_lite.examp
 #: Row keys besides :data:`ROW_KEYS` that a problem's rows always carry (None when not computed).
 EXTRA_ROW_KEYS = {"arm": ("final_grip_position",)}
 #: Violations (SI) at or below this are left out of ``diagnostics`` (round-off, e.g. 2e-24 on an
-#: initial-state row).
-DIAGNOSTICS_THRESHOLD = 1e-9
+#: initial-state row): the rule of the failure messages, :data:`dynopt_lite.feasibility.NEGLIGIBLE_VIOLATION`.
+DIAGNOSTICS_THRESHOLD = NEGLIGIBLE_VIOLATION
 
 
 def get_problem(name: str, **overrides) -> Problem:

@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .validation import MissingFieldError
+
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 
 
@@ -43,10 +45,11 @@ def load_data(name: str, directory: str | Path | None = None) -> dict:
 
 
 def field(data: dict, *keys: str, source: str = "data file"):
-    """``data[k1][k2]...`` with a readable KeyError naming the missing path."""
+    """``data[k1][k2]...``; a missing key raises :class:`~dynopt_lite.validation.MissingFieldError`
+    (a ValueError and a KeyError) naming the missing path."""
     value = data
     for depth, key in enumerate(keys):
         if not isinstance(value, dict) or key not in value:
-            raise KeyError(f"{source}: missing field {'.'.join(keys[:depth + 1])!r}")
+            raise MissingFieldError(f"{source}: missing field {'.'.join(keys[:depth + 1])!r}")
         value = value[key]
     return value

@@ -5,8 +5,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .problem import Response
+from .problem import Problem, Response
 from .simulation import simulate
+from .validation import check_array, check_finite_scalar, check_int
 
 
 @dataclass
@@ -85,7 +86,14 @@ class Solution:
 
     def verify(self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
         """Re-simulate the optimal design (and forces) and check every constraint group between grid
-        points (see :func:`check_design`); the result is cached on the Solution."""
+        points (see :func:`check_design`); the result is cached on the Solution.
+
+        ``samples_per_interval`` : int >= 1, check times per grid interval; ``rtol``, ``atol`` :
+        finite positive tolerances of the integrator."""
+        samples_per_interval = check_int("samples_per_interval (check times per grid interval)",
+                                         samples_per_interval, 1)
+        rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
+        atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
         if self._verification is None:
             problem = self.problem
             force = (lambda t: self.interpolant(t)[3]) if problem.model.nu else None
@@ -135,7 +143,9 @@ def check_design(problem, design=None, force=None, initial_state=None, peak_boun
         The artificial variable beta of a solution; its group's violation is max |r(t)| - beta.
         Without it the peak group reports 0 and only ``peak`` is set.
     samples : int
-        Number of uniformly spaced times on [0, T] where the constraints are checked.
+        Number of uniformly spaced times on [0, T] where the constraints are checked (>= 2).
+    rtol, atol : float
+        Finite positive tolerances of the integrator.
 
     Returns
     -------
@@ -143,7 +153,19 @@ def check_design(problem, design=None, force=None, initial_state=None, peak_boun
         The true peak of the min-max response and the worst violation of each group (SI), with the
         time it occurs.
     """
-    design = problem.design_start() if design is None else np.asarray(design, dtype=float)
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+    design = (problem.design_start() if design is None
+              else check_array("design (values of the design variables)", design, (len(problem.design_names),)))
+    if force is not None and not callable(force):
+        raise TypeError(f"force must be a callable t -> (nu, K) forces or None; got {type(force).__name__}")
+    if peak_bound is not None and (isinstance(peak_bound, bool)
+                                   or not isinstance(peak_bound, (int, float, np.integer, np.floating))):
+        raise TypeError(f"peak_bound (the peak variable beta) must be a real number or None; got "
+                        f"{type(peak_bound).__name__} {peak_bound!r}")
+    samples = check_int("samples (check times on [0, T])", samples, 2)
+    rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
+    atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
     trajectory = simulate(problem, design, force=force, initial_state=initial_state, rtol=rtol, atol=atol)
     times = np.linspace(0.0, problem.horizon, samples)
     q, qd, qdd, u = trajectory(times)

@@ -1,6 +1,7 @@
 """Input checks with messages that name the offending field and the allowed values."""
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable
 
@@ -65,3 +66,34 @@ def check_nodes(nodes, minimum: int = 3) -> int:
     if nodes < minimum:
         raise ValueError(f"nodes must be >= {minimum} (number of grid points, N + 1); got {nodes}")
     return int(nodes)
+
+
+def check_int(field: str, value, minimum: int) -> int:
+    """Return ``value`` as an int if it is an integer >= ``minimum`` (TypeError / ValueError otherwise)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{field} must be an integer >= {minimum}; got {type(value).__name__} {value!r}")
+    if value < minimum:
+        raise ValueError(f"{field} must be an integer >= {minimum}; got {value}")
+    return int(value)
+
+
+def check_keys(what: str, keys: Iterable, allowed: Iterable[str], where: str = "") -> None:
+    """Raise a ValueError naming the first of ``keys`` that is not in ``allowed`` (with close names):
+    ``unknown <what> 'key'<where> (did you mean ...?); allowed: ...``."""
+    allowed = list(allowed)
+    for key in keys:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=3, cutoff=0.6)
+            hint = f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+            raise ValueError(f"unknown {what} {key!r}{where}{hint}; allowed: {', '.join(allowed) or 'none'}")
+
+
+class MissingFieldError(KeyError, ValueError):
+    """A required field is missing from input data (a data file's dict).
+
+    A ValueError, as DESIGN.md asks of bad input, and a KeyError for callers written when it was one.
+    Its ``str`` is the plain message (a KeyError's would be quoted).
+    """
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""

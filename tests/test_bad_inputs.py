@@ -16,11 +16,14 @@ from pathlib import Path
 import pytest
 
 import dynopt_lite as dl
+from dynopt_lite import validation
 from dynopt_lite.datafiles import load_data
+from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
 from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.models import Oscillator
 from dynopt_lite.models.suspension import Suspension
+from dynopt_lite.solvers import RawResult
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "bad_inputs.md"
 ROW = re.compile(r"^\| `(?P<id>[a-z0-9-]+)` \| (?P<input>.+?) \| `(?P<gets>[^`]+)` \| `(?P<message>[^`]+)` \|\s*$")
@@ -73,6 +76,19 @@ CASES = {
     "unknown-formulation-option": lambda tmp: dl.solve(isolator_problem(), "tr",
                                                        formulation_options={"accelerations": "implicit"}),
     "unknown-solver-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "casadi", no_such_option=1),
+    "unknown-ipopt-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, **{"ipopt.max_itr": 5}),
+    "unknown-sqpmethod-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, solver="sqpmethod", max_itr=5),
+    "unknown-scipy-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "scipy", max_iter=5),
+    "unknown-scipy-option-slsqp": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "scipy", "slsqp", tol=1e-9),
+    "unknown-formulation-option-key": lambda tmp: dl.solve(isolator_problem(), "newmark", 21,
+                                                           formulation_options={"alpha": 0.1}),
+    "misspelt-formulation-option-key": lambda tmp: dl.solve(isolator_problem(), "tr", 21,
+                                                            formulation_options={"acceleration": "variables"}),
+    "solver-option-as-formulation-option": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
+                                                                formulation_options={"maxiter": 3}),
+    "unknown-simulation-option": lambda tmp: dl.simulate_formulation(simulation_problem(), "newmark", 21, alpha=0.1),
+    "formulation-options-not-a-mapping": lambda tmp: dl.solve(isolator_problem(), "tr",
+                                                              formulation_options="variables"),
     # masses and other physical parameters
     "zero-mass": lambda tmp: Oscillator(mass=0.0),
     "negative-mass": lambda tmp: Oscillator(mass=-1.0),
@@ -92,6 +108,19 @@ CASES = {
     "too-few-nodes": lambda tmp: dl.solve(isolator_problem(), "tr", nodes=2),
     "too-few-nodes-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "cd", nodes=1),
     "non-integer-nodes": lambda tmp: dl.solve(isolator_problem(), "cd", nodes=10.5),
+    "non-number-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
+                                                                           tolerance="x"),
+    "negative-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
+                                                                         tolerance=-1e-12),
+    "negative-max-iterations-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
+                                                                              max_iterations=-1),
+    # checks of a solution or a design by re-simulation
+    "zero-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=0),
+    "non-integer-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(
+        samples_per_interval=2.5),
+    "negative-rtol-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(rtol=-1e-10),
+    "one-sample-check-design": lambda tmp: dl.check_design(isolator_problem(), samples=1),
+    "wrong-shape-design-check-design": lambda tmp: dl.check_design(isolator_problem(), design=[4.0, 0.4, 1.0]),
     # NaN and infinities
     "nan-parameter": lambda tmp: Oscillator(stiffness=math.nan),
     "infinite-horizon": lambda tmp: simulation_problem(horizon=math.inf),
@@ -118,6 +147,7 @@ CASES = {
     "constraint-size-mismatch": lambda tmp: _oscillator_constraint(2),
     "constraint-size-zero": lambda tmp: _oscillator_constraint(0),
     "constraint-not-a-constraint": lambda tmp: isolator_problem().replace(path_constraints=["displacement"]),
+    "actuated-not-a-bool": lambda tmp: Oscillator(actuated="yes"),
     # failed solves: a Solution whose status says why and whose message names the worst groups
     "infeasible-constraints": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "conventional", 51),
     "infeasible-constraints-simultaneous": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "hs",
@@ -128,6 +158,11 @@ CASES = {
     "iteration-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", maxiter=3),
     "wall-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_wall_time": 1e-6}),
     "cpu-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_cpu_time": 1e-6}),
+    # stopped by a limit with every group met: the message says so (the cost may not be optimal)
+    "iteration-limit-conventional": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
+                                                         **{"ipopt.max_iter": 1}),
+    "iteration-limit-conventional-scipy": lambda tmp: dl.solve(isolator_problem(), "conventional", 11, "scipy",
+                                                               maxiter=1),
 }
 
 
@@ -160,6 +195,9 @@ def test_bad_input(row, tmp_path):
         assert solution.status == gets.split(":", 1)[1].strip()
         assert_pieces_in_order(solution.message, row["message"])
         worst = solution.worst_violations(3)
+        if "no constraint group violated" in row["message"]:
+            assert all(amount <= NEGLIGIBLE_VIOLATION for _, amount, _ in worst), worst
+            return
         assert worst, "a failed solve names its worst-violated constraint groups"
         horizon = solution.problem.horizon
         for name, amount, time in worst:
@@ -168,8 +206,35 @@ def test_bad_input(row, tmp_path):
         for name in re.findall(r"(\w+) by", row["message"]):
             assert name in [w[0] for w in worst], f"{name} is not among the worst groups {worst}"
         return
-    expected = getattr(builtins, gets)
+    expected = getattr(builtins, gets, None) or getattr(validation, gets)
     with pytest.raises(Exception) as excinfo:
         case(tmp_path)
     assert type(excinfo.value) is expected, f"expected {gets}, got {type(excinfo.value).__name__}: {excinfo.value}"
     assert_pieces_in_order(str(excinfo.value), row["message"])
+
+
+def test_missing_field_error_is_a_value_and_a_key_error(tmp_path):
+    """DESIGN.md's ValueError for bad input, and still the KeyError that older callers catch."""
+    data = {k: v for k, v in load_data("suspension_5dof").items() if k != "road"}
+    for caught in (ValueError, KeyError):
+        with pytest.raises(caught, match=r"^suspension_5dof data: missing field 'road'$"):
+            suspension_problem(directory=_write_data(tmp_path, data))
+
+
+def test_failure_message_leaves_out_round_off():
+    """Round-off amounts (at most NEGLIGIBLE_VIOLATION, SI) are not named as violated groups."""
+    raw = RawResult(None, False, "Maximum_Iterations_Exceeded", "Maximum_Iterations_Exceeded", 3)
+    amounts = {"initial_state": 4.45e-30, "defect_qd": 0.25, "displacement": 0.0}
+    times = {"initial_state": None, "defect_qd": 0.5, "displacement": 0.1}
+    success, status, message = verdict(raw, amounts, times, False)
+    assert not success and status == "Maximum_Iterations_Exceeded"
+    assert message == "Maximum_Iterations_Exceeded; worst violated groups: defect_qd by 0.25 at t = 0.5 s"
+    # round-off only, met at the grid: the limit is named instead
+    _, _, message = verdict(raw, {"initial_state": 4.45e-30}, {"initial_state": None}, True)
+    assert message == ("Maximum_Iterations_Exceeded: iteration limit reached; no constraint group violated at "
+                       "the grid (the cost may not be optimal)")
+    # the grid check failed on small SI amounts alone (rows with large scales): they are still named
+    raw = RawResult(None, True, "Solve_Succeeded", "Solve_Succeeded", 3)
+    success, status, message = verdict(raw, {"defect_qd": 5e-10}, {"defect_qd": 0.5}, False)
+    assert (success, status) == (False, "infeasible_at_grid")
+    assert "worst violated groups: defect_qd by 5e-10 at t = 0.5 s" in message

@@ -36,6 +36,9 @@ class Oscillator(Model):
 
     def __init__(self, mass: float = 1.0, damping: float = 0.4, stiffness: float = 4.0,
                  force_amplitude: float = 1.0, force_frequency: float = 3.0, actuated: bool = False):
+        if not isinstance(actuated, (bool, np.bool_)):
+            raise TypeError(f"actuated must be a bool (True adds a control force u); got "
+                            f"{type(actuated).__name__} {actuated!r}")
         self.parameters = {"m": mass, "c": damping, "k": stiffness,
                            "F0": force_amplitude, "omega": force_frequency}
         self.force_names = ("u",) if actuated else ()

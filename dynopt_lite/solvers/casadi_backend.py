@@ -9,6 +9,8 @@ problems only.
 """
 from __future__ import annotations
 
+import re
+
 import casadi as ca
 import numpy as np
 
@@ -38,7 +40,7 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
     try:
         return ca.nlpsol("dynopt", solver, problem, opts)
     except RuntimeError as err:
-        raise ValueError(f"CasADi rejected the options for {solver}: {_short(err)}") from None
+        raise ValueError(f"CasADi rejected the options for {solver}: {_option_error(err, solver, options)}") from None
 
 
 def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
@@ -67,6 +69,34 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
     """Build and solve the scaled NLP with CasADi's ``nlpsol``."""
     return run(build(nlp, solver, options, verbose), nlp, y0)
+
+
+_SOURCE = re.compile(r"^\.\.\./\S+:\d+:\s*")
+_UNKNOWN = re.compile(r"Unknown option: (\S+)")
+_SUGGESTION = re.compile(r'^> "([^"]+)"')
+
+
+def _option_error(err: Exception, solver: str, options: dict) -> str:
+    """CasADi's complaint about the options in one line: the line naming the option (its "Unknown
+    option: ..." or IPOPT's "No such IPOPT option: ...") and CasADi's close names, without its source
+    locations and option descriptions; otherwise its message and the options the caller gave."""
+    lines = [_SOURCE.sub("", line).strip() for line in str(err).strip().splitlines()]
+    lines = [line for line in lines if line]
+    unknown = next((m.group(1) for m in map(_UNKNOWN.search, lines) if m), None)
+    if unknown is not None:
+        close = [m.group(1) for m in map(_SUGGESTION.match, lines) if m]
+        text = f"unknown option {unknown!r}"
+        if close:
+            text += f"; close names: {', '.join(close)}"
+        if solver == "ipopt" and not unknown.startswith("ipopt."):
+            text += "; IPOPT's own options take the prefix 'ipopt.' (e.g. 'ipopt.max_iter')"
+        return text
+    ipopt = next((line for line in lines if line.startswith("No such IPOPT option")), None)
+    if ipopt is not None:
+        return ipopt + " (the name after 'ipopt.' must be one of IPOPT's options)"
+    detail = " ".join(line for line in lines if not line.startswith("Error calling"))
+    given = ", ".join(f"{key}={value!r}" for key, value in options.items())
+    return detail + (f" (options given: {given})" if given else "") if detail else repr(err)
 
 
 def _short(err: Exception) -> str:

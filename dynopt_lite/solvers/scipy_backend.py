@@ -7,19 +7,49 @@ about a thousand variables.
 """
 from __future__ import annotations
 
+import inspect
 import warnings
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
+from ..validation import check_keys
 from . import RawResult
 
 SLSQP_WARN_SIZE = 1000
+#: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
+_MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints",
+                       "callback"}
+
+
+def solver_options(solver: str) -> tuple[str, ...] | None:
+    """The names ``scipy.optimize.minimize(method=solver, options=...)`` accepts, read from the
+    signature of the installed SciPy's method function (None if that private function moved)."""
+    try:
+        if solver == "slsqp":
+            from scipy.optimize._slsqp_py import _minimize_slsqp as method
+        else:
+            from scipy.optimize._trustregion_constr.minimize_trustregion_constr import (
+                _minimize_trustregion_constr as method)
+    except ImportError:
+        return None
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return tuple(p.name for p in inspect.signature(method).parameters.values()
+                 if p.kind in kinds and p.name not in _MINIMIZE_ARGUMENTS)
+
+
+def check_options(solver: str, options) -> None:
+    """Raise a ValueError naming an option that SciPy's ``solver`` does not take (trust-constr would
+    raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names."""
+    allowed = solver_options(solver)
+    if allowed is not None:
+        check_keys("solver option", options, sorted(allowed), f" for SciPy's {solver}")
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
     """Solve the scaled NLP with scipy.optimize.minimize."""
+    check_options(solver, options)
     numeric = nlp.numeric()
     lby, uby, lbg, ubg = nlp.scaled_bounds()
     bounds = Bounds(lby, uby)
