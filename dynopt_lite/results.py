@@ -65,7 +65,7 @@ class Solution:
     interpolant: object = None
     z: np.ndarray | None = None
     formulation_options: dict = field(default_factory=dict)
-    _verification: Verification | None = field(default=None, repr=False)
+    _verifications: dict = field(default_factory=dict, repr=False)
 
     @property
     def design_vector(self) -> np.ndarray:
@@ -86,7 +86,7 @@ class Solution:
 
     def verify(self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
         """Re-simulate the optimal design (and forces) and check every constraint group between grid
-        points (see :func:`check_design`); the result is cached on the Solution.
+        points (see :func:`check_design`); the result is cached on the Solution per set of arguments.
 
         ``samples_per_interval`` : int >= 1, check times per grid interval; ``rtol``, ``atol`` :
         finite positive tolerances of the integrator."""
@@ -94,16 +94,18 @@ class Solution:
                                          samples_per_interval, 1)
         rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
         atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
-        if self._verification is None:
+        key = (samples_per_interval, rtol, atol)
+        if key not in self._verifications:
             problem = self.problem
             force = (lambda t: self.interpolant(t)[3]) if problem.model.nu else None
             state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
             bound = self.z[self.stats["peak_index"]] if self.z is not None and self.stats.get("peak_index") is not None \
                 else self.cost
-            self._verification = check_design(problem, self.design_vector, force=force, initial_state=state,
-                                              peak_bound=float(bound), samples=(self.nodes - 1) * samples_per_interval + 1,
-                                              rtol=rtol, atol=atol)
-        return self._verification
+            self._verifications[key] = check_design(problem, self.design_vector, force=force, initial_state=state,
+                                                    peak_bound=float(bound),
+                                                    samples=(self.nodes - 1) * samples_per_interval + 1,
+                                                    rtol=rtol, atol=atol)
+        return self._verifications[key]
 
     def summary(self) -> str:
         """One-paragraph human summary."""

@@ -51,3 +51,11 @@ def test_check_design_and_transcription_helpers():
     assert J.shape == (transcription.n_constraints, transcription.layout.size)
     rows, cols = transcription.jacobian_blocks()
     assert all(stop > start for _, start, stop in rows + cols)
+
+
+def test_verify_is_cached_per_argument_set():
+    solution = dl.solve(isolator_problem(), "tr", 21)
+    coarse = solution.verify(samples_per_interval=2)
+    assert solution.verify(samples_per_interval=2) is coarse          # cached
+    fine = solution.verify(samples_per_interval=40)
+    assert fine is not coarse and fine.times.size > coarse.times.size          # new arguments, new check

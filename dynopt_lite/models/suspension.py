@@ -52,7 +52,7 @@ import numpy as np
 
 from .. import xp
 from ..datafiles import field, load_data
-from ..validation import check_finite_scalar
+from ..validation import MissingFieldError, check_finite_scalar
 from .base import Model
 
 DESIGN_VARIABLES = ("k1", "c1", "k2", "c2", "k3", "c3")
@@ -114,7 +114,7 @@ class Suspension(Model):
             units[name] = field(self.data, "design_variables", name, "unit", source=source)
         missing = sorted(set(_REQUIRED) - set(parameters))
         if missing:
-            raise KeyError(f"{source}: missing parameter(s) {', '.join(missing)}")
+            raise MissingFieldError(f"{source}: missing parameter(s) {', '.join(missing)}")
         self.parameters = parameters
         self.parameter_units = units
         self.validate()
