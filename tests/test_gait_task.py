@@ -11,13 +11,14 @@ Reference and tolerances (measured with IPOPT, tol 1e-8, from :func:`initial_gue
     tr, newmark   -2.5e-3  -4.5e-4  -9.4e-5  -2.1e-5   (second order)
     hs            -2.6e-4  -1.7e-5  -1.3e-6      -     (fourth order)
     cd            -2.2e-2  -5.7e-3  -1.4e-3  -3.6e-4   (second order)
-    hermite       +4.8e-3  +1.4e-3  +3.7e-4  +9.7e-5   (second order in J: trapezoidal cost at the nodes)
+    hermite       +1.4e-4  +8.9e-6  +3.0e-7      -     (fourth order: Gauss quadrature of the cost)
     spline        -8.7e-3  -2.1e-3  -5.3e-4  -1.3e-4   (second order)
 
 The bounds below are about three times the measured error at 81 nodes (a halving of h changes the
 errors of the second-order methods by the observed factor 4, so a regression in a formulation's
 order or a wrong quadrature weight breaks them), and all formulations must agree with HS within 1 %
-(the largest measured gap, CD, is 0.57 %).
+(the largest measured gap, CD, is 0.57 %). The Hermite row was re-measured after its cost moved from
+the trapezoidal rule at the nodes to Gauss quadrature (before: +4.8e-3 and +1.4e-3 at 41 and 81 nodes).
 """
 import casadi as ca
 import numpy as np
@@ -31,7 +32,7 @@ from dynopt_lite.examples.gait import (ADMISSIBILITY_CHECKS, MAX_KNEE_FLEXION, a
 NODES = 81
 REFERENCE_COST = 1210.835          # N^2 m^2 s, HS at 161 and 321 nodes
 #: |J_N - J*| / J* bounds at 81 nodes (about 3x the measured error; see the module docstring)
-COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 4e-3,
+COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 3e-5,
                   "spline": 6e-3}
 AGREEMENT = 0.01                   # every formulation within 1 % of HS at 81 nodes
 FORMULATION_OPTIONS = {"hs": {"accelerations": "variables"}, "tr": {"accelerations": "variables"}}
