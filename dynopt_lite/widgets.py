@@ -18,6 +18,7 @@ constraint functions on the result. Tests drive them without a browser by settin
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -332,6 +333,17 @@ class Progress:
         self.bar.value = min(int(done), self.bar.max)
         self.bar.bar_style = "success" if done >= total else ""
         self.label.value = f"{done}/{total}" + (f"  {label}" if label else "")
+
+    def report(self, message: str) -> None:
+        """A line-progress callback (``progress=bar.report`` for :func:`dynopt_lite.compare.compare`):
+        reads the ``[i/n]`` prefix of each line; a line ending in ``...`` starts item i, any other
+        line finishes it. Lines without the prefix only change the label."""
+        match = re.match(r"\s*\[(\d+)/(\d+)\]\s*(.*)", str(message))
+        if match is None:
+            self.label.value = str(message)
+            return
+        i, n, rest = int(match.group(1)), int(match.group(2)), match.group(3)
+        self(i - 1 if rest.rstrip().endswith("...") else i, n, rest)
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)

@@ -75,3 +75,22 @@ def test_progress_bar_is_a_callback():
     with pytest.raises(ValueError, match="done"):
         progress(-1, 10)
     assert list(widgets.track([1, 2], display=False)) == [1, 2]
+
+
+def test_progress_bar_follows_a_comparison():
+    """compare()'s progress lines drive the bar: [i/n] ... starts item i, the next [i/n] line ends it."""
+    from dynopt_lite.compare import compare
+    from dynopt_lite.examples.oscillator import isolator_problem
+    bar = widgets.progress_bar("comparison", display=False)
+    seen = []
+
+    def spy(message):
+        bar.report(message)
+        seen.append(bar.bar.value)
+
+    rows = compare(isolator_problem(), nodes=21, formulations="tr,cd", backends="casadi", progress=spy)
+    assert [row["formulation"] for row in rows] == ["tr", "cd"]
+    assert seen == [0, 1, 1, 2] and bar.bar.max == 2
+    assert bar.bar.bar_style == "success" and "cd on casadi" in bar.label.value
+    bar.report("writing figures")
+    assert bar.label.value == "writing figures" and bar.bar.value == 2
