@@ -34,6 +34,10 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
     opts.update(options)
     if solver == "ipopt":
         opts.setdefault("ipopt.mumps_scaling", 0)
+        # MUMPS ordering QAMD, made for quasi-dense rows: the design and beta columns touch every grid
+        # point. Measured on the suspension (TR, N = 1600, same 69 iterations): 4.6 s in IPOPT's
+        # linear solves against 8.9 s with MUMPS's automatic choice; no change at N = 200.
+        opts.setdefault("ipopt.mumps_pivot_order", 6)
     problem = {"x": y, "f": f, "g": g}
     if len(nlp.parameter_names):
         problem["p"] = nlp.parameter_symbols()
