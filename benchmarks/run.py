@@ -485,6 +485,9 @@ def report(results: dict, meta: dict | None = None) -> str:
                      f"Python {meta.get('python')}, CasADi {meta.get('casadi')}, NumPy {meta.get('numpy')}, "
                      f"SciPy {meta.get('scipy')}; {meta.get('date')}; load average at start "
                      f"{tuple(round(x, 1) for x in meta.get('load_average_start', ()))}")
+        for again in meta.get("resumed", []):
+            lines.append(f"Resumed {again.get('date')} (load average {tuple(round(x, 1) for x in again.get('load_average_start', ()))}): "
+                         "the runs missing from the file were measured then.")
         lines.append("")
     # main table
     lines.append("### Every formulation and solver (median of the repeats; N intervals)")
@@ -692,7 +695,9 @@ def main(argv=None):
     out = Path(args.out) if args.out else None
     if out and args.resume and out.exists():
         data = json.loads(out.read_text())
+        now = meta
         results, meta = data["results"], data.get("machine", meta)
+        meta.setdefault("resumed", []).append({k: now[k] for k in ("date", "load_average_start") if k in now})
 
     def save():
         if out:
