@@ -14,7 +14,7 @@ NEGLIGIBLE_VIOLATION = 1e-9
 #: the limit's name
 LIMIT_STATUSES = {"Maximum_Iterations_Exceeded": "iteration limit", "iteration_limit": "iteration limit",
                   "slsqp_status_9": "iteration limit", "Maximum_WallTime_Exceeded": "wall-time limit",
-                  "Maximum_CpuTime_Exceeded": "CPU-time limit"}
+                  "Maximum_CpuTime_Exceeded": "CPU-time limit", "time_limit": "wall-time limit"}
 
 
 def grid_violations(groups, lower, upper, g) -> tuple[dict, dict]:

@@ -158,6 +158,10 @@ CASES = {
     "iteration-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", maxiter=3),
     "wall-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_wall_time": 1e-6}),
     "cpu-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_cpu_time": 1e-6}),
+    "wall-time-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", max_wall_time=1e-9),
+    "wall-time-limit-conventional-scipy": lambda tmp: dl.solve(isolator_problem(), "conventional", 11, "scipy",
+                                                               max_wall_time=1e-9),
+    "bad-wall-time-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", max_wall_time=-1),
     # stopped by a limit with every group met: the message says so (the cost may not be optimal)
     "iteration-limit-conventional": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
                                                          **{"ipopt.max_iter": 1}),

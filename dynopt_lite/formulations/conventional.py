@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
+from scipy.optimize import BFGS, Bounds, NonlinearConstraint
 
 from .. import xp
 from ..derivatives import ComplexStepJacobian
@@ -61,6 +61,7 @@ from ..results import Solution
 from ..sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients,
                            direct_sensitivities, integrate_newmark, newmark_update, residual_partials)
 from ..solvers import SOLVERS, RawResult
+from ..solvers.scipy_backend import minimize_within
 from ..validation import check_choice, check_finite_scalar, check_nodes
 from .base import Transcription
 from .interpolation import cubic_hermite
@@ -508,8 +509,10 @@ def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options,
                        for rows in (np.flatnonzero(equality), np.flatnonzero(~equality)) if rows.size]
         opts = {"maxiter": 500, "ftol": 1e-12, "disp": verbose}
         opts.update(options)
-        result = minimize(cost, y0, jac=cost_grad, bounds=bounds, constraints=constraints,
-                          method="SLSQP", options=opts)
+        result, timeout = minimize_within(opts, fun=cost, x0=y0, jac=cost_grad, bounds=bounds,
+                                          constraints=constraints, method="SLSQP")
+        if timeout is not None:
+            return timeout
         status = "converged" if result.success else f"slsqp_status_{result.status}"
         return RawResult(result.x, bool(result.success), status, str(result.message), int(result.nit))
     constraint = NonlinearConstraint(scaled_g, lbg, ubg, jac=scaled_jac, hess=BFGS())
@@ -518,8 +521,10 @@ def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options,
     opts.update(options)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
-        result = minimize(cost, y0, jac=cost_grad, hess=BFGS(), bounds=bounds, constraints=[constraint],
-                          method="trust-constr", options=opts)
+        result, timeout = minimize_within(opts, fun=cost, x0=y0, jac=cost_grad, hess=BFGS(), bounds=bounds,
+                                          constraints=[constraint], method="trust-constr")
+    if timeout is not None:
+        return timeout
     success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
     status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step"}.get(result.status,
                                                                                      str(result.status))

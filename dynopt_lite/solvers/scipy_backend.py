@@ -8,6 +8,8 @@ about a thousand variables.
 from __future__ import annotations
 
 import inspect
+import math
+import time
 import warnings
 
 import numpy as np
@@ -18,6 +20,9 @@ from ..validation import check_keys
 from . import RawResult
 
 SLSQP_WARN_SIZE = 1000
+#: the library's own option of the SciPy path (not SciPy's): stop after this many seconds of wall time
+#: (checked once per iteration), status ``"time_limit"``; IPOPT's counterpart is ``ipopt.max_wall_time``
+TIME_LIMIT_OPTION = "max_wall_time"
 #: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
 _MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints",
                        "callback"}
@@ -41,10 +46,43 @@ def solver_options(solver: str) -> tuple[str, ...] | None:
 
 def check_options(solver: str, options) -> None:
     """Raise a ValueError naming an option that SciPy's ``solver`` does not take (trust-constr would
-    raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names."""
+    raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names
+    (SciPy's, plus the library's ``max_wall_time``)."""
     allowed = solver_options(solver)
     if allowed is not None:
-        check_keys("solver option", options, sorted(allowed), f" for SciPy's {solver}")
+        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION], f" for SciPy's {solver}")
+    if TIME_LIMIT_OPTION in options:
+        limit = options[TIME_LIMIT_OPTION]
+        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
+            raise ValueError(f"solver option {TIME_LIMIT_OPTION} (seconds of wall time) must be a finite number "
+                             f"> 0; got {limit!r}")
+
+
+class _Clock:
+    """A SciPy callback that stops the solve (StopIteration) once ``limit`` seconds have passed."""
+
+    def __init__(self, limit):
+        self.limit, self.start, self.expired = limit, time.perf_counter(), False
+
+    def __call__(self, intermediate_result):
+        if self.limit is not None and time.perf_counter() - self.start > self.limit:
+            self.expired = True
+            raise StopIteration
+
+
+def minimize_within(options: dict, **arguments):
+    """``scipy.optimize.minimize(**arguments, options=...)`` with the library's ``max_wall_time``
+    taken out of ``options``; returns ``(result, timeout)``, where ``timeout`` is a RawResult with
+    status ``"time_limit"`` when the clock stopped the solve, else None. Used by this module and by
+    the conventional formulation's SciPy path."""
+    options = dict(options)
+    clock = _Clock(options.pop(TIME_LIMIT_OPTION, None))
+    result = minimize(**arguments, options=options, callback=clock)
+    timeout = None
+    if clock.expired:
+        timeout = RawResult(result.x, False, "time_limit", f"stopped after {clock.limit:g} s of wall time "
+                            f"({TIME_LIMIT_OPTION})", int(result.nit))
+    return result, timeout
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
@@ -66,8 +104,10 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
                     jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray()))
         opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose}
         opts.update(options)
-        result = minimize(numeric.cost, y0, jac=numeric.cost_gradient, bounds=bounds,
-                          constraints=constraints, method="SLSQP", options=opts)
+        result, timeout = minimize_within(opts, fun=numeric.cost, x0=y0, jac=numeric.cost_gradient,
+                                          bounds=bounds, constraints=constraints, method="SLSQP")
+        if timeout is not None:
+            return timeout
         return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
                          int(result.nit))
     zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
@@ -80,8 +120,11 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
         warnings.filterwarnings("ignore", message="Singular Jacobian")
-        result = minimize(numeric.cost, y0, jac=numeric.cost_gradient, hess=cost_hess, bounds=bounds,
-                          constraints=[constraint], method="trust-constr", options=opts)
+        result, timeout = minimize_within(opts, fun=numeric.cost, x0=y0, jac=numeric.cost_gradient,
+                                          hess=cost_hess, bounds=bounds, constraints=[constraint],
+                                          method="trust-constr")
+    if timeout is not None:
+        return timeout
     success = result.status in (1, 2) and result.constr_violation < 1e-6
     status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
         result.status, str(result.status))
