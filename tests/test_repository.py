@@ -37,3 +37,12 @@ def test_notebooks_are_stored_without_outputs():
             if cell["cell_type"] == "code":
                 assert not cell.get("outputs"), f"{path.name} has stored outputs"
                 assert cell.get("execution_count") is None, f"{path.name} has execution counts"
+
+
+def test_readme_python_examples_run():
+    """Every ```python block of the README runs as written (a user copies them first)."""
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks, "the README shows how to use the library from Python"
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), {})
