@@ -200,3 +200,13 @@ def test_scipy_and_casadi_reach_the_same_optimum(formulation, short_casadi):
     assert abs(solution.cost / reference.cost - 1) < 5e-3
     for name, value in reference.design.items():
         assert abs(solution.design[name] / value - 1) < 2e-2, name
+
+
+def test_trust_constr_reaches_the_same_optimum(short_casadi):
+    """SciPy's default solver too: trust-constr (exact sparse derivatives) on CD at the same instance,
+    measured 73 iterations and 2e-5 above IPOPT's cost (it stops on its gradient test while its
+    barrier parameter is still not zero)."""
+    problem, casadi = short_casadi
+    solution = dl.solve(problem, "cd", SHORT_NODES, "scipy", solver="trust-constr")
+    assert solution.success, solution.message
+    assert 0 <= solution.cost / casadi["cd"].cost - 1 < 1e-4
