@@ -23,12 +23,11 @@ import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .api import solve
 from .examples.arm import TARGET, initial_guess, lifting_problem, resimulate_windows, target_grip
 from .models.arm import grip_position
 from .results import Solution
 from .widgets import Panel, _escape
-from .widgets_gait import time_scaled_guess
+from .widgets_gait import solve_from_last
 
 __all__ = ["arm_lift_panel", "ArmLiftPanel"]
 
@@ -85,16 +84,7 @@ class ArmLiftPanel(Panel):
         start from :func:`~dynopt_lite.examples.arm.initial_guess` if that fails), check it, redraw."""
         try:
             problem = lifting_problem(self.load_mass.value, self.duration.value, self.target)
-            solution, warm = None, False
-            if self._last_success is not None:
-                solution = solve(problem, self.formulation, self.nodes,
-                                 initial_guess=time_scaled_guess(self._last_success, problem),
-                                 formulation_options=self.formulation_options, **self.options)
-                warm = solution.success
-            if solution is None or not solution.success:
-                solution = solve(problem, self.formulation, self.nodes, initial_guess=initial_guess(problem),
-                                 formulation_options=self.formulation_options, **self.options)
-            self._accept(solution, warm)
+            self._accept(*solve_from_last(problem, self, initial_guess(problem)))
         except Exception as exc:  # show the message in the panel rather than in a log
             self._fail(exc)
 

@@ -28,7 +28,7 @@ from .problem import Problem
 from .results import Solution
 from .widgets import Panel, _escape
 
-__all__ = ["gait_step_panel", "GaitStepPanel", "time_scaled_guess", "step_of"]
+__all__ = ["gait_step_panel", "GaitStepPanel", "time_scaled_guess", "solve_from_last", "step_of"]
 
 
 def time_scaled_guess(solution: Solution, problem: Problem):
@@ -46,6 +46,21 @@ def time_scaled_guess(solution: Solution, problem: Problem):
         q, qd, qdd, u = solution.interpolant(t)
         return q, ratio * qd, ratio**2 * qdd, u
     return at
+
+
+def solve_from_last(problem: Problem, panel, cold_guess, warm_options=None) -> tuple[Solution, bool]:
+    """Solve ``problem`` with the panel's formulation, grid and options: first from the panel's last
+    successful optimum stretched to the new horizon (:func:`time_scaled_guess`, with ``warm_options``
+    added), then, if there is none or that fails, from ``cold_guess``. Returns (solution, warm started)."""
+    settings = {"formulation_options": panel.formulation_options}
+    if panel._last_success is not None:
+        solution = solve(problem, panel.formulation, panel.nodes,
+                         initial_guess=time_scaled_guess(panel._last_success, problem),
+                         **settings, **{**(warm_options or {}), **panel.options})
+        if solution.success:
+            return solution, True
+    return solve(problem, panel.formulation, panel.nodes, initial_guess=cold_guess, **settings,
+                 **panel.options), False
 
 
 def step_of(solution: Solution) -> tuple[float, float]:
@@ -94,17 +109,8 @@ class GaitStepPanel(Panel):
         :func:`~dynopt_lite.examples.gait.initial_guess` if that fails), check it, redraw."""
         try:
             problem = step_problem(self.step_length.value, self.speed.value)
-            solution, warm = None, False
-            if self._last_success is not None:
-                solution = solve(problem, self.formulation, self.nodes,
-                                 initial_guess=time_scaled_guess(self._last_success, problem),
-                                 formulation_options=self.formulation_options,
-                                 **{"ipopt.mu_init": WARM_START_MU_INIT, **self.options})
-                warm = solution.success
-            if solution is None or not solution.success:
-                solution = solve(problem, self.formulation, self.nodes, initial_guess=initial_guess(problem),
-                                 formulation_options=self.formulation_options, **self.options)
-            self._accept(solution, warm)
+            self._accept(*solve_from_last(problem, self, initial_guess(problem),
+                                          warm_options={"ipopt.mu_init": WARM_START_MU_INIT}))
         except Exception as exc:  # show the message in the panel rather than in a log
             self._fail(exc)
 
