@@ -6,8 +6,6 @@ import pytest
 
 matplotlib.use("Agg")
 
-pytest.importorskip("ipywidgets")
-
 from dynopt_lite import course, widgets  # noqa: E402
 from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT  # noqa: E402
 

@@ -5,8 +5,6 @@ import pytest
 
 matplotlib.use("Agg")
 
-pytest.importorskip("ipywidgets")
-
 import dynopt_lite as dl  # noqa: E402
 from dynopt_lite import widgets_arm  # noqa: E402
 from dynopt_lite.examples.arm import TARGET, initial_guess, lifting_problem, target_grip  # noqa: E402

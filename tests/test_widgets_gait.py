@@ -5,8 +5,6 @@ import pytest
 
 matplotlib.use("Agg")
 
-pytest.importorskip("ipywidgets")
-
 import dynopt_lite as dl  # noqa: E402
 from dynopt_lite import widgets_gait  # noqa: E402
 from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402

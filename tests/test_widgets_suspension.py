@@ -1,9 +1,7 @@
 """The suspension panel without a browser: setting a slider's value re-solves the design."""
 import matplotlib
-import pytest
 
 matplotlib.use("Agg")
-pytest.importorskip("ipywidgets")
 
 from dynopt_lite import widgets_suspension  # noqa: E402
 
