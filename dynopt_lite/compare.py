@@ -71,7 +71,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .feasibility import NEGLIGIBLE_VIOLATION
 from .formulations import FORMULATIONS
 from .problem import Problem
 from .solvers import DEFAULT_SOLVER, SOLVERS
@@ -135,9 +134,6 @@ PROBLEM_PARAMETERS = {"arm": {"load_mass": "kg"}, "gait": {"speed": "m/s"}}
 EXAMPLE_MODULES = {"arm": "dynopt_lite.examples.arm", "gait": "dynopt_lite.examples.gait"}
 #: Row keys besides :data:`ROW_KEYS` that a problem's rows always carry (None when not computed).
 EXTRA_ROW_KEYS = {"arm": ("final_grip_position",)}
-#: Violations (SI) at or below this are left out of ``diagnostics`` (round-off, e.g. 2e-24 on an
-#: initial-state row): the rule of the failure messages, :data:`dynopt_lite.feasibility.NEGLIGIBLE_VIOLATION`.
-DIAGNOSTICS_THRESHOLD = NEGLIGIBLE_VIOLATION
 
 
 def get_problem(name: str, **overrides) -> Problem:
@@ -261,12 +257,12 @@ def diagnostics_entry(solution, count: int = 5) -> list[dict]:
     up to ``count`` entries ``{"group", "time_s", "violation"}`` (SI units of the group; ``time_s``
     None for untimed groups such as boundary conditions), largest first, from
     :meth:`Solution.worst_violations` (the grid check of :mod:`dynopt_lite.feasibility`). Empty for a
-    successful solve and for violations at round-off level (:data:`DIAGNOSTICS_THRESHOLD`)."""
+    successful solve; round-off amounts (:data:`dynopt_lite.feasibility.NEGLIGIBLE_VIOLATION`) are left
+    out by ``worst_violations``, the rule of the failure messages."""
     if solution.success:
         return []
     return [{"group": str(group), "time_s": _json_number(time_s), "violation": _json_number(amount)}
-            for group, amount, time_s in solution.worst_violations(len(solution.violations))
-            if amount > DIAGNOSTICS_THRESHOLD][:count]
+            for group, amount, time_s in solution.worst_violations(count)]
 
 
 def _error_row(problem_name, formulation, backend, solver, nodes, err: BaseException) -> dict:

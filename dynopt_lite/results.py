@@ -78,10 +78,9 @@ class Solution:
     def worst_violations(self, count: int = 3) -> list[tuple[str, float, float | None]]:
         """The most violated constraint groups at the grid points: (name, amount, time), largest first;
         amounts at round-off level (:data:`dynopt_lite.feasibility.NEGLIGIBLE_VIOLATION`) left out."""
-        from .feasibility import NEGLIGIBLE_VIOLATION
-        items = sorted(self.violations.items(), key=lambda kv: -kv[1])
-        significant = [(k, v) for k, v in items if v > NEGLIGIBLE_VIOLATION]
-        return [(k, v, self.violation_times.get(k)) for k, v in significant[:count]]
+        from .feasibility import significant_violations
+        items = sorted(significant_violations(self.violations).items(), key=lambda kv: -kv[1])
+        return [(k, v, self.violation_times.get(k)) for k, v in items[:count]]
 
     def response(self) -> Response:
         """The solution at the grid points as a Response (what the problem's functions receive)."""
