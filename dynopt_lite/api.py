@@ -208,8 +208,7 @@ def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **fo
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
     check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
-    check_keys("formulation option", formulation_options, formulation_option_names(formulation),
-               f" of formulation {formulation!r}")
+    _check_formulation_options(formulation, formulation_options)
     return get_formulation(formulation)(problem, nodes, **formulation_options)
 
 
@@ -226,8 +225,7 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
     check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
-    check_keys("formulation option", formulation_options, formulation_option_names(formulation),
-               f" of formulation {formulation!r}")
+    _check_formulation_options(formulation, formulation_options)
     tolerance = check_finite_scalar("tolerance (Newton's relative residual)", tolerance, positive=True)
     max_iterations = check_int("max_iterations (Newton iterations)", max_iterations, 1)
     start = time.perf_counter()
