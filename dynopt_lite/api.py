@@ -13,12 +13,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .feasibility import grid_violations, is_feasible, verdict
-from .formulations import FORMULATIONS, get_formulation
+from .formulations import FORMULATIONS, default_solver, get_formulation
 from .nlp import NLP
 from .problem import Problem
 from .results import Solution
 from .simulation import constant_force, simulate
-from .solvers import DEFAULT_SOLVER, SOLVERS, RawResult
+from .solvers import SOLVERS, RawResult
 from .validation import check_choice, check_finite_scalar, check_int, check_keys
 
 WARM_START_MU_INIT = 1e-4
@@ -128,7 +128,8 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
         Number of grid points N + 1.
     backend : {"casadi", "scipy"}
     solver : str, optional
-        casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" (default) or "slsqp".
+        casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" or "slsqp" (default: the rule of
+        :func:`dynopt_lite.formulations.default_solver`).
     initial_guess : "simulation" (default), "interpolation", a Solution (warm start, any
         formulation or grid; with IPOPT the initial barrier parameter is then 1e-4 unless given), or a
         callable t -> (q, qd, qdd, u) returning blocks (n, K), (n, K), (n, K), (nu, K) (u may be None)
@@ -145,7 +146,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
     check_choice("formulation", formulation, FORMULATIONS)
     check_choice("backend", backend, SOLVERS)
-    solver = DEFAULT_SOLVER[backend] if solver is None else solver
+    solver = default_solver(formulation, backend) if solver is None else solver
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
     if not isinstance(scaling, bool):
         raise TypeError(f"scaling must be True or False; got {scaling!r}")

@@ -46,7 +46,7 @@ import math
 import sys
 from collections.abc import Sequence
 
-from .formulations import FORMULATIONS
+from .formulations import FORMULATIONS, applicable_formulations
 from .solvers import SOLVERS
 
 PROG = "dynopt-lite"
@@ -168,12 +168,13 @@ def _run(args) -> int:
     nodes = _positive_int("--nodes", args.nodes)
     max_iter = _positive_int("--max-iter", args.max_iter)
     problem = harness.get_problem(args.problem, **overrides)
-    if not problem.design_names:
-        asked = [args.formulation] if args.command == "solve" else (args.formulations or "").split(",")
-        if "conventional" in (name.strip() for name in asked):
-            raise UsageError(f"the conventional formulation optimizes design variables only, and problem "
-                             f"{args.problem!r} has none; choose one of "
-                             + ", ".join(f for f in FORMULATIONS if f != "conventional"))
+    asked = [args.formulation] if args.command == "solve" else (args.formulations or "").split(",")
+    applicable = applicable_formulations(problem)
+    for name in (name.strip() for name in asked):
+        if name in FORMULATIONS and name not in applicable:
+            raise UsageError(f"formulation {name!r} does not apply to problem {args.problem!r} (the conventional "
+                             f"formulation optimizes design variables only, and it has none); choose one of "
+                             + ", ".join(applicable))
     label = args.problem + "".join(f" ({k} = {v:g} {harness.PROBLEM_PARAMETERS[args.problem][k]})"
                                    for k, v in overrides.items())
     progress = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr,

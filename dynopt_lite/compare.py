@@ -71,9 +71,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .formulations import FORMULATIONS
+from .formulations import FORMULATIONS, applicable_formulations, default_solver, jacobian_structure
 from .problem import Problem
-from .solvers import DEFAULT_SOLVER, SOLVERS
+from .solvers import SOLVERS
 from .validation import check_choice, check_nodes
 
 #: Keys of every row, in table order (besides ``problem``, ``message`` and ``build_time_s``).
@@ -159,11 +159,11 @@ def default_nodes(problem) -> int:
 
 
 def default_formulations(problem) -> list[str]:
-    """All seven formulations; without the conventional one for problems with no design variables
-    (the arm and the gait: it optimizes design variables only)."""
+    """The formulations that apply to the problem (:func:`dynopt_lite.formulations.applicable_formulations`):
+    all seven, six for the arm and the gait (no design variables)."""
     if isinstance(problem, str):
         problem = get_problem(problem)
-    return [f for f in FORMULATIONS if f != "conventional" or problem.design_names]
+    return applicable_formulations(problem)
 
 
 def _example(name: str | None):
@@ -172,14 +172,6 @@ def _example(name: str | None):
         return None
     from importlib import import_module
     return import_module(EXAMPLE_MODULES[name])
-
-
-def default_solver(formulation: str, backend: str) -> str:
-    """IPOPT on CasADi; trust-constr on SciPy, SLSQP for the conventional formulation."""
-    check_choice("backend", backend, BACKENDS)
-    if backend == "scipy" and formulation == "conventional":
-        return "slsqp"
-    return DEFAULT_SOLVER[backend]
 
 
 def _resolve_problem(problem) -> tuple[Problem, str]:
@@ -523,32 +515,6 @@ def write_json(rows, path) -> Path:
     readable back with :func:`dynopt_lite.io.load_table`)."""
     from .io import save_table
     return save_table(rows, path)
-
-
-def jacobian_structure(problem: Problem, formulation: str, nodes: int):
-    """The constraint Jacobian pattern of a formulation and its labelled blocks.
-
-    Returns ``(pattern, (row_groups, column_blocks))``: a sparse boolean matrix and lists of
-    (name, start, stop). Simultaneous formulations: the NLP's pattern
-    (:meth:`dynopt_lite.nlp.NLP.constraint_jacobian_pattern`) and ``transcription.jacobian_blocks()``.
-    Conventional: its Jacobian with respect to (design, beta) is dense (every response depends on every
-    design variable), so the pattern is full.
-    """
-    import scipy.sparse as sp
-
-    check_choice("formulation", formulation, FORMULATIONS)
-    if formulation == "conventional":
-        from .formulations.conventional import Conventional
-        conv = Conventional(problem, nodes)
-        rows = [(g.name, g.start, g.start + g.size) for g in conv.functions.groups if g.size]
-        cols = [("design", 0, conv.nb)] + ([("peak", conv.nb, conv.nb + 1)] if conv.has_peak else [])
-        return sp.csr_matrix(np.ones((conv.n_g, conv.nz), dtype=bool)), (rows, cols)
-    from .formulations import get_formulation
-    from .nlp import NLP
-    transcription = get_formulation(formulation)(problem, nodes)
-    z0 = transcription.layout.pack({"design": problem.design_start()})
-    nlp = NLP(transcription, z0, scaling=False)
-    return nlp.constraint_jacobian_pattern(), transcription.jacobian_blocks()
 
 
 def reference_row(rows: Sequence[Mapping]) -> Mapping | None:

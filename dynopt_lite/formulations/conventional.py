@@ -61,7 +61,7 @@ from ..results import Solution
 from ..sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients,
                            direct_sensitivities, integrate_newmark, newmark_update, residual_partials)
 from ..solvers import SOLVERS, RawResult
-from ..solvers.scipy_backend import minimize_within
+from ..solvers.scipy_backend import _slsqp_status, minimize_within
 from ..validation import check_choice, check_finite_scalar, check_nodes
 from .base import Transcription
 from .interpolation import cubic_hermite
@@ -513,8 +513,8 @@ def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options,
                                           constraints=constraints, method="SLSQP")
         if timeout is not None:
             return timeout
-        status = "converged" if result.success else f"slsqp_status_{result.status}"
-        return RawResult(result.x, bool(result.success), status, str(result.message), int(result.nit))
+        return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
+                         int(result.nit))
     constraint = NonlinearConstraint(scaled_g, lbg, ubg, jac=scaled_jac, hess=BFGS())
     opts = {"maxiter": 2000, "gtol": 1e-12, "xtol": 1e-12, "verbose": 2 if verbose else 0,
             "initial_barrier_parameter": 1e-8, "initial_barrier_tolerance": 1e-8}
