@@ -126,7 +126,6 @@ def _ipopt_stats(record) -> dict:
 
 def _instrument_backend_cpu():
     """Wrap the backends' solve functions to measure their process (CPU) time."""
-    from dynopt_lite.formulations import conventional
     from dynopt_lite.solvers import casadi_backend, scipy_backend
     record = {"solve_cpu_s": 0.0}
 
@@ -141,7 +140,6 @@ def _instrument_backend_cpu():
 
     casadi_backend.solve = timed(casadi_backend.solve)
     scipy_backend.solve = timed(scipy_backend.solve)
-    conventional._solve_scipy = timed(conventional._solve_scipy)
     return record
 
 

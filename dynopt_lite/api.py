@@ -3,7 +3,6 @@
 system whose solution is the response, the report's point (iii))."""
 from __future__ import annotations
 
-import inspect
 import time
 import warnings
 from collections.abc import Mapping
@@ -13,32 +12,24 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .feasibility import grid_violations, is_feasible, verdict
-from .formulations import FORMULATIONS, default_solver, get_formulation
+from .formulations import SIMULTANEOUS, default_solver, formulation_entry, option_names
+from .gridcheck import check_grid
 from .nlp import NLP
 from .problem import Problem
 from .results import Solution
 from .simulation import constant_force, simulate
-from .solvers import SOLVERS, RawResult
+from .solvers import SOLVERS, EvaluationError, RawResult
 from .validation import check_choice, check_finite_scalar, check_int, check_keys
 
+#: IPOPT's initial barrier parameter for a warm start from a successful Solution (unless given): a
+#: good primal start is wasted if the barrier starts large (benchmarks/README.md has the measurement)
 WARM_START_MU_INIT = 1e-4
-
-
-#: parameters of a formulation's constructor (or of solve_conventional) that are not its options
-_NOT_FORMULATION_OPTIONS = {"self", "problem", "nodes", "backend", "solver", "verbose"}
 
 
 def formulation_option_names(formulation: str) -> tuple[str, ...]:
     """The options formulation ``formulation`` takes (``formulation_options`` keys), read from the
-    signature of its class's constructor (of :func:`solve_conventional` for "conventional")."""
-    check_choice("formulation", formulation, FORMULATIONS)
-    if formulation == "conventional":
-        from .formulations.conventional import solve_conventional as target
-    else:
-        target = get_formulation(formulation).__init__
-    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    return tuple(p.name for p in inspect.signature(target).parameters.values()
-                 if p.kind in kinds and p.name not in _NOT_FORMULATION_OPTIONS)
+    signature of its registry entry's constructor."""
+    return option_names(formulation)
 
 
 def _check_formulation_options(formulation: str, options) -> dict:
@@ -51,6 +42,21 @@ def _check_formulation_options(formulation: str, options) -> dict:
     check_keys("formulation option", options, formulation_option_names(formulation),
                f" of formulation {formulation!r}")
     return dict(options)
+
+
+def _start(problem: Problem, initial_guess, entry):
+    """(trajectory or None, design) that start formulation ``entry``: a trajectory for those that
+    represent one (:func:`_trajectory_source`), only the design for the others (a Solution's design,
+    or the problem's starting design for "simulation")."""
+    if entry.trajectory_guess:
+        return _trajectory_source(problem, initial_guess)
+    if isinstance(initial_guess, Solution):
+        return None, initial_guess.design_vector
+    if isinstance(initial_guess, str) and initial_guess == "simulation":
+        return None, problem.design_start()
+    raise ValueError(f"initial_guess for formulation {entry.name!r} must be 'simulation' (start at the "
+                     f"problem's starting design) or a Solution (start at its design): the formulation "
+                     f"simulates every design itself, so a trajectory cannot start it; got {initial_guess!r}")
 
 
 def _trajectory_source(problem: Problem, initial_guess):
@@ -120,31 +126,44 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
           verbose: bool = False, formulation_options: dict | None = None, **options) -> Solution:
     """Solve a dynamic response optimization problem.
 
+    Every formulation takes the same path: its registry entry
+    (:func:`dynopt_lite.formulations.formulation_entry`) builds the formulation on the grid and the
+    NLP-like object the backend solves (scaled by :func:`dynopt_lite.nlp.choose_scaling`), and one
+    builder makes the Solution. Before anything large is allocated the grid is checked
+    (:func:`dynopt_lite.gridcheck.check_grid`): a ValueError when its estimated memory exceeds what
+    the machine has available, a UserWarning when it is too coarse for the model's fastest mode.
+
     Parameters
     ----------
     problem : Problem
-    formulation : {"conventional", "tr", "hs", "cd", "newmark", "hermite", "spline"}
+    formulation : str
+        One of :data:`dynopt_lite.formulations.FORMULATIONS`.
     nodes : int
         Number of grid points N + 1.
     backend : {"casadi", "scipy"}
     solver : str, optional
-        casadi: "ipopt" (default) or "sqpmethod"; scipy: "trust-constr" or "slsqp" (default: the rule of
-        :func:`dynopt_lite.formulations.default_solver`).
+        casadi: "ipopt" or "sqpmethod"; scipy: "trust-constr" or "slsqp". Default (one rule for every
+        formulation, :func:`dynopt_lite.formulations.default_solver`): IPOPT on CasADi; on SciPy
+        trust-constr where the formulation has exact Lagrangian Hessians (the simultaneous ones),
+        otherwise SLSQP (the conventional one).
     initial_guess : "simulation" (default), "interpolation", a Solution (warm start, any
         formulation or grid; with IPOPT the initial barrier parameter is then 1e-4 unless given), or a
-        callable t -> (q, qd, qdd, u) returning blocks (n, K), (n, K), (n, K), (nu, K) (u may be None)
+        callable t -> (q, qd, qdd, u) returning blocks (n, K), (n, K), (n, K), (nu, K) (u may be None).
+        A formulation that only takes a design (the conventional one) accepts "simulation" (the
+        problem's starting design) or a Solution (its design); the others raise a ValueError.
     scaling : bool
         Automatic scaling of variables, constraints and cost (see :mod:`dynopt_lite.nlp`).
     formulation_options : dict, optional
-        Options of the formulation (e.g. ``{"accelerations": "variables"}`` for tr and hs,
-        ``{"beta": 0.25, "gamma": 0.5}`` for newmark, ``{"gradient": "adjoint"}`` for conventional).
+        Options of the formulation: the keyword arguments of its entry's constructor (e.g.
+        ``{"accelerations": "variables"}`` for tr and hs, ``{"beta": 0.25, "gamma": 0.5}`` for
+        newmark, ``{"gradient": "adjoint"}`` for conventional).
     **options
         Passed to the solver (CasADi option names such as ``"ipopt.max_iter"``, or SciPy's
-        ``maxiter``).
+        ``maxiter``), over the formulation's solver defaults (its entry's ``solver_defaults``).
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
-    check_choice("formulation", formulation, FORMULATIONS)
+    entry = formulation_entry(formulation)
     check_choice("backend", backend, SOLVERS)
     solver = default_solver(formulation, backend) if solver is None else solver
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
@@ -154,15 +173,11 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     if backend == "scipy":
         from .solvers.scipy_backend import check_options
         check_options(solver, options)
-    if formulation == "conventional":
-        from .formulations.conventional import solve_conventional
-        return solve_conventional(problem, nodes, backend, solver, verbose=verbose, **formulation_options,
-                                  **options)
+    check_grid(problem, entry, nodes, formulation_options)
     start = time.perf_counter()
-    transcription = get_formulation(formulation)(problem, nodes, **formulation_options)
-    source, design = _trajectory_source(problem, initial_guess)
-    z0 = transcription.initial_guess(source, design)
-    nlp = NLP(transcription, z0, scaling=scaling)
+    built = entry(problem, nodes, **formulation_options)
+    z0 = built.initial_guess(*_start(problem, initial_guess, entry))
+    nlp = built.make_nlp(z0, scaling)
     build_time = time.perf_counter() - start
     y0 = nlp.to_scaled(nlp.z0)
     start = time.perf_counter()
@@ -170,32 +185,35 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
         from .solvers.casadi_backend import solve as backend_solve
     else:
         from .solvers.scipy_backend import solve as backend_solve
-    options = dict(options)
+    options = {**entry.solver_defaults(backend, solver), **options}
     if isinstance(initial_guess, Solution) and initial_guess.success and backend == "casadi" and solver == "ipopt":
-        # a good primal start is wasted if the barrier starts large: measured on the isolator,
-        # hs at 101 nodes warm-started from tr at 51 nodes takes 8 iterations with mu_init = 1e-4
-        # against 17 cold (and 25 with IPOPT's default mu_init = 0.1)
         options.setdefault("ipopt.mu_init", WARM_START_MU_INIT)
-    raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
+    try:
+        raw = backend_solve(nlp, solver, y0, options, verbose=verbose)
+    except EvaluationError as err:
+        raw = RawResult(y0, False, err.status, str(err), 0)
     solve_time = time.perf_counter() - start
-    return _solution(problem, transcription, nlp, raw, backend, solver, build_time, solve_time,
-                     formulation_options)
+    return _solution(problem, built, nlp, raw, backend, solver, build_time, solve_time, formulation_options)
 
 
 def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time,
               formulation_options):
+    """The Solution of every formulation: the NLP-like object's point ``raw.y`` (unscaled by its
+    ``s_z``), its values and grid violations per constraint group, feasibility judged in the row
+    units the solver saw (``s_g``), and the formulation's nodal values, interpolant and stats."""
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
     amounts, times = grid_violations(transcription.groups, nlp.lbg, nlp.ubg, g)
     success, status, message = verdict(raw, amounts, times, is_feasible(nlp.lbg, nlp.ubg, g, nlp.s_g))
     q, qd, qdd, u = transcription.numeric_node_values(z)
     n_eq = int(np.sum(nlp.lbg == nlp.ubg))
+    blocks = transcription.layout.blocks
     stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
              "n_variables": nlp.n_z, "n_equality": n_eq, "n_inequality": nlp.n_g - n_eq,
              "jac_nnz": nlp.jacobian_nonzeros,
-             "peak_index": transcription.layout.blocks["peak"].start if transcription.has_peak else None}
-    design = {name: float(z[transcription.layout.blocks["design"].start + i])
-              for i, name in enumerate(problem.design_names)}
+             "peak_index": blocks["peak"].start if "peak" in blocks else None,
+             **transcription.solution_stats()}
+    design = {name: float(z[blocks["design"].start + i]) for i, name in enumerate(problem.design_names)}
     return Solution(problem=problem, formulation=transcription.name, backend=backend, solver=solver,
                     nodes=transcription.nodes, design=design, cost=cost, status=status, message=message,
                     success=success, t=transcription.t, q=q, qd=qd, qdd=qdd, u=u, stats=stats,
@@ -208,9 +226,11 @@ def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **fo
     ``evaluate(z)``, ``constraint_values(z)``, ``jacobian(z)`` and ``jacobian_blocks()``."""
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
-    check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
+    check_choice("formulation", formulation, SIMULTANEOUS)
     _check_formulation_options(formulation, formulation_options)
-    return get_formulation(formulation)(problem, nodes, **formulation_options)
+    entry = formulation_entry(formulation)
+    check_grid(problem, entry, nodes, formulation_options)
+    return entry(problem, nodes, **formulation_options)
 
 
 def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int = 101,
@@ -225,13 +245,15 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
-    check_choice("formulation", formulation, [f for f in FORMULATIONS if f != "conventional"])
+    check_choice("formulation", formulation, SIMULTANEOUS)
     _check_formulation_options(formulation, formulation_options)
+    entry = formulation_entry(formulation)
     tolerance = check_finite_scalar("tolerance (Newton's relative residual)", tolerance, positive=True)
     max_iterations = check_int("max_iterations (Newton iterations)", max_iterations, 1)
-    start = time.perf_counter()
     sim_problem = problem.replace(cost=None, path_constraints=(), design_constraints=())
-    transcription = get_formulation(formulation)(sim_problem, nodes, **formulation_options)
+    check_grid(sim_problem, entry, nodes, formulation_options)
+    start = time.perf_counter()
+    transcription = entry(sim_problem, nodes, **formulation_options)
     source, design = _trajectory_source(sim_problem, "interpolation")
     z = transcription.initial_guess(source, design)
     fixed = np.zeros(transcription.layout.size, dtype=bool)

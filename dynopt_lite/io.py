@@ -3,7 +3,8 @@
 A Solution is stored as one ``.npz`` file: its arrays (bit for bit) and a JSON header with the
 scalars, names, status, stats and violations. The Problem holds Python functions and is not stored;
 pass the same problem to :func:`load_solution` to get a Solution whose interpolant and ``verify()``
-work again (the interpolant is rebuilt from the stored decision vector by the same formulation).
+work again (the formulation's registry entry rebuilds the interpolant, e.g. from the stored decision
+vector).
 Comparison tables (lists of row dicts of JSON types) are stored as JSON; Python's float repr is the
 shortest string that reads back to the same double, so values round-trip bit for bit.
 """
@@ -60,14 +61,8 @@ def load_solution(path, problem=None) -> Solution:
     for key in _ARRAYS:
         fields[key] = arrays.get(key)
     solution = Solution(**fields)
-    if solution.formulation == "conventional":
-        from .formulations.interpolation import cubic_hermite
-        solution.interpolant = cubic_hermite(solution.t, solution.q, solution.qd, solution.qdd, solution.u)
-    elif problem is not None and solution.z is not None:
-        from .formulations import get_formulation
-        transcription = get_formulation(solution.formulation)(problem, solution.nodes,
-                                                              **solution.formulation_options)
-        solution.interpolant = transcription.interpolant(solution.z)
+    from .formulations import formulation_entry
+    solution.interpolant = formulation_entry(solution.formulation).stored_interpolant(solution, problem)
     return solution
 
 

@@ -3,16 +3,21 @@
     minimize    s_f * sum(cost_terms(z))
     subject to  lbg <= g(z) <= ubg  (scaled row by row by s_g),  lbz <= z <= ubz,  z = s_z * y
 
-The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic:
+The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic and
+follows one rule, :func:`choose_scaling`, shared by every formulation (the conventional one included):
 * variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
   the largest magnitude of the block in the starting point (1 when that is zero). There is no floor
-  relative to other blocks: an earlier floor of 1e-3 of the largest magnitude overall gave the
-  suspension's displacements a scale of 30 m (from stiffnesses of 3e4 N/m), hence min-max rows scaled
-  by 4e-8, and IPOPT's 1e-8 bound relaxation let CD's peak bound slip by 0.25 m/s^2 (10 %) at 1601
-  nodes while reporting success; per-block scales give 0.02 % and fewer iterations (59 against 81);
+  relative to other blocks: a block's scale comes from that block alone, so blocks of very different
+  magnitudes (displacements in m, stiffnesses in N/m) each get their own;
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
 * cost: divided by the largest entry of its scaled gradient when that exceeds 1.
 ``scaling=False`` leaves everything at 1: a test and lesson 06 show the difference it makes.
+
+Every NLP-like object a backend accepts offers the interface of :class:`NLP`: ``n_z``, ``n_g``,
+bounds, ``s_z``/``s_g``/``s_f``, :meth:`~NLP.scaled_bounds`, :meth:`~NLP.to_scaled`/:meth:`~NLP.from_scaled`,
+:meth:`~NLP.casadi_problem` (CasADi path), :meth:`~NLP.numeric` (SciPy path: cost, constraints and their
+derivatives in scaled variables), ``exact_hessian`` (False: the SciPy path uses quasi-Newton
+updates), the NLP parameters and :meth:`~NLP.evaluate`.
 """
 from __future__ import annotations
 
@@ -24,7 +29,7 @@ from .derivatives import ComplexStepJacobian, LagrangianHessian
 
 
 class NLP:
-    """A scaled NLP over a formulation.
+    """A scaled NLP over a simultaneous formulation.
 
     Parameters
     ----------
@@ -33,6 +38,9 @@ class NLP:
         Starting point (unscaled).
     scaling : bool
     """
+
+    #: exact Lagrangian Hessians are available (the SciPy path's trust-constr uses them)
+    exact_hessian = True
 
     def __init__(self, transcription, z0, scaling: bool = True, parameters=()):
         self.transcription = transcription
@@ -84,26 +92,10 @@ class NLP:
 
     # -- scaling -----------------------------------------------------------------------------
     def _choose_scaling(self):
-        s_z = np.ones(self.n_z)
-        for b in self.layout.blocks.values():
-            lo, hi = b.lower, b.upper
-            if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and b.size:
-                s = np.maximum(np.abs(lo), np.abs(hi))
-            else:
-                block_max = np.max(np.abs(self.z0[b.slice]), initial=0.0)
-                s = np.full(b.size, block_max if block_max > 0 else 1.0)  # nothing known: unit scale
-            s_z[b.slice] = s
-        s_z[s_z == 0] = 1.0
-        self.s_z = s_z
-        J = self.numeric().jacobian_unscaled(self.z0) @ sp.diags(s_z)
-        J = sp.csr_matrix(J)
-        row_max = np.zeros(J.shape[0])
-        if J.nnz:
-            row_max = np.maximum.reduceat(np.abs(J.data), J.indptr[:-1]) * (np.diff(J.indptr) > 0)
-        grad_f, row_g = row_max[: self.n_f], row_max[self.n_f:]
-        self.s_g = 1.0 / np.where(row_g > 1e-12, row_g, 1.0)
-        f_max = np.max(np.abs(np.asarray(J[: self.n_f].sum(axis=0)).ravel()), initial=0.0)
-        self.s_f = 1.0 / f_max if f_max > 1.0 else 1.0
+        def derivatives(z):
+            J = sp.csr_matrix(self.numeric().jacobian_unscaled(z))
+            return np.asarray(J[: self.n_f].sum(axis=0)).ravel(), J[self.n_f:]
+        self.s_z, self.s_g, self.s_f = choose_scaling(self.layout.blocks.values(), self.z0, derivatives)
 
     # -- scaled problem data ---------------------------------------------------------------
     def scaled_bounds(self):
@@ -204,6 +196,39 @@ class NumericNLP:
         H = self.hessian_unscaled(nlp.from_scaled(y), weights)
         S = sp.diags(nlp.s_z)
         return sp.csr_matrix(S @ H @ S)
+
+
+def choose_scaling(blocks, z0, derivatives) -> tuple[np.ndarray, np.ndarray, float]:
+    """The one scaling rule of every NLP (see the module docstring): ``(s_z, s_g, s_f)``.
+
+    Parameters
+    ----------
+    blocks : iterable of Block
+        The decision vector's blocks (``slice``, ``size``, ``lower``, ``upper``).
+    z0 : ndarray (n_z,)
+        Starting point (unscaled).
+    derivatives : callable z -> (cost gradient (n_z,), constraint Jacobian (n_g, n_z))
+        Unscaled first derivatives (the Jacobian dense or sparse).
+    """
+    z0 = np.asarray(z0, dtype=float)
+    s_z = np.ones(z0.size)
+    for b in blocks:
+        if not b.size:
+            continue
+        lo, hi = b.lower, b.upper
+        if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)):
+            s = np.maximum(np.abs(lo), np.abs(hi))
+        else:
+            block_max = np.max(np.abs(z0[b.slice]), initial=0.0)
+            s = np.full(b.size, block_max if block_max > 0 else 1.0)  # nothing known: unit scale
+        s_z[b.slice] = s
+    s_z[s_z == 0] = 1.0
+    cost_gradient, jacobian = derivatives(z0)
+    J = sp.csr_matrix(jacobian) @ sp.diags(s_z)
+    row_max = np.asarray(abs(J).max(axis=1).todense()).ravel() if J.shape[0] else np.zeros(0)
+    s_g = 1.0 / np.where(row_max > 1e-12, row_max, 1.0)
+    f_max = np.max(np.abs(np.asarray(cost_gradient, dtype=float) * s_z), initial=0.0)
+    return s_z, s_g, (1.0 / f_max if f_max > 1.0 else 1.0)
 
 
 def _to_scipy(sparsity: ca.Sparsity) -> sp.csc_matrix:

@@ -11,30 +11,65 @@
 | spline       | spline        | 6.4            | cubic B-spline control points     | see module         |
 
 Everything outside this package that needs to know something about a formulation asks one of the
-functions below; nothing outside it asks which formulation it holds.
+functions below or the formulation's registry entry (:func:`formulation_entry`); nothing outside it
+asks which formulation it holds.
+
+The registry entry of a formulation is its class: a :class:`~dynopt_lite.formulations.base.Transcription`
+subclass for a simultaneous formulation, :class:`~dynopt_lite.formulations.conventional.Conventional`
+for the nested one. Every entry offers
+
+* class attributes ``exact_hessian`` (the SciPy path can use exact Lagrangian Hessians),
+  ``trajectory_guess`` (a trajectory can start it; otherwise only a design can) and
+  ``resolution_limit`` (the largest h omega_max that resolves the model's fastest mode);
+* class methods ``applies_to(problem)``, ``solver_defaults(backend, solver)`` (option defaults under
+  the caller's options), ``grid_size(problem, nodes, **options)`` (scalar unknowns and rows of the
+  symbolic build, for the memory estimate) and ``stored_interpolant(solution, problem)``;
+* built as ``entry(problem, nodes, **options)`` (the options are the constructor's keyword
+  arguments): ``initial_guess(trajectory, design)`` (the starting decision vector),
+  ``make_nlp(z0, scaling)`` (the NLP-like object the backends solve), and what the Solution builder
+  reads: ``name``, ``nodes``, ``t``, ``layout`` (blocks ``design`` and, with a peak cost, ``peak``),
+  ``groups``, ``numeric_node_values(z)``, ``interpolant(z)``, ``solution_stats()``, and
+  ``jacobian_structure()``.
 """
 from __future__ import annotations
 
+import inspect
 from importlib import import_module
 
 from ..validation import check_choice
 
 FORMULATIONS = ("conventional", "tr", "hs", "cd", "newmark", "hermite", "spline")
-_CLASSES = {"tr": "TR", "hs": "HS", "cd": "CD", "newmark": "Newmark", "hermite": "Hermite",
-            "spline": "Spline"}
-SIMULTANEOUS = tuple(_CLASSES)
+_CLASSES = {"conventional": "Conventional", "tr": "TR", "hs": "HS", "cd": "CD", "newmark": "Newmark",
+            "hermite": "Hermite", "spline": "Spline"}
+SIMULTANEOUS = tuple(name for name in FORMULATIONS if name != "conventional")
+#: constructor parameters of an entry that are not its options
+_NOT_OPTIONS = {"self", "problem", "nodes"}
+
+
+def formulation_entry(name: str):
+    """The registry entry (class) of formulation ``name`` (see the module docstring)."""
+    check_choice("formulation", name, FORMULATIONS)
+    return getattr(import_module(f"{__name__}.{name}"), _CLASSES[name])
 
 
 def get_formulation(name: str):
     """The Transcription class of the simultaneous formulation ``name``."""
     check_choice("formulation", name, SIMULTANEOUS)
-    return getattr(import_module(f"{__name__}.{name}"), _CLASSES[name])
+    return formulation_entry(name)
+
+
+def option_names(name: str) -> tuple[str, ...]:
+    """The options formulation ``name`` takes (``formulation_options`` keys): its entry's constructor
+    keyword arguments."""
+    kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    return tuple(p.name for p in inspect.signature(formulation_entry(name).__init__).parameters.values()
+                 if p.kind in kinds and p.name not in _NOT_OPTIONS)
 
 
 def applicable_formulations(problem) -> list[str]:
-    """The formulations that can solve ``problem``: all seven, without the conventional one when the
-    problem has no design variables (it optimizes design variables only)."""
-    return [f for f in FORMULATIONS if f in SIMULTANEOUS or problem.design_names]
+    """The formulations that can solve ``problem`` (all seven, without the conventional one when the
+    problem has no design variables: it optimizes design variables only)."""
+    return [f for f in FORMULATIONS if formulation_entry(f).applies_to(problem)]
 
 
 def default_solver(formulation: str, backend: str) -> str:
@@ -45,9 +80,9 @@ def default_solver(formulation: str, backend: str) -> str:
     variables and no exact Hessian, where trust-constr would need a quasi-Newton update).
     """
     from ..solvers import DEFAULT_SOLVER, SOLVERS
-    check_choice("formulation", formulation, FORMULATIONS)
+    entry = formulation_entry(formulation)
     check_choice("backend", backend, SOLVERS)
-    if backend == "scipy" and formulation not in SIMULTANEOUS:
+    if backend == "scipy" and not entry.exact_hessian:
         return "slsqp"
     return DEFAULT_SOLVER[backend]
 
@@ -56,22 +91,7 @@ def jacobian_structure(problem, formulation: str, nodes: int):
     """The constraint Jacobian pattern of a formulation and its labelled blocks.
 
     Returns ``(pattern, (row_groups, column_blocks))``: a sparse boolean matrix and lists of
-    (name, start, stop). Simultaneous formulations: the NLP's pattern and
-    ``transcription.jacobian_blocks()``. Conventional: its Jacobian with respect to (design, beta) is
-    dense (every response depends on every design variable), so the pattern is full.
+    (name, start, stop), from the entry's ``jacobian_structure()`` (simultaneous formulations: the
+    NLP's pattern; conventional: dense, as every response depends on every design variable).
     """
-    import numpy as np
-    import scipy.sparse as sp
-
-    check_choice("formulation", formulation, FORMULATIONS)
-    if formulation not in SIMULTANEOUS:
-        from .conventional import Conventional
-        conv = Conventional(problem, nodes)
-        rows = [(g.name, g.start, g.start + g.size) for g in conv.functions.groups if g.size]
-        cols = [("design", 0, conv.nb)] + ([("peak", conv.nb, conv.nb + 1)] if conv.has_peak else [])
-        return sp.csr_matrix(np.ones((conv.n_g, conv.nz), dtype=bool)), (rows, cols)
-    from ..nlp import NLP
-    transcription = get_formulation(formulation)(problem, nodes)
-    z0 = transcription.layout.pack({"design": problem.design_start()})
-    nlp = NLP(transcription, z0, scaling=False)
-    return nlp.constraint_jacobian_pattern(), transcription.jacobian_blocks()
+    return formulation_entry(formulation)(problem, nodes).jacobian_structure()

@@ -110,7 +110,8 @@ class Layout:
 
 
 class Transcription:
-    """Base of the simultaneous formulations (see the module docstring).
+    """Base of the simultaneous formulations (see the module docstring), and their registry entry
+    (see :mod:`dynopt_lite.formulations`).
 
     Parameters
     ----------
@@ -123,6 +124,14 @@ class Transcription:
     #: expected order of the displacement error at the grid points
     order = None
     min_nodes = 3
+    #: the SciPy path gets exact Lagrangian Hessians (derivatives of the traced code)
+    exact_hessian = True
+    #: a trajectory (a callable t -> (q, qd, qdd, u)) can start the formulation
+    trajectory_guess = True
+    #: largest h omega_max that resolves the model's fastest mode: four grid points per period,
+    #: omega h <= 2 pi / 4, unless a formulation says otherwise (more points per interval, or a
+    #: stability limit)
+    resolution_limit = np.pi / 2
 
     def __init__(self, problem: Problem, nodes: int):
         if not isinstance(problem, Problem):
@@ -144,6 +153,50 @@ class Transcription:
             self.layout.add("peak", 1, 1, 0.0, np.inf)
         self.groups = self._constraint_groups()
 
+    # -- the registry entry (see dynopt_lite.formulations) -------------------------------------------
+    @classmethod
+    def applies_to(cls, problem) -> bool:
+        """Every simultaneous formulation applies to every problem."""
+        return True
+
+    @classmethod
+    def solver_defaults(cls, backend: str, solver: str) -> dict:
+        """Solver option defaults of this formulation (none: the backends' own)."""
+        return {}
+
+    @classmethod
+    def grid_size(cls, problem, nodes: int, **options) -> float:
+        """Scalar variables plus constraint rows of the NLP on ``nodes`` grid points, extrapolated
+        linearly from two small builds (nothing of the size of the grid is allocated)."""
+        small = [cls(problem, k, **options) for k in (cls.min_nodes + 2, cls.min_nodes + 6)]
+        sizes = [t.layout.size + t.n_constraints for t in small]
+        per_node = (sizes[1] - sizes[0]) / 4
+        return sizes[0] + per_node * (nodes - small[0].nodes)
+
+    @classmethod
+    def stored_interpolant(cls, solution, problem):
+        """The interpolant of a stored Solution, rebuilt from its decision vector (None without the
+        problem or the vector)."""
+        if problem is None or solution.z is None:
+            return None
+        return cls(problem, solution.nodes, **solution.formulation_options).interpolant(solution.z)
+
+    def make_nlp(self, z0, scaling: bool = True):
+        """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve."""
+        from ..nlp import NLP
+        return NLP(self, z0, scaling=scaling)
+
+    def solution_stats(self) -> dict:
+        """Formulation-specific entries of ``Solution.stats`` (none here)."""
+        return {}
+
+    def jacobian_structure(self):
+        """``(pattern, (row_groups, column_blocks))``: the NLP's constraint Jacobian pattern at the
+        starting design and :meth:`jacobian_blocks`."""
+        from ..nlp import NLP
+        nlp = NLP(self, self.layout.pack({"design": self.problem.design_start()}), scaling=False)
+        return nlp.constraint_jacobian_pattern(), self.jacobian_blocks()
+
     # -- to be provided by each formulation ---------------------------------------------------
     def declare(self) -> None:
         """Add the formulation's blocks to ``self.layout``."""
@@ -158,8 +211,12 @@ class Transcription:
         raise NotImplementedError
 
     def trajectory_variables(self, trajectory) -> dict:
-        """Formulation blocks that represent ``trajectory`` (a callable t -> (q, qd, qdd, u))."""
-        raise NotImplementedError
+        """Formulation blocks that represent ``trajectory`` (a callable t -> (q, qd, qdd, u)).
+
+        Default: the blocks named q, qd, qdd and u take the trajectory's values at the grid points
+        (:meth:`Layout.pack` ignores the names a formulation does not declare); formulations with
+        other blocks extend this."""
+        return dict(zip(("q", "qd", "qdd", "u"), trajectory(self.t)))
 
     def interpolant(self, z):
         """Callable t -> (q, qd, qdd, u) (NumPy blocks), consistent with the formulation."""
@@ -175,6 +232,11 @@ class Transcription:
         return xp.flatten(values * xp.constant(weights, values))
 
     # -- shared machinery ------------------------------------------------------------------
+    def equations_of_motion(self, t, q, qd, qdd, u, p, name: str = "eom"):
+        """The defect group ``name``: the residual R(t, q, qd, qdd, u; p) = 0 at the points ``t``,
+        flattened point by point, with the time of each row."""
+        return name, xp.flatten(self.model.residual(t, q, qd, qdd, u, p)), np.repeat(t, self.n)
+
     def force_block(self, cols: int, name: str = "u") -> None:
         """Declare a force block (nu, cols) with the problem's force bounds (nothing if nu = 0)."""
         if self.nu:
@@ -212,13 +274,13 @@ class Transcription:
         for dc in problem.design_constraints:
             parts.append(xp.concat(list(dc.fn(p))))
         for pc in problem.path_constraints:
-            parts.append(xp.flatten(_as_block(pc.fn(response), q)))
+            parts.append(xp.flatten(_as_block(pc.fn(response))))
         cost_terms = []
         if problem.cost is not None:
             cost = problem.cost
             if cost.peak is not None:
                 beta = self.layout.view(z, "peak")[0, 0]
-                r = _as_block(cost.peak(response), q)
+                r = _as_block(cost.peak(response))
                 parts.append(xp.flatten(xp.vstack([r - beta, r + beta])))
                 cost_terms.append(xp.concat([beta]))
             if cost.integral is not None:
@@ -304,7 +366,7 @@ class Transcription:
         return nlp.numeric().jacobian_unscaled(np.asarray(z, dtype=float))[nlp.n_f:]
 
 
-def _as_block(values, like):
+def _as_block(values):
     """A row (K,) or (1, K) or block (m, K) as a 2-D block."""
     if xp.is_symbolic(values):
         return values

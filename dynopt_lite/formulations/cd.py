@@ -42,17 +42,15 @@ class CD(Transcription):
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
-        return [("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)),
-                 np.repeat(self.t, self.n))]
+        return [self.equations_of_motion(self.t, q, qd, qdd, u, p)]
 
     def trajectory_variables(self, trajectory):
-        q, qd, qdd, u = trajectory(self.t)
-        h = self.h
+        """The nodal q, extended to the fictitious nodes by Taylor expansion."""
+        values = super().trajectory_variables(trajectory)
+        q, qd, qdd, h = values["q"], values["qd"], values["qdd"], self.h
         before = q[:, :1] - h * qd[:, :1] + h**2 / 2 * qdd[:, :1]
         after = q[:, -1:] + h * qd[:, -1:] + h**2 / 2 * qdd[:, -1:]
-        values = {"q": np.hstack([before, q, after])}
-        if self.nu:
-            values["u"] = u
+        values["q"] = np.hstack([before, q, after])
         return values
 
     def interpolant(self, z):

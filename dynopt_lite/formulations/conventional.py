@@ -1,10 +1,10 @@
 """Conventional (nested) formulation: only the design is optimized (Wang & Arora, Section 4).
 
 Section 4.1: the state is an implicit function of the design b. Every evaluation integrates the
-equations of motion (Eq. 2.1.2) by Newmark's method (:mod:`dynopt_lite.sensitivity`, relations
-(N1)-(N3); average acceleration beta = 1/4, gamma = 1/2 by default) on the uniform grid of ``nodes``
-points, and the problem's functions are evaluated at the grid points exactly as in the simultaneous
-formulations (:class:`~dynopt_lite.formulations.base.Transcription` is reused for that):
+equations of motion (Eq. 2.1.2) by Newmark's method (:mod:`dynopt_lite.formulations.sensitivity`,
+relations (N1)-(N3); average acceleration beta = 1/4, gamma = 1/2 by default) on the uniform grid of
+``nodes`` points, and the problem's functions are evaluated at the grid points exactly as in the
+simultaneous formulations (:class:`~dynopt_lite.formulations.base.Transcription` is reused for that):
 
     find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
     minimize  psi_0 = integral (trapezoidal at the nodes) + terminal + beta
@@ -23,54 +23,48 @@ Constraint vector g: as in formulations/base.py without the formulation defects 
 initial-state group). Forces u, if the model has any, stay fixed at ``problem.force_start``: the
 report's conventional formulation optimizes design variables only (Section 2.1).
 
-Backends
---------
-* ``"scipy"``: SLSQP (dense SQP, suits the few variables here; the recommended SciPy solver) or
-  trust-constr with BFGS Hessian approximations, both with the DSA gradients and the dense Jacobian.
-  trust-constr's interior point stops on its ``gtol`` test while the barrier parameter is still large
-  (with SciPy's defaults the isolator's cost came out 6e-4 too high after 212 iterations), so here the
-  barrier starts at 1e-8 (``initial_barrier_parameter``, ``initial_barrier_tolerance``; override as
-  options): 11 iterations, cost within 1e-6 of SLSQP's.
-* ``"casadi"``: the same recursion is built symbolically and IPOPT (or sqpmethod) gets exact first and
+It enters :func:`dynopt_lite.api.solve` like every formulation: :class:`Conventional` is its registry
+entry and :class:`ConventionalNLP` the NLP-like object the backends solve, scaled by the one rule of
+:func:`dynopt_lite.nlp.choose_scaling`.
+
+* SciPy path: values by one Newmark integration and gradients by the design sensitivity analysis;
+  the NLP has no exact Hessian, so the default SciPy solver is SLSQP (dense SQP, suits the few
+  variables here) and trust-constr runs with BFGS updates
+  (:data:`dynopt_lite.solvers.scipy_backend.QUASI_NEWTON_OPTIONS`).
+* CasADi path: the same recursion is built symbolically and IPOPT (or sqpmethod) gets exact first and
   second derivatives by algorithmic differentiation. Each step's equation (N3) is solved by a fixed
   number of Newton steps from qdd_k (``newton_steps``): for models whose residual is affine in
   (q, qd, qdd) one step is exact, and ``"auto"`` uses 1; otherwise ``"auto"`` uses 4 and AD
   differentiates the truncated iteration (its derivatives converge with it). The reported
   trajectories and values are always those of the converged numeric Newmark response.
-  ``sqpmethod`` uses the QP solver ipqp here (see :data:`SQP_QP_DEFAULTS`).
-
-Both backends work in variables scaled like :mod:`dynopt_lite.nlp` (design by its bound magnitude,
-rows by the largest entry of the scaled Jacobian at the start, cost by its largest gradient entry).
+  ``sqpmethod`` uses the QP solver ipqp here (:data:`SQP_QP_DEFAULTS`, a solver default of the entry).
 """
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import BFGS, Bounds, NonlinearConstraint
 
 from .. import xp
 from ..derivatives import ComplexStepJacobian
-from ..feasibility import FEASIBILITY_TOLERANCE, grid_violations, is_feasible, verdict
+from ..nlp import choose_scaling
 from ..problem import Problem
-from ..results import Solution
-from ..sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients,
-                           direct_sensitivities, integrate_newmark, newmark_update, residual_partials)
-from ..solvers import SOLVERS, RawResult
-from ..solvers.scipy_backend import _slsqp_status, minimize_within
 from ..validation import check_choice, check_finite_scalar, check_nodes
-from .base import Transcription
+from .base import Layout, Transcription
 from .interpolation import cubic_hermite
+from .sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients, direct_sensitivities,
+                          integrate_newmark, newmark_update, residual_partials)
 
 GRADIENT_METHODS = ("auto", "direct", "adjoint")
-#: sqpmethod's QP solver here: the QP is dense (nz variables, every grid-point row) and qrqp's active
-#: set took 1.5 s per QP on the isolator (nz = 3, 303 rows); CasADi's interior-point ipqp takes ms
+#: sqpmethod's QP solver here: the QP is dense (nz variables, every grid-point row), which CasADi's
+#: interior-point ipqp handles far faster than qrqp's active set (benchmarks/README.md)
 SQP_QP_DEFAULTS = {"qpsol": "ipqp", "qpsol_options": {"print_iter": False, "print_header": False,
                                                       "print_info": False, "error_on_fail": False}}
+#: SLSQP defaults: the few variables allow a tight tolerance
+SLSQP_DEFAULTS = {"maxiter": 500, "ftol": 1e-12}
 FD_STEP = 1e-6
 
 
@@ -103,28 +97,44 @@ class NodalFunctions(Transcription):
 
 
 class Conventional:
-    """The nested problem on a grid: values and gradients of the cost and constraints in z = (b, beta).
+    """The nested problem on a grid, and the formulation's registry entry (see
+    :mod:`dynopt_lite.formulations`): values and gradients of the cost and constraints in z = (b, beta).
 
     Parameters
     ----------
     problem : Problem
-        Needs ``initial_state`` and at least one design variable (for solving; ``nb = 0`` still
+        Needs ``initial_state`` and, for solving, at least one design variable (``nb = 0`` still
         simulates).
     nodes : int
         Grid points N + 1.
+    gradient : {"auto", "direct", "adjoint"}
+        Design sensitivity analysis of the SciPy path ("auto": the one with fewer recursions).
     beta, gamma : float
         Newmark parameters (0 <= beta <= 1/2, 0 <= gamma <= 1).
     newton_tol, newton_max_iter : float, int
-        Newton's method on each step (see :func:`~dynopt_lite.sensitivity.integrate_newmark`).
+        Newton's method on each step of the numeric integration (see
+        :func:`~dynopt_lite.formulations.sensitivity.integrate_newmark`).
+    newton_steps : "auto" or int
+        Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
     """
 
-    def __init__(self, problem: Problem, nodes: int, beta: float = 0.25, gamma: float = 0.5,
-                 newton_tol: float = 1e-12, newton_max_iter: int = 25):
+    name = "conventional"
+    #: no exact Lagrangian Hessian on the SciPy path (the DSA gives first derivatives)
+    exact_hessian = False
+    #: only a design starts it: every evaluation simulates, so a trajectory has no place
+    trajectory_guess = False
+    #: Newmark's average acceleration: four grid points per period of the fastest mode
+    resolution_limit = np.pi / 2
+
+    def __init__(self, problem: Problem, nodes: int, gradient: str = "auto", beta: float = 0.25,
+                 gamma: float = 0.5, newton_tol: float = 1e-12, newton_max_iter: int = 25,
+                 newton_steps="auto"):
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
         if problem.initial_state is None:
             raise ValueError(f"the conventional formulation integrates from problem.initial_state, but "
                              f"problem {problem.name!r} has none; give initial_state=(q0, qd0)")
+        self.gradient = check_choice("gradient", gradient, GRADIENT_METHODS)
         self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
         self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
         if self.beta > 0.5 or self.gamma > 1.0:
@@ -132,20 +142,89 @@ class Conventional:
                              f"got beta = {beta}, gamma = {gamma}")
         self.newton_tol = check_finite_scalar("newton_tol", newton_tol, positive=True)
         self.newton_max_iter = int(check_finite_scalar("newton_max_iter", newton_max_iter, positive=True))
+        if newton_steps != "auto":
+            newton_steps = int(check_finite_scalar("newton_steps", newton_steps, positive=True))
+        self.newton_steps_setting = newton_steps
         self.problem = problem
         # the functions: the problem without its initial-state group (the integration imposes it)
         self.functions = NodalFunctions(problem.replace(initial_state=None), check_nodes(nodes))
         f = self.functions
         self.t, self.h, self.nodes, self.n, self.nb = f.t, f.h, f.nodes, f.n, f.nb
         self.has_peak = f.has_peak
-        self.nz = self.nb + int(self.has_peak)
-        self.lbz = np.concatenate([f.layout.blocks["design"].lower, [0.0] * self.has_peak])
-        self.ubz = np.concatenate([f.layout.blocks["design"].upper, [np.inf] * self.has_peak])
+        self.layout = Layout()
+        design = f.layout.blocks["design"]
+        self.layout.add("design", self.nb, 1, design.lower, design.upper)
+        if self.has_peak:
+            self.layout.add("peak", 1, 1, 0.0, np.inf)
+        self.nz = self.layout.size
+        self.lbz, self.ubz = self.layout.lower(), self.layout.upper()
+        self.groups = f.groups
         self.lbg, self.ubg = f.constraint_bounds()
         self.n_g = self.lbg.size
         self._w_jacobian = None
         self._cache = {}
         self.counts = {"simulations": 0, "gradients": 0}
+        self.path_stats = {}
+
+    # -- the registry entry (see dynopt_lite.formulations) -------------------------------------------
+    @classmethod
+    def applies_to(cls, problem) -> bool:
+        """It optimizes design variables only: problems with at least one."""
+        return bool(problem.design_names)
+
+    @classmethod
+    def solver_defaults(cls, backend: str, solver: str) -> dict:
+        """sqpmethod: the QP solver ipqp (:data:`SQP_QP_DEFAULTS`); SLSQP: :data:`SLSQP_DEFAULTS`."""
+        if (backend, solver) == ("casadi", "sqpmethod"):
+            return {**SQP_QP_DEFAULTS, "qpsol_options": dict(SQP_QP_DEFAULTS["qpsol_options"])}
+        if (backend, solver) == ("scipy", "slsqp"):
+            return dict(SLSQP_DEFAULTS)
+        return {}
+
+    @classmethod
+    def grid_size(cls, problem, nodes: int, **options) -> float:
+        """Scalars of the symbolic recursion (q, qd, qdd at every node) plus constraint rows on
+        ``nodes`` grid points, extrapolated from two small builds."""
+        small = [cls(problem, k, **options) for k in (5, 9)]
+        sizes = [c.functions.layout.size + c.n_g for c in small]
+        return sizes[0] + (sizes[1] - sizes[0]) / 4 * (nodes - 5)
+
+    @classmethod
+    def stored_interpolant(cls, solution, problem):
+        """The cubic Hermite interpolant of the stored nodal response (the problem is not needed)."""
+        return cubic_hermite(solution.t, solution.q, solution.qd, solution.qdd, solution.u)
+
+    def initial_guess(self, trajectory, design):
+        """z at ``design`` (a trajectory has no place here: see :attr:`trajectory_guess`)."""
+        return self.start(design)
+
+    def make_nlp(self, z0, scaling: bool = True) -> "ConventionalNLP":
+        """The NLP-like object the backends solve (needs at least one design variable)."""
+        if not self.nb:
+            raise ValueError(f"the conventional formulation optimizes design variables only, and problem "
+                             f"{self.problem.name!r} has none; use newmark_response to simulate it")
+        return ConventionalNLP(self, z0, scaling)
+
+    def numeric_node_values(self, z):
+        """(q, qd, qdd, u) of the converged Newmark response at the design of z."""
+        response = self._evaluated(z)["response"]
+        return response.q, response.qd, response.qdd, response.u
+
+    def interpolant(self, z):
+        """Cubic Hermite through the nodal response (qdd and u linear)."""
+        return cubic_hermite(self.t, *self.numeric_node_values(z))
+
+    def solution_stats(self) -> dict:
+        """Simulations and gradient evaluations so far, the Newmark parameters, and the path's
+        setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi path)."""
+        return {"simulations": self.counts["simulations"], "gradient_evaluations": self.counts["gradients"],
+                "newmark": {"beta": self.beta, "gamma": self.gamma}, **self.path_stats}
+
+    def jacobian_structure(self):
+        """The dense pattern of dg/dz and its labelled row groups and column blocks."""
+        rows = [(g.name, g.start, g.start + g.size) for g in self.groups if g.size]
+        cols = [(b.name, b.start, b.start + b.size) for b in self.layout.blocks.values() if b.size]
+        return sp.csr_matrix(np.ones((self.n_g, self.nz), dtype=bool)), (rows, cols)
 
     # -- z <-> w -------------------------------------------------------------------------------
     def response(self, design) -> NewmarkResponse:
@@ -186,7 +265,7 @@ class Conventional:
         """z at a design (default the problem's start, clipped to the bounds); beta = max_j |r(t_j)|."""
         design = self.problem.design_start() if design is None else np.asarray(design, dtype=float)
         if design.shape != (self.nb,):
-            raise ValueError(f"initial_design must have {self.nb} entries "
+            raise ValueError(f"the starting design must have {self.nb} entries "
                              f"({', '.join(self.problem.design_names)}); got shape {design.shape}")
         z = np.concatenate([np.clip(design, self.lbz[:self.nb], self.ubz[:self.nb]), [0.0] * self.has_peak])
         if self.has_peak:
@@ -261,11 +340,11 @@ class Conventional:
         return cost, g, dz[0], dz[1:]
 
     # -- the same recursion, symbolically (CasADi path) ---------------------------------------------
-    def newton_steps(self, setting="auto") -> int:
-        """Newton steps per time step in the symbolic recursion: 1 when R is affine in (q, qd, qdd)."""
-        if setting != "auto":
-            steps = int(check_finite_scalar("newton_steps", setting, positive=True))
-            return steps
+    def newton_steps(self) -> int:
+        """Newton steps per time step in the symbolic recursion: the ``newton_steps`` option, or with
+        "auto" 1 when R is affine in (q, qd, qdd) and 4 otherwise."""
+        if self.newton_steps_setting != "auto":
+            return self.newton_steps_setting
         n, model = self.n, self.problem.model
         q, qd, qdd = (ca.SX.sym(s, n, 1) for s in ("q", "qd", "qdd"))
         b = ca.SX.sym("b", self.nb)
@@ -306,26 +385,13 @@ class Conventional:
         cost_terms, g = self.functions.evaluate(w)
         return ca.sum1(cost_terms), g
 
-    # -- scaling (as in dynopt_lite.nlp) -----------------------------------------------------------
-    def scaling(self, z0, enabled: bool = True, method: str = "auto"):
-        """(s_z, s_g, s_f): z = s_z * y, rows multiplied by s_g, cost by s_f."""
-        if not enabled:
-            return np.ones(self.nz), np.ones(self.n_g), 1.0
-        finite = np.isfinite(self.lbz) & np.isfinite(self.ubz)
-        s_z = np.where(finite, np.maximum(np.abs(self.lbz), np.abs(self.ubz)), np.maximum(np.abs(z0), 1e-3))
-        _, _, df, dg = self.gradients(z0, method)
-        row = np.max(np.abs(dg * s_z), axis=1, initial=0.0)
-        s_g = 1.0 / np.where(row > 1e-12, row, 1.0)
-        f_max = np.max(np.abs(df * s_z), initial=0.0)
-        return s_z, s_g, (1.0 / f_max if f_max > 1.0 else 1.0)
-
 
 # -- public helpers for lessons ----------------------------------------------------------------
 def newmark_response(problem: Problem, design=None, nodes: int = 101, beta: float = 0.25,
                      gamma: float = 0.5) -> NewmarkResponse:
     """Nodal response of Newmark's method (N1)-(N3) for a design (default: the problem's start).
 
-    Returns a :class:`~dynopt_lite.sensitivity.NewmarkResponse` (t, q, qd, qdd, u, p,
+    Returns a :class:`~dynopt_lite.formulations.sensitivity.NewmarkResponse` (t, q, qd, qdd, u, p,
     newton_iterations) on the uniform grid of ``nodes`` points; forces fixed at ``force_start``.
     """
     if problem.initial_state is None:
@@ -391,7 +457,7 @@ def design_gradients(problem: Problem, design=None, nodes: int = 101, method: st
         The artificial variable beta of a peak cost (default: max_j |r(t_j)| at the design).
     """
     check_choice("method", method, ("fd",) + GRADIENT_METHODS)
-    conv = Conventional(problem, nodes, beta, gamma)
+    conv = Conventional(problem, nodes, beta=beta, gamma=gamma)
     z = conv.start(design)
     if peak_bound is not None and conv.has_peak:
         z[conv.nb] = check_finite_scalar("peak_bound", peak_bound)
@@ -408,154 +474,98 @@ def design_gradients(problem: Problem, design=None, nodes: int = 101, method: st
     return DesignGradients(z, cost, g, df, dg, method, elapsed, conv.counts["simulations"], groups)
 
 
-# -- solving ------------------------------------------------------------------------------------
-def solve_conventional(problem: Problem, nodes: int = 101, backend: str = "scipy", solver: str = "slsqp",
-                       verbose: bool = False, gradient: str = "auto", beta: float = 0.25, gamma: float = 0.5,
-                       newton_tol: float = 1e-12, newton_max_iter: int = 25, newton_steps="auto",
-                       initial_design=None, scaling: bool = True, **options) -> Solution:
-    """Solve the nested problem (Section 4) by the SciPy path (DSA gradients) or the CasADi path (AD).
+# -- the NLP the backends solve -----------------------------------------------------------------
+class ConventionalNLP:
+    """The nested problem as the backends see it, with the interface of :class:`dynopt_lite.nlp.NLP`.
+
+    Variables z = (b, beta) = s_z * y, scaled by :func:`dynopt_lite.nlp.choose_scaling` with the DSA
+    gradients at the start. :meth:`numeric` (the SciPy path) gives values by one Newmark integration
+    and first derivatives by the design sensitivity analysis (no exact Hessian:
+    ``exact_hessian = False``); :meth:`casadi_problem` (the CasADi path) builds the Newmark recursion
+    symbolically. The model parameters are fixed numbers here: no NLP parameters.
 
     Parameters
     ----------
-    problem : Problem
-    nodes : int
-        Grid points N + 1 of the Newmark integration and of the point-wise constraints.
-    backend : {"scipy", "casadi"}
-    solver : str
-        scipy: "slsqp" or "trust-constr" (BFGS Hessians); casadi: "ipopt" or "sqpmethod".
-    gradient : {"auto", "direct", "adjoint"}
-        DSA method of the SciPy path ("auto": the one with fewer recursions).
-    beta, gamma : float
-        Newmark parameters.
-    newton_tol, newton_max_iter : float, int
-        Newton's method per step of the numeric integration.
-    newton_steps : "auto" or int
-        Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
-    initial_design : array (nb,) or Solution, optional
-        Starting design (default ``problem.design_start()``; a Solution of any formulation: its
-        design, a warm start); the starting beta is max_j |r(t_j)|. (``solve``'s ``initial_guess``
-        and ``scaling`` arguments do not reach this function: pass these as formulation options.)
+    conventional : Conventional
+    z0 : array (nz,)
+        Starting point (unscaled), clipped to the bounds.
     scaling : bool
-        Scale variables, rows and cost (both backends).
-    **options
-        Solver options (SciPy ``maxiter``..., CasADi ``"ipopt.max_iter"``...).
     """
-    check_choice("backend", backend, SOLVERS)
-    check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
-    if not isinstance(scaling, bool):
-        raise TypeError(f"scaling must be True or False; got {scaling!r}")
-    if not problem.design:
-        raise ValueError(f"the conventional formulation optimizes design variables only, and problem "
-                         f"{problem.name!r} has none; use newmark_response to simulate it")
-    build_start = time.perf_counter()
-    conv = Conventional(problem, nodes, beta, gamma, newton_tol, newton_max_iter)
-    method = conv.choose_method(gradient)
-    z0 = conv.start(initial_design.design_vector if isinstance(initial_design, Solution) else initial_design)
-    s_z, s_g, s_f = conv.scaling(z0, scaling, method)
-    if backend == "casadi":
-        steps = conv.newton_steps(newton_steps)
-        y = ca.SX.sym("y", conv.nz)
-        f, g = conv.symbolic(y * ca.DM(s_z), steps)
-        scaled = _ScaledCasadiProblem(y, s_f * f, g * ca.DM(s_g), conv, s_z, s_g)
-    build_time = time.perf_counter() - build_start
-    solve_start = time.perf_counter()
-    try:
-        if backend == "casadi":
-            from ..solvers.casadi_backend import solve as casadi_solve
-            if solver == "sqpmethod" and "qpsol" not in options:
-                options = {**options, **SQP_QP_DEFAULTS}
-            raw = casadi_solve(scaled, solver, z0 / s_z, options, verbose=verbose)
-        else:
-            raw = _solve_scipy(conv, solver, method, z0, s_z, s_g, s_f, options, verbose)
-    except NewmarkConvergenceError as err:
-        raw = RawResult(z0 / s_z, False, "newmark_failed", str(err), 0)
-    solve_time = time.perf_counter() - solve_start
-    z = np.clip(raw.y * s_z, conv.lbz, conv.ubz)
-    stats = {"newton_steps": steps} if backend == "casadi" else {"gradient": method}
-    options_used = {"gradient": gradient, "beta": conv.beta, "gamma": conv.gamma, "newton_tol": conv.newton_tol,
-                    "newton_max_iter": conv.newton_max_iter, "newton_steps": newton_steps, "scaling": scaling}
-    return _solution(conv, z, raw, backend, solver, build_time, solve_time, stats, s_g, options_used)
 
+    exact_hessian = False
+    parameter_names = ()
+    n_f = 1
 
-class _ScaledCasadiProblem:
-    """What :func:`dynopt_lite.solvers.casadi_backend.solve` needs of an NLP."""
+    def __init__(self, conventional: Conventional, z0, scaling: bool = True):
+        conv = self.transcription = conventional
+        self.layout, self.n_z, self.n_g = conv.layout, conv.nz, conv.n_g
+        self.lbz, self.ubz, self.lbg, self.ubg = conv.lbz, conv.ubz, conv.lbg, conv.ubg
+        self.z0 = np.clip(np.asarray(z0, dtype=float), self.lbz, self.ubz)
+        self.method = conv.choose_method(conv.gradient)
+        self.scaling = bool(scaling)
+        self.s_z, self.s_g, self.s_f = np.ones(self.n_z), np.ones(self.n_g), 1.0
+        if self.scaling:
+            self.s_z, self.s_g, self.s_f = choose_scaling(self.layout.blocks.values(), self.z0,
+                                                          lambda z: conv.gradients(z, self.method)[2:])
 
-    parameter_names = ()          # no NLP parameters: the model parameters are fixed numbers here
+    @property
+    def jacobian_nonzeros(self) -> int:
+        """Entries of the dense constraint Jacobian dg/dz."""
+        return self.n_g * self.n_z
 
-    def __init__(self, y, f, g, conv, s_z, s_g):
-        self._problem, self.conv, self.s_z, self.s_g = (y, f, g), conv, s_z, s_g
-
-    def casadi_problem(self):
-        return self._problem
+    def constraint_jacobian_pattern(self) -> sp.csr_matrix:
+        return self.transcription.jacobian_structure()[0]
 
     def scaled_bounds(self):
-        c = self.conv
-        return c.lbz / self.s_z, c.ubz / self.s_z, c.lbg * self.s_g, c.ubg * self.s_g
+        return (self.lbz / self.s_z, self.ubz / self.s_z, self.lbg * self.s_g, self.ubg * self.s_g)
 
+    def to_scaled(self, z):
+        return np.asarray(z, dtype=float) / self.s_z
 
-def _solve_scipy(conv: Conventional, solver, method, z0, s_z, s_g, s_f, options, verbose) -> RawResult:
-    """SLSQP or trust-constr (BFGS) in scaled variables y = z / s_z with the DSA gradients."""
-    scaled_g = lambda y: conv.values(y * s_z)[1] * s_g                                  # noqa: E731
-    scaled_jac = lambda y: conv.gradients(y * s_z, method)[3] * s_g[:, None] * s_z      # noqa: E731
-    cost = lambda y: s_f * conv.values(y * s_z)[0]                                      # noqa: E731
-    cost_grad = lambda y: s_f * conv.gradients(y * s_z, method)[2] * s_z                # noqa: E731
-    bounds = Bounds(conv.lbz / s_z, conv.ubz / s_z)
-    lbg, ubg = conv.lbg * s_g, conv.ubg * s_g
-    y0 = z0 / s_z
-    if solver == "slsqp":
-        equality = lbg == ubg
-        constraints = [NonlinearConstraint(lambda y, rows=rows: scaled_g(y)[rows], lbg[rows], ubg[rows],
-                                           jac=lambda y, rows=rows: scaled_jac(y)[rows])
-                       for rows in (np.flatnonzero(equality), np.flatnonzero(~equality)) if rows.size]
-        opts = {"maxiter": 500, "ftol": 1e-12, "disp": verbose}
-        opts.update(options)
-        result, timeout = minimize_within(opts, fun=cost, x0=y0, jac=cost_grad, bounds=bounds,
-                                          constraints=constraints, method="SLSQP")
-        if timeout is not None:
-            return timeout
-        return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
-                         int(result.nit))
-    constraint = NonlinearConstraint(scaled_g, lbg, ubg, jac=scaled_jac, hess=BFGS())
-    opts = {"maxiter": 2000, "gtol": 1e-12, "xtol": 1e-12, "verbose": 2 if verbose else 0,
-            "initial_barrier_parameter": 1e-8, "initial_barrier_tolerance": 1e-8}
-    opts.update(options)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="delta_grad == 0.0")
-        result, timeout = minimize_within(opts, fun=cost, x0=y0, jac=cost_grad, hess=BFGS(), bounds=bounds,
-                                          constraints=[constraint], method="trust-constr")
-    if timeout is not None:
-        return timeout
-    success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
-    status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step"}.get(result.status,
-                                                                                     str(result.status))
-    return RawResult(result.x, success, status, str(result.message), int(result.nit))
+    def from_scaled(self, y):
+        """z at the scaled point y, clipped to the bounds (the nested functions are defined on the
+        design box only, e.g. positive masses)."""
+        return np.clip(np.asarray(y, dtype=float) * self.s_z, self.lbz, self.ubz)
 
+    def evaluate(self, z):
+        """Unscaled (cost, g) at z by one Newmark integration."""
+        try:
+            return self.transcription.values(z)
+        except NewmarkConvergenceError as err:
+            raise RuntimeError(f"conventional: the design does not simulate: {err}") from None
 
-def _solution(conv: Conventional, z, raw: RawResult, backend, solver, build_time, solve_time, extra, s_g,
-              formulation_options):
-    """A Solution at z: values from the converged numeric Newmark response, violations at the nodes.
+    # -- CasADi path ------------------------------------------------------------------------------
+    def casadi_problem(self):
+        """Symbolic scaled problem (y, f, g): the Newmark recursion in CasADi SX."""
+        conv = self.transcription
+        steps = conv.newton_steps()
+        conv.path_stats = {"newton_steps": steps}
+        y = ca.SX.sym("y", self.n_z)
+        f, g = conv.symbolic(y * ca.DM(self.s_z), steps)
+        return y, self.s_f * f, g * ca.DM(self.s_g)
 
-    Feasibility is judged as in :func:`dynopt_lite.api.solve`: in the row units the solver saw
-    (rows scaled by ``s_g``); the reported violations are in SI units."""
-    problem, f = conv.problem, conv.functions
-    try:
-        entry = conv._evaluated(z)
-    except NewmarkConvergenceError as err:
-        raise RuntimeError(f"conventional: the final design does not simulate: {err}") from None
-    cost, g, response = entry["cost"], entry["g"], entry["response"]
-    violations, times = grid_violations(f.groups, conv.lbg, conv.ubg, g)
-    success, status, message = verdict(raw, violations, times, is_feasible(conv.lbg, conv.ubg, g, s_g))
-    n_eq = int(np.sum(conv.lbg == conv.ubg))
-    stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
-             "n_variables": conv.nz, "n_equality": n_eq, "n_inequality": conv.n_g - n_eq,
-             "jac_nnz": conv.n_g * conv.nz,            # the Jacobian is dense
-             "peak_index": conv.nb if conv.has_peak else None,
-             "simulations": conv.counts["simulations"], "gradient_evaluations": conv.counts["gradients"],
-             "newmark": {"beta": conv.beta, "gamma": conv.gamma}, **extra}
-    design = {name: float(z[i]) for i, name in enumerate(problem.design_names)}
-    return Solution(problem=problem, formulation="conventional", backend=backend, solver=solver,
-                    nodes=conv.nodes, design=design, cost=cost, status=status, message=message,
-                    success=success, t=conv.t, q=response.q, qd=response.qd, qdd=response.qdd,
-                    u=response.u, stats=stats, violations=violations, violation_times=times,
-                    interpolant=cubic_hermite(conv.t, response.q, response.qd, response.qdd, response.u),
-                    z=z, formulation_options=formulation_options)
+    def parameter_symbols(self):
+        return ca.SX.sym("p", 0)
+
+    def parameter_values(self) -> np.ndarray:
+        return np.zeros(0)
+
+    # -- SciPy path: this object is its own numeric evaluation ------------------------------------
+    def numeric(self) -> "ConventionalNLP":
+        """The SciPy path's evaluation in scaled variables (``cost``, ``constraints``,
+        ``cost_gradient``, ``constraint_jacobian``): this object."""
+        self.transcription.path_stats = {"gradient": self.method}
+        return self
+
+    def cost(self, y):
+        return self.s_f * self.transcription.values(y * self.s_z)[0]
+
+    def constraints(self, y):
+        return self.transcription.values(y * self.s_z)[1] * self.s_g
+
+    def cost_gradient(self, y):
+        return self.s_f * self.transcription.gradients(y * self.s_z, self.method)[2] * self.s_z
+
+    def constraint_jacobian(self, y):
+        dg = self.transcription.gradients(y * self.s_z, self.method)[3]
+        return sp.csr_matrix(dg * self.s_g[:, None] * self.s_z)

@@ -126,8 +126,7 @@ class Hermite(Transcription):
     def defects(self, z, p):
         """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""
         q, qd, qdd, u = self.collocation_values(z)
-        residual = self.model.residual(self.t_collocation, q, qd, qdd, u, p)
-        return [("eom", xp.flatten(residual), np.repeat(self.t_collocation, self.n))]
+        return [self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p)]
 
     def integral_terms(self, z, p, fn):
         """Two-point Gauss quadrature at the collocation points, h/2 (L(g1) + L(g2)) per interval:
@@ -135,13 +134,6 @@ class Hermite(Transcription):
         q, qd, qdd, u = self.collocation_values(z)
         values = fn(Response(self.t_collocation, q, qd, qdd, u, p))
         return xp.flatten(values * (self.h / 2))
-
-    def trajectory_variables(self, trajectory):
-        q, qd, _, u = trajectory(self.t)
-        values = {"q": q, "qd": qd}
-        if self.nu:
-            values["u"] = u
-        return values
 
     def interpolant(self, z):
         """Cubic Hermite q through (q_k, qd_k) with its own derivatives; u linear."""

@@ -35,10 +35,10 @@ class HS(Transcription):
     def __init__(self, problem, nodes, accelerations: str = "eliminated"):
         self.accelerations = check_choice("accelerations", accelerations, ("eliminated", "variables"))
         super().__init__(problem, nodes)
-        self.t_mid = (self.t[:-1] + self.t[1:]) / 2
 
     def declare(self):
         n, K = self.n, self.nodes
+        self.t_mid = (self.t[:-1] + self.t[1:]) / 2
         self.layout.add("q", n, K)
         self.layout.add("qd", n, K)
         self.layout.add("q_mid", n, K - 1)
@@ -51,7 +51,7 @@ class HS(Transcription):
 
     def _values(self, z, p, where: str):
         suffix = "" if where == "node" else "_mid"
-        t = self.t if where == "node" else (self.t[:-1] + self.t[1:]) / 2
+        t = self.t if where == "node" else self.t_mid
         q, qd = self.layout.view(z, "q" + suffix), self.layout.view(z, "qd" + suffix)
         u = self.forces(z, "u" + suffix)
         if self.accelerations == "variables":
@@ -75,9 +75,8 @@ class HS(Transcription):
             ("simpson_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 6 * (qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:])), times),
         ]
         if self.accelerations == "variables":
-            out.append(("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)), np.repeat(self.t, self.n)))
-            out.append(("eom_mid", xp.flatten(self.model.residual(t_m, q_m, qd_m, qdd_m, u_m, p)),
-                        np.repeat(t_m, self.n)))
+            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
+            out.append(self.equations_of_motion(t_m, q_m, qd_m, qdd_m, u_m, p, "eom_mid"))
         return out
 
     def integral_terms(self, z, p, fn):
@@ -92,12 +91,9 @@ class HS(Transcription):
                           xp.flatten(at_mids * (4 * self.h / 6))])
 
     def trajectory_variables(self, trajectory):
-        t_mid = (self.t[:-1] + self.t[1:]) / 2
-        q, qd, qdd, u = trajectory(self.t)
-        q_m, qd_m, qdd_m, u_m = trajectory(t_mid)
-        values = {"q": q, "qd": qd, "q_mid": q_m, "qd_mid": qd_m, "qdd": qdd, "qdd_mid": qdd_m}
-        if self.nu:
-            values.update({"u": u, "u_mid": u_m})
+        """The node blocks (see the base class) and the midpoint blocks ``*_mid``."""
+        values = super().trajectory_variables(trajectory)
+        values.update(zip(("q_mid", "qd_mid", "qdd_mid", "u_mid"), trajectory(self.t_mid)))
         return values
 
     def interpolant(self, z):

@@ -63,16 +63,9 @@ class Newmark(Transcription):
         q, qd, qdd, u = self.node_values(z, p)
         r_q, r_qd = newmark_relations(q, qd, qdd, self.h, self.beta, self.gamma)
         steps = np.repeat(self.t[1:], self.n)
-        return [("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)), np.repeat(self.t, self.n)),
+        return [self.equations_of_motion(self.t, q, qd, qdd, u, p),
                 ("newmark_q", xp.flatten(r_q), steps),
                 ("newmark_qd", xp.flatten(r_qd), steps)]
-
-    def trajectory_variables(self, trajectory):
-        q, qd, qdd, u = trajectory(self.t)
-        values = {"q": q, "qd": qd, "qdd": qdd}
-        if self.nu:
-            values["u"] = u
-        return values
 
     def interpolant(self, z):
         return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))

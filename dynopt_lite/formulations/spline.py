@@ -74,8 +74,7 @@ class Spline(Transcription):
     def defects(self, z, p):
         """The equations of motion at the N + 1 grid points (Section 6.4)."""
         q, qd, qdd, u = self.node_values(z, p)
-        return [("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)),
-                 np.repeat(self.t, self.n))]
+        return [self.equations_of_motion(self.t, q, qd, qdd, u, p)]
 
     def trajectory_variables(self, trajectory):
         """Control points whose spline interpolates q at the nodes and qd at t_0 and t_N.
@@ -83,14 +82,12 @@ class Spline(Transcription):
         The N + 3 conditions (N + 1 values, 2 end slopes) make a square sparse system: the classical
         clamped cubic spline interpolant.
         """
-        q, qd, _, u = trajectory(self.t)
+        values = super().trajectory_variables(trajectory)
+        q, qd = values["q"], values["qd"]
         B_q, B_qd = self.basis[0], self.basis[1]
         A = sp.vstack([B_q.T, B_qd.T[[0, -1]]]).tocsc()
         rhs = np.vstack([np.asarray(q).T, np.asarray(qd)[:, [0, -1]].T])
-        c = spla.spsolve(A, rhs).reshape(self.N + 3, self.n).T
-        values = {"c": c}
-        if self.nu:
-            values["u"] = u
+        values["c"] = spla.spsolve(A, rhs).reshape(self.N + 3, self.n).T
         return values
 
     def interpolant(self, z):

@@ -57,16 +57,8 @@ class TR(Transcription):
         out = [("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 2 * (qd[:, :-1] + qd[:, 1:])), times),
                ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times)]
         if self.accelerations == "variables":
-            out.append(("eom", xp.flatten(self.model.residual(self.t, q, qd, qdd, u, p)),
-                        np.repeat(self.t, self.n)))
+            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
         return out
-
-    def trajectory_variables(self, trajectory):
-        q, qd, qdd, u = trajectory(self.t)
-        values = {"q": q, "qd": qd, "qdd": qdd}
-        if self.nu:
-            values["u"] = u
-        return values
 
     def interpolant(self, z):
         return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))

@@ -1,4 +1,4 @@
-"""Solver paths: SciPy (trust-constr, SLSQP) and CasADi (IPOPT, sqpmethod with qrqp)."""
+"""Solver paths: SciPy (trust-constr, SLSQP) and CasADi (IPOPT, sqpmethod)."""
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,3 +17,11 @@ class RawResult:
     message: str
     iterations: int
     multipliers: tuple | None = None
+
+
+class EvaluationError(RuntimeError):
+    """An NLP function could not be evaluated at a point the solver asked for (e.g. a simulation
+    inside it did not converge). :func:`dynopt_lite.api.solve` turns it into a failed solve whose
+    status is the subclass's ``status``."""
+
+    status = "evaluation_failed"

@@ -3,9 +3,11 @@
 IPOPT gets exact sparse first and second derivatives from CasADi's algorithmic differentiation.
 ``sqpmethod`` is a sparse SQP (the nearest open relative of the report's SNOPT). Its QP solver qrqp
 needs a positive definite Hessian: on problems with an indefinite Lagrangian Hessian (the suspension,
-where K(p) q is bilinear) the exact Hessian is convexified by clipping its eigenvalues (``convexify_strategy="eigen-clip"``; "regularize" stalled on the oscillator isolator) by
-default; ``hessian_approximation="limited-memory"`` is the other option. Both are practical on small
-problems only.
+where K(p) q is bilinear) the exact Hessian is convexified by clipping its eigenvalues
+(``convexify_strategy="eigen-clip"``) by default; ``hessian_approximation="limited-memory"`` is the
+other option. Both are practical on small problems only. A formulation may supply other defaults
+(the conventional one: the QP solver ipqp), merged under the caller's options by
+:func:`dynopt_lite.api.solve`.
 """
 from __future__ import annotations
 
@@ -35,8 +37,7 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
     if solver == "ipopt":
         opts.setdefault("ipopt.mumps_scaling", 0)
         # MUMPS ordering QAMD, made for quasi-dense rows: the design and beta columns touch every grid
-        # point. Measured on the suspension (TR, N = 1600, same 69 iterations): 4.6 s in IPOPT's
-        # linear solves against 8.9 s with MUMPS's automatic choice; no change at N = 200.
+        # point (benchmarks/README.md has the measurement)
         opts.setdefault("ipopt.mumps_pivot_order", 6)
     problem = {"x": y, "f": f, "g": g}
     if len(nlp.parameter_names):

@@ -1,9 +1,12 @@
 """SciPy path: ``trust-constr`` with exact sparse derivatives, or dense ``SLSQP``.
 
-Values come from NumPy evaluation of the formulation; Jacobians from coloured complex steps and
-Hessians of the Lagrangian from coloured differences of those exact gradients
-(:mod:`dynopt_lite.derivatives`). SLSQP is dense (memory n^2, work n^3 per iteration): it warns above
-about a thousand variables.
+Values and derivatives come from the NLP's :meth:`~dynopt_lite.nlp.NLP.numeric` evaluation (for the
+simultaneous formulations: Jacobians from coloured complex steps and Hessians of the Lagrangian from
+coloured differences of those exact gradients, :mod:`dynopt_lite.derivatives`; for the conventional
+formulation: the design sensitivity analysis). An NLP without exact Hessians (``exact_hessian``
+False) gets trust-constr with BFGS updates, whose interior point stops on its ``gtol`` test while the
+barrier parameter is still large unless the barrier starts small: :data:`QUASI_NEWTON_OPTIONS`.
+SLSQP is dense (memory n^2, work n^3 per iteration): it warns above about a thousand variables.
 """
 from __future__ import annotations
 
@@ -14,12 +17,16 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import Bounds, NonlinearConstraint, minimize
+from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
 
+from ..feasibility import FEASIBILITY_TOLERANCE
 from ..validation import check_keys
 from . import RawResult
 
 SLSQP_WARN_SIZE = 1000
+#: trust-constr defaults with quasi-Newton (BFGS) Hessians: the barrier starts at the final tolerance
+#: and the gradient test is tight, so the interior point does not stop while the barrier is large
+QUASI_NEWTON_OPTIONS = {"gtol": 1e-12, "initial_barrier_parameter": 1e-8, "initial_barrier_tolerance": 1e-8}
 #: the library's own option of the SciPy path (not SciPy's): stop after this many seconds of wall time
 #: (checked once per iteration), status ``"time_limit"``; IPOPT's counterpart is ``ipopt.max_wall_time``
 TIME_LIMIT_OPTION = "max_wall_time"
@@ -73,8 +80,7 @@ class _Clock:
 def minimize_within(options: dict, **arguments):
     """``scipy.optimize.minimize(**arguments, options=...)`` with the library's ``max_wall_time``
     taken out of ``options``; returns ``(result, timeout)``, where ``timeout`` is a RawResult with
-    status ``"time_limit"`` when the clock stopped the solve, else None. Used by this module and by
-    the conventional formulation's SciPy path."""
+    status ``"time_limit"`` when the clock stopped the solve, else None."""
     options = dict(options)
     clock = _Clock(options.pop(TIME_LIMIT_OPTION, None))
     result = minimize(**arguments, options=options, callback=clock)
@@ -110,12 +116,17 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
             return timeout
         return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
                          int(result.nit))
-    zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
-    cost_hess = ((lambda y: zero) if nlp.cost_is_linear
-                 else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g))))
-    constraint = NonlinearConstraint(numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian,
-                                     hess=lambda y, v: numeric.lagrangian_hessian(y, 0.0, v))
     opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
+    if nlp.exact_hessian:
+        zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
+        cost_hess = ((lambda y: zero) if nlp.cost_is_linear
+                     else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g))))
+        constraint_hess = lambda y, v: numeric.lagrangian_hessian(y, 0.0, v)     # noqa: E731
+    else:
+        cost_hess, constraint_hess = BFGS(), BFGS()
+        opts.update(QUASI_NEWTON_OPTIONS)
+    constraint = NonlinearConstraint(numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian,
+                                     hess=constraint_hess)
     opts.update(options)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
@@ -125,7 +136,7 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
                                           method="trust-constr")
     if timeout is not None:
         return timeout
-    success = result.status in (1, 2) and result.constr_violation < 1e-6
+    success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
     status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
         result.status, str(result.status))
     if result.status in (1, 2) and not success:

@@ -46,15 +46,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import xp
-from .formulations.newmark import newmark_relations
-from .problem import Response
+from .. import xp
+from ..problem import Response
+from ..solvers import EvaluationError
+from .newmark import newmark_relations
 
 COMPLEX_STEP = 1e-30
 
 
-class NewmarkConvergenceError(RuntimeError):
+class NewmarkConvergenceError(EvaluationError):
     """Newton's method on the Newmark step equation (N3) did not converge."""
+
+    status = "newmark_failed"
 
 
 # -- the Newmark relations (N1)-(N2), from the one source shared with the Newmark formulation --------
