@@ -279,6 +279,7 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     ``formulation_options`` are merged over the example's defaults.
     """
     from .api import solve
+    from .formulations import formulation_entry
     problem, name = _resolve_problem(problem)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
     check_choice("formulation", formulation, FORMULATIONS)
@@ -290,7 +291,7 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     extra = {}
     if example is not None:
         formulation_options = {**example.FORMULATION_OPTIONS.get(formulation, {}), **dict(formulation_options or {})}
-        if formulation != "conventional":
+        if formulation_entry(formulation).trajectory_guess:
             extra["initial_guess"] = example.initial_guess(problem) if initial_guess is None else initial_guess
     elif initial_guess is not None:
         extra["initial_guess"] = initial_guess

@@ -93,7 +93,7 @@ class LagrangianHessian:
         n = P.shape[0]
         nnz_per_col = np.diff(P.indptr)
         # dense: the design-variable and peak columns, far fuller than an ordinary state column
-        # (whose count grows with the number of DOF: 27-63 for the 9-DOF arm)
+        # (whose count grows with the number of DOF)
         typical = float(np.median(nnz_per_col[nnz_per_col > 0])) if np.any(nnz_per_col) else 0.0
         threshold = max(20, n // 10, int(4 * typical))
         self.dense = np.flatnonzero(nnz_per_col > threshold)

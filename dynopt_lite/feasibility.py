@@ -7,8 +7,8 @@ import numpy as np
 
 #: allowed scaled violation, relative to max(1, |scaled bound|)
 FEASIBILITY_TOLERANCE = 1e-6
-#: violations (SI units of the group) at or below this are round-off (e.g. 4e-30 on an initial-state
-#: row) and are left out of failure messages (and of :func:`dynopt_lite.compare.diagnostics_entry`)
+#: violations (SI units of the group) at or below this are round-off (e.g. on an initial-state row)
+#: and are left out of failure messages (and of :func:`dynopt_lite.compare.diagnostics_entry`)
 NEGLIGIBLE_VIOLATION = 1e-9
 #: statuses of a solve stopped by a limit (IPOPT, sqpmethod, trust-constr, SLSQP in both paths) and
 #: the limit's name

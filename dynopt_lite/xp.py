@@ -41,21 +41,6 @@ def cos(x):
     return _pick(x, np.cos, ca.cos)
 
 
-def sqrt(x):
-    """Elementwise square root."""
-    return _pick(x, np.sqrt, ca.sqrt)
-
-
-def exp(x):
-    """Elementwise exponential."""
-    return _pick(x, np.exp, ca.exp)
-
-
-def tanh(x):
-    """Elementwise hyperbolic tangent."""
-    return _pick(x, np.tanh, ca.tanh)
-
-
 def constant(values, like):
     """Return NumPy ``values`` in the array type of ``like``.
 
@@ -161,13 +146,6 @@ def matvec(matrix, block):
     if is_symbolic(block):
         return ca.mtimes(ca.DM(np.asarray(matrix)), block)
     return np.asarray(matrix) @ block
-
-
-def sum_all(values):
-    """Sum of all entries."""
-    if is_symbolic(values):
-        return ca.sum1(ca.sum2(values))
-    return np.sum(values)
 
 
 def zeros(rows: int, cols: int, like=None):

@@ -1,7 +1,8 @@
 """The table of bad inputs in docs/bad_inputs.md, row by row.
 
-Each row of the table names a case id, the input, what it gets (an exception type, or ``Solution:
-<status>`` for a solve that fails) and a fragment of the message (``...`` stands for text left out;
+Each row of the table names a case id, the input, what it gets (an exception type, a warning type
+for an input that is accepted with a warning, or ``Solution: <status>`` for a solve that fails) and a
+fragment of the message (``...`` stands for text left out;
 the pieces must appear in that order). The test reads the table from the doc and runs the case of
 each row, so the table and the tests cannot drift apart: a row without a case, or a case without a
 row, fails :func:`test_table_and_cases_agree`.
@@ -108,6 +109,11 @@ CASES = {
     "too-few-nodes": lambda tmp: dl.solve(isolator_problem(), "tr", nodes=2),
     "too-few-nodes-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "cd", nodes=1),
     "non-integer-nodes": lambda tmp: dl.solve(isolator_problem(), "cd", nodes=10.5),
+    "grid-exceeds-memory": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=100_000_000),
+    "grid-exceeds-memory-transcribe": lambda tmp: dl.transcribe(suspension_problem(), "hs", nodes=100_000_000),
+    "grid-too-coarse-for-fastest-mode": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=3),
+    "trajectory-guess-conventional": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
+                                                          initial_guess="interpolation"),
     "non-number-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
                                                                            tolerance="x"),
     "negative-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
@@ -181,6 +187,15 @@ def assert_pieces_in_order(message: str, documented: str) -> None:
             position = found + len(piece)
 
 
+def documented_in(message: str, documented: str) -> bool:
+    """Whether :func:`assert_pieces_in_order` holds."""
+    try:
+        assert_pieces_in_order(message, documented)
+    except AssertionError:
+        return False
+    return True
+
+
 def test_table_and_cases_agree():
     ids = [row["id"] for row in documented_rows()]
     assert len(ids) == len(set(ids)), "a case id repeats in the table"
@@ -211,6 +226,12 @@ def test_bad_input(row, tmp_path):
             assert name in [w[0] for w in worst], f"{name} is not among the worst groups {worst}"
         return
     expected = getattr(builtins, gets, None) or getattr(validation, gets)
+    if issubclass(expected, Warning):
+        with pytest.warns(expected) as record:
+            case(tmp_path)
+        messages = [str(w.message) for w in record if issubclass(w.category, expected)]
+        assert any(documented_in(message, row["message"]) for message in messages), messages
+        return
     with pytest.raises(Exception) as excinfo:
         case(tmp_path)
     assert type(excinfo.value) is expected, f"expected {gets}, got {type(excinfo.value).__name__}: {excinfo.value}"

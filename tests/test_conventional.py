@@ -174,3 +174,34 @@ def test_failed_solve_names_the_violated_groups():
     assert not solution.success
     assert "displacement by" in solution.message
     assert solution.worst_violations()[0][0] == "displacement"
+
+
+# -- the one seam: the same options, scaling rule and default solver as every formulation -------------
+def test_initial_guess_and_scaling_reach_the_conventional_formulation(tr_optimum):
+    cold = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy")
+    warm = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy",
+                             initial_guess=tr_optimum)
+    unscaled = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy", scaling=False)
+    assert cold.solver == "slsqp"                       # the default rule: no exact Hessian, SLSQP
+    assert cold.success and warm.success and unscaled.success
+    assert warm.stats["iterations"] < cold.stats["iterations"]
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-6)
+    assert unscaled.cost == pytest.approx(cold.cost, rel=1e-5)
+    with pytest.raises(ValueError, match="initial_guess for formulation 'conventional'"):
+        dynopt_lite.solve(isolator_problem(), "conventional", 21, initial_guess=tr_optimum.interpolant)
+
+
+def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
+    """Design by its bound magnitude, the peak bound by its start: the same rule for both NLPs."""
+    from dynopt_lite.api import _trajectory_source
+    from dynopt_lite.formulations import formulation_entry
+    problem = isolator_problem()
+    conv = formulation_entry("conventional")(problem, 41)
+    nested = conv.make_nlp(conv.start())
+    tr = formulation_entry("tr")(problem, 41)
+    simultaneous = tr.make_nlp(tr.initial_guess(*_trajectory_source(problem, "simulation")))
+    design, peak = tr.layout.blocks["design"], tr.layout.blocks["peak"]
+    np.testing.assert_array_equal(nested.s_z[:conv.nb], simultaneous.s_z[design.slice])
+    np.testing.assert_array_equal(nested.s_z[:conv.nb], np.maximum(np.abs(design.lower), np.abs(design.upper)))
+    assert nested.s_z[conv.nb] == nested.z0[conv.nb] > 0
+    assert simultaneous.s_z[peak.slice][0] == simultaneous.z0[peak.slice][0]

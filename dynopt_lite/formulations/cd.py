@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import xp
 from .base import Transcription
 from .interpolation import cubic_hermite
 
@@ -28,6 +27,8 @@ class CD(Transcription):
 
     name = "cd"
     order = 2
+    #: the base class's pi / 2 (four grid points per period), inside CD's stability limit omega h < 2
+    resolution_limit = np.pi / 2
 
     def declare(self):
         self.layout.add("q", self.n, self.nodes + 2)

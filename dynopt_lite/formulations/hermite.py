@@ -33,17 +33,17 @@ interpolant). u piecewise linear.
 
 Order: this is collocation of the second-order equations by C1 piecewise cubics at the Gauss points
 (a collocation Runge-Kutta-Nystrom method); like Gauss collocation of first-order systems it
-superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature. Measured on the
-oscillator (T = 10 s): nodal displacement error 1.6e-6 m at 101 nodes (CD 4.3e-3 m), orders 3.95,
-4.03, 4.01, 4.00, 4.00 from 26 to 801 nodes; between the nodes q is O(h^4) as well, while qdd of the
-interpolant is O(h^2).
+superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature (tests/test_orders.py
+observes it; benchmarks/README.md has the errors); between the nodes q is O(h^4) as well, while qdd of
+the interpolant is O(h^2).
 
 Stability: unlike Gauss collocation of the first-order form, it is only conditionally stable. On
 qdd = -omega^2 q the one-step amplification has modulus 1 for omega h < 3, exceeds 1 for
 3 < omega h < 2 sqrt(3), is 1 again up to omega h = 6 and grows beyond (to 7 + 4 sqrt(3) ~ 13.9 per
 step as omega h -> infinity). So h must resolve the model's highest natural frequency: omega_max h < 3
-(compare CD: 2; Spline, i.e. linear acceleration: 2 sqrt(3)); on the 5-DOF suspension
-(omega_max = 66 rad/s) Hermite simulation diverges at h = 0.1 s.
+(compare CD: 2; Spline, i.e. linear acceleration: 2 sqrt(3)), which is its ``resolution_limit``
+(:mod:`dynopt_lite.gridcheck` warns above it; with two Gauss points per interval, 3 also leaves more
+than two collocation points per period of the fastest mode).
 """
 from __future__ import annotations
 
@@ -53,26 +53,10 @@ import scipy.sparse as sp
 from .. import xp
 from ..problem import Response
 from .base import Transcription
-from .interpolation import cubic_hermite
+from .interpolation import cubic_hermite, hermite_basis
 
 #: the two Gauss-Legendre points on [0, 1]
 GAUSS_POINTS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
-
-
-def hermite_basis(s) -> np.ndarray:
-    """Cubic Hermite basis and its s-derivatives at the points ``s`` of [0, 1].
-
-    Returns
-    -------
-    ndarray, shape (3, len(s), 4)
-        ``[d, c, j]``: d-th derivative in s of basis function j at point c, for the coefficients
-        j = (q_k, h qd_k, q_{k+1}, h qd_{k+1}) of the interval.
-    """
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    values = [2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2]
-    slopes = [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]
-    curvatures = [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2]
-    return np.array([np.stack(values, axis=-1), np.stack(slopes, axis=-1), np.stack(curvatures, axis=-1)])
 
 
 #: basis values at the Gauss points, (derivative, point, coefficient)
@@ -96,6 +80,8 @@ class Hermite(Transcription):
 
     name = "hermite"
     order = 4
+    #: its stability limit omega h < 3 (see the module docstring)
+    resolution_limit = 3.0
 
     def declare(self):
         n, K, N, h = self.n, self.nodes, self.N, self.h

@@ -31,6 +31,8 @@ class HS(Transcription):
 
     name = "hs"
     order = 4
+    #: two collocation points per interval (node and midpoint): four per period at omega h = pi
+    resolution_limit = np.pi
 
     def __init__(self, problem, nodes, accelerations: str = "eliminated"):
         self.accelerations = check_choice("accelerations", accelerations, ("eliminated", "variables"))

@@ -44,23 +44,41 @@ def piecewise_polynomial_from_nodes(t_nodes, q, qd, qdd, u):
     return at
 
 
+def hermite_basis(s) -> np.ndarray:
+    """Cubic Hermite basis and its s-derivatives at the points ``s`` of [0, 1]:
+
+        H00 = 2s^3 - 3s^2 + 1,  H10 = s^3 - 2s^2 + s,  H01 = -2s^3 + 3s^2,  H11 = s^3 - s^2
+
+    Returns
+    -------
+    ndarray, shape (3, len(s), 4)
+        ``[d, c, j]``: d-th derivative in s of basis function j at point c, for the coefficients
+        j = (q_k, h qd_k, q_{k+1}, h qd_{k+1}) of the interval.
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    values = [2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2]
+    slopes = [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s]
+    curvatures = [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2]
+    return np.array([np.stack(values, axis=-1), np.stack(slopes, axis=-1), np.stack(curvatures, axis=-1)])
+
+
 def cubic_hermite(t_nodes, q, qd, qdd_nodes, u):
-    """q cubic Hermite through (q_k, qd_k); qd and qdd its derivatives, except that qdd is the
-    linear interpolant of ``qdd_nodes`` when given; u linear."""
+    """q cubic Hermite through (q_k, qd_k) (:func:`hermite_basis`); qd and qdd its derivatives, except
+    that qdd is the linear interpolant of ``qdd_nodes`` when given; u linear."""
     force = linear(t_nodes, u) if u is not None else None
     acc_linear = linear(t_nodes, qdd_nodes) if qdd_nodes is not None else None
 
     def at(t):
         t, k, tau, h = _interval(t_nodes, t)
-        s = tau / h
-        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-        d00, d10, d01, d11 = (6 * s**2 - 6 * s) / h, 3 * s**2 - 4 * s + 1, (-6 * s**2 + 6 * s) / h, 3 * s**2 - 2 * s
-        e00, e10, e01, e11 = (12 * s - 6) / h**2, (6 * s - 4) / h, (-12 * s + 6) / h**2, (6 * s - 2) / h
-        q0, q1, v0, v1 = q[:, k], q[:, k + 1], qd[:, k], qd[:, k + 1]
-        pos = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
-        vel = d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1
-        acc = acc_linear(t) if acc_linear is not None else e00 * q0 + e10 * v0 + e01 * q1 + e11 * v1
-        return pos, vel, acc, (force(t) if force is not None else None)
+        basis = hermite_basis(tau / h)                      # (derivative, point, coefficient)
+        coefficients = (q[:, k], h * qd[:, k], q[:, k + 1], h * qd[:, k + 1])
+
+        def derivative(d):
+            """d-th time derivative: the s-derivative divided by h^d."""
+            return sum(basis[d][:, j] * c for j, c in enumerate(coefficients)) / h**d
+
+        acc = acc_linear(t) if acc_linear is not None else derivative(2)
+        return derivative(0), derivative(1), acc, (force(t) if force is not None else None)
     return at
 
 
@@ -78,7 +96,7 @@ def hermite_simpson(t_nodes, node, mid):
     node, mid : lists (q, qd, qdd, u) at the nodes (n, N+1) and midpoints (n, N); u may be None.
     """
     q, qd, qdd, u = node
-    q_m, qd_m, qdd_m, u_m = mid
+    _, qd_m, qdd_m, u_m = mid
 
     def state(x, f, f_m, k, tau, h):
         f0, fm, f1 = f[:, k], f_m[:, k], f[:, k + 1]

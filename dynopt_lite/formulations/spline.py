@@ -26,9 +26,9 @@ Order and stability: second order. The spline's acceleration is linear between t
 nodal values satisfy exactly qd_{j+1} = qd_j + h (qdd_j + qdd_{j+1}) / 2 and
 q_{j+1} = q_j + h qd_j + h^2 (2 qdd_j + qdd_{j+1}) / 6, with R = 0 at every node: the Spline
 formulation *is* Newmark's linear-acceleration method (beta = 1/6, gamma = 1/2), for any model
-(a test checks this to round-off). It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46.
-Measured on the oscillator (T = 10 s): nodal displacement error order 1.95, 1.98, 2.00, 2.00 from
-51 to 801 nodes, error 3.8e-3 m at 101 nodes (CD 4.3e-3 m, TR 7.6e-3 m, Hermite 1.6e-6 m).
+(a test checks this to round-off). It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46; its
+``resolution_limit`` is the base class's pi / 2 (four grid points per period), inside that limit.
+tests/test_orders.py observes the order; benchmarks/README.md has the errors.
 """
 from __future__ import annotations
 
