@@ -11,6 +11,7 @@ divided by the growth of the grid size.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import subprocess
 import sys
@@ -48,7 +49,7 @@ def main(argv=None):
         for r in records:
             print(f"{formulation:8s} nodes {r['nodes']:7d}  size {r['size']:10.0f}  peak growth "
                   f"{r['bytes'] / 1e6:9.1f} MB  ({r['bytes'] / r['size']:.0f} B per scalar)")
-        for a, b in zip(records, records[1:]):
+        for a, b in itertools.pairwise(records):
             print(f"{formulation:8s} factor {a['nodes']} -> {b['nodes']}: "
                   f"{(b['bytes'] - a['bytes']) / (b['size'] - a['size']):.0f} B per scalar")
 

@@ -198,7 +198,7 @@ class Conventional:
         """z at ``design`` (a trajectory has no place here: see :attr:`trajectory_guess`)."""
         return self.start(design)
 
-    def make_nlp(self, z0, scaling: bool = True) -> "ConventionalNLP":
+    def make_nlp(self, z0, scaling: bool = True) -> ConventionalNLP:
         """The NLP-like object the backends solve (needs at least one design variable)."""
         if not self.nb:
             raise ValueError(f"the conventional formulation optimizes design variables only, and problem "
@@ -551,7 +551,7 @@ class ConventionalNLP:
         return np.zeros(0)
 
     # -- SciPy path: this object is its own numeric evaluation ------------------------------------
-    def numeric(self) -> "ConventionalNLP":
+    def numeric(self) -> ConventionalNLP:
         """The SciPy path's evaluation in scaled variables (``cost``, ``constraints``,
         ``cost_gradient``, ``constraint_jacobian``): this object."""
         self.transcription.path_stats = {"gradient": self.method}
