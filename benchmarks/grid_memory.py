@@ -1,12 +1,12 @@
 """Measure the memory a grid costs: the factor ``dynopt_lite.gridcheck.BYTES_PER_GRID_SCALAR``.
 
-For each formulation and grid, a fresh process builds and solves the suspension problem on the CasADi
-path with one IPOPT iteration and reports the growth of its peak resident memory
+For each formulation and grid, a fresh process builds and solves the suspension problem with one
+solver iteration (IPOPT on the CasADi path, the default SciPy solver on the SciPy path) and reports the growth of its peak resident memory
 (``resource.getrusage``) over the memory after the imports, with the grid size the registry entry
 estimates (scalar variables plus constraint rows). The factor is the growth between two grids
 divided by the growth of the grid size.
 
-    python benchmarks/grid_memory.py [--formulations tr,hs,cd] [--nodes 2001,8001]
+    python benchmarks/grid_memory.py [--formulations tr,hs,cd] [--nodes 2001,8001] [--backend casadi]
 """
 from __future__ import annotations
 
@@ -22,19 +22,19 @@ warnings.simplefilter("ignore")
 import dynopt_lite as dl
 from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.formulations import formulation_entry
-formulation, nodes = sys.argv[1], int(sys.argv[2])
+formulation, nodes, backend = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 problem = suspension_problem()
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
-dl.solve(problem, formulation, nodes, **{"ipopt.max_iter": 1})
+dl.solve(problem, formulation, nodes, backend, **({"ipopt.max_iter": 1} if backend == "casadi" else {"maxiter": 1}))
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
 size = formulation_entry(formulation).grid_size(problem, nodes)
 print(json.dumps({"formulation": formulation, "nodes": nodes, "bytes": after - before, "size": size}))
 """
 
 
-def measure(formulation: str, nodes: int) -> dict:
-    out = subprocess.run([sys.executable, "-c", CHILD, formulation, str(nodes)], capture_output=True, text=True,
-                         check=True)
+def measure(formulation: str, nodes: int, backend: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", CHILD, formulation, str(nodes), backend], capture_output=True,
+                         text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -42,15 +42,16 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--formulations", default="tr,hs,cd")
     parser.add_argument("--nodes", default="2001,8001")
+    parser.add_argument("--backend", default="casadi", choices=("casadi", "scipy"))
     args = parser.parse_args(argv)
     grids = [int(n) for n in args.nodes.split(",")]
     for formulation in args.formulations.split(","):
-        records = [measure(formulation, n) for n in grids]
+        records = [measure(formulation, n, args.backend) for n in grids]
         for r in records:
-            print(f"{formulation:8s} nodes {r['nodes']:7d}  size {r['size']:10.0f}  peak growth "
+            print(f"{formulation:8s} {args.backend:6s} nodes {r['nodes']:7d}  size {r['size']:10.0f}  peak growth "
                   f"{r['bytes'] / 1e6:9.1f} MB  ({r['bytes'] / r['size']:.0f} B per scalar)")
         for a, b in itertools.pairwise(records):
-            print(f"{formulation:8s} factor {a['nodes']} -> {b['nodes']}: "
+            print(f"{formulation:8s} {args.backend:6s} factor {a['nodes']} -> {b['nodes']}: "
                   f"{(b['bytes'] - a['bytes']) / (b['size'] - a['size']):.0f} B per scalar")
 
 

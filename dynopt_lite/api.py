@@ -173,7 +173,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     if backend == "scipy":
         from .solvers.scipy_backend import check_options
         check_options(solver, options)
-    check_grid(problem, entry, nodes, formulation_options)
+    check_grid(problem, entry, nodes, formulation_options, backend)
     start = time.perf_counter()
     built = entry(problem, nodes, **formulation_options)
     z0 = built.initial_guess(*_start(problem, initial_guess, entry))

@@ -1,16 +1,17 @@
 """Checks of a grid before a formulation is built on it: memory and resolution.
 
 Memory. The symbolic build is what grows with the grid: the NLP traced as a CasADi SX graph (with its
-Jacobian and Lagrangian Hessian) and the solver's sparse matrices. Its size is estimated as
-``BYTES_PER_GRID_SCALAR`` times the number of scalar variables plus constraint rows of the build on
-``nodes`` grid points, which the formulation's registry entry extrapolates linearly from two builds on
-a handful of points (``grid_size``), so nothing of the size of the grid is allocated. The factor was
-measured as the growth of the peak resident memory (``resource.getrusage``) of a CasADi solve
-(``ipopt.max_iter = 1``) between grids of 2001, 8001 and 20001 points, divided by the growth of the
-grid size, for TR, HS and CD on the 5-DOF suspension (benchmarks/README.md has the numbers); the
-smallest of those ratios is used, so the estimate errs on the low side and refuses only grids that
-certainly do not fit. Available memory is read from ``/proc/meminfo`` (``MemAvailable``), else from
-``os.sysconf``.
+Jacobian and Lagrangian Hessian; for the conventional formulation on CasADi, the Newmark recursion)
+and the solver's matrices. Its size is estimated as the registry entry's ``memory_per_grid_scalar``
+(bytes, per backend) times the number of scalar variables plus constraint rows of the build on
+``nodes`` grid points, which the entry extrapolates linearly from two builds on a handful of points
+(``grid_size``), so nothing of the size of the grid is allocated. Each factor was measured by
+``benchmarks/grid_memory.py``: the growth of the peak resident memory (``resource.getrusage``) of a
+solve stopped after one iteration between two grids (1001 and 3001 points, or 2001 and 6001), divided
+by the growth of the grid size, on the 5-DOF suspension (benchmarks/README.md has the numbers); a
+family of formulations uses the smallest of its ratios, so the estimate errs on the low side and
+refuses only grids that certainly do not fit. Available memory is read from ``/proc/meminfo``
+(``MemAvailable``), else from ``os.sysconf``.
 
 Resolution. The model is linearized at its initial state and starting design (mass matrix
 M = dR/dqdd and stiffness K = dR/dq of the one residual, by CasADi), and its highest natural
@@ -33,10 +34,6 @@ import scipy.linalg
 from . import xp
 from .validation import check_nodes
 
-#: bytes of the symbolic build and the solver per scalar variable or constraint row (see the module
-#: docstring for the measurement)
-BYTES_PER_GRID_SCALAR = 2000.0
-
 
 def available_memory() -> float:
     """Memory available to a new allocation, bytes (``MemAvailable``; else free physical pages)."""
@@ -52,18 +49,18 @@ def available_memory() -> float:
         return math.inf
 
 
-def estimated_memory(problem, entry, nodes: int, options=None) -> float:
+def estimated_memory(problem, entry, nodes: int, options=None, backend: str = "scipy") -> float:
     """Estimated bytes of building and solving formulation ``entry`` on ``nodes`` grid points."""
-    return BYTES_PER_GRID_SCALAR * entry.grid_size(problem, nodes, **dict(options or {}))
+    return entry.memory_per_grid_scalar[backend] * entry.grid_size(problem, nodes, **dict(options or {}))
 
 
-def check_memory(problem, entry, nodes: int, options=None) -> None:
+def check_memory(problem, entry, nodes: int, options=None, backend: str = "scipy") -> None:
     """Raise a ValueError naming ``nodes`` when the grid's estimated memory exceeds what is available."""
-    estimate, available = estimated_memory(problem, entry, nodes, options), available_memory()
+    estimate, available = estimated_memory(problem, entry, nodes, options, backend), available_memory()
     if estimate > available:
         largest = int(nodes * available / estimate)
         raise ValueError(f"nodes = {nodes} needs an estimated {estimate / 1e9:.3g} GB for formulation "
-                         f"{entry.name!r} on problem {problem.name!r}, more than the {available / 1e9:.3g} GB "
+                         f"{entry.name!r} on problem {problem.name!r} ({backend} backend), more than the {available / 1e9:.3g} GB "
                          f"this machine has available; the largest node count that fits is about {largest}")
 
 
@@ -112,8 +109,9 @@ def check_resolution(problem, entry, nodes: int) -> None:
                   f"at least {needed} nodes resolve it", UserWarning, stacklevel=4)
 
 
-def check_grid(problem, entry, nodes: int, options=None) -> None:
-    """:func:`check_memory` and :func:`check_resolution` for a build of ``entry`` on ``nodes`` points."""
+def check_grid(problem, entry, nodes: int, options=None, backend: str = "scipy") -> None:
+    """:func:`check_memory` and :func:`check_resolution` for a build of ``entry`` on ``nodes`` points
+    to be solved on ``backend`` (the NumPy evaluation of an NLP: "scipy")."""
     nodes = check_nodes(nodes)
-    check_memory(problem, entry, nodes, options)
+    check_memory(problem, entry, nodes, options, backend)
     check_resolution(problem, entry, nodes)

@@ -19,8 +19,9 @@ subclass for a simultaneous formulation, :class:`~dynopt_lite.formulations.conve
 for the nested one. Every entry offers
 
 * class attributes ``exact_hessian`` (the SciPy path can use exact Lagrangian Hessians),
-  ``trajectory_guess`` (a trajectory can start it; otherwise only a design can) and
-  ``resolution_limit`` (the largest h omega_max that resolves the model's fastest mode);
+  ``trajectory_guess`` (a trajectory can start it; otherwise only a design can),
+  ``resolution_limit`` (the largest h omega_max that resolves the model's fastest mode) and
+  ``memory_per_grid_scalar`` (bytes per variable or row of the build, per backend);
 * class methods ``applies_to(problem)``, ``solver_defaults(backend, solver)`` (option defaults under
   the caller's options), ``grid_size(problem, nodes, **options)`` (scalar unknowns and rows of the
   symbolic build, for the memory estimate) and ``stored_interpolant(solution, problem)``;

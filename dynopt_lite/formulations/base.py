@@ -132,6 +132,9 @@ class Transcription:
     #: omega h <= 2 pi / 4, unless a formulation says otherwise (more points per interval, or a
     #: stability limit)
     resolution_limit = np.pi / 2
+    #: bytes per scalar variable or constraint row of the traced NLP and the solver, per backend
+    #: (measured: see :mod:`dynopt_lite.gridcheck`)
+    memory_per_grid_scalar = {"casadi": 3500.0, "scipy": 3500.0}
 
     def __init__(self, problem: Problem, nodes: int):
         if not isinstance(problem, Problem):
