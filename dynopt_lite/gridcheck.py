@@ -7,10 +7,12 @@ and the solver's matrices. Its size is estimated as the registry entry's ``memor
 ``nodes`` grid points, which the entry extrapolates linearly from two builds on a handful of points
 (``grid_size``), so nothing of the size of the grid is allocated. Each factor was measured by
 ``benchmarks/grid_memory.py``: the growth of the peak resident memory (``resource.getrusage``) of a
-solve stopped after one iteration between two grids (1001 and 3001 points, or 2001 and 6001), divided
-by the growth of the grid size, on the 5-DOF suspension (benchmarks/README.md has the numbers); a
-family of formulations uses the smallest of its ratios, so the estimate errs on the low side and
-refuses only grids that certainly do not fit. Available memory is read from ``/proc/meminfo``
+solve stopped after one iteration on grids of 1001 and 3001 points (or 2001 and 6001), on the 5-DOF
+suspension (benchmarks/README.md has the numbers): the growth of the peak memory between the grids
+over the growth of the grid size, or where the growth is faster than linear (the SciPy path of the
+simultaneous formulations) the ratio on the smaller grid; a family of formulations uses the
+smallest of its ratios, so the estimate errs on the low side and refuses only grids that certainly
+do not fit. Available memory is read from ``/proc/meminfo``
 (``MemAvailable``), else from ``os.sysconf``.
 
 Resolution. The model is linearized at its initial state and starting design (mass matrix
@@ -49,18 +51,22 @@ def available_memory() -> float:
         return math.inf
 
 
-def estimated_memory(problem, entry, nodes: int, options=None, backend: str = "scipy") -> float:
-    """Estimated bytes of building and solving formulation ``entry`` on ``nodes`` grid points."""
-    return entry.memory_per_grid_scalar[backend] * entry.grid_size(problem, nodes, **dict(options or {}))
+def estimated_memory(problem, entry, nodes: int, options=None, backend: str | None = None) -> float:
+    """Estimated bytes of building formulation ``entry`` on ``nodes`` grid points and solving it on
+    ``backend`` (None: the traced NLP alone, as the CasADi path traces it, for
+    :func:`dynopt_lite.api.transcribe` and :func:`dynopt_lite.api.simulate_formulation`)."""
+    factor = entry.memory_per_grid_scalar[backend or "casadi"]
+    return factor * entry.grid_size(problem, nodes, **dict(options or {}))
 
 
-def check_memory(problem, entry, nodes: int, options=None, backend: str = "scipy") -> None:
+def check_memory(problem, entry, nodes: int, options=None, backend: str | None = None) -> None:
     """Raise a ValueError naming ``nodes`` when the grid's estimated memory exceeds what is available."""
     estimate, available = estimated_memory(problem, entry, nodes, options, backend), available_memory()
+    path = f" ({backend} backend)" if backend else ""
     if estimate > available:
         largest = int(nodes * available / estimate)
         raise ValueError(f"nodes = {nodes} needs an estimated {estimate / 1e9:.3g} GB for formulation "
-                         f"{entry.name!r} on problem {problem.name!r} ({backend} backend), more than the {available / 1e9:.3g} GB "
+                         f"{entry.name!r} on problem {problem.name!r}{path}, more than the {available / 1e9:.3g} GB "
                          f"this machine has available; the largest node count that fits is about {largest}")
 
 
@@ -109,9 +115,9 @@ def check_resolution(problem, entry, nodes: int) -> None:
                   f"at least {needed} nodes resolve it", UserWarning, stacklevel=4)
 
 
-def check_grid(problem, entry, nodes: int, options=None, backend: str = "scipy") -> None:
+def check_grid(problem, entry, nodes: int, options=None, backend: str | None = None) -> None:
     """:func:`check_memory` and :func:`check_resolution` for a build of ``entry`` on ``nodes`` points
-    to be solved on ``backend`` (the NumPy evaluation of an NLP: "scipy")."""
+    to be solved on ``backend`` (None: built and traced, not solved)."""
     nodes = check_nodes(nodes)
     check_memory(problem, entry, nodes, options, backend)
     check_resolution(problem, entry, nodes)

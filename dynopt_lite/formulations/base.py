@@ -134,7 +134,7 @@ class Transcription:
     resolution_limit = np.pi / 2
     #: bytes per scalar variable or constraint row of the traced NLP and the solver, per backend
     #: (measured: see :mod:`dynopt_lite.gridcheck`)
-    memory_per_grid_scalar = {"casadi": 3500.0, "scipy": 3500.0}
+    memory_per_grid_scalar = {"casadi": 3500.0, "scipy": 13000.0}
 
     def __init__(self, problem: Problem, nodes: int):
         if not isinstance(problem, Problem):
