@@ -1,6 +1,6 @@
 """The plain baseline: the suspension benchmark's TR transcription written straightforwardly with
 CasADi's ``Opti`` stack, as a user who has read the benchmark specification
-(``/work/shared/benchmarks/suspension_5dof.md``) and the CasADi documentation would write it.
+(``docs/suspension_5dof.md``) and the CasADi documentation would write it.
 
 It is *not* part of the library and shares none of its code paths: no dynopt_lite formulation, no
 scaling, no xp namespace, no SX tracing. Only the **numbers** come from the library's data file and

@@ -1,20 +1,41 @@
 """Reading the project's data files (``data/*.json``: model parameters and benchmark definitions).
 
-Each file holds SI values with units and provenance. Values are read with :func:`load_data`, which
-reports a missing or malformed file, or a missing field, in one readable sentence.
+Each file holds SI values with units and provenance. The files live in the repository's top-level
+``data/`` folder and are shipped inside the wheel as the package data of ``dynopt_lite.data``.
+:func:`data_directory` finds them: the ``data/`` folder of the source checkout the package is imported
+from (an editable install, or the checkout on ``PYTHONPATH``), so code and data always come from the
+same tree, else the installed package data, read through :mod:`importlib.resources`. Values are read
+with :func:`load_data`, which reports a missing or malformed file, or a missing field, in one readable
+sentence.
 """
 from __future__ import annotations
 
 import json
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from .validation import MissingFieldError
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+DATA_PACKAGE = "dynopt_lite.data"
+
+
+def data_directory() -> Traversable:
+    """The folder holding the data files.
+
+    ``<checkout>/data`` when the package is imported from a source checkout (the folder beside
+    ``dynopt_lite/`` that also holds ``pyproject.toml``); otherwise the resources of the installed
+    package ``dynopt_lite.data``. The checkout comes first so that a checkout put on ``PYTHONPATH`` reads
+    its own data even when another checkout is installed in editable mode.
+    """
+    checkout = Path(__file__).resolve().parent.parent
+    if (checkout / "pyproject.toml").is_file() and (checkout / "data").is_dir():
+        return checkout / "data"
+    return resources.files(DATA_PACKAGE)
 
 
 def load_data(name: str, directory: str | Path | None = None) -> dict:
-    """Load ``data/<name>.json`` (or ``<directory>/<name>.json``) as a dict.
+    """Load ``<name>.json`` from :func:`data_directory` (or from ``directory``) as a dict.
 
     Raises
     ------
@@ -29,13 +50,13 @@ def load_data(name: str, directory: str | Path | None = None) -> dict:
         raise TypeError(f"data file name must be a non-empty str (the file's name without .json); got {name!r}")
     if directory is not None and not isinstance(directory, (str, Path)):
         raise TypeError(f"directory must be a str or Path (a folder holding <name>.json); got {directory!r}")
-    folder = Path(directory) if directory is not None else DATA_DIR
-    path = folder / f"{name}.json"
+    folder = Path(directory) if directory is not None else data_directory()
+    path = folder.joinpath(f"{name}.json")
     if not path.is_file():
-        available = sorted(p.stem for p in folder.glob("*.json")) if folder.is_dir() else []
+        available = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")) if folder.is_dir() else []
         raise FileNotFoundError(f"data file {path} not found; available: {', '.join(available) or 'none'}")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(path.read_bytes().decode("utf-8"))
     except json.JSONDecodeError as err:
         raise ValueError(f"data file {path} is not valid JSON: {err.msg} at line {err.lineno}, "
                          f"column {err.colno}") from None

@@ -1,4 +1,4 @@
-"""The lifting task of the 9-DOF arm (benchmarks/arm_9dof.md): builder, formulations, backends.
+"""The lifting task of the 9-DOF arm (docs/arm_9dof.md): builder, formulations, backends.
 
 Grid convergence of the regularized effort J, measured with IPOPT from the minimum-jerk guess at 21,
 41 and 81 nodes: TR (= Newmark) 0.0373988, 0.0371121, 0.0370380 (error ratios 3.9, 4.0: second

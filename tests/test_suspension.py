@@ -1,4 +1,4 @@
-"""The 5-DOF suspension design benchmark (/work/shared/benchmarks/suspension_5dof.md) by every
+"""The 5-DOF suspension design benchmark (docs/suspension_5dof.md) by every
 formulation, through the comparison harness.
 
 What the numbers rest on (IPOPT, measured; see dynopt_lite/compare.py):

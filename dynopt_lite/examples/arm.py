@@ -1,4 +1,4 @@
-"""The lifting task of the 9-DOF arm benchmark (``benchmarks/arm_9dof.md``): predictive dynamics.
+"""The lifting task of the 9-DOF arm benchmark (``docs/arm_9dof.md``): predictive dynamics.
 
 Find the joint torques tau(t) (the model's forces u, bounded by the torque limits) and the motion q(t)
 of the right arm that carries a load from rest at q0 to rest with the grip point at a shelf target:

@@ -1,6 +1,6 @@
 """One periodic step of the planar five-link walker (benchmark ``gait_5link``).
 
-Specification: ``/work/shared/benchmarks/gait_5link.md``; the model is
+Benchmark definition: ``docs/gait_5link.md``; the model is
 :class:`dynopt_lite.models.gait.Gait` (absolute link angles, stance foot pinned at the origin).
 With step length S and speed V, T = S / V::
 

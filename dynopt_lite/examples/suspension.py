@@ -1,6 +1,6 @@
 """The 5-DOF suspension design benchmark (the report's Section 8 example).
 
-Specification: ``/work/shared/benchmarks/suspension_5dof.md``; every number comes from
+Benchmark definition: ``docs/suspension_5dof.md``; every number comes from
 ``data/suspension_5dof.json`` (a documented substitute parameter set, SI)::
 
     find      p = [k1, c1, k2, c2, k3, c3]           (N/m, N s/m; simple bounds from the data file)

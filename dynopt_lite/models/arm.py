@@ -1,4 +1,4 @@
-"""The 9-DOF human arm of the benchmark ``arm_9dof.md`` (right upper limb), as a serial chain.
+"""The 9-DOF human arm of the benchmark ``docs/arm_9dof.md`` (right upper limb), as a serial chain.
 
 Nine revolute joints (clavicle 2, shoulder 3, elbow 2, wrist 2) on a fixed torso; de Leva (1996)
 segment data for a 75 kg male, read from ``data/arm_9dof.json``. World frame: x forward, y to the

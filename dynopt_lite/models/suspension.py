@@ -1,6 +1,6 @@
 """5-DOF vehicle suspension (half car with a driver seat) driving over one road bump.
 
-The benchmark of the report's Section 8 example (``/work/shared/benchmarks/suspension_5dof.md``) with
+The benchmark of the report's Section 8 example (``docs/suspension_5dof.md``) with
 a *documented substitute* parameter set read from ``data/suspension_5dof.json`` (the literature values
 of Haug & Arora 1979 could not be obtained; every value there carries its unit and provenance).
 
