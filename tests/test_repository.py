@@ -1,9 +1,28 @@
-"""Repository conventions: the README's commands, CI script, and notebooks stored clean."""
+"""Repository conventions: the README's commands, CI script, notebooks stored clean, a self-contained
+repository (no reference to a path outside it, a LICENSE) and the package layout of pyproject.toml."""
 import json
+import os
 import re
+import subprocess
+import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+#: A reference to the project's sibling folders or to an absolute path of the authoring machine (the
+#: pattern is written so that it does not match itself).
+OUTSIDE_REFERENCE = re.compile(rb"\.\./shared|/w[o]rk/")
+UNTRACKED_PARTS = {".git", "__pycache__", ".pytest_cache", ".ipynb_checkpoints", ".ruff_cache", "build", "dist", "out"}
+
+
+def repository_files() -> list[Path]:
+    """The files git tracks; without git metadata (an exported tree), every file outside the
+    ignored folders."""
+    if (ROOT / ".git").exists():
+        listing = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
+        return [ROOT / name for name in listing.decode().split("\0") if name]
+    return [Path(folder) / name for folder, _, names in os.walk(ROOT) for name in names
+            if not any(part in UNTRACKED_PARTS or part.startswith(".venv") or part.endswith(".egg-info")
+                       for part in Path(folder).relative_to(ROOT).parts)]
 
 
 def quickstart_commands():
@@ -46,3 +65,41 @@ def test_readme_python_examples_run():
     assert blocks, "the README shows how to use the library from Python"
     for block in blocks:
         exec(compile(block, "README.md", "exec"), {})
+
+
+def test_no_file_refers_to_a_path_outside_the_repository():
+    offenders = []
+    for path in repository_files():
+        if not path.is_file():
+            continue
+        for number, line in enumerate(path.read_bytes().splitlines(), start=1):
+            if OUTSIDE_REFERENCE.search(line):
+                offenders.append(f"{path.relative_to(ROOT)}:{number}: {line.decode(errors='replace').strip()[:100]}")
+    assert not offenders, "references outside the repository:\n" + "\n".join(offenders)
+
+
+def test_outside_reference_pattern_catches_both_kinds():
+    assert OUTSIDE_REFERENCE.search(b"see .." + b"/shared/benchmarks/x.md")
+    assert OUTSIDE_REFERENCE.search(b"see /" + b"work/shared/x.md")
+    assert not OUTSIDE_REFERENCE.search(b"see docs/suspension_5dof.md and a network/ folder")
+
+
+def test_license_exists_and_matches_pyproject():
+    text = (ROOT / "LICENSE").read_text()
+    assert text.startswith("MIT License") and "the dynopt_lite authors" in text
+    assert tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["license"] == "MIT"
+
+
+def test_pyproject_lists_every_package_and_maps_data():
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {".".join(path.parent.relative_to(ROOT).parts) for path in (ROOT / "dynopt_lite").rglob("__init__.py")}
+    assert found | {"dynopt_lite.data"} == set(setuptools["packages"])
+    assert setuptools["package-dir"] == {"dynopt_lite.data": "data"}
+    assert (ROOT / "data" / "__init__.py").is_file()
+
+
+def test_ci_lints_and_checks_the_format_after_installing():
+    script = (ROOT / ".ci" / "run").read_text().splitlines()
+    install = script.index(quickstart_commands()[1])
+    assert any(line.startswith("ruff check .") for line in script[install:])
+    assert any(line.startswith("ruff format --check .") for line in script[install:])
