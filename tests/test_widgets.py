@@ -1,13 +1,10 @@
 """Widget wiring without a browser: setting a widget's value runs the panel's callback."""
 import importlib
 
-import matplotlib
 import pytest
 
-matplotlib.use("Agg")
-
-from dynopt_lite import course, widgets  # noqa: E402
-from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT  # noqa: E402
+from dynopt_lite import course, widgets
+from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT
 
 
 def test_grid_returns_the_fast_value_only_under_the_flag(monkeypatch):

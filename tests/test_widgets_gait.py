@@ -1,13 +1,10 @@
 """The walking-step panel without a browser: setting a slider's value re-solves the step."""
-import matplotlib
 import numpy as np
 import pytest
 
-matplotlib.use("Agg")
-
-import dynopt_lite as dl  # noqa: E402
-from dynopt_lite import widgets_gait  # noqa: E402
-from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402
+import dynopt_lite as dl
+from dynopt_lite import widgets_gait
+from dynopt_lite.examples.gait import initial_guess, step_problem
 
 #: a coarse grid keeps the test quick; HS with acceleration variables converges there from the guess
 NODES = 31

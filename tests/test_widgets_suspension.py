@@ -1,9 +1,6 @@
 """The suspension panel without a browser: setting a slider's value re-solves the design."""
-import matplotlib
 
-matplotlib.use("Agg")
-
-from dynopt_lite import widgets_suspension  # noqa: E402
+from dynopt_lite import widgets_suspension
 
 
 def test_moving_the_bump_height_resolves():
