@@ -111,6 +111,7 @@ def test_minimum_jerk_guess_is_consistent(problem, guess):
 
 
 # -- the optimum across formulations ------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tr", "newmark", "cd", "spline", "hs", "hermite"])
 def test_solves_and_satisfies_constraints_at_grid(solutions, name):
     solution = solutions[name]
@@ -125,10 +126,12 @@ def test_solves_and_satisfies_constraints_at_grid(solutions, name):
                                         ("cd", EFFORT_RTOL_21), ("spline", EFFORT_RTOL_21),
                                         ("hs", EFFORT_RTOL_FOURTH_21),
                                         ("hermite", EFFORT_RTOL_FOURTH_21)])
+@pytest.mark.slow
 def test_effort_agrees_across_formulations(solutions, name, rtol):
     assert solutions[name].cost == pytest.approx(EFFORT_LIMIT, rel=rtol)
 
 
+@pytest.mark.slow
 def test_newmark_average_acceleration_is_trapezoidal(solutions):
     """Newmark (beta = 1/4, gamma = 1/2) and TR with accelerations as variables: one NLP."""
     tr, newmark = solutions["tr"], solutions["newmark"]
@@ -137,6 +140,7 @@ def test_newmark_average_acceleration_is_trapezoidal(solutions):
     np.testing.assert_allclose(newmark.u, tr.u, atol=1e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tr", "cd", "spline", "hs", "hermite"])
 def test_resimulated_grip_within_1cm(solutions, name):
     """The optimal torques, re-simulated in 0.1 s windows from the grid states, end within 1 cm."""
@@ -145,12 +149,14 @@ def test_resimulated_grip_within_1cm(solutions, name):
     assert check["final_speed"] < 0.5
 
 
+@pytest.mark.slow
 def test_open_loop_replay_is_unstable(solutions):
     """Why verify() cannot confirm the grip: errors grow like exp(20 t) without feedback."""
     rates = open_loop_growth_rates(solutions["tr"])
     assert rates.min() > 10.0
 
 
+@pytest.mark.slow
 def test_windowed_resimulation_validates_input(solutions):
     with pytest.raises(ValueError, match="windows"):
         resimulate_windows(solutions["tr"], windows=3)

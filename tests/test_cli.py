@@ -89,6 +89,7 @@ def test_help_and_list(capsys):
     assert code == 0 and "suspension" in out and "hermite" in out
 
 
+@pytest.mark.slow
 def test_compare_json_and_out(capsys, tmp_path):
     out_dir = tmp_path / "report"
     code, out, err = run(capsys, "compare", "suspension", "--nodes", NODES, "--formulations", "cd,spline",
@@ -113,6 +114,7 @@ def test_compare_json_and_out(capsys, tmp_path):
         assert solution.verify().peak == pytest.approx(row["verification"]["peak_seat_acceleration"], rel=1e-6)
 
 
+@pytest.mark.slow
 def test_python_dash_m(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
            "MPLBACKEND": "Agg"}

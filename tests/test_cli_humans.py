@@ -57,6 +57,7 @@ def arm_row():
     return json.loads(out.getvalue())
 
 
+@pytest.mark.slow
 def test_solve_arm_json(arm_row):
     row = arm_row
     assert set(ROW_KEYS) <= set(row) and "final_grip_position" in row and "diagnostics" in row
@@ -80,6 +81,7 @@ def test_solve_arm_json(arm_row):
     assert {"joint_range", "final_grip_position", "final_state"} <= set(check["open_loop_max_violation"])
 
 
+@pytest.mark.slow
 def test_load_changes_the_effort_and_table(capsys, arm_row):
     """``--load 5`` in the human output: the table's cost and windowed grip error, and the note on the
     open loop."""
@@ -96,6 +98,7 @@ def test_load_changes_the_effort_and_table(capsys, arm_row):
     assert heavy_grip_error < GRIP_TOLERANCE
 
 
+@pytest.mark.slow
 def test_solve_gait_json_and_speed(capsys):
     slow = solve_json(capsys, "gait", "-f", "hs", "--nodes", GAIT_NODES)
     fast = solve_json(capsys, "gait", "-f", "hs", "--nodes", GAIT_NODES, "--speed", "1.5")

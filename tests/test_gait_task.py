@@ -140,6 +140,7 @@ def test_double_support_and_guess(problem):
 
 
 # -- the optimum -------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_every_formulation_converges_periodic(solutions):
     for name, solution in solutions.items():
         assert solution.success, (name, solution.message)
@@ -148,6 +149,7 @@ def test_every_formulation_converges_periodic(solutions):
     assert resimulation_check(solutions["hs"])["grid_periodicity_residual"] < 1e-8
 
 
+@pytest.mark.slow
 def test_costs_agree_within_measured_grid_convergence(solutions):
     reference = solutions["hs"].cost
     for name, solution in solutions.items():
@@ -157,6 +159,7 @@ def test_costs_agree_within_measured_grid_convergence(solutions):
     assert solutions["tr"].cost == pytest.approx(solutions["newmark"].cost, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_optimum_is_admissible(solutions):
     for name, solution in solutions.items():
         report = admissibility(solution)
@@ -166,6 +169,7 @@ def test_optimum_is_admissible(solutions):
         assert report["max_stance_friction_ratio"] <= report["friction_coefficient"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["hs", "hermite"])
 def test_resimulated_step_lands_within_2_cm(solutions, name):
     """Fourth-order trajectories at 81 nodes: the open-loop re-simulation (an unstable walker: errors
@@ -176,6 +180,7 @@ def test_resimulated_step_lands_within_2_cm(solutions, name):
     assert check["periodicity_residual_q"] < 0.05, check        # measured 0.028 rad (hs), 0.013 rad
 
 
+@pytest.mark.slow
 def test_second_order_resimulation_needs_finer_grids(solutions):
     """TR at 81 nodes lands 12 cm off in re-simulation (measured) although its cost is within 0.05 %:
     the verification, not the cost, decides the grid for this unstable system."""

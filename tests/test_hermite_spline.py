@@ -100,6 +100,7 @@ def isolator_solutions():
             if b == "casadi" or f in ("hermite", "spline")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", ["hermite", "spline"])
 def test_isolator_backends_agree(isolator_solutions, formulation):
     ipopt, scipy_ = isolator_solutions[(formulation, "casadi")], isolator_solutions[(formulation, "scipy")]
@@ -109,6 +110,7 @@ def test_isolator_backends_agree(isolator_solutions, formulation):
         assert abs(ipopt.design[name] - scipy_.design[name]) < 1e-2 * ipopt.design[name]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", ["hermite", "spline"])
 def test_isolator_agrees_with_tr_and_cd(isolator_solutions, formulation):
     solution = isolator_solutions[(formulation, "casadi")]
@@ -121,6 +123,7 @@ def test_isolator_agrees_with_tr_and_cd(isolator_solutions, formulation):
             assert abs(solution.design[name] - reference.design[name]) < 2e-2 * reference.design[name]
 
 
+@pytest.mark.slow
 def test_hermite_isolator_is_converged_at_101_nodes(isolator_solutions):
     """Fourth order: the 101-node hermite optimum is within 0.1 % of tr at 401 nodes (measured 0.05 %),
     and the re-simulated peak force is within 0.1 % of the grid cost (measured 0.06 %)."""

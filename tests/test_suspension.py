@@ -113,6 +113,7 @@ def test_default_grid_is_fine_enough():
     assert suspension_problem().horizon / (DEFAULT_NODES - 1) <= 0.015      # the benchmark's h bound
 
 
+@pytest.mark.slow
 def test_every_formulation_succeeds_on_the_default_grid(default_grid):
     rows, _ = default_grid
     assert [row["formulation"] for row in rows] == list(FORMULATIONS)
@@ -125,6 +126,7 @@ def test_every_formulation_succeeds_on_the_default_grid(default_grid):
     assert "hermite" in format_table(rows)
 
 
+@pytest.mark.slow
 def test_all_formulations_reach_the_same_peak(default_grid):
     costs = {row["formulation"]: row["cost"] for row in default_grid[0]}
     assert max(costs.values()) / min(costs.values()) - 1 < 0.015, costs
@@ -136,6 +138,7 @@ def test_all_formulations_reach_the_same_peak(default_grid):
         assert np.max(np.abs(solution.qdd[0])) == pytest.approx(row["cost"], rel=1e-6)
 
 
+@pytest.mark.slow
 def test_resimulation_confirms_every_optimum(default_grid, limits):
     for row in default_grid[0]:
         check = row["verification"]
@@ -144,6 +147,7 @@ def test_resimulation_confirms_every_optimum(default_grid, limits):
             assert check["max_violation"][group] <= 0.03 * limit, (row["formulation"], group)
 
 
+@pytest.mark.slow
 def test_the_optimum_repairs_the_starting_design(default_grid, problem, limits):
     start = check_design(problem)
     for row in default_grid[0]:
@@ -157,6 +161,7 @@ def test_the_optimum_repairs_the_starting_design(default_grid, problem, limits):
 
 
 # -- the coarse grid -------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_coarse_grid_underresolves_the_wheel_hop(default_grid, limits):
     """TR's own response of the fine-grid optimum, at N = 100 and at N = 400, against the truth."""
     rows, solutions = default_grid
@@ -172,6 +177,7 @@ def test_coarse_grid_underresolves_the_wheel_hop(default_grid, limits):
     assert max(errors[401].values()) < 0.05
 
 
+@pytest.mark.slow
 def test_coarse_grid_gives_a_wrong_design(default_grid):
     """At N = 100 TR's optimization returns a design whose re-simulated peak is far above the optimum
     (IPOPT finds no feasible point of TR's grid problem; the iteration limit keeps the test short)."""
@@ -189,6 +195,7 @@ def short_casadi():
     return problem, {f: solve_row(problem, f, "casadi", SHORT_NODES)[1] for f in FORMULATIONS}
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:SLSQP is dense")
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_scipy_and_casadi_reach_the_same_optimum(formulation, short_casadi):
@@ -202,6 +209,7 @@ def test_scipy_and_casadi_reach_the_same_optimum(formulation, short_casadi):
         assert abs(solution.design[name] / value - 1) < 2e-2, name
 
 
+@pytest.mark.slow
 def test_trust_constr_reaches_the_same_optimum(short_casadi):
     """SciPy's default solver too: trust-constr (exact sparse derivatives) on CD at the same instance,
     measured 73 iterations and 2e-5 above IPOPT's cost (it stops on its gradient test while its

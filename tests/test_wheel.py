@@ -74,8 +74,10 @@ def environment(tmp_path_factory, wheel) -> dict:
     python = bin_dir / ("python.exe" if os.name == "nt" else "python")
     site = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
     (site / "zz_test_dependencies.pth").write_text("".join(f"{path}\n" for path in _dependency_directories()))
-    _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index", "--quiet",
-          str(wheel)], env=_environment_without_checkout())
+    # --ignore-installed: the dependency directories may hold an install of the checkout, which pip must
+    # neither uninstall nor mistake for this one
+    _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index",
+          "--ignore-installed", "--quiet", str(wheel)], env=_environment_without_checkout())
     outside = base / "elsewhere"
     outside.mkdir()
     return {"python": python, "script": bin_dir / "dynopt-lite", "base": base, "cwd": outside,

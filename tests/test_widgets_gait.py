@@ -42,6 +42,7 @@ def test_panel_from_a_start_shows_it_without_solving(start):
     assert "cost" in panel.status.value
 
 
+@pytest.mark.slow
 def test_moving_a_slider_resolves_with_warm_start(start):
     panel = widgets_gait.gait_step_panel(start)
     first = panel.result
