@@ -1,13 +1,10 @@
 """The walking-step panel without a browser: setting a slider's value re-solves the step."""
-import matplotlib
 import numpy as np
 import pytest
 
-matplotlib.use("Agg")
-
-import dynopt_lite as dl  # noqa: E402
-from dynopt_lite import widgets_gait  # noqa: E402
-from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402
+import dynopt_lite as dl
+from dynopt_lite import widgets_gait
+from dynopt_lite.examples.gait import initial_guess, step_problem
 
 #: a coarse grid keeps the test quick; HS with acceleration variables converges there from the guess
 NODES = 31
@@ -45,6 +42,7 @@ def test_panel_from_a_start_shows_it_without_solving(start):
     assert "cost" in panel.status.value
 
 
+@pytest.mark.slow
 def test_moving_a_slider_resolves_with_warm_start(start):
     panel = widgets_gait.gait_step_panel(start)
     first = panel.result
