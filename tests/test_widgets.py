@@ -6,7 +6,8 @@ import pytest
 
 matplotlib.use("Agg")
 
-from dynopt_lite import course, widgets  # noqa: E402
+from dynopt_lite import course  # noqa: E402
+from dynopt_lite.widgets import base, oscillator  # noqa: E402
 from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT  # noqa: E402
 
 
@@ -26,7 +27,7 @@ def test_fast_flag_is_read_from_the_environment(monkeypatch):
 
 
 def test_oscillator_explorer_resimulates_when_a_slider_moves():
-    panel = widgets.oscillator_explorer()
+    panel = oscillator.oscillator_explorer()
     assert panel.error is None
     assert {panel.k.continuous_update, panel.c.continuous_update} == {False}
     assert panel.result.displacement_limit == ISOLATOR_DISPLACEMENT_LIMIT
@@ -41,7 +42,7 @@ def test_oscillator_explorer_resimulates_when_a_slider_moves():
 
 
 def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
-    panel = widgets.isolator_resolver(nodes=51)
+    panel = oscillator.isolator_resolver(nodes=51)
     assert panel.error is None and panel.result.success
     assert not panel.warm_started
     assert {panel.limit.continuous_update, panel.nodes.continuous_update} == {False}
@@ -56,7 +57,7 @@ def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
 
 
 def test_isolator_resolver_follows_the_formulation_and_nodes():
-    panel = widgets.isolator_resolver(nodes=51)
+    panel = oscillator.isolator_resolver(nodes=51)
     panel.formulation.value = "hs"
     assert panel.result.formulation == "hs" and panel.result.success
     panel.nodes.value = 61
@@ -64,7 +65,7 @@ def test_isolator_resolver_follows_the_formulation_and_nodes():
 
 
 def test_progress_bar_is_a_callback():
-    progress = widgets.progress_bar("sweep", display=False)
+    progress = base.progress_bar("sweep", display=False)
     progress(3, 10, "101 nodes")
     assert (progress.bar.value, progress.bar.max) == (3, 10)
     assert "101 nodes" in progress.label.value
@@ -72,14 +73,14 @@ def test_progress_bar_is_a_callback():
     assert progress.bar.bar_style == "success"
     with pytest.raises(ValueError, match="done"):
         progress(-1, 10)
-    assert list(widgets.track([1, 2], display=False)) == [1, 2]
+    assert list(base.track([1, 2], display=False)) == [1, 2]
 
 
 def test_progress_bar_follows_a_comparison():
     """compare()'s progress lines drive the bar: [i/n] ... starts item i, the next [i/n] line ends it."""
     from dynopt_lite.compare import compare
     from dynopt_lite.examples.oscillator import isolator_problem
-    bar = widgets.progress_bar("comparison", display=False)
+    bar = base.progress_bar("comparison", display=False)
     seen = []
 
     def spy(message):

@@ -6,7 +6,7 @@ import pytest
 matplotlib.use("Agg")
 
 import dynopt_lite as dl  # noqa: E402
-from dynopt_lite import widgets_arm  # noqa: E402
+from dynopt_lite.widgets import arm as widgets_arm  # noqa: E402
 from dynopt_lite.examples.arm import TARGET, initial_guess, lifting_problem, target_grip  # noqa: E402
 
 #: a coarse grid keeps the test quick; TR with acceleration variables converges there from the guess

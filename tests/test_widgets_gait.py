@@ -6,7 +6,8 @@ import pytest
 matplotlib.use("Agg")
 
 import dynopt_lite as dl  # noqa: E402
-from dynopt_lite import widgets_gait  # noqa: E402
+from dynopt_lite.guesses import time_scaled_guess  # noqa: E402
+from dynopt_lite.widgets import gait as widgets_gait  # noqa: E402
 from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402
 
 #: a coarse grid keeps the test quick; HS with acceleration variables converges there from the guess
@@ -24,7 +25,7 @@ def start():
 
 def test_time_scaled_guess_is_the_same_motion_at_another_pace(start):
     faster = step_problem(0.6, 1.5)                       # T = 0.4 s instead of 0.5 s
-    guess = widgets_gait.time_scaled_guess(start, faster)
+    guess = time_scaled_guess(start, faster)
     t = np.linspace(0.0, faster.horizon, 9)
     q, qd, qdd, u = guess(t)
     q0, qd0, qdd0, u0 = start(t * 1.25)

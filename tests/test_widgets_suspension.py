@@ -3,7 +3,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from dynopt_lite import widgets_suspension  # noqa: E402
+from dynopt_lite.widgets import suspension as widgets_suspension  # noqa: E402
 
 
 def test_moving_the_bump_height_resolves():

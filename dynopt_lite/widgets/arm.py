@@ -6,7 +6,7 @@
                        :func:`dynopt_lite.solve`, warm started from the previous optimum (stretched to
                        the new duration), and checked by :func:`~dynopt_lite.examples.arm.resimulate_windows`
 
-The panel follows :mod:`dynopt_lite.widgets`: it holds its widgets as attributes (``load_mass``,
+The panel follows :mod:`dynopt_lite.widgets.base`: it holds its widgets as attributes (``load_mass``,
 ``duration``, ``target_x``, ``target_y``, ``target_z``; ``continuous_update=False``), ``output``,
 ``status``, ``widget``, ``result`` (the last Solution), ``resimulation`` (the dict of the windowed
 re-simulation, or None with ``verify=False``), ``warm_started`` and ``update()``, the callback every
@@ -23,13 +23,12 @@ import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .examples.arm import TARGET, initial_guess, lifting_problem, resimulate_windows, target_grip
-from .models.arm import grip_position
-from .results import Solution
-from .widgets import Panel, _escape
-from .widgets_gait import solve_from_last
+from ..examples.arm import TARGET, initial_guess, lifting_problem, resimulate_windows, target_grip
+from ..models.arm import grip_position, joint_positions
+from ..results import Solution
+from .base import Panel, WarmStart, solve_status
 
-__all__ = ["arm_lift_panel", "ArmLiftPanel"]
+__all__ = ["ArmLiftPanel", "arm_lift_panel"]
 
 
 def _settings(solution: Solution) -> tuple:
@@ -45,9 +44,8 @@ class ArmLiftPanel(Panel):
     def __init__(self, start: Solution | None, load_mass: float, duration: float, target: tuple,
                  formulation: str, nodes: int, formulation_options: dict | None, verify: bool,
                  options: dict):
-        self.formulation, self.nodes = formulation, int(nodes)
-        self.formulation_options = dict(formulation_options or {})
-        self.verify, self.options = bool(verify), dict(options)
+        self.warm = WarmStart(formulation, nodes, formulation_options, options)
+        self.verify = bool(verify)
         style = {"description_width": "initial"}
 
         def slider(value, low, high, step, description):
@@ -64,14 +62,13 @@ class ArmLiftPanel(Panel):
                               w.HBox([self.target_x, self.target_y, self.target_z]), self.status, self.output])
         self.resimulation: dict | None = None
         self.warm_started = False
-        self._last_success: Solution | None = None
         self._connect([self.load_mass, self.duration, self.target_x, self.target_y, self.target_z])
+        if start is not None:
+            self.warm.remember(start)                   # the first warm start
         if start is not None and np.allclose(np.hstack(_settings(start)[:2] + _settings(start)[2]),
                                              np.hstack((load_mass, duration) + tuple(target)), atol=1e-9):
             self._accept(start, warm_started=False)     # show the given optimum without solving again
         else:
-            if start is not None and start.success:
-                self._last_success = start
             self.update()
 
     @property
@@ -84,7 +81,7 @@ class ArmLiftPanel(Panel):
         start from :func:`~dynopt_lite.examples.arm.initial_guess` if that fails), check it, redraw."""
         try:
             problem = lifting_problem(self.load_mass.value, self.duration.value, self.target)
-            self._accept(*solve_from_last(problem, self, initial_guess(problem)))
+            self._accept(*self.warm.solve(problem, initial_guess(problem)))
         except Exception as exc:  # show the message in the panel rather than in a log
             self._fail(exc)
 
@@ -92,23 +89,16 @@ class ArmLiftPanel(Panel):
         windows = solution.nodes - 1
         self.resimulation = resimulate_windows(solution, windows=windows) if self.verify else None
         self.result, self.warm_started, self.error = solution, warm_started, None
-        if solution.success:
-            self._last_success = solution
         self._draw(solution)
 
     def _draw(self, solution: Solution) -> None:
         model = solution.problem.model
         load, duration, target = _settings(solution)
-        colour = "#070" if solution.success else "#b00"
         check = ("" if self.resimulation is None else
                  f"; re-simulated grip {1000 * self.resimulation['grip_distance']:.2g} mm from the target")
-        self.status.value = (
-            f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
-            f"({solution.formulation}, {solution.nodes} nodes, {solution.stats.get('iterations')} iterations"
-            f"{', warm start' if self.warm_started else ''}, "
-            f"{solution.stats.get('wall_time_s', float('nan')):.2g} s)<br>"
-            f"load {load:.2f} kg, T = {duration:.2f} s: effort <b>{solution.cost:.5g}</b> s{check}"
-            + ("" if solution.success else f"<br>{_escape(solution.message)}"))
+        self.status.value = solve_status(solution, self.warm_started,
+                                         f"load {load:.2f} kg, T = {duration:.2f} s: effort "
+                                         f"<b>{solution.cost:.5g}</b> s{check}")
         fig, (ax_s, ax_u) = plt.subplots(1, 2, figsize=(10, 3.6))
         points = np.asarray(model_points(solution))
         for k in np.linspace(0, solution.nodes - 1, 6).round().astype(int):
@@ -134,7 +124,6 @@ class ArmLiftPanel(Panel):
 
 def model_points(solution: Solution) -> np.ndarray:
     """SC, shoulder, elbow, wrist and grip points at the nodes, (5, 3, nodes), m."""
-    from .models.arm import joint_positions
     return joint_positions(solution.q, model=solution.problem.model)
 
 

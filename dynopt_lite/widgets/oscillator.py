@@ -1,73 +1,31 @@
-"""Thin ipywidgets panels over library functions, for the lessons (presentation only).
-
-Every panel is built by a function and returned as an object that holds
-
-* its widgets as attributes (sliders use ``continuous_update=False``: one computation per release),
-* ``output``: an :class:`ipywidgets.Output` where the panel draws with Matplotlib,
-* ``widget``: the whole panel as one box (displaying the panel object displays this box),
-* ``result``: what the last update computed, and ``update()``: the callback every widget triggers.
-
-Panels compute nothing that the library does not: they call :func:`dynopt_lite.simulate`,
-:func:`dynopt_lite.solve` and :meth:`Solution.verify`, and evaluate the problem's own cost and
-constraint functions on the result. Tests drive them without a browser by setting ``.value``.
+"""The oscillator's panels for lessons 01 (presentation only).
 
     oscillator_explorer()   designing by hand: sliders k, c -> simulated response, peak force, limit
-    isolator_resolver()     the optimum as a function of the displacement limit, formulation, nodes
-    progress_bar()          an IntProgress usable as a callback progress(done, total, label)
+    isolator_resolver()     the optimum as a function of the displacement limit, formulation, nodes,
+                            with the trade-off curve (peak force against limit) it has visited
+
+Both follow :mod:`dynopt_lite.widgets.base`: they call :func:`dynopt_lite.simulate`,
+:func:`dynopt_lite.solve` and :meth:`Solution.verify`, and evaluate the problem's own cost and
+constraint functions on the result. Tests drive them without a browser by setting ``.value``.
 """
 from __future__ import annotations
 
-import math
-import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .api import solve
-from .examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT, isolator_problem
-from .formulations import FORMULATIONS
-from .problem import Problem, Response
-from .results import Solution, Verification
-from .simulation import simulate
+from ..api import solve
+from ..examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT, isolator_problem
+from ..formulations import FORMULATIONS
+from ..problem import Problem, Response
+from ..results import Solution, Verification
+from ..simulation import simulate
+from .base import Panel, escape, nice_step
 
-__all__ = ["oscillator_explorer", "isolator_resolver", "progress_bar", "track", "HandDesign",
-           "OscillatorExplorer", "IsolatorResolver", "Progress"]
-
-
-class Panel:
-    """Common behaviour of the panels: display, drawing into ``output``, error reporting."""
-
-    widget: w.Widget
-    output: w.Output
-    status: w.HTML
-    result = None
-    error: str | None = None
-    figure = None
-
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
-
-    def _connect(self, controls: Iterable[w.ValueWidget]) -> None:
-        for control in controls:
-            control.observe(lambda change: self.update(), names="value")
-
-    def _show(self, fig) -> None:
-        """Draw ``fig`` into the output area (and close it, so that it is not shown twice)."""
-        from IPython import get_ipython
-        from IPython.display import display
-        self.figure = fig
-        if get_ipython() is not None:  # outside IPython (tests) there is nowhere to draw
-            with self.output:
-                self.output.clear_output(wait=True)
-                display(fig)
-        plt.close(fig)
-
-    def _fail(self, exc: Exception) -> None:
-        self.error = f"{type(exc).__name__}: {exc}"
-        self.status.value = f"<b style='color:#b00'>{_escape(self.error)}</b>"
+__all__ = ["HandDesign", "IsolatorResolver", "OscillatorExplorer", "isolator_resolver", "oscillator_explorer"]
 
 
 # -- designing by hand -------------------------------------------------------------------------
@@ -115,7 +73,7 @@ class OscillatorExplorer(Panel):
         units = problem.model.parameter_units
         self.sliders = {}
         for d in problem.design:
-            slider = w.FloatSlider(value=d.start, min=d.lower, max=d.upper, step=_nice_step(d.lower, d.upper),
+            slider = w.FloatSlider(value=d.start, min=d.lower, max=d.upper, step=nice_step(d.lower, d.upper),
                                    description=f"{d.name} ({units.get(d.name, '-')})", readout_format=".3g",
                                    continuous_update=False, style={"description_width": "initial"})
             self.sliders[d.name] = slider
@@ -252,13 +210,13 @@ class IsolatorResolver(Panel):
         worst = ", ".join(f"{name} {amount:.2g}" for name, amount in check.max_violation.items())
         colour = "#070" if solution.success else "#b00"
         self.status.value = (
-            f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
+            f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
             f"({solution.stats.get('iterations')} iterations{', warm start' if self.warm_started else ''}, "
             f"{solution.stats.get('wall_time_s', float('nan')):.2g} s)<br>"
             f"design: <b>{design}</b>; cost {solution.cost:.5g}<br>"
             f"verify(): true peak {check.peak if check.peak is None else format(check.peak, '.5g')}, "
             f"worst violations between grid points: {worst}"
-            + ("" if solution.success else f"<br>{_escape(solution.message)}"))
+            + ("" if solution.success else f"<br>{escape(solution.message)}"))
         fig, (ax_q, ax_f) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 4.5))
         fine = check.times
         q_fine = check.trajectory(fine)[0]
@@ -309,70 +267,3 @@ def isolator_resolver(problem_factory: Callable[..., Problem] = isolator_problem
     """
     return IsolatorResolver(problem_factory, limit, limit_range, formulation, formulations, nodes,
                             nodes_range, backend, solver)
-
-
-# -- progress of long loops -------------------------------------------------------------------------
-class Progress:
-    """A progress bar usable as a callback ``progress(done, total, label="")``.
-
-    Attributes: ``bar`` (IntProgress), ``label`` (Label), ``widget`` (both in a box).
-    """
-
-    def __init__(self, description: str = "", display: bool = True):
-        self.bar = w.IntProgress(value=0, min=0, max=1, description=description)
-        self.label = w.Label()
-        self.widget = w.HBox([self.bar, self.label])
-        if display:
-            from IPython.display import display as show
-            show(self.widget)
-
-    def __call__(self, done: int, total: int, label: str = "") -> None:
-        if total < 0 or done < 0:
-            raise ValueError(f"progress: done and total must be >= 0; got done = {done}, total = {total}")
-        self.bar.max = max(int(total), 1)
-        self.bar.value = min(int(done), self.bar.max)
-        self.bar.bar_style = "success" if done >= total else ""
-        self.label.value = f"{done}/{total}" + (f"  {label}" if label else "")
-
-    def report(self, message: str) -> None:
-        """A line-progress callback (``progress=bar.report`` for :func:`dynopt_lite.compare.compare`):
-        reads the ``[i/n]`` prefix of each line; a line ending in ``...`` starts item i, any other
-        line finishes it. Lines without the prefix only change the label."""
-        match = re.match(r"\s*\[(\d+)/(\d+)\]\s*(.*)", str(message))
-        if match is None:
-            self.label.value = str(message)
-            return
-        i, n, rest = int(match.group(1)), int(match.group(2)), match.group(3)
-        self(i - 1 if rest.rstrip().endswith("...") else i, n, rest)
-
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
-
-
-def progress_bar(description: str = "", display: bool = True) -> Progress:
-    """A progress bar for long loops in notebooks; call it as ``progress(done, total, label)``.
-
-    >>> progress = progress_bar("sweep")                      # doctest: +SKIP
-    >>> for i, nodes in enumerate(grids):                      # doctest: +SKIP
-    ...     solve(problem, "tr", nodes); progress(i + 1, len(grids), f"{nodes} nodes")
-    """
-    return Progress(description, display)
-
-
-def track(items, description: str = "", display: bool = True):
-    """Iterate over ``items`` while a progress bar counts them (label: the current item)."""
-    items = list(items)
-    progress = Progress(description, display)
-    progress(0, len(items))
-    for i, item in enumerate(items):
-        yield item
-        progress(i + 1, len(items), str(item))
-
-
-def _nice_step(lower: float, upper: float) -> float:
-    """A round slider step giving at least about 200 positions between the bounds."""
-    return 10.0 ** math.floor(math.log10((upper - lower) / 200))
-
-
-def _escape(text: str) -> str:
-    return str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")

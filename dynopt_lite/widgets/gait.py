@@ -4,9 +4,8 @@
                            :func:`dynopt_lite.solve`, warm started from the previous optimum,
                            re-simulated (:func:`~dynopt_lite.examples.gait.resimulation_check`) and
                            checked for admissibility (:func:`~dynopt_lite.examples.gait.admissibility`)
-    time_scaled_guess()    an optimum of one step as a starting trajectory for a step of another duration
 
-The panel follows :mod:`dynopt_lite.widgets`: it holds its widgets as attributes (``speed``,
+The panel follows :mod:`dynopt_lite.widgets.base`: it holds its widgets as attributes (``speed``,
 ``step_length``; ``continuous_update=False``), ``output``, ``status``, ``widget``, ``result`` (the last
 Solution), ``resimulation`` and ``admissibility`` (the dicts of the two checks), ``warm_started``, and
 ``update()``, the callback both sliders trigger. Tests drive it without a browser by setting ``.value``.
@@ -22,45 +21,12 @@ import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .api import WARM_START_MU_INIT, solve
-from .examples.gait import SPEED, STEP_LENGTH, admissibility, initial_guess, resimulation_check, step_problem
-from .problem import Problem
-from .results import Solution
-from .widgets import Panel, _escape
+from ..api import WARM_START_MU_INIT
+from ..examples.gait import SPEED, STEP_LENGTH, admissibility, initial_guess, resimulation_check, step_problem
+from ..results import Solution
+from .base import Panel, WarmStart, solve_status
 
-__all__ = ["gait_step_panel", "GaitStepPanel", "time_scaled_guess", "solve_from_last", "step_of"]
-
-
-def time_scaled_guess(solution: Solution, problem: Problem):
-    """The trajectory of ``solution`` stretched to the horizon of ``problem``: a starting point.
-
-    With r = T_old / T_new: q(t) = q*(r t), qd(t) = r qd*(r t), qdd(t) = r^2 qdd*(r t), u(t) = u*(r t),
-    so the motion is the same sequence of postures, faster or slower. Returns a callable
-    t -> (q, qd, qdd, u) for ``initial_guess=`` of :func:`dynopt_lite.solve`.
-    """
-    old_horizon = solution.problem.horizon
-    ratio = old_horizon / problem.horizon
-
-    def at(t):
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)) * ratio, 0.0, old_horizon)
-        q, qd, qdd, u = solution.interpolant(t)
-        return q, ratio * qd, ratio**2 * qdd, u
-    return at
-
-
-def solve_from_last(problem: Problem, panel, cold_guess, warm_options=None) -> tuple[Solution, bool]:
-    """Solve ``problem`` with the panel's formulation, grid and options: first from the panel's last
-    successful optimum stretched to the new horizon (:func:`time_scaled_guess`, with ``warm_options``
-    added), then, if there is none or that fails, from ``cold_guess``. Returns (solution, warm started)."""
-    settings = {"formulation_options": panel.formulation_options}
-    if panel._last_success is not None:
-        solution = solve(problem, panel.formulation, panel.nodes,
-                         initial_guess=time_scaled_guess(panel._last_success, problem),
-                         **settings, **{**(warm_options or {}), **panel.options})
-        if solution.success:
-            return solution, True
-    return solve(problem, panel.formulation, panel.nodes, initial_guess=cold_guess, **settings,
-                 **panel.options), False
+__all__ = ["GaitStepPanel", "gait_step_panel", "step_of"]
 
 
 def step_of(solution: Solution) -> tuple[float, float]:
@@ -78,9 +44,9 @@ class GaitStepPanel(Panel):
     def __init__(self, start: Solution | None, speed: float, step_length: float, speed_range: tuple,
                  step_length_range: tuple, formulation: str, nodes: int, formulation_options: dict | None,
                  verify: bool, options: dict):
-        self.formulation, self.nodes = formulation, int(nodes)
-        self.formulation_options = dict(formulation_options or {})
-        self.verify, self.options = bool(verify), dict(options)
+        self.warm = WarmStart(formulation, nodes, formulation_options, options,
+                              warm_options={"ipopt.mu_init": WARM_START_MU_INIT})
+        self.verify = bool(verify)
         style = {"description_width": "initial"}
         self.speed = w.FloatSlider(value=speed, min=speed_range[0], max=speed_range[1], step=speed_range[2],
                                    description="speed V (m/s)", readout_format=".2f",
@@ -94,13 +60,12 @@ class GaitStepPanel(Panel):
         self.resimulation: dict | None = None
         self.admissibility: dict | None = None
         self.warm_started = False
-        self._last_success: Solution | None = None
         self._connect([self.speed, self.step_length])
+        if start is not None:
+            self.warm.remember(start)                     # the first warm start
         if start is not None and step_of(start) == (step_length, speed):
             self._accept(start, warm_started=False)      # show the given optimum without solving again
         else:
-            if start is not None and start.success:
-                self._last_success = start                # other slider values: warm start from it
             self.update()
 
     def update(self) -> None:
@@ -109,8 +74,7 @@ class GaitStepPanel(Panel):
         :func:`~dynopt_lite.examples.gait.initial_guess` if that fails), check it, redraw."""
         try:
             problem = step_problem(self.step_length.value, self.speed.value)
-            self._accept(*solve_from_last(problem, self, initial_guess(problem),
-                                          warm_options={"ipopt.mu_init": WARM_START_MU_INIT}))
+            self._accept(*self.warm.solve(problem, initial_guess(problem)))
         except Exception as exc:  # show the message in the panel rather than in a log
             self._fail(exc)
 
@@ -118,28 +82,21 @@ class GaitStepPanel(Panel):
         self.resimulation = resimulation_check(solution) if self.verify else None
         self.admissibility = admissibility(solution)
         self.result, self.warm_started, self.error = solution, warm_started, None
-        if solution.success:
-            self._last_success = solution
         self._draw(solution)
 
     def _draw(self, solution: Solution) -> None:
         model = solution.problem.model
         step_length, speed = step_of(solution)
-        colour = "#070" if solution.success else "#b00"
         report = self.admissibility
         failed = [name for name, ok in report["checks"].items() if not ok]
         admissible = ("<span style='color:#070'>admissible</span>" if report["admissible"] else
                       "<span style='color:#b00'>not admissible: " + ", ".join(failed) + "</span>")
         landing = ("" if self.resimulation is None else
                    f"; re-simulated landing {100 * self.resimulation['landing_distance']:.2g} cm from (S, 0)")
-        self.status.value = (
-            f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
-            f"({solution.formulation}, {solution.nodes} nodes, {solution.stats.get('iterations')} iterations"
-            f"{', warm start' if self.warm_started else ''}, "
-            f"{solution.stats.get('wall_time_s', float('nan')):.2g} s)<br>"
+        self.status.value = solve_status(
+            solution, self.warm_started,
             f"S = {step_length:.2f} m, V = {speed:.2f} m/s, T = {solution.problem.horizon:.3g} s: "
-            f"cost <b>{solution.cost:.5g}</b> N² m² s{landing}; {admissible}"
-            + ("" if solution.success else f"<br>{_escape(solution.message)}"))
+            f"cost <b>{solution.cost:.5g}</b> N² m² s{landing}; {admissible}")
         fig, (ax_s, ax_j) = plt.subplots(1, 2, figsize=(10, 3.6), gridspec_kw={"width_ratios": [1.3, 1]})
         points = model.joint_positions(solution.q)
         chains = (("stance_foot", "stance_knee", "hip", "trunk_top"), ("hip", "swing_knee", "swing_foot"))

@@ -5,7 +5,7 @@
                          :class:`dynopt_lite.resolve.Resolver` (NLP built once per formulation and grid,
                          ``h`` and ``v`` as NLP parameters, the limit as new bounds, warm start).
 
-The panel follows :mod:`dynopt_lite.widgets`: widgets as attributes (``height``, ``speed``,
+The panel follows :mod:`dynopt_lite.widgets.base`: widgets as attributes (``height``, ``speed``,
 ``seat_travel``, ``formulation``, ``nodes``; ``continuous_update=False``), ``status``, ``output``,
 ``widget``, ``result`` (the last Solution) and ``update()``. Tests set ``.value`` without a browser.
 """
@@ -14,10 +14,10 @@ from __future__ import annotations
 import ipywidgets as w
 import matplotlib.pyplot as plt
 
-from .compare import SOLVER_OPTIONS
-from .examples.suspension import suspension_problem
-from .resolve import Resolver
-from .widgets import Panel, _escape
+from ..compare import SOLVER_OPTIONS
+from ..examples.suspension import suspension_problem
+from ..resolve import Resolver
+from .base import Panel, escape
 
 __all__ = ["SuspensionPanel", "suspension_panel"]
 
@@ -65,7 +65,7 @@ class SuspensionPanel(Panel):
             self.result, self.error = solution, None
             colour = "#070" if solution.success else "#b00"
             design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
-            self.status.value = (f"<span style='color:{colour}'><b>{_escape(solution.status)}</b></span> "
+            self.status.value = (f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
                                  f"({solution.formulation}, {solution.nodes} nodes, "
                                  f"{solution.stats.get('iterations')} iterations): peak seat acceleration "
                                  f"<b>{solution.cost:.4g}</b> m/s²<br>{design}")
