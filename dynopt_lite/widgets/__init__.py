@@ -3,10 +3,12 @@
 One module per subject; each imports :mod:`.base` and the library, never another panel module:
 
     base         the Panel, the shared status line, the warm-then-cold re-solve, progress bars
-    oscillator   lesson 01: designing the isolator by hand; re-solving it as the limit moves
-    methods      lessons 02-06 and 10: finite-difference steps, Jacobian sparsity and error,
-                 stability against omega h, scaling and solvers, choosing a formulation
-    suspension   lesson 07: re-solving the suspension design
+    oscillator   lesson 01: designing the isolator by hand; re-solving it as the limit moves, with
+                 the trade-off curve
+    methods      lessons 02-05: finite-difference steps, Jacobian sparsity and error per formulation
+                 and grid, stability against omega h
+    solving      lessons 06 and 10: scaling and solvers; choosing a formulation (work and precision)
+    suspension   lesson 07: re-solving the suspension design, with its re-simulation check
     arm          lesson 08: re-solving the lift
     gait         lesson 09: re-solving the walking step
 

@@ -2,6 +2,7 @@
 
     Panel              display, drawing into ``output``, error reporting in ``status``
     solve_status()     the status line of a solve: status, formulation, grid, iterations, time
+    constraint_usage() the fraction of its limit each constraint group uses along a re-simulation
     WarmStart          re-solve a sequence of related problems: from the last successful optimum
                        (stretched to the new horizon), else from a cold guess
     solve_from_last()  that warm-then-cold re-solve as one function of explicit arguments
@@ -29,16 +30,18 @@ from collections.abc import Iterable
 
 import ipywidgets as w
 import matplotlib.pyplot as plt
+import numpy as np
 
 from ..api import solve
 from ..guesses import time_scaled_guess
-from ..problem import Problem
-from ..results import Solution
+from ..problem import Problem, Response
+from ..results import Solution, Verification
 
 __all__ = [
     "Panel",
     "Progress",
     "WarmStart",
+    "constraint_usage",
     "escape",
     "nice_step",
     "progress_bar",
@@ -97,6 +100,37 @@ def solve_status(solution: Solution, warm_started: bool | None = None, details: 
     if not solution.success:
         line += f"<br>{escape(solution.message)}"
     return line
+
+
+def constraint_usage(solution: Solution, verification: Verification) -> dict:
+    """The fraction of its limit each path and design constraint group uses, re-simulated.
+
+    For every group, the largest of value / upper bound (where the upper bound is finite and
+    positive) and value / lower bound (where it is finite and negative), over the re-simulation's
+    times for a path constraint: 1 means active, above 1 violated. Groups without such a bound are
+    left out. The values come from the problem's own constraint functions, evaluated on
+    ``verification.trajectory`` at ``verification.times`` with the solution's design.
+    """
+    problem = solution.problem
+    params = problem.parameters(solution.design_vector)
+    times = verification.times
+    q, qd, qdd, u = verification.trajectory(times)
+    response = Response(times, q, qd, qdd, u, params)
+    groups = [(pc, np.atleast_2d(pc.fn(response))) for pc in problem.path_constraints]
+    groups += [(dc, np.reshape(np.asarray(dc.fn(params), dtype=float), (-1, 1))) for dc in problem.design_constraints]
+    usage = {}
+    for group, values in groups:
+        values = np.real(np.asarray(values, dtype=float))
+        lower = np.broadcast_to(np.asarray(group.lower, dtype=float), (group.size,))[:, None]
+        upper = np.broadcast_to(np.asarray(group.upper, dtype=float), (group.size,))[:, None]
+        ratios = []
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for bound, usable in ((upper, np.isfinite(upper) & (upper > 0)), (lower, np.isfinite(lower) & (lower < 0))):
+                if np.any(usable):
+                    ratios.append(np.max(np.where(usable, values / bound, -np.inf)))
+        if ratios:
+            usage[group.name] = float(max(ratios))
+    return usage
 
 
 def solve_from_last(problem: Problem, last_success: Solution | None, formulation: str, nodes: int, cold_guess,

@@ -2,7 +2,7 @@
 
     oscillator_explorer()   designing by hand: sliders k, c -> simulated response, peak force, limit
     isolator_resolver()     the optimum as a function of the displacement limit, formulation, nodes,
-                            with the trade-off curve (peak force against limit) it has visited
+                            collecting the trade-off curve (peak force against limit) as the limit moves
 
 Both follow :mod:`dynopt_lite.widgets.base`: they call :func:`dynopt_lite.simulate`,
 :func:`dynopt_lite.solve` and :meth:`Solution.verify`, and evaluate the problem's own cost and
@@ -23,7 +23,7 @@ from ..formulations import FORMULATIONS
 from ..problem import Problem, Response
 from ..results import Solution, Verification
 from ..simulation import simulate
-from .base import Panel, escape, nice_step
+from .base import Panel, nice_step, solve_status
 
 __all__ = ["HandDesign", "IsolatorResolver", "OscillatorExplorer", "isolator_resolver", "oscillator_explorer"]
 
@@ -182,6 +182,7 @@ class IsolatorResolver(Panel):
         self.widget = w.VBox([w.HBox([self.limit, self.formulation, self.nodes]), self.status, self.output])
         self.verification: Verification | None = None
         self.warm_started = False
+        self.tradeoff: dict[tuple[str, int], dict[float, float]] = {}
         self._last_success: Solution | None = None
         self._connect([self.limit, self.formulation, self.nodes])
         self.update()
@@ -202,22 +203,23 @@ class IsolatorResolver(Panel):
         self.warm_started = isinstance(guess, Solution)
         if solution.success:
             self._last_success = solution
+            self.tradeoff.setdefault((solution.formulation, solution.nodes), {})[float(self.limit.value)] = \
+                float(solution.cost)
         self._draw(solution, check)
 
     def _draw(self, solution: Solution, check: Verification) -> None:
         problem = solution.problem
         design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
         worst = ", ".join(f"{name} {amount:.2g}" for name, amount in check.max_violation.items())
-        colour = "#070" if solution.success else "#b00"
-        self.status.value = (
-            f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
-            f"({solution.stats.get('iterations')} iterations{', warm start' if self.warm_started else ''}, "
-            f"{solution.stats.get('wall_time_s', float('nan')):.2g} s)<br>"
+        self.status.value = solve_status(solution, self.warm_started, (
             f"design: <b>{design}</b>; cost {solution.cost:.5g}<br>"
             f"verify(): true peak {check.peak if check.peak is None else format(check.peak, '.5g')}, "
-            f"worst violations between grid points: {worst}"
-            + ("" if solution.success else f"<br>{escape(solution.message)}"))
-        fig, (ax_q, ax_f) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 4.5))
+            f"worst violations between grid points: {worst}"))
+        fig = plt.figure(figsize=(12, 4.5))
+        grid = fig.add_gridspec(2, 2, width_ratios=[1.5, 1])
+        ax_q = fig.add_subplot(grid[0, 0])
+        ax_f = fig.add_subplot(grid[1, 0], sharex=ax_q)
+        ax_t = fig.add_subplot(grid[:, 1])
         fine = check.times
         q_fine = check.trajectory(fine)[0]
         ax_q.plot(fine, q_fine[0], color="C0", lw=1, label="re-simulation")
@@ -234,6 +236,16 @@ class IsolatorResolver(Panel):
                 ax_f.axhline(sign * solution.cost, color="C1", ls=":")
             ax_f.set_ylabel(problem.cost.peak_name)
         ax_f.set_xlabel("t (s)")
+        for (formulation, nodes), points in self.tradeoff.items():
+            limits = np.array(sorted(points))
+            ax_t.plot(limits, [points[v] for v in limits], "o-", ms=4, label=f"{formulation}, {nodes} nodes")
+        if solution.success:
+            ax_t.plot([self.limit.value], [solution.cost], "o", mfc="none", mec="k", ms=11)
+        ax_t.set_xlabel("displacement limit (m)")
+        ax_t.set_ylabel(f"optimal {problem.cost.peak_name if problem.cost and problem.cost.peak_name else 'cost'}")
+        ax_t.set_title("trade-off: the limits tried so far", fontsize=9)
+        if self.tradeoff:
+            ax_t.legend(fontsize="small")
         fig.tight_layout()
         self._show(fig)
 
@@ -263,7 +275,8 @@ def isolator_resolver(problem_factory: Callable[..., Problem] = isolator_problem
     Returns
     -------
     IsolatorResolver
-        ``result`` is the last Solution and ``verification`` its Verification.
+        ``result`` is the last Solution and ``verification`` its Verification; ``tradeoff`` maps
+        (formulation, nodes) to {displacement limit (m): optimal cost} of every successful solve.
     """
     return IsolatorResolver(problem_factory, limit, limit_range, formulation, formulations, nodes,
                             nodes_range, backend, solver)

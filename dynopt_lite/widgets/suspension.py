@@ -7,7 +7,9 @@
 
 The panel follows :mod:`dynopt_lite.widgets.base`: widgets as attributes (``height``, ``speed``,
 ``seat_travel``, ``formulation``, ``nodes``; ``continuous_update=False``), ``status``, ``output``,
-``widget``, ``result`` (the last Solution) and ``update()``. Tests set ``.value`` without a browser.
+``widget``, ``result`` (the last Solution), ``verification`` (its ``verify()``), ``usage`` (the
+fraction of its limit each constraint group uses in the re-simulation) and ``update()``. Tests set
+``.value`` without a browser.
 """
 from __future__ import annotations
 
@@ -15,9 +17,9 @@ import ipywidgets as w
 import matplotlib.pyplot as plt
 
 from ..compare import SOLVER_OPTIONS
-from ..examples.suspension import suspension_problem
+from ..examples.suspension import group_limits, suspension_problem
 from ..resolve import Resolver
-from .base import Panel, escape
+from .base import Panel, constraint_usage, solve_status
 
 __all__ = ["SuspensionPanel", "suspension_panel"]
 
@@ -29,6 +31,8 @@ class SuspensionPanel(Panel):
                  formulations=("cd", "tr", "hs", "newmark", "hermite", "spline"), **options):
         self.options = {**SOLVER_OPTIONS["ipopt"], "ipopt.max_iter": 500, **options}
         self._resolvers: dict = {}
+        self.verification = None
+        self.usage: dict = {}
         style = {"description_width": "initial"}
         self.height = w.FloatSlider(value=0.05, min=0.02, max=0.08, step=0.005, description="bump h (m)",
                                     readout_format=".3f", continuous_update=False, style=style)
@@ -58,28 +62,44 @@ class SuspensionPanel(Panel):
         return self._resolvers[key]
 
     def update(self) -> None:
-        """Re-solve for the current values (warm start from the previous optimum) and redraw."""
+        """Re-solve for the current values (warm start from the previous optimum), re-simulate the
+        optimum with ``verify()``, redraw."""
         try:
             problem = self.problem()
             solution = self._resolver(problem).solve(problem)
-            self.result, self.error = solution, None
-            colour = "#070" if solution.success else "#b00"
-            design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
-            self.status.value = (f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
-                                 f"({solution.formulation}, {solution.nodes} nodes, "
-                                 f"{solution.stats.get('iterations')} iterations): peak seat acceleration "
-                                 f"<b>{solution.cost:.4g}</b> m/s²<br>{design}")
-            fig, ax = plt.subplots(figsize=(8, 3))
-            ax.plot(solution.t, solution.qdd[0], label="seat acceleration zdd1")
-            ax.axhline(solution.cost, color="0.5", ls=":")
-            ax.axhline(-solution.cost, color="0.5", ls=":")
-            ax.set_xlabel("t (s)")
-            ax.set_ylabel("m/s²")
-            ax.legend(loc="upper right")
-            fig.tight_layout()
-            self._show(fig)
+            check = solution.verify()
+            usage = constraint_usage(solution, check)
         except Exception as exc:  # show the message in the panel
             self._fail(exc)
+            return
+        self.result, self.verification, self.usage, self.error = solution, check, usage, None
+        limits = group_limits(problem)
+        relative = {name: check.max_violation.get(name, 0.0) / limit for name, limit in limits.items()}
+        worst = max(relative, key=relative.get)
+        peak = "" if check.peak is None else (f"verify(): true peak {check.peak:.4g} m/s² "
+                                              f"({100 * (check.peak / solution.cost - 1):+.1f} % of the cost); ")
+        design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
+        self.status.value = solve_status(solution, details=(
+            f"peak seat acceleration <b>{solution.cost:.4g}</b> m/s²<br>{design}<br>{peak}worst violation "
+            f"between grid points / limit: {worst} {relative[worst]:.2%}"))
+        fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(11, 3.2), gridspec_kw={"width_ratios": [1.6, 1]})
+        fine = check.times
+        ax.plot(fine, check.trajectory(fine)[2][0], color="C0", lw=1, label="re-simulation")
+        ax.plot(solution.t, solution.qdd[0], ".", color="C1", ms=3, label=f"{solution.formulation} nodes")
+        ax.axhline(solution.cost, color="0.5", ls=":")
+        ax.axhline(-solution.cost, color="0.5", ls=":")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("seat acceleration zdd1 (m/s²)")
+        ax.legend(loc="upper right", fontsize="small")
+        names = list(usage)
+        ax_u.barh(names, [usage[name] for name in names],
+                  color=["C3" if usage[name] > 1 + 1e-3 else "C0" for name in names])
+        ax_u.axvline(1.0, color="k", lw=0.8)
+        ax_u.invert_yaxis()
+        ax_u.set_xlabel("re-simulated max / limit")
+        ax_u.tick_params(axis="y", labelsize=8)
+        fig.tight_layout()
+        self._show(fig)
 
 
 def suspension_panel(formulation: str = "cd", nodes: int = 101, **options) -> SuspensionPanel:
