@@ -54,6 +54,9 @@ def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
     assert second.cost > first.cost  # a tighter limit costs force
     assert panel.verification is second.verify()
     assert panel.verification.max_violation["displacement"] < 1e-2 * 0.4
+    tradeoff = panel.tradeoff[("tr", 51)]
+    assert tradeoff == {ISOLATOR_DISPLACEMENT_LIMIT: first.cost, 0.4: second.cost}   # the curve collects
+    assert len(panel.figure.axes) == 3
 
 
 def test_isolator_resolver_follows_the_formulation_and_nodes():
