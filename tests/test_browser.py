@@ -1,11 +1,16 @@
 """A real-browser test of the lessons' widgets: JupyterLab served on 127.0.0.1, headless Chromium
 (Debian's package, ``apt-get install chromium``) driven by Playwright.
 
-It opens a copy of lesson 07 (the suspension design), runs all its cells from JupyterLab's Run menu
-with ``DYNOPT_LITE_FAST=1`` in the server's environment, and checks that every cell ran without a
-traceback. It then moves the bump-height slider of the lesson's re-solving panel with the keyboard
-(an arrow key on the focused slider handle, as a user would) and checks that the panel shows a new
-optimum: the readout and the peak seat acceleration change, and the re-solve succeeds.
+Two lessons are opened, each a copy run from JupyterLab's Run menu with ``DYNOPT_LITE_FAST=1`` in
+the server's environment, and every cell must run without a traceback:
+
+* lesson 07 (the suspension design, an example lesson): the bump-height slider of the re-solving
+  panel is moved with the keyboard (an arrow key on the focused slider handle, as a user would); the
+  panel must show a new optimum: the readout and the peak seat acceleration change, and the re-solve
+  succeeds;
+* lesson 05 (a method lesson): the omega h slider of the stability panel is moved one step with the
+  keyboard, then set to 2.1 by typing into its readout; the status must follow, and at 2.1 name CD,
+  the explicit central-difference method, as unstable.
 
 A missing browser or Playwright fails the test (it does not skip). The server runs in its own process
 group, which the fixture's finalizer stops, with the kernel it started; the test then checks that no
@@ -31,6 +36,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 LESSON = ROOT / "lessons" / "07_suspension_design.ipynb"
+METHOD_LESSON = ROOT / "lessons" / "05_second_order_formulations_ii.ipynb"
 CHROMIUM = Path(os.environ.get("DYNOPT_LITE_CHROMIUM", "/usr/bin/chromium"))
 SERVER_START_TIMEOUT = 60.0      # s
 RUN_ALL_TIMEOUT = 150.0          # s, the lesson in fast mode and the panel's first solve
@@ -84,11 +90,11 @@ def _children_of(pid: int) -> set[int]:
     return found
 
 
-def lesson_copy(target: Path) -> Path:
-    """Copy lesson 07 to ``target`` (the server edits and checkpoints only the copy)."""
-    assert "suspension_panel(" in LESSON.read_text(), f"{LESSON.name} no longer shows the panel: update this test"
-    path = target / LESSON.name
-    shutil.copyfile(LESSON, path)
+def lesson_copy(target: Path, lesson: Path = LESSON, panel: str = "suspension_panel(") -> Path:
+    """Copy ``lesson`` to ``target`` (the server edits and checkpoints only the copy)."""
+    assert panel in lesson.read_text(), f"{lesson.name} no longer shows {panel}...): update this test"
+    path = target / lesson.name
+    shutil.copyfile(lesson, path)
     return path
 
 
@@ -100,7 +106,7 @@ def _request(url: str, method: str = "GET", token: str = "", timeout: float = 5.
 
 @pytest.fixture
 def lab(tmp_path):
-    """A JupyterLab server on 127.0.0.1 serving a copy of lesson 07; stopped with its kernels after."""
+    """A JupyterLab server on 127.0.0.1 serving copies of lessons 07 and 05; stopped with its kernels after."""
     work, settings, runtime = tmp_path / "lessons", tmp_path / "lab-settings", tmp_path / "runtime"
     for folder in (work, settings, runtime, tmp_path / "workspaces", tmp_path / "config"):
         folder.mkdir()
@@ -108,6 +114,7 @@ def lab(tmp_path):
         (settings / name).parent.mkdir(parents=True, exist_ok=True)
         (settings / name).write_text(json.dumps(values))
     notebook = lesson_copy(work)
+    method_notebook = lesson_copy(work, METHOD_LESSON, "stability_panel(")
     port, token = _free_port(), secrets.token_hex(16)
     env = {key: value for key, value in os.environ.items() if key != "MPLBACKEND"}
     env.update({"DYNOPT_LITE_FAST": "1", "OPENBLAS_NUM_THREADS": "1",
@@ -166,7 +173,8 @@ def lab(tmp_path):
                 pass
             assert time.monotonic() < deadline, f"JupyterLab did not start:\n{log_path.read_text()[-3000:]}"
             time.sleep(0.25)
-        yield {"base": base, "token": token, "notebook": notebook.name, "log": log_path}
+        yield {"base": base, "token": token, "notebook": notebook.name, "method_notebook": method_notebook.name,
+               "log": log_path}
     finally:
         stop()
 
@@ -263,6 +271,53 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
             new_match = PEAK.search(after)
             assert new_match and "Solve_Succeeded" in after, after
             assert float(new_match.group(1)) != float(match.group(1)), (before, after)
+        finally:
+            browser.close()
+    leftovers = _processes_mentioning(marker)
+    for pid in leftovers:
+        os.kill(pid, signal.SIGKILL)
+    assert not leftovers, f"Chromium processes {leftovers} outlived browser.close() (killed)"
+
+
+def test_method_lesson_slider_recomputes_in_a_real_browser(lab):
+    assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
+                               "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
+    from playwright.sync_api import expect, sync_playwright   # a missing Playwright fails here
+
+    marker = f"--dynopt-browser-test={secrets.token_hex(8)}"
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True,
+                                             args=["--no-sandbox", "--disable-gpu", marker])
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.set_default_timeout(60_000)
+            page.goto(f"{lab['base']}/lab/tree/{lab['method_notebook']}?token={lab['token']}")
+            page.locator(".jp-Notebook").first.wait_for()
+            panel_cell = page.locator(".jp-CodeCell").filter(
+                has=page.locator(".widget-slider").filter(has_text="ω h")).first
+            slider = panel_cell.locator(".widget-slider").filter(has_text="ω h")
+            status = panel_cell.locator(".widget-html").filter(has_text="ω h =")
+            run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
+            outputs = _outputs_text(page)
+            assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
+
+            before = status.inner_text()
+            assert "ω h = 1.00" in before and "every formulation is stable" in before, before
+            readout = slider.locator(".widget-readout")
+            handle = slider.locator(".noUi-handle")
+            handle.focus()
+            page.keyboard.press("ArrowRight")                # one step: omega h 1.00 -> 1.05
+            expect(readout).to_have_text("1.05", timeout=10_000)
+            after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
+            assert "ω h = 1.05" in after and "every formulation is stable" in after, after
+
+            readout.click()                                   # type a value into the readout, as a user may
+            page.keyboard.press("Control+A")
+            page.keyboard.type("2.1")
+            page.keyboard.press("Enter")
+            expect(readout).to_have_text("2.10", timeout=10_000)
+            beyond = _wait_for_change(page, status, after, RESOLVE_TIMEOUT)
+            assert "ω h = 2.10" in beyond and "unstable: cd" in beyond, beyond
         finally:
             browser.close()
     leftovers = _processes_mentioning(marker)
