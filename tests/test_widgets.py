@@ -1,4 +1,5 @@
 """Widget wiring without a browser: setting a widget's value runs the panel's callback."""
+import dataclasses
 import importlib
 
 import matplotlib
@@ -7,8 +8,8 @@ import pytest
 matplotlib.use("Agg")
 
 from dynopt_lite import course  # noqa: E402
-from dynopt_lite.widgets import base, oscillator  # noqa: E402
 from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT  # noqa: E402
+from dynopt_lite.widgets import base, oscillator  # noqa: E402
 
 
 def test_grid_returns_the_fast_value_only_under_the_flag(monkeypatch):
@@ -96,3 +97,22 @@ def test_progress_bar_follows_a_comparison():
     assert bar.bar.bar_style == "success" and "cd on casadi" in bar.label.value
     bar.report("writing figures")
     assert bar.label.value == "writing figures" and bar.bar.value == 2
+
+
+def test_warm_start_falls_back_to_the_cold_guess_and_keeps_successes_only():
+    from dynopt_lite.examples.oscillator import isolator_problem
+    from dynopt_lite.guesses import time_scaled_guess
+    sequence = base.WarmStart("tr", 21)
+    first, warm = sequence.solve(isolator_problem(), "simulation")
+    assert first.success and not warm and sequence.last_success is first        # nothing to start from yet
+    longer, warm = sequence.solve(isolator_problem(horizon=5.0), "simulation")
+    assert longer.success and warm and sequence.last_success is longer          # from the stretched optimum
+    failed = dataclasses.replace(longer, success=False)
+    sequence.remember(failed)
+    assert sequence.last_success is longer                                        # a failure is not a start
+    guess = time_scaled_guess(longer, isolator_problem(horizon=2.5))
+    q, qd, _, _ = guess([1.25])
+    q_long, qd_long, _, _ = longer.interpolant([2.5])
+    assert q == pytest.approx(q_long) and qd == pytest.approx(2.0 * qd_long)
+    with pytest.raises(TypeError, match="solution"):
+        time_scaled_guess("not a solution", isolator_problem())
