@@ -9,13 +9,15 @@
 The panel follows :mod:`dynopt_lite.widgets.base`: it holds its widgets as attributes (``load_mass``,
 ``duration``, ``target_x``, ``target_y``, ``target_z``; ``continuous_update=False``), ``output``,
 ``status``, ``widget``, ``result`` (the last Solution), ``resimulation`` (the dict of the windowed
-re-simulation, or None with ``verify=False``), ``warm_started`` and ``update()``, the callback every
-slider triggers. Tests drive it without a browser by setting ``.value``.
+re-simulation, or None with ``verify=False``), ``warm_started``, ``warm`` (the
+:class:`~dynopt_lite.widgets.base.WarmStart` holding the formulation, grid, options and last optimum)
+and ``update()``, the callback every slider triggers. Tests drive it without a browser by setting
+``.value``.
 
 Why not :class:`dynopt_lite.resolve.Resolver`: the load mass alone could be an NLP parameter, but a
 new duration changes the grid spacing baked into every defect and the target is a number inside the
-``final_grip_position`` condition; so each move builds the NLP afresh (a few seconds at 11 nodes) and
-only the starting point is reused.
+``final_grip_position`` condition; so each move builds the NLP afresh and only the starting point is
+reused.
 """
 from __future__ import annotations
 
@@ -146,7 +148,7 @@ def arm_lift_panel(start: Solution | None = None, *, load_mass: float | None = N
         Passed to :func:`dynopt_lite.solve` (default without a start: ``"tr"`` with
         ``{"accelerations": "variables"}`` at 11 nodes).
     verify : bool
-        Re-simulate every optimum in one-interval windows (about a second).
+        Re-simulate every optimum in one-interval windows (off for quick exploration).
     **options
         Solver options passed to :func:`dynopt_lite.solve`.
     """

@@ -7,13 +7,15 @@
 
 The panel follows :mod:`dynopt_lite.widgets.base`: it holds its widgets as attributes (``speed``,
 ``step_length``; ``continuous_update=False``), ``output``, ``status``, ``widget``, ``result`` (the last
-Solution), ``resimulation`` and ``admissibility`` (the dicts of the two checks), ``warm_started``, and
-``update()``, the callback both sliders trigger. Tests drive it without a browser by setting ``.value``.
+Solution), ``resimulation`` and ``admissibility`` (the dicts of the two checks), ``warm_started``,
+``warm`` (the :class:`~dynopt_lite.widgets.base.WarmStart` holding the formulation, grid, options and
+last optimum) and ``update()``, the callback both sliders trigger. Tests drive it without a browser by
+setting ``.value``.
 
 Why not :class:`dynopt_lite.resolve.Resolver`: a new speed changes the horizon T = S / V, hence the
 grid spacing baked into every collocation defect, and the step length is a number inside the
-``landing`` boundary condition, not a model parameter; so each move builds the NLP afresh (about a
-second at 61 nodes) and only the starting point is reused.
+``landing`` boundary condition, not a model parameter; so each move builds the NLP afresh and only the
+starting point is reused.
 """
 from __future__ import annotations
 
@@ -144,7 +146,7 @@ def gait_step_panel(start: Solution | None = None, *, speed: float | None = None
         Passed to :func:`dynopt_lite.solve` (default without a start: ``"hs"`` with
         ``{"accelerations": "variables"}`` at 61 nodes).
     verify : bool
-        Re-simulate every optimum (about a second or more; off for quick exploration).
+        Re-simulate every optimum (off for quick exploration).
     **options
         Solver options passed to :func:`dynopt_lite.solve` (e.g. ``{"ipopt.max_iter": 200}``).
 
