@@ -135,8 +135,8 @@ def gait_step_panel(start: Solution | None = None, *, speed: float | None = None
     ----------
     start : Solution, optional
         An optimum of ``step_problem`` to show first (no solve at construction, unless ``speed`` or
-        ``step_length`` differ from its own) and to warm start from; its formulation, grid, formulation options, speed and step length are the defaults of
-        the arguments below. Without it the panel solves once at construction, from
+        ``step_length`` differ from its own) and to warm start from; its formulation, grid,
+        formulation options, speed and step length are the defaults of the arguments below. Without it the panel solves once at construction, from
         :func:`~dynopt_lite.examples.gait.initial_guess`.
     speed, step_length : float, optional
         Starting slider values, m/s and m (default: the start's, else 1.2 m/s and 0.6 m).
