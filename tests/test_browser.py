@@ -235,7 +235,7 @@ def _outputs_text(page) -> str:
 def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
     assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
                                "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
-    from playwright.sync_api import expect, sync_playwright   # a missing Playwright fails here
+    from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
 
     marker = f"--dynopt-browser-test={secrets.token_hex(8)}"     # Chromium ignores it; it marks our processes
     with sync_playwright() as playwright:
@@ -282,7 +282,7 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
 def test_method_lesson_slider_recomputes_in_a_real_browser(lab):
     assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
                                "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
-    from playwright.sync_api import expect, sync_playwright   # a missing Playwright fails here
+    from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
 
     marker = f"--dynopt-browser-test={secrets.token_hex(8)}"
     with sync_playwright() as playwright:

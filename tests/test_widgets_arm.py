@@ -1,13 +1,12 @@
 """The lifting-arm panel without a browser: setting a slider's value re-solves the lift."""
 import matplotlib
-import numpy as np
 import pytest
 
 matplotlib.use("Agg")
 
 import dynopt_lite as dl  # noqa: E402
+from dynopt_lite.examples.arm import TARGET, initial_guess, lifting_problem  # noqa: E402
 from dynopt_lite.widgets import arm as widgets_arm  # noqa: E402
-from dynopt_lite.examples.arm import TARGET, initial_guess, lifting_problem, target_grip  # noqa: E402
 
 #: a coarse grid keeps the test quick; TR with acceleration variables converges there from the guess
 NODES = 11

@@ -6,9 +6,9 @@ import pytest
 matplotlib.use("Agg")
 
 import dynopt_lite as dl  # noqa: E402
+from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402
 from dynopt_lite.guesses import time_scaled_guess  # noqa: E402
 from dynopt_lite.widgets import gait as widgets_gait  # noqa: E402
-from dynopt_lite.examples.gait import initial_guess, step_problem  # noqa: E402
 
 #: a coarse grid keeps the test quick; HS with acceleration variables converges there from the guess
 NODES = 31
