@@ -1,10 +1,12 @@
 """Widget wiring without a browser: setting a widget's value runs the panel's callback."""
+import dataclasses
 import importlib
 
 import pytest
 
-from dynopt_lite import course, widgets
+from dynopt_lite import course
 from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT
+from dynopt_lite.widgets import base, oscillator
 
 
 def test_grid_returns_the_fast_value_only_under_the_flag(monkeypatch):
@@ -23,7 +25,7 @@ def test_fast_flag_is_read_from_the_environment(monkeypatch):
 
 
 def test_oscillator_explorer_resimulates_when_a_slider_moves():
-    panel = widgets.oscillator_explorer()
+    panel = oscillator.oscillator_explorer()
     assert panel.error is None
     assert {panel.k.continuous_update, panel.c.continuous_update} == {False}
     assert panel.result.displacement_limit == ISOLATOR_DISPLACEMENT_LIMIT
@@ -38,7 +40,7 @@ def test_oscillator_explorer_resimulates_when_a_slider_moves():
 
 
 def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
-    panel = widgets.isolator_resolver(nodes=51)
+    panel = oscillator.isolator_resolver(nodes=51)
     assert panel.error is None and panel.result.success
     assert not panel.warm_started
     assert {panel.limit.continuous_update, panel.nodes.continuous_update} == {False}
@@ -50,10 +52,13 @@ def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
     assert second.cost > first.cost  # a tighter limit costs force
     assert panel.verification is second.verify()
     assert panel.verification.max_violation["displacement"] < 1e-2 * 0.4
+    tradeoff = panel.tradeoff[("tr", 51)]
+    assert tradeoff == {ISOLATOR_DISPLACEMENT_LIMIT: first.cost, 0.4: second.cost}   # the curve collects
+    assert len(panel.figure.axes) == 3
 
 
 def test_isolator_resolver_follows_the_formulation_and_nodes():
-    panel = widgets.isolator_resolver(nodes=51)
+    panel = oscillator.isolator_resolver(nodes=51)
     panel.formulation.value = "hs"
     assert panel.result.formulation == "hs" and panel.result.success
     panel.nodes.value = 61
@@ -61,7 +66,7 @@ def test_isolator_resolver_follows_the_formulation_and_nodes():
 
 
 def test_progress_bar_is_a_callback():
-    progress = widgets.progress_bar("sweep", display=False)
+    progress = base.progress_bar("sweep", display=False)
     progress(3, 10, "101 nodes")
     assert (progress.bar.value, progress.bar.max) == (3, 10)
     assert "101 nodes" in progress.label.value
@@ -69,14 +74,14 @@ def test_progress_bar_is_a_callback():
     assert progress.bar.bar_style == "success"
     with pytest.raises(ValueError, match="done"):
         progress(-1, 10)
-    assert list(widgets.track([1, 2], display=False)) == [1, 2]
+    assert list(base.track([1, 2], display=False)) == [1, 2]
 
 
 def test_progress_bar_follows_a_comparison():
     """compare()'s progress lines drive the bar: [i/n] ... starts item i, the next [i/n] line ends it."""
     from dynopt_lite.compare import compare
     from dynopt_lite.examples.oscillator import isolator_problem
-    bar = widgets.progress_bar("comparison", display=False)
+    bar = base.progress_bar("comparison", display=False)
     seen = []
 
     def spy(message):
@@ -89,3 +94,22 @@ def test_progress_bar_follows_a_comparison():
     assert bar.bar.bar_style == "success" and "cd on casadi" in bar.label.value
     bar.report("writing figures")
     assert bar.label.value == "writing figures" and bar.bar.value == 2
+
+
+def test_warm_start_falls_back_to_the_cold_guess_and_keeps_successes_only():
+    from dynopt_lite.examples.oscillator import isolator_problem
+    from dynopt_lite.guesses import time_scaled_guess
+    sequence = base.WarmStart("tr", 21)
+    first, warm = sequence.solve(isolator_problem(), "simulation")
+    assert first.success and not warm and sequence.last_success is first        # nothing to start from yet
+    longer, warm = sequence.solve(isolator_problem(horizon=5.0), "simulation")
+    assert longer.success and warm and sequence.last_success is longer          # from the stretched optimum
+    failed = dataclasses.replace(longer, success=False)
+    sequence.remember(failed)
+    assert sequence.last_success is longer                                        # a failure is not a start
+    guess = time_scaled_guess(longer, isolator_problem(horizon=2.5))
+    q, qd, _, _ = guess([1.25])
+    q_long, qd_long, _, _ = longer.interpolant([2.5])
+    assert q == pytest.approx(q_long) and qd == pytest.approx(2.0 * qd_long)
+    with pytest.raises(TypeError, match="solution"):
+        time_scaled_guess("not a solution", isolator_problem())

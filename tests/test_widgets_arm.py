@@ -2,8 +2,8 @@
 import pytest
 
 import dynopt_lite as dl
-from dynopt_lite import widgets_arm
 from dynopt_lite.examples.arm import TARGET, initial_guess, lifting_problem
+from dynopt_lite.widgets import arm as widgets_arm
 
 #: a coarse grid keeps the test quick; TR with acceleration variables converges there from the guess
 NODES = 11

@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 import dynopt_lite as dl
-from dynopt_lite import widgets_gait
 from dynopt_lite.examples.gait import initial_guess, step_problem
+from dynopt_lite.guesses import time_scaled_guess
+from dynopt_lite.widgets import gait as widgets_gait
 
 #: a coarse grid keeps the test quick; HS with acceleration variables converges there from the guess
 NODES = 31
@@ -21,7 +22,7 @@ def start():
 
 def test_time_scaled_guess_is_the_same_motion_at_another_pace(start):
     faster = step_problem(0.6, 1.5)                       # T = 0.4 s instead of 0.5 s
-    guess = widgets_gait.time_scaled_guess(start, faster)
+    guess = time_scaled_guess(start, faster)
     t = np.linspace(0.0, faster.horizon, 9)
     q, qd, qdd, u = guess(t)
     q0, qd0, qdd0, u0 = start(t * 1.25)
