@@ -1,42 +1,38 @@
 """The command line: ``dynopt-lite`` (also ``python -m dynopt_lite``).
 
-    dynopt-lite solve suspension --formulation F --backend B [--solver S] [--nodes N] [--json] [--out DIR]
-    dynopt-lite solve arm --formulation F [--nodes N] [--load KG] [--json]
-    dynopt-lite solve gait --formulation F [--nodes N] [--speed V] [--json]
-    dynopt-lite compare PROBLEM [--nodes N] [--formulations F1,F2,...] [--backends B1,B2]
-                                [--load KG | --speed V] [--json] [--out DIR]
+    dynopt-lite solve PROBLEM --formulation F [--backend B] [--solver S] [--nodes N] [PROBLEM OPTIONS]
+                              [--max-iter K] [--json] [--out DIR] [--quiet]
+    dynopt-lite compare PROBLEM [--nodes N] [--formulations F1,F2,...] [--backends B1,B2] [PROBLEM OPTIONS]
+                                [--max-iter K] [--json] [--out DIR] [--quiet]
     dynopt-lite list
 
-Problems (:data:`dynopt_lite.compare.PROBLEMS`): ``suspension`` (the vehicle of the report's Section 8;
-default grid 401 nodes), ``arm`` (the 9-DOF lifting task, :mod:`dynopt_lite.examples.arm`; default 21
-nodes; ``--load`` the carried mass in kg, default 2) and ``gait`` (the periodic step of the five-link
-walker, :mod:`dynopt_lite.examples.gait`; default 81 nodes; ``--speed`` in m/s, default 1.2, with the
-step length 0.6 m). ``--load`` and ``--speed`` must be finite and > 0 and are usage errors on another
-problem. The backend defaults to casadi (IPOPT). The arm and the gait start from their examples'
-initial guesses, with TR and HS using accelerations as variables; they have no design variables, so
-the conventional formulation does not apply to them (a usage error).
+The problems are the registered examples (:mod:`dynopt_lite.examples.registry`; ``dynopt-lite list``
+shows them with their default grids): ``suspension``, ``arm``, ``gait`` and ``isolator``. Their
+problem options come from the examples' records, each a number in SI units within a stated range and
+a usage error on another problem: ``--load KG`` (arm: the carried mass) and ``--speed V`` (gait: the
+walking speed). The backend defaults to casadi (IPOPT); solver names are those of
+:data:`dynopt_lite.solvers.SOLVERS`. A formulation that does not apply to the problem (the
+conventional one on a problem without design variables) and a name repeated in ``--formulations`` or
+``--backends`` are usage errors.
 
-Progress goes to stderr; stdout gets the aligned table, or with ``--json`` exactly one JSON document
+Progress goes to stderr; stdout gets the aligned tables, or with ``--json`` exactly one JSON document
 (a row object for ``solve``, a list of rows for ``compare``; keys in :mod:`dynopt_lite.compare`).
-``cost`` is the problem's cost: the peak seat acceleration of the suspension (m/s^2), the effort of the
-arm (s), the squared torques of the gait (N^2 m^2 s). ``verification`` is the problem's a-posteriori
-check by re-simulation: for the suspension the true peak and the worst violation of each constraint
-group; for the arm, which is open-loop unstable along the optimum, the torques re-simulated in windows
-of about 0.1 s restarted from the grid states (``final_grip_error_m``, and the row's
-``final_grip_position`` in m, world frame), next to the honestly labelled open-loop replay of the whole
-second (``open_loop_final_grip_position``, ``open_loop_final_grip_error_m``, decimetres off for every
-formulation); for the gait the landing error, the periodicity residuals and admissibility.
+``verification`` is the example's a-posteriori check by re-simulation; ``verified`` is the verdict on
+it: false when a constraint group's re-simulated violation exceeds
+:data:`dynopt_lite.compare.VERIFICATION_TOLERANCE` of its limit (``verification_reason`` names the
+group), null when the example gives no limits to judge against. A failed solve prints after the table
+the worst-violated constraint groups at the grid points (``diagnostics`` in the JSON row).
 
-A failed solve (iteration limit, infeasible, ...) prints after the table the worst-violated constraint
-groups at the grid points, when in time and by how much; the JSON row has them as ``diagnostics``
-(a list of ``{"group", "time_s", "violation"}``, SI; empty for a successful solve).
-``--out DIR`` also writes the table (CSV, JSON, text), each Solution (``solution_<formulation>_<backend>.npz``,
-loadable bit for bit with :func:`dynopt_lite.io.load_solution`) and the figures (responses of the starting and
-optimal designs for the suspension, one labelled sparsity pattern per formulation). ``--nodes`` is
-the number of grid points N + 1.
+``--out DIR`` writes the table (CSV, JSON, text), each Solution (``solution_<formulation>_<backend>.npz``,
+loadable with :func:`dynopt_lite.io.load_solution`) and the figures. With ``compare`` it also stores
+every row in ``DIR/rows`` as soon as it finishes (atomically), so an interrupted comparison keeps its
+finished rows, and the same command run again resumes: it reuses the rows finished for the same
+problem, parameters, grid, formulation, backend, solver and options (and says so on stderr) and solves
+the rest.
 
-Exit status: 0 when every solve succeeds, 1 when a solve fails, 2 for a usage error (one line on
-stderr, no traceback).
+Exit status: 0 when every solve succeeds and no row is unverified, 1 when a solve fails, 2 for a
+usage error (one line on stderr, no traceback), 3 when every solve succeeds but a row is not verified
+by its re-simulation, 130 when interrupted.
 """
 from __future__ import annotations
 
@@ -45,14 +41,16 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from .formulations import FORMULATIONS, applicable_formulations
+from .formulations import FORMULATIONS, applicable_formulations, default_solver
 from .solvers import SOLVERS
 
 PROG = "dynopt-lite"
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
-#: Problem-specific options: flag -> (problem, builder keyword, unit). Each is a finite number > 0.
-PROBLEM_FLAGS = {"--load": ("arm", "load_mass", "kg"), "--speed": ("gait", "speed", "m/s")}
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: The iteration-limit option of each solver, for ``--max-iter``.
+ITERATION_OPTIONS = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "trust-constr": "maxiter",
+                     "slsqp": "maxiter"}
 
 
 class UsageError(Exception):
@@ -64,44 +62,58 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+def _problem_flags() -> dict:
+    """Flag -> [(example, Parameter)] over the registered examples, in registration order."""
+    from .examples import EXAMPLES
+    flags = {}
+    for example in EXAMPLES.values():
+        for parameter in example.parameters:
+            flags.setdefault(parameter.flag, []).append((example, parameter))
+    return flags
+
+
+def _solver_help() -> str:
+    return "; ".join(f"{backend}: {', '.join(names)} (default {default_solver('tr', backend)})"
+                     for backend, names in SOLVERS.items())
+
+
 def _build_parser() -> argparse.ArgumentParser:
-    from .compare import PROBLEMS
+    from .examples import EXAMPLES
     parser = _Parser(prog=PROG, description="Optimization-based formulations for dynamic response "
-                     "optimization (Wang & Arora): solve and compare benchmark problems.")
+                     "optimization (Wang & Arora): solve and compare the worked examples.")
     commands = parser.add_subparsers(dest="command", metavar="{solve,compare,list}", parser_class=_Parser)
     commands.required = True
-    problems = ", ".join(PROBLEMS)
+    problems = ", ".join(EXAMPLES)
 
-    solve = commands.add_parser("solve", help="solve a benchmark with one formulation on one backend")
-    solve.add_argument("problem", help=f"benchmark problem ({problems})")
+    solve = commands.add_parser("solve", help="solve an example with one formulation on one backend")
+    solve.add_argument("problem", help=f"example problem ({problems})")
     solve.add_argument("--formulation", "-f", required=True, help=f"one of {', '.join(FORMULATIONS)}")
     solve.add_argument("--backend", "-b", default="casadi", help=f"one of {', '.join(SOLVERS)} (default casadi)")
-    solve.add_argument("--solver", "-s", default=None,
-                       help="casadi: ipopt (default) or sqpmethod; scipy: trust-constr (default; slsqp "
-                            "for the conventional formulation) or slsqp")
+    solve.add_argument("--solver", "-s", default=None, help=_solver_help())
 
-    compare = commands.add_parser("compare", help="solve a benchmark with many formulations and backends")
-    compare.add_argument("problem", help=f"benchmark problem ({problems})")
+    compare = commands.add_parser("compare", help="solve an example with many formulations and backends")
+    compare.add_argument("problem", help=f"example problem ({problems})")
     compare.add_argument("--formulations", default=None,
-                         help="comma-separated formulations (default: all seven; six for arm and gait, "
-                              "which have no design variables for the conventional formulation)")
+                         help="comma-separated formulations, each once (default: every one that applies)")
     compare.add_argument("--backends", default="casadi",
-                         help=f"comma-separated backends from {', '.join(SOLVERS)} (default: casadi; "
+                         help=f"comma-separated backends from {', '.join(SOLVERS)}, each once (default: casadi; "
                               "SciPy's trust-constr takes minutes per formulation on the suspension)")
+    flags = _problem_flags()
     for sub in (solve, compare):
         sub.add_argument("--nodes", "-n", default=None, help="number of grid points N + 1 "
                          "(default: the problem's default grid)")
         sub.add_argument("--json", action="store_true", help="print one JSON document on stdout")
         sub.add_argument("--out", default=None, metavar="DIR",
-                         help="also write table.csv, table.json, table.txt, the solutions (.npz) and the figures to DIR")
+                         help="also write table.csv, table.json, table.txt, the solutions (.npz) and the figures "
+                              "to DIR (compare: finished rows kept in DIR/rows, reused by a rerun)")
         sub.add_argument("--max-iter", default=None, help="iteration limit of the solver")
         sub.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
-        sub.add_argument("--load", default=None, metavar="KG",
-                         help="arm only: the load mass carried at the grip point, kg (default 2)")
-        sub.add_argument("--speed", default=None, metavar="V",
-                         help="gait only: the walking speed, m/s (default 1.2; step time 0.6 m / V)")
+        for flag, owners in flags.items():
+            unit = owners[0][1].unit
+            sub.add_argument(flag, default=None, metavar=unit.upper(), help="; ".join(
+                f"{example.name} only: {p.help}, {p.allowed} (default {p.default:g})" for example, p in owners))
 
-    commands.add_parser("list", help="list problems, formulations, backends and solvers")
+    commands.add_parser("list", help="list problems, problem options, formulations, backends and solvers")
     return parser
 
 
@@ -117,101 +129,129 @@ def _positive_int(name: str, text) -> int | None:
     return value
 
 
-def _positive_number(name: str, text: str, unit: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"{name} must be a number in {unit}; got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise UsageError(f"{name} must be a finite number > 0 (in {unit}); got {text!r}")
-    return value
-
-
-def _problem_overrides(args) -> dict:
-    """Builder keywords from the problem-specific flags (:data:`PROBLEM_FLAGS`), checked."""
-    overrides = {}
-    for flag, (owner, keyword, unit) in PROBLEM_FLAGS.items():
-        text = getattr(args, flag[2:], None)
+def _problem_parameters(args, example) -> tuple[dict, dict]:
+    """(every parameter of the example with defaults filled in, the ones given on the command line),
+    from the problem options, each checked against its range."""
+    given = {}
+    for flag, owners in _problem_flags().items():
+        text = getattr(args, flag[2:].replace("-", "_"), None)
         if text is None:
             continue
-        if args.problem != owner:
-            raise UsageError(f"{flag} applies only to problem {owner!r}, not to {args.problem!r}")
-        overrides[keyword] = _positive_number(flag, text, unit)
-    return overrides
+        parameter = next((p for owner, p in owners if owner is example), None)
+        if parameter is None:
+            names = ", ".join(repr(owner.name) for owner, _ in owners)
+            raise UsageError(f"{flag} applies only to problem {names}, not to {args.problem!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or not parameter.lower <= value <= parameter.upper:
+            raise UsageError(f"{flag} must be a finite number from {parameter.lower:g} to {parameter.upper:g} "
+                             f"{parameter.unit}; got {text!r}")
+        given[parameter.keyword] = value
+    return example.parameter_values(given), given
 
 
 def _iteration_options(solver_names, max_iter):
     if max_iter is None:
         return {}
-    keys = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "trust-constr": "maxiter", "slsqp": "maxiter"}
-    return {solver: {keys[solver]: max_iter} for solver in solver_names}
+    unknown = sorted(set(solver_names) - set(ITERATION_OPTIONS))
+    if unknown:
+        raise UsageError(f"--max-iter: the iteration-limit option of solver {unknown[0]!r} is not known to the "
+                         f"command line (known: {', '.join(ITERATION_OPTIONS)})")
+    return {solver: {ITERATION_OPTIONS[solver]: max_iter} for solver in solver_names}
 
 
 def _emit_json(document) -> None:
     sys.stdout.write(json.dumps(document, indent=1, allow_nan=False) + "\n")
 
 
+def _list() -> int:
+    from .examples import EXAMPLES
+    print("problems:     " + ", ".join(EXAMPLES))
+    for example in EXAMPLES.values():
+        options = "".join(f"; {p.flag} {p.unit.upper()}: {p.help} ({p.allowed}, default {p.default:g})"
+                          for p in example.parameters)
+        print(f"  {example.name}: {example.description} (default {example.default_nodes} nodes){options}")
+    print("problem options: " + ", ".join(f"{flag} {owners[0][1].unit.upper()} ("
+                                          + ", ".join(e.name for e, _ in owners) + ")"
+                                          for flag, owners in _problem_flags().items()))
+    print("formulations: " + ", ".join(FORMULATIONS))
+    for backend, solvers in SOLVERS.items():
+        print(f"backend {backend}: solvers " + ", ".join(solvers))
+    return EXIT_OK
+
+
 def _run(args) -> int:
     from . import compare as harness
+    from .examples import get_example
+    from .validation import check_choice, check_nodes
 
     if args.command == "list":
-        print("problems:     " + ", ".join(harness.PROBLEMS))
-        print("problem options: " + ", ".join(f"{flag} {unit.upper()} ({owner})"
-                                             for flag, (owner, _, unit) in PROBLEM_FLAGS.items()))
-        print("formulations: " + ", ".join(FORMULATIONS))
-        for backend, solvers in SOLVERS.items():
-            print(f"backend {backend}: solvers " + ", ".join(solvers))
-        return EXIT_OK
-    from .validation import check_choice, check_nodes
-    check_choice("problem", args.problem, harness.PROBLEMS)
-    overrides = _problem_overrides(args)
+        return _list()
+    example = get_example(args.problem)
+    parameters, given = _problem_parameters(args, example)
     nodes = _positive_int("--nodes", args.nodes)
     max_iter = _positive_int("--max-iter", args.max_iter)
-    problem = harness.get_problem(args.problem, **overrides)
-    asked = [args.formulation] if args.command == "solve" else (args.formulations or "").split(",")
+    problem = example.build(**parameters)
     applicable = applicable_formulations(problem)
-    for name in (name.strip() for name in asked):
-        if name in FORMULATIONS and name not in applicable:
+    if args.command == "solve":
+        check_choice("formulation", args.formulation, FORMULATIONS)
+        formulations = [args.formulation]
+    else:
+        backends = harness.parse_names("backends", args.backends, tuple(SOLVERS))
+        formulations = harness.parse_names("formulations", applicable if args.formulations is None
+                                           else args.formulations, FORMULATIONS)
+    for name in formulations:
+        if name not in applicable:
             raise UsageError(f"formulation {name!r} does not apply to problem {args.problem!r} (the conventional "
                              f"formulation optimizes design variables only, and it has none); choose one of "
                              + ", ".join(applicable))
-    label = args.problem + "".join(f" ({k} = {v:g} {harness.PROBLEM_PARAMETERS[args.problem][k]})"
-                                   for k, v in overrides.items())
-    progress = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr,
-                                                                                flush=True))
-    limits = _limits(args.problem, problem)
+    units = {p.keyword: p.unit for p in example.parameters}
+    label = args.problem + "".join(f" ({k} = {v:g} {units[k]})" for k, v in given.items())
+    say = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
+    limits = example.group_limits(problem) if example.group_limits is not None else None
     if args.command == "solve":
-        check_choice("formulation", args.formulation, FORMULATIONS)
         check_choice("backend", args.backend, SOLVERS)
-        solver = args.solver or harness.default_solver(args.formulation, args.backend)
+        solver = args.solver or default_solver(args.formulation, args.backend)
         check_choice(f"solver for backend {args.backend!r}", solver, SOLVERS[args.backend])
-        grid = check_nodes(nodes if nodes is not None else harness.default_nodes(args.problem))
-        progress(f"{label}: {args.formulation} on {args.backend} ({solver}), {grid} nodes ...")
+        grid = check_nodes(nodes if nodes is not None else example.default_nodes)
+        say(f"{label}: {args.formulation} on {args.backend} ({solver}), {grid} nodes ...")
         row, solution = harness.solve_row(problem, args.formulation, args.backend, grid, solver,
-                                          _iteration_options([solver], max_iter).get(solver))
+                                          _iteration_options([solver], max_iter).get(solver),
+                                          parameters=parameters)
         solutions = [solution] if solution is not None else []
-        progress(f"{args.formulation} on {args.backend}: {row['status']}"
-                 + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else ""))
+        say(f"{args.formulation} on {args.backend}: {row['status']}"
+            + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else ""))
         rows, document = [row], row
     else:
-        backends = harness.parse_names("backends", args.backends, tuple(SOLVERS))
-        formulations = harness.parse_names("formulations", harness.default_formulations(problem)
-                                           if args.formulations is None else args.formulations, FORMULATIONS)
-        solver_names = {harness.default_solver(f, b) for f in formulations for b in backends}
-        solutions = []
-        rows = harness.compare(problem, nodes=nodes, formulations=formulations, backends=backends,
-                               progress=progress, options=_iteration_options(solver_names, max_iter),
-                               solutions=solutions)
+        solver_names = {default_solver(f, b) for f in formulations for b in backends}
+        solutions, reused = [], []
+        checkpoint = Path(args.out) / "rows" if args.out else None
+        try:
+            rows = harness.compare(problem, nodes=nodes, formulations=formulations, backends=backends,
+                                   progress=say, options=_iteration_options(solver_names, max_iter),
+                                   solutions=solutions, parameters=parameters, checkpoint=checkpoint,
+                                   reused=reused)
+        except KeyboardInterrupt:
+            if checkpoint is not None:
+                kept = len(list(checkpoint.glob("row_*.json"))) if checkpoint.is_dir() else 0
+                print(f"{PROG}: interrupted; {kept} finished row(s) kept in {checkpoint}: run the same command "
+                      "again to resume", file=sys.stderr)
+            raise
+        if reused:
+            print(f"{PROG}: reused {len(reused)} finished row(s) from {checkpoint} (delete them to solve again): "
+                  + ", ".join(path.name for path in reused), file=sys.stderr)
         document = rows
     if args.out:
-        progress(f"writing tables and figures to {args.out} ...")
+        say(f"writing tables and figures to {args.out} ...")
         import matplotlib
         matplotlib.use("Agg")
         try:
             written = harness.write_report(rows, args.out, problem, limits=limits, solutions=solutions)
         except OSError as err:
             raise UsageError(f"cannot write to {args.out}: {err.strerror or err}") from None
-        progress("wrote " + ", ".join(p.name for p in written))
+        say("wrote " + ", ".join(p.name for p in written))
     if args.json:
         _emit_json(document)
     else:
@@ -222,14 +262,9 @@ def _run(args) -> int:
                 diagnostics = harness.format_diagnostics(row)
                 if diagnostics:
                     print(diagnostics)
-    return EXIT_OK if all(row["success"] for row in rows) else EXIT_FAILED
-
-
-def _limits(name: str, problem):
-    if name == "suspension":
-        from .examples.suspension import group_limits
-        return group_limits(problem)
-    return None
+    if not all(row["success"] for row in rows):
+        return EXIT_FAILED
+    return EXIT_UNVERIFIED if any(row.get("verified") is False for row in rows) else EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -253,7 +288,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":      # pragma: no cover

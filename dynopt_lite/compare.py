@@ -1,69 +1,47 @@
-"""One benchmark, every formulation, every backend: the comparison table of the report's Section 8.
+"""The comparison harness: one problem, every formulation, every backend; one row per solve (the
+comparison table of the report's Section 8).
 
-:func:`compare` solves a problem (by name, e.g. ``"suspension"``, or a :class:`~dynopt_lite.Problem`)
-with each formulation on each backend and returns one *row* per solve: a dict of JSON types with
+:func:`compare` solves a problem (a registered example by name, e.g. ``"suspension"``, or a
+:class:`~dynopt_lite.Problem`) with each formulation on each backend and returns one *row* per solve:
+a dict of JSON types with
 
     formulation, backend, solver, nodes, status, success, cost, design (name -> SI value),
     iterations, wall_time_s, n_variables, n_equality, n_inequality, jac_nnz,
-    verification: {peak_seat_acceleration, max_violation: {group -> worst violation, SI}}
+    verification: {<peak key>: true peak, max_violation: {group -> worst violation, SI}}
 
-plus ``problem``, ``message``, ``build_time_s`` and ``diagnostics``. The verification is the
-a-posteriori check of :meth:`Solution.verify`: the optimal design re-simulated with a tight-tolerance
-integrator, its true peak and the worst violation of each constraint group between the grid points (0
-when satisfied). ``diagnostics`` lists, for a failed solve, the worst-violated constraint groups at the
-grid points: ``[{"group", "time_s", "violation"}]`` (SI; time None for groups without a time, such as
-boundary conditions), largest first (:func:`diagnostics_entry`; empty for a successful solve).
+plus ``problem``, ``parameters`` (the builder keywords the problem was made with, when known),
+``message``, ``build_time_s``, ``diagnostics``, ``verified`` and ``verification_reason``.
 
-Registered problems (:data:`PROBLEMS`): ``suspension``, ``arm`` (the lifting task of
-:mod:`dynopt_lite.examples.arm`) and ``gait`` (the periodic step of :mod:`dynopt_lite.examples.gait`).
-For the two digital-human examples the harness starts every solve from the example's
-``initial_guess``, uses its ``FORMULATION_OPTIONS`` (TR and HS with accelerations as variables) and,
-for the gait, its ``SOLVER_OPTIONS`` instead of :data:`SOLVER_OPTIONS`; their rows carry the example's
-``verification_report`` as verification (no peak: the arm's windowed re-simulation, whose final grip
-point is also the row's ``final_grip_position``, and the open-loop replay labelled ``open_loop_``; the
-gait's landing error, periodicity and admissibility). Their design is ``{}``.
-:func:`format_table` prints rows as aligned tables; :func:`write_csv`, :func:`write_json` and
-:func:`write_report` store them (the report adds the figures of :mod:`dynopt_lite.plotting`).
+* ``verification`` is the a-posteriori check of :meth:`Solution.verify`: the optimal design (and
+  forces) re-simulated with a tight-tolerance integrator, its true peak and the worst violation of
+  each constraint group between the grid points (0 when satisfied). A registered example may give its
+  own check instead (its record's ``verification``, e.g. the arm's windowed re-simulation).
+* ``verified`` judges that check against the example's group limits (:func:`judge_verification`):
+  False when some group's re-simulated violation exceeds :data:`VERIFICATION_TOLERANCE` times its
+  limit (a grid too coarse for the dynamics, say), True when none does, None when there is nothing to
+  judge (no limits, or no re-simulation); ``verification_reason`` says which group and by how much.
+* ``diagnostics`` lists, for a failed solve, the worst-violated constraint groups at the grid points:
+  ``[{"group", "time_s", "violation"}]`` (SI; time None for untimed groups), largest first
+  (:func:`diagnostics_entry`; empty for a successful solve).
 
-Solver defaults (:func:`default_solver`): IPOPT on CasADi, trust-constr on SciPy except for the
-conventional formulation, where SciPy uses SLSQP (few variables; see its module). Every IPOPT solve
-here gets ``ipopt.bound_relax_factor = 0`` (:data:`SOLVER_OPTIONS`): IPOPT otherwise relaxes each
-bound by 1e-8 in the solver's scaled units, and with the automatic scaling of :mod:`dynopt_lite.nlp`
-that let the min-max bound of CD slip by 0.06 m/s^2 at 801 nodes (the reported cost 2.5 % below the
-peak at the grid points). With the option the cost equals the grid peak; iterations and times barely
-change.
+What the harness knows about an example (builder, default grid, initial guess, formulation and
+solver options, verification, limits, extra row keys) comes from its record in
+:mod:`dynopt_lite.examples.registry`; the text tables, CSV, JSON and figures are in
+:mod:`dynopt_lite.report` (re-exported here). With ``checkpoint=DIR`` every finished row is stored in
+DIR as it completes (atomically) and a rerun with the same arguments reuses it (:func:`row_key`).
 
-Measured on the suspension with IPOPT (2 cores shared with other jobs, so times are rough): cost
-in m/s^2, then iterations / seconds in the solver call; "spread" is max/min - 1 of the seven costs,
-"worst re-sim" the largest re-simulated violation in per cent of its limit.
-
-    nodes  tr      hs      cd      newmark  hermite  spline  conventional   spread  worst re-sim
-    201    2.5345  2.5043  2.4723  2.5345   2.5040   2.5088  2.5345         2.5 %   6.0 % (cd, rear_tyre)
-    401    2.5109  2.5049  2.4977  2.5109   2.5049   2.5066  2.5109         0.53 %  1.0 % (cd, rear_tyre)
-    601    2.5133  2.5113  2.5085  2.5133   2.5113   2.5118  2.5133         0.19 %  0.47 % (cd, rear_tyre)
-    801    2.5163  2.5150  2.5134  2.5163   2.5150   2.5153  2.5163         0.12 %  0.31 % (cd, rear_tyre)
-
-    201    36/1.1  44/3.9  39/2.8  38/2.3   39/3.1   36/1.2  38/6.9
-    401    41/4.4  48/9.9  46/3.0  64/6.3   54/7.6   47/3.3  50/10.6
-    601    65/6.9  58/17   58/6.2  63/7.9   203/33   54/7.6  62/17
-    801    61/8.0  74/23   66/7.0  72/8.7   276/25   61/6.0  55/16
-
-    (the iteration rows were measured before the per-block variable scaling of :mod:`dynopt_lite.nlp`;
-    with it, at 401 nodes: 50/2.0, 46/5.0, 45/1.2, 50/2.2, 45/5.4, 47/2.2, 50/7.8, costs unchanged
-    to the digits shown)
-
-Hence the default grid :data:`dynopt_lite.examples.suspension.DEFAULT_NODES` = 401: the coarsest of
-these on which the formulations agree within 1.5 % and the re-simulation confirms every optimum
-(true peaks within 0.6 % of the costs). The SciPy path is far slower here: trust-constr with exact
-Hessians took 254 s for 100 iterations (not converged) of CD at 101 nodes, and 208 s (195
-iterations) for TR at 81 nodes on a 1 s horizon even when started at IPOPT's optimum; SLSQP solves
-the first 0.6 s at 49 nodes in 8 to 40 iterations (seconds to half a minute per formulation).
+Every IPOPT solve here gets ``ipopt.bound_relax_factor = 0`` (:data:`SOLVER_OPTIONS`): IPOPT otherwise
+relaxes each bound by a small amount in the solver's scaled units, which with the automatic scaling of
+:mod:`dynopt_lite.nlp` lets the min-max bound slip below the peak at the grid points on fine grids.
+Measurements of the harness on the benchmarks are in ``benchmarks/README.md``.
 """
 from __future__ import annotations
 
-import csv
+import hashlib
 import json
 import math
+import os
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -71,130 +49,88 @@ from pathlib import Path
 
 import numpy as np
 
-from .formulations import FORMULATIONS, applicable_formulations, default_solver, jacobian_structure
+from .examples import EXAMPLES, example_of, get_example
+from .formulations import FORMULATIONS, applicable_formulations, default_solver
 from .problem import Problem
+from .report import (flatten_row, format_diagnostics, format_table, reference_row, worst_violation, write_csv,
+                     write_json, write_report)
 from .solvers import SOLVERS
 from .validation import check_choice, check_nodes
 
-#: Keys of every row, in table order (besides ``problem``, ``message`` and ``build_time_s``).
+#: Keys of every row, in table order (besides ``problem``, ``parameters``, ``message``, ``build_time_s``,
+#: ``diagnostics``, ``verified`` and ``verification_reason``).
 ROW_KEYS = ("formulation", "backend", "solver", "nodes", "status", "success", "cost", "design", "iterations",
             "wall_time_s", "n_variables", "n_equality", "n_inequality", "jac_nnz", "verification")
 BACKENDS = tuple(SOLVERS)
-#: Options given to every solve with that solver (override with ``options``).
+#: Options given to every solve with that solver (override with ``options``; an example's record may
+#: replace them).
 SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 0.0}}
-#: Name of the verification's peak entry for a registered problem ("peak" for other problems).
-PEAK_KEYS = {"suspension": "peak_seat_acceleration"}
+#: A row is unverified when a group's re-simulated violation exceeds this fraction of the group's limit.
+#: Chosen from the measured default-grid rows (benchmarks/README.md, "Verification tolerance"): well
+#: above the worst of every formulation there, well below what an under-resolved grid gives.
+VERIFICATION_TOLERANCE = 0.05
+#: Format tag of the stored rows of a checkpoint directory.
+ROW_FORMAT = "dynopt_lite.row/1"
+
+__all__ = ["ROW_KEYS", "BACKENDS", "SOLVER_OPTIONS", "VERIFICATION_TOLERANCE", "compare", "solve_row",
+           "row_from_solution", "row_key", "get_problem", "registered_name", "default_nodes",
+           "default_formulations", "parse_names", "verification_entry", "judge_verification", "diagnostics_entry",
+           "format_table", "format_diagnostics", "flatten_row", "write_csv", "write_json", "write_report",
+           "reference_row", "worst_violation"]
 
 
-def _suspension(**overrides) -> Problem:
-    from .examples.suspension import suspension_problem
-    return suspension_problem(**overrides)
-
-
-def _suspension_nodes() -> int:
-    from .examples.suspension import DEFAULT_NODES
-    return DEFAULT_NODES
-
-
-def _arm(**overrides) -> Problem:
-    from .examples.arm import lifting_problem
-    return lifting_problem(**overrides)
-
-
-def _arm_nodes() -> int:
-    from .examples.arm import DEFAULT_NODES
-    return DEFAULT_NODES
-
-
-def _gait(**overrides) -> Problem:
-    from .examples.gait import step_problem
-    return step_problem(**overrides)
-
-
-def _gait_nodes() -> int:
-    from .examples.gait import DEFAULT_NODES
-    return DEFAULT_NODES
-
-
-#: Benchmark problems by name: (builder, default number of grid points).
-PROBLEMS: dict[str, tuple[Callable[..., Problem], Callable[[], int]]] = {
-    "suspension": (_suspension, _suspension_nodes),
-    "arm": (_arm, _arm_nodes),
-    "gait": (_gait, _gait_nodes),
-}
-#: How the Problems of each registered builder are named (Problem.name, or its start), so that a
-#: Problem built directly (e.g. ``lifting_problem(load_mass=5)``) is recognised as that benchmark.
-PROBLEM_NAMES = {"suspension": "suspension", "arm": "arm_lifting", "gait": "gait_step_"}
-#: Builder keywords the command line exposes for each problem (keyword -> unit).
-PROBLEM_PARAMETERS = {"arm": {"load_mass": "kg"}, "gait": {"speed": "m/s"}}
-#: Registered problems whose example module provides ``initial_guess(problem)``,
-#: ``FORMULATION_OPTIONS`` (formulation -> options), ``verification_report(solution)`` (row entries,
-#: including ``verification``) and optionally ``SOLVER_OPTIONS`` (solver -> options, replacing
-#: :data:`SOLVER_OPTIONS`).
-EXAMPLE_MODULES = {"arm": "dynopt_lite.examples.arm", "gait": "dynopt_lite.examples.gait"}
-#: Row keys besides :data:`ROW_KEYS` that a problem's rows always carry (None when not computed).
-EXTRA_ROW_KEYS = {"arm": ("final_grip_position",)}
-
-
+# -- problems -------------------------------------------------------------------------------------
 def get_problem(name: str, **overrides) -> Problem:
-    """The registered benchmark problem ``name`` (see :data:`PROBLEMS`)."""
-    check_choice("problem", name, PROBLEMS)
-    return PROBLEMS[name][0](**overrides)
+    """The problem of the registered example ``name``, built with ``overrides`` (builder keywords)."""
+    return get_example(name).build(**overrides)
 
 
 def registered_name(problem) -> str | None:
-    """The :data:`PROBLEMS` name of a problem (a name or a Problem, see :data:`PROBLEM_NAMES`), or None."""
-    name = problem if isinstance(problem, str) else getattr(problem, "name", None)
-    if not isinstance(name, str):
-        return None
-    if name in PROBLEMS:
-        return name
-    return next((key for key, prefix in PROBLEM_NAMES.items() if name.startswith(prefix)), None)
+    """The registry name of a problem (a name, or a Problem by its exact name), or None."""
+    example = example_of(problem)
+    return example.name if example is not None else None
 
 
 def default_nodes(problem) -> int:
-    """The default grid of a registered problem (by name or Problem), else 101."""
-    name = registered_name(problem)
-    return PROBLEMS[name][1]() if name in PROBLEMS else 101
+    """The default grid of a registered example (by name or Problem), else 101."""
+    example = example_of(problem)
+    return example.default_nodes if example is not None else 101
 
 
 def default_formulations(problem) -> list[str]:
-    """The formulations that apply to the problem (:func:`dynopt_lite.formulations.applicable_formulations`):
-    all seven, six for the arm and the gait (no design variables)."""
+    """The formulations that apply to the problem (:func:`dynopt_lite.formulations.applicable_formulations`)."""
     if isinstance(problem, str):
         problem = get_problem(problem)
     return applicable_formulations(problem)
 
 
-def _example(name: str | None):
-    """The example module of a registered problem (see :data:`EXAMPLE_MODULES`), or None."""
-    if name not in EXAMPLE_MODULES:
-        return None
-    from importlib import import_module
-    return import_module(EXAMPLE_MODULES[name])
-
-
-def _resolve_problem(problem) -> tuple[Problem, str]:
+def _resolve_problem(problem, parameters: Mapping | None = None) -> tuple[Problem, str]:
     if isinstance(problem, str):
-        return get_problem(problem), problem
+        return get_problem(problem, **dict(parameters or {})), problem
     if isinstance(problem, Problem):
         return problem, registered_name(problem) or problem.name
-    raise TypeError(f"problem must be a registered name ({', '.join(map(repr, PROBLEMS))}) or a dynopt_lite "
-                    f"Problem; got {type(problem).__name__}")
+    names = ", ".join(map(repr, EXAMPLES))
+    raise TypeError(f"problem must be a registered name ({names}) or a dynopt_lite Problem; got "
+                    f"{type(problem).__name__}")
 
 
 def parse_names(field: str, values, allowed: Sequence[str]) -> list[str]:
-    """A list of names from a sequence or a comma-separated string, each checked against ``allowed``."""
+    """A list of names from a sequence or a comma-separated string, each checked against ``allowed``
+    and given once (a repeated name is a ValueError naming it)."""
     if isinstance(values, str):
         values = [v.strip() for v in values.split(",") if v.strip()]
     values = list(values)
     if not values:
         raise ValueError(f"{field}: give at least one of {', '.join(map(repr, allowed))}")
     for value in values:
-        check_choice(field[:-1] if field.endswith("s") else field, value, allowed)
+        check_choice(field.removesuffix("s"), value, allowed)
+    repeated = next((v for i, v in enumerate(values) if v in values[:i]), None)
+    if repeated is not None:
+        raise ValueError(f"{field}: {repeated!r} is given more than once; name each once")
     return values
 
 
+# -- rows -----------------------------------------------------------------------------------------
 def _json_number(value):
     """A float for JSON, None when missing or not finite (JSON has no NaN)."""
     if value is None:
@@ -213,14 +149,44 @@ def verification_entry(solution, peak_key: str = "peak") -> dict:
     return {peak_key: _json_number(check.peak), "max_violation": violations}
 
 
-def row_from_solution(solution, problem_name: str | None = None, verify: bool = True) -> dict:
+def judge_verification(verification: Mapping | None, limits: Mapping | None,
+                       tolerance: float = VERIFICATION_TOLERANCE) -> tuple[bool | None, str]:
+    """The verdict on a row's re-simulation: ``(verified, reason)``.
+
+    ``verified`` is False when a group of ``limits`` (group -> limit, SI) has a re-simulated violation
+    above ``tolerance`` times its limit, True when none has, None when there is nothing to judge (no
+    limits or no verification). ``reason`` names the worst group and its violation in per cent of
+    its limit."""
+    if not verification:
+        return None, "not re-simulated"
+    if not limits:
+        return None, "no group limits to judge the re-simulation against"
+    violations = verification.get("max_violation") or {}
+    fractions = {group: (violations.get(group) or 0.0) / limit for group, limit in limits.items()
+                 if limit and math.isfinite(limit) and group in violations}
+    if not fractions:
+        return None, "the re-simulation reports none of the limited groups"
+    worst = max(fractions, key=fractions.get)
+    share = f"{worst} by {100 * fractions[worst]:.3g} % of its limit (tolerance {100 * tolerance:g} %)"
+    if fractions[worst] > tolerance:
+        over = sum(fraction > tolerance for fraction in fractions.values())
+        return False, (f"the re-simulation violates {share}"
+                       + (f"; {over} groups beyond the tolerance" if over > 1 else ""))
+    if fractions[worst] == 0:
+        return True, "the re-simulation violates no limited group"
+    return True, f"the re-simulation violates at worst {share}"
+
+
+def row_from_solution(solution, problem_name: str | None = None, verify: bool = True,
+                      parameters: Mapping | None = None) -> dict:
     """One row of the comparison table from a Solution (see the module docstring)."""
     stats = solution.stats
-    name = problem_name if problem_name is not None else (registered_name(solution.problem)
-                                                          or getattr(solution.problem, "name", None))
-    row = {"problem": name, "formulation": solution.formulation, "backend": solution.backend,
-           "solver": solution.solver, "nodes": int(solution.nodes), "status": str(solution.status),
-           "success": bool(solution.success), "cost": _json_number(solution.cost),
+    example = example_of(problem_name) if problem_name is not None else example_of(solution.problem)
+    name = problem_name if problem_name is not None else (example.name if example is not None
+                                                          else getattr(solution.problem, "name", None))
+    row = {"problem": name, "parameters": dict(parameters or {}), "formulation": solution.formulation,
+           "backend": solution.backend, "solver": solution.solver, "nodes": int(solution.nodes),
+           "status": str(solution.status), "success": bool(solution.success), "cost": _json_number(solution.cost),
            "design": {k: _json_number(v) for k, v in solution.design.items()},
            "iterations": int(stats["iterations"]) if stats.get("iterations") is not None else None,
            "wall_time_s": _json_number(stats.get("wall_time_s")),
@@ -231,16 +197,20 @@ def row_from_solution(solution, problem_name: str | None = None, verify: bool = 
            "diagnostics": diagnostics_entry(solution)}
     if solution.formulation_options:
         row["formulation_options"] = dict(solution.formulation_options)
-    example = _example(name)
-    row.update(dict.fromkeys(EXTRA_ROW_KEYS.get(name, ())))
+    row.update(dict.fromkeys(example.extra_row_keys if example is not None else ()))
+    verified, reason = None, "not re-simulated"
     if verify:
         try:
-            if example is not None:
-                row.update(example.verification_report(solution))
+            if example is not None and example.verification is not None:
+                row.update(example.verification(solution))
             else:
-                row["verification"] = verification_entry(solution, PEAK_KEYS.get(name, "peak"))
+                row["verification"] = verification_entry(solution, example.peak_key if example else "peak")
+            limits = example.group_limits(solution.problem) if example and example.group_limits else None
+            verified, reason = judge_verification(row["verification"], limits)
         except Exception as err:    # noqa: BLE001 - a failed re-simulation is reported, not raised
             row["message"] += f"; verification failed: {type(err).__name__}: {err}"
+            verified, reason = False, f"the re-simulation failed: {type(err).__name__}: {err}"
+    row["verified"], row["verification_reason"] = verified, reason
     return row
 
 
@@ -257,86 +227,174 @@ def diagnostics_entry(solution, count: int = 5) -> list[dict]:
             for group, amount, time_s in solution.worst_violations(count)]
 
 
-def _error_row(problem_name, formulation, backend, solver, nodes, err: BaseException) -> dict:
+def _error_row(problem_name, parameters, formulation, backend, solver, nodes, err: BaseException) -> dict:
     where = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
     location = f" ({Path(where.filename).name}:{where.lineno})" if where else ""
-    return {"problem": problem_name, "formulation": formulation, "backend": backend, "solver": solver,
-            "nodes": nodes, "status": "error", "success": False, "cost": None, "design": {},
-            "iterations": None, "wall_time_s": None, "build_time_s": None, "n_variables": None,
+    example = example_of(problem_name)
+    return {"problem": problem_name, "parameters": dict(parameters or {}), "formulation": formulation,
+            "backend": backend, "solver": solver, "nodes": nodes, "status": "error", "success": False, "cost": None,
+            "design": {}, "iterations": None, "wall_time_s": None, "build_time_s": None, "n_variables": None,
             "n_equality": None, "n_inequality": None, "jac_nnz": None,
             "message": f"{type(err).__name__}: {err}{location}", "verification": None, "diagnostics": [],
-            **dict.fromkeys(EXTRA_ROW_KEYS.get(problem_name, ()))}
+            "verified": None, "verification_reason": "not re-simulated (the solve raised)",
+            **dict.fromkeys(example.extra_row_keys if example is not None else ())}
+
+
+def _settings(name: str, formulation: str, solver: str, options: Mapping | None,
+              formulation_options: Mapping | None) -> tuple[dict, dict]:
+    """(solver options, formulation options) of one solve: the example's defaults (or
+    :data:`SOLVER_OPTIONS`) with the caller's merged over them."""
+    example = example_of(name)
+    base = example.solver_options if example is not None and example.solver_options is not None else SOLVER_OPTIONS
+    defaults = example.formulation_options.get(formulation, {}) if example is not None else {}
+    return ({**base.get(solver, {}), **dict(options or {})},
+            {**defaults, **dict(formulation_options or {})})
 
 
 def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | None = None,
               solver: str | None = None, options: Mapping | None = None, formulation_options: Mapping | None = None,
-              verify: bool = True, initial_guess=None):
+              verify: bool = True, initial_guess=None, parameters: Mapping | None = None):
     """Solve one (formulation, backend) pair; returns ``(row, solution)``.
 
     ValueError and TypeError (bad input) propagate; any other failure of the solve becomes a row with
-    status ``"error"`` and a message naming the exception (solution None). For the arm and the gait
-    (:data:`EXAMPLE_MODULES`) ``initial_guess`` defaults to the example's guess and
-    ``formulation_options`` are merged over the example's defaults.
+    status ``"error"`` and a message naming the exception (solution None). For a registered example
+    ``initial_guess`` defaults to the example's guess, and ``options`` and ``formulation_options`` are
+    merged over the example's defaults. ``parameters`` (builder keywords) build the problem when it
+    is given by name, and are recorded in the row.
     """
     from .api import solve
-    problem, name = _resolve_problem(problem)
+    problem, name = _resolve_problem(problem, parameters)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
     check_choice("formulation", formulation, FORMULATIONS)
+    check_choice("backend", backend, SOLVERS)
     solver = default_solver(formulation, backend) if solver is None else solver
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
-    example = _example(name)
-    base_options = getattr(example, "SOLVER_OPTIONS", SOLVER_OPTIONS)
-    opts = {**base_options.get(solver, {}), **dict(options or {})}
-    extra = {}
-    if example is not None:
-        formulation_options = {**example.FORMULATION_OPTIONS.get(formulation, {}), **dict(formulation_options or {})}
-        if formulation != "conventional":
-            extra["initial_guess"] = example.initial_guess(problem) if initial_guess is None else initial_guess
-    elif initial_guess is not None:
-        extra["initial_guess"] = initial_guess
+    opts, formulation_options = _settings(name, formulation, solver, options, formulation_options)
+    example = example_of(name)
+    if initial_guess is None and example is not None and example.initial_guess is not None:
+        initial_guess = example.initial_guess(problem)
+    extra = {} if initial_guess is None else {"initial_guess": initial_guess}
     try:
         solution = solve(problem, formulation, nodes=nodes, backend=backend, solver=solver,
-                         formulation_options=dict(formulation_options or {}) or None, **extra, **opts)
+                         formulation_options=formulation_options or None, **extra, **opts)
     except (ValueError, TypeError) as err:
         if isinstance(err, np.linalg.LinAlgError):
-            return _error_row(name, formulation, backend, solver, nodes, err), None
+            return _error_row(name, parameters, formulation, backend, solver, nodes, err), None
         raise
     except Exception as err:        # noqa: BLE001 - one failed solve must not lose the whole table
-        return _error_row(name, formulation, backend, solver, nodes, err), None
-    return row_from_solution(solution, name, verify=verify), solution
+        return _error_row(name, parameters, formulation, backend, solver, nodes, err), None
+    return row_from_solution(solution, name, verify=verify, parameters=parameters), solution
+
+
+# -- resuming an interrupted comparison ---------------------------------------------------------------
+def row_key(problem_name: str, parameters: Mapping | None, nodes: int, formulation: str, backend: str,
+            solver: str, options: Mapping | None = None, formulation_options: Mapping | None = None,
+            verify: bool = True) -> dict:
+    """What a row depends on, as JSON types: the key under which a checkpoint stores it. The options
+    are the ones the solve gets (the example's defaults merged with the caller's)."""
+    opts, fopts = _settings(problem_name, formulation, solver, options, formulation_options)
+    key = {"format": ROW_FORMAT, "problem": problem_name, "parameters": dict(parameters or {}), "nodes": int(nodes),
+           "formulation": formulation, "backend": backend, "solver": solver, "options": opts,
+           "formulation_options": fopts, "verify": bool(verify)}
+    return json.loads(json.dumps(key, sort_keys=True, default=str))
+
+
+def _write_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(temporary path)`` in ``path``'s folder, then rename it to ``path`` (all or nothing)."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".partial-", suffix=path.suffix)
+    os.close(handle)
+    try:
+        write(Path(temporary))
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+class _Checkpoint:
+    """The finished rows of a comparison in a folder: ``row_<formulation>_<backend>_<digest>.json`` (the
+    key and the row) and, next to it, the ``.npz`` of its Solution (:func:`dynopt_lite.io.save_solution`).
+    The digest is a hash of :func:`row_key`, so rows of other arguments never match."""
+
+    def __init__(self, directory):
+        self.directory = Path(directory)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ValueError(f"checkpoint: cannot create the folder {self.directory}: {err.strerror or err}") from None
+
+    def path(self, key: Mapping) -> Path:
+        digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+        return self.directory / f"row_{key['formulation']}_{key['backend']}_{digest}.json"
+
+    def load(self, key: Mapping, problem: Problem):
+        """``(row, solution or None)`` stored under ``key``, or None (never stored, or a failed solve that
+        raised, which is tried again)."""
+        from .io import load_solution
+        path = self.path(key)
+        try:
+            stored = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(stored, dict) or stored.get("key") != key or stored.get("row", {}).get("status") == "error":
+            return None
+        npz = path.with_suffix(".npz")
+        solution = load_solution(npz, problem) if npz.is_file() else None
+        return stored["row"], solution
+
+    def save(self, key: Mapping, row: Mapping, solution) -> Path:
+        """Store a finished row (and its Solution) atomically: the solution first, then the row file,
+        whose presence marks the row finished."""
+        from .io import save_solution
+        path = self.path(key)
+        if solution is not None:
+            _write_atomically(path.with_suffix(".npz"), lambda temporary: save_solution(solution, temporary))
+        text = json.dumps({"key": key, "row": row}, indent=1, allow_nan=False)
+        _write_atomically(path, lambda temporary: temporary.write_text(text))
+        return path
 
 
 def compare(problem="suspension", nodes: int | None = None, formulations: Iterable[str] | str | None = None,
             backends: Iterable[str] | str = BACKENDS, progress: Callable[[str], None] | None = None,
             solvers: Mapping[str, str] | None = None, options: Mapping[str, Mapping] | None = None,
-            solutions: list | None = None) -> list[dict]:
+            solutions: list | None = None, parameters: Mapping | None = None, checkpoint=None,
+            reused: list | None = None) -> list[dict]:
     """Solve ``problem`` with every formulation on every backend; one row per solve.
 
     Parameters
     ----------
     problem : str or Problem
-        A registered name (``"suspension"``) or a Problem.
+        A registered example's name (``"suspension"``) or a Problem.
     nodes : int, optional
-        Grid points N + 1 (default: the problem's default grid, :func:`default_nodes`).
+        Grid points N + 1 (default: the example's default grid, :func:`default_nodes`).
     formulations, backends : sequence of str or comma-separated str
-        Default: all seven formulations (six for the arm and the gait, which have no design variables:
-        :func:`default_formulations`) on both backends (SciPy's trust-constr is slow on the
-        suspension: minutes per formulation already at 101 nodes).
+        Each name at most once. Default: every formulation that applies to the problem
+        (:func:`default_formulations`) on both backends (SciPy's trust-constr is slow on the suspension).
     progress : callable(str), optional
-        Called with a one-line message before and after every solve.
+        Called with a one-line message ``[i/n] ...`` before and after every solve (once for a reused row).
     solvers : mapping backend -> solver, optional
-        Instead of :func:`default_solver` (e.g. ``{"scipy": "slsqp"}``).
+        Instead of :func:`dynopt_lite.formulations.default_solver` (e.g. ``{"scipy": "slsqp"}``).
     options : mapping solver -> options, optional
         Extra solver options, merged over :data:`SOLVER_OPTIONS` (e.g. ``{"ipopt": {"ipopt.max_iter": 200}}``).
     solutions : list, optional
         If given, the Solution of every row (None for failed ones) is appended to it.
+    parameters : mapping, optional
+        Builder keywords: they build the problem when it is given by name, and are recorded in every
+        row and its checkpoint key (give them with a Problem you built, so that a checkpoint tells
+        problems of different parameters apart).
+    checkpoint : str or Path, optional
+        A folder where every finished row is stored as soon as it completes (atomically: a temporary
+        file renamed into place), and from which a rerun with the same arguments (:func:`row_key`) takes
+        the rows already finished instead of solving them again (rows that raised are solved again).
+    reused : list, optional
+        If given, the stored path of every row taken from ``checkpoint`` is appended to it.
 
     Returns
     -------
     list of dict
         Rows in the order formulation-major, backend-minor (see the module docstring for the keys).
     """
-    problem, name = _resolve_problem(problem)
+    problem, name = _resolve_problem(problem, parameters)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
     formulations = parse_names("formulations", default_formulations(problem) if formulations is None
                                else formulations, FORMULATIONS)
@@ -348,244 +406,32 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be a callable taking one string; got {type(progress).__name__}")
     say = progress or (lambda message: None)
+    store = _Checkpoint(checkpoint) if checkpoint is not None else None
     rows, total, count = [], len(formulations) * len(backends), 0
     for formulation in formulations:
         for backend in backends:
             count += 1
             solver = solvers.get(backend) or default_solver(formulation, backend)
-            say(f"[{count}/{total}] {name}: {formulation} on {backend} ({solver}), {nodes} nodes ...")
-            start = time.perf_counter()
-            row, solution = solve_row(problem, formulation, backend, nodes, solver,
-                                      (options or {}).get(solver))
+            extra = (options or {}).get(solver)
+            key = row_key(name, parameters, nodes, formulation, backend, solver, extra) if store else None
+            stored = store.load(key, problem) if store else None
+            if stored is not None:
+                row, solution = stored
+                if reused is not None:
+                    reused.append(store.path(key))
+                say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}, reused the finished row "
+                    f"{store.path(key).name}")
+            else:
+                say(f"[{count}/{total}] {name}: {formulation} on {backend} ({solver}), {nodes} nodes ...")
+                start = time.perf_counter()
+                row, solution = solve_row(problem, formulation, backend, nodes, solver, extra, parameters=parameters)
+                if store:
+                    store.save(key, row, solution)
+                say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}"
+                    + (f", cost {row['cost']:.6g}" if row["cost"] is not None else "")
+                    + (", not verified" if row.get("verified") is False else "")
+                    + f" ({time.perf_counter() - start:.1f} s with set-up and re-simulation)")
             rows.append(row)
             if solutions is not None:
                 solutions.append(solution)
-            say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}"
-                + (f", cost {row['cost']:.6g}" if row["cost"] is not None else "")
-                + f" ({time.perf_counter() - start:.1f} s with set-up and re-simulation)")
     return rows
-
-
-# -- output ---------------------------------------------------------------------------------------
-def _fmt(value, spec: str) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    return format(value, spec)
-
-
-def worst_violation(row: Mapping, limits: Mapping | None = None) -> tuple[str, float, float | None] | None:
-    """The row's most violated group in the re-simulation: (name, amount SI, amount / limit or None).
-
-    With ``limits`` (group -> limit, SI) groups are ranked by the fraction of their limit."""
-    check = row.get("verification") or {}
-    violations = {k: v for k, v in (check.get("max_violation") or {}).items() if v}
-    if not violations:
-        return None
-
-    def fraction(name):
-        limit = (limits or {}).get(name)
-        return violations[name] / limit if limit else None
-
-    key = (lambda k: fraction(k) if fraction(k) is not None else -1.0) if limits else violations.get
-    name = max(violations, key=key)
-    return name, violations[name], fraction(name)
-
-
-def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
-    """Rows as two aligned tables: the optima (cost, design, re-simulation) and the solver effort.
-
-    ``limits`` (group -> limit in SI, e.g. :func:`dynopt_lite.examples.suspension.group_limits`)
-    adds the worst re-simulated violation in per cent of its limit."""
-    rows = list(rows)
-    design_names = []
-    for row in rows:
-        for key in row.get("design") or {}:
-            if key not in design_names:
-                design_names.append(key)
-    peak_key = next((k for row in rows for k in (row.get("verification") or {}) if k != "max_violation"),
-                    "peak")
-    is_peak = peak_key == "peak" or peak_key in PEAK_KEYS.values()
-    optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
-               + ["re-sim peak" if is_peak else f"re-sim {peak_key}", "worst re-sim violation"]]
-    effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
-               "equality", "inequality", "jac nnz"]]
-    for row in rows:
-        check = row.get("verification") or {}
-        worst = worst_violation(row, limits)
-        if worst is None:
-            worst_text = "none" if check else "-"
-        else:
-            name, amount, fraction = worst
-            worst_text = f"{name} {amount:.3g}" + (f" ({100 * fraction:.2f} %)" if fraction is not None else "")
-        design = row.get("design") or {}
-        optimum.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]), row["status"],
-                        _fmt(row.get("cost"), ".5f")] + [_fmt(design.get(k), ".6g") for k in design_names]
-                       + [_fmt(check.get(peak_key), ".5f" if is_peak else ".3g"), worst_text])
-        effort.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]),
-                       _fmt(row.get("success"), ""), _fmt(row.get("iterations"), "d"),
-                       _fmt(row.get("wall_time_s"), ".2f"), _fmt(row.get("n_variables"), "d"),
-                       _fmt(row.get("n_equality"), "d"), _fmt(row.get("n_inequality"), "d"),
-                       _fmt(row.get("jac_nnz"), "d")])
-    names = {row.get("problem") for row in rows}
-    note = TABLE_NOTES.get(names.pop()) if len(names) == 1 else None
-    return (_align(optimum, 5) + "\n\n" + _align(effort, 4) + "\n\n"
-            + (note or "cost and re-sim peak in m/s^2 for the suspension; design in SI (N/m, N s/m); "
-               "re-sim: the optimal design re-simulated with a tight-tolerance integrator"))
-
-
-#: The footnote of :func:`format_table` for rows of one problem (default: the suspension's).
-TABLE_NOTES = {
-    "arm": "cost: the effort (s); re-sim: the optimal torques re-simulated in windows of about 0.1 s "
-           "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
-           "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "
-           "violations in m, rad/s",
-    "gait": "cost in N^2 m^2 s; re-sim: the optimal torques re-simulated open loop from the solution's "
-            "initial state (landing error in m; violations in SI)",
-}
-
-
-def format_diagnostics(row: Mapping) -> str:
-    """The row's ``diagnostics`` (worst-violated constraint groups at the grid points of a failed
-    solve) as an aligned text block, or "" when there are none."""
-    entries = row.get("diagnostics") or []
-    if not entries:
-        return ""
-    table = [["group", "violation (SI)", "at t (s)"]]
-    table += [[e["group"], _fmt(e.get("violation"), ".3g"), _fmt(e.get("time_s"), ".4g")] for e in entries]
-    lines = _align(table, 1).splitlines()
-    return "\n".join([f"{row['formulation']} on {row['backend']}: worst-violated constraint groups at the grid "
-                      "points"] + ["  " + line for line in lines])
-
-
-def _align(table: list[list[str]], first_numeric: int) -> str:
-    widths = [max(len(str(r[i])) for r in table) for i in range(len(table[0]))]
-
-    def line(cells):
-        return "  ".join(str(c).rjust(w) if i >= first_numeric else str(c).ljust(w)
-                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
-    rule = "  ".join("-" * w for w in widths)
-    return "\n".join([line(table[0]), rule] + [line(r) for r in table[1:]])
-
-
-def flatten_row(row: Mapping) -> dict:
-    """A row with nested objects flattened to dotted keys (``design.k1``,
-    ``verification.max_violation.seat_travel``): one CSV record."""
-    out = {}
-
-    def walk(prefix, value):
-        if isinstance(value, Mapping):
-            for key, item in value.items():
-                walk(f"{prefix}.{key}" if prefix else str(key), item)
-        elif isinstance(value, (list, tuple)):
-            out[prefix] = json.dumps(value)
-        else:
-            out[prefix] = value
-    for key in ("problem",) + ROW_KEYS[:7] + ROW_KEYS[8:14] + ("build_time_s", "message"):
-        if key in row:
-            out[key] = row[key]
-    for key in ("design", "verification"):
-        walk(key, row.get(key) or {})
-    for key in ("final_grip_position", "diagnostics"):
-        if row.get(key):
-            walk(key, row[key])
-    return out
-
-
-def write_csv(rows: Sequence[Mapping], path) -> Path:
-    """Write rows as CSV (one record per row, nested fields as dotted columns)."""
-    path = Path(path)
-    records = [flatten_row(row) for row in rows]
-    columns = []
-    for record in records:
-        for key in record:
-            if key not in columns:
-                columns.append(key)
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
-        writer.writeheader()
-        for record in records:
-            writer.writerow({k: ("" if v is None else v) for k, v in record.items()})
-    return path
-
-
-def write_json(rows, path) -> Path:
-    """Write rows (a list, or one row) as JSON by :func:`dynopt_lite.io.save_table` (bit for bit;
-    readable back with :func:`dynopt_lite.io.load_table`)."""
-    from .io import save_table
-    return save_table(rows, path)
-
-
-def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
-    """The successful row with the lowest re-simulated peak (the design the figures show), or None."""
-    good = [r for r in rows if r.get("success") and r.get("design")]
-    if not good:
-        return None
-
-    def peak(row):
-        check = row.get("verification") or {}
-        value = next((v for k, v in check.items() if k != "max_violation"), None)
-        return value if value is not None else math.inf
-    return min(good, key=peak)
-
-
-def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 11,
-                 limits: Mapping | None = None, solutions: Sequence | None = None) -> list[Path]:
-    """Write ``table.csv``, ``table.json``, ``table.txt``, the solutions and the figures to ``directory``.
-
-    ``solutions`` (optional, e.g. the list filled by :func:`compare`) are stored one file each,
-    ``solution_<formulation>_<backend>.npz`` by :func:`dynopt_lite.io.save_solution`, and load back
-    bit for bit with :func:`dynopt_lite.io.load_solution`.
-
-    Figures (PNG, matplotlib; call ``matplotlib.use("Agg")`` first where there is no display):
-    ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated;
-    only for problems with design variables)
-    and ``sparsity_<formulation>.png`` for every formulation in the rows (pattern at
-    ``sparsity_nodes`` grid points, so the structure stays visible; the table has the counts at the
-    solve's grid).
-    """
-    from . import plotting
-
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    rows = list(rows)
-    written = [write_csv(rows, directory / "table.csv"), write_json(rows, directory / "table.json")]
-    text = directory / "table.txt"
-    text.write_text(format_table(rows, limits) + "\n")
-    written.append(text)
-    if solutions:
-        from .io import save_solution
-        for solution in (s for s in solutions if s is not None):
-            written.append(save_solution(solution, directory / f"solution_{solution.formulation}_{solution.backend}.npz"))
-    if problem is None:
-        name = next((r.get("problem") for r in rows if r.get("problem")), None)
-        if name not in PROBLEMS:
-            return written
-        problem = get_problem(name)
-    elif isinstance(problem, str):
-        problem = get_problem(problem)
-    import matplotlib.pyplot as plt
-
-    best = reference_row(rows)
-    designs = {"starting design": problem.design_start()}
-    if best is not None:
-        designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = \
-            [best["design"][k] for k in problem.design_names]
-    if problem.design_names:        # the arm and the gait have no design to re-simulate
-        fig = plotting.plot_responses(problem, designs)
-        written.append(_save(fig, directory / "responses.png"))
-        plt.close(fig)
-    for formulation in dict.fromkeys(r["formulation"] for r in rows):
-        nodes = min(sparsity_nodes, max(r["nodes"] for r in rows if r["formulation"] == formulation))
-        pattern, blocks = jacobian_structure(problem, formulation, nodes)
-        fig = plotting.plot_sparsity(pattern, blocks, title=f"{formulation}: constraint Jacobian at {nodes} "
-                                     f"grid points ({pattern.nnz} nonzeros)")
-        written.append(_save(fig, directory / f"sparsity_{formulation}.png"))
-        plt.close(fig)
-    return written
-
-
-def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    return path

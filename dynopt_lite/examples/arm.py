@@ -20,10 +20,9 @@ The built-in guesses are poor for this task: "simulation" lets the arm fall unde
 torques and "interpolation" stays at q0 (the final posture is not given). :func:`initial_guess` gives
 a better one: a small bounded least-squares inverse kinematics (:func:`target_posture`) picks a final
 posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
-and the torques are the inverse dynamics of that path. ``solve`` accepts a trajectory source only as a
-Solution, so the guess is wrapped in one, marked unsuccessful so that ``solve`` keeps IPOPT's cold
-initial barrier parameter (measured: a warm-start barrier of 1e-4 changes nothing here, 16 iterations
-for TR and 18 for CD at 21 nodes either way). The guess matters: from "simulation", IPOPT needs 366 (TR) and 297 (CD)
+and the torques are the inverse dynamics of that path. The guess is a callable t -> (q, qd, qdd, u),
+which ``solve`` accepts as ``initial_guess=`` (IPOPT then starts from its default barrier parameter,
+as from any guess that is not a successful Solution). The guess matters: from "simulation", IPOPT needs 366 (TR) and 297 (CD)
 iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937 instead of 0.03740).
 
 Verification
@@ -52,6 +51,7 @@ from .. import xp
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
+from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_arm_task.py``
@@ -154,12 +154,9 @@ def minimum_jerk(q_start, q_end, duration: float, load_mass: float, model=None):
     return at
 
 
-def initial_guess(problem: Problem, q_final=None) -> Solution:
-    """The minimum-jerk guess toward :func:`target_posture`, wrapped as a Solution for ``solve``.
-
-    Only ``interpolant`` (and the empty design) of the returned object are meaningful; its torques
-    are clipped to the force bounds.
-    """
+def initial_guess(problem: Problem, q_final=None):
+    """The minimum-jerk guess toward :func:`target_posture` for ``initial_guess=`` of
+    :func:`dynopt_lite.solve`: a callable t -> (q, qd, qdd, u), torques clipped to the force bounds."""
     arm = problem.model
     q_final = target_posture(problem) if q_final is None else np.asarray(q_final, dtype=float)
     path = minimum_jerk(problem.initial_state[0], q_final, problem.horizon,
@@ -169,12 +166,7 @@ def initial_guess(problem: Problem, q_final=None) -> Solution:
     def trajectory(t):
         q, qd, qdd, u = path(t)
         return q, qd, qdd, np.clip(u, lower[:, None], upper[:, None])
-
-    t = np.linspace(0.0, problem.horizon, 3)
-    q, qd, qdd, u = trajectory(t)
-    return Solution(problem=problem, formulation="guess", backend="none", solver="minimum_jerk", nodes=3,
-                    design={}, cost=float("nan"), status="guess", message="minimum-jerk initial guess",
-                    success=False, t=t, q=q, qd=qd, qdd=qdd, u=u, stats={}, interpolant=trajectory)
+    return trajectory
 
 
 def grip_error(solution: Solution) -> dict:
@@ -337,3 +329,17 @@ def verification_report(solution: Solution, window: float = WINDOW_S) -> dict:
         "open_loop_min_growth_rate_1_s": float(np.min(open_loop_growth_rates(solution))),
     }
     return {"final_grip_position": [float(v) for v in grip], "verification": verification}
+
+
+#: The lifting task's record for the harness, the report and the command line (:mod:`.registry`).
+EXAMPLE = Example(
+    name="arm", build=lifting_problem, problem_name="arm_lifting", default_nodes=DEFAULT_NODES,
+    description="the 9-DOF arm lifting a load to a shelf target (predictive dynamics, least effort)",
+    initial_guess=initial_guess, formulation_options=FORMULATION_OPTIONS, verification=verification_report,
+    table_key="final_grip_error_m", extra_row_keys=("final_grip_position",),
+    table_note="cost: the effort (s); re-sim: the optimal torques re-simulated in windows of about 0.1 s "
+               "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
+               "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "
+               "violations in m, rad/s",
+    parameters=(Parameter("load_mass", "--load", "kg", 2.0, 0.0, 10.0,
+                          "the load mass carried at the grip point"),))

@@ -55,6 +55,7 @@ from .. import xp
 from ..models.gait import Gait
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem, Response
 from ..results import Solution
+from .registry import Example, Parameter
 
 #: Step length S (m) and walking speed V (m/s) of the benchmark (T = S / V = 0.5 s).
 STEP_LENGTH = 0.6
@@ -193,7 +194,7 @@ def step_problem(step_length: float = STEP_LENGTH, speed: float = SPEED, *,
         path.append(PathConstraint("stance_force", _stance_force_cone(model, mu), 0.0, np.inf, size=3))
     return Problem(model, horizon, force_bounds=(-limits, limits), boundary_conditions=bcs,
                    path_constraints=path, cost=Cost(integral=torque_effort),
-                   name=f"gait_step_S{step_length:g}_V{float(speed):g}")
+                   name="gait_step")
 
 
 # -- initial guess ------------------------------------------------------------------------------
@@ -353,6 +354,17 @@ def verification_report(solution: Solution) -> dict:
     }}
 
 
-__all__ = ["STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS", "verification_report",
+#: The periodic step's record for the harness, the report and the command line (:mod:`.registry`).
+EXAMPLE = Example(
+    name="gait", build=step_problem, problem_name="gait_step", default_nodes=DEFAULT_NODES,
+    description="one periodic step of the planar five-link walker (least squared torques)",
+    initial_guess=initial_guess, formulation_options=FORMULATION_OPTIONS, solver_options=SOLVER_OPTIONS,
+    verification=verification_report, table_key="landing_error_m",
+    table_note="cost in N^2 m^2 s; re-sim: the optimal torques re-simulated open loop from the solution's "
+               "initial state (landing error in m; violations in SI)",
+    parameters=(Parameter("speed", "--speed", "m/s", SPEED, 0.5, 2.0,
+                          f"the walking speed (step time {STEP_LENGTH:g} m / V)"),))
+
+__all__ = ["EXAMPLE", "STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS", "verification_report",
            "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
            "initial_guess", "guess_trajectory", "double_support", "resimulation_check"]

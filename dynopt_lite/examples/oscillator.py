@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from ..models.oscillator import Oscillator
 from ..problem import Cost, DesignVariable, PathConstraint, Problem
+from .registry import Example
 
 ISOLATOR_HORIZON = 4.0
 ISOLATOR_DISPLACEMENT_LIMIT = 0.5
@@ -40,3 +41,18 @@ def isolator_problem(horizon: float = ISOLATOR_HORIZON, displacement_limit: floa
                                          -displacement_limit, displacement_limit)],
         cost=Cost(peak=transmitted_force, peak_name="peak_force"),
         name="oscillator_isolator")
+
+
+def isolator_limits(problem: Problem) -> dict:
+    """Limit (m) of the isolator's ``displacement`` group, read back from the problem."""
+    group = next(pc for pc in problem.path_constraints if pc.name == "displacement")
+    return {"displacement": float(group.upper)}
+
+
+#: The isolator's record for the harness, the report and the command line (:mod:`.registry`).
+EXAMPLE = Example(
+    name="isolator", build=isolator_problem, problem_name="oscillator_isolator", default_nodes=101,
+    description="the single-DOF shock isolator (k, c for the least peak transmitted force)",
+    peak_key="peak_transmitted_force", group_limits=isolator_limits,
+    table_note="cost and re-sim peak: the transmitted force, N; design k in N/m, c in N s/m; re-sim: the "
+               "optimal design re-simulated with a tight-tolerance integrator")

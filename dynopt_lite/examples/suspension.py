@@ -33,6 +33,7 @@ import numpy as np
 from ..datafiles import field
 from ..models.suspension import DESIGN_VARIABLES, RELATIVE_DISPLACEMENT_NAMES, Suspension
 from ..problem import Cost, DesignConstraint, DesignVariable, PathConstraint, Problem
+from .registry import Example
 
 #: Default number of grid points N + 1: 401, h = T / N = 6.25 ms (omega_hop h = 0.41).
 #: Measured with IPOPT (table in :mod:`dynopt_lite.compare`): the coarsest measured grid on which
@@ -168,5 +169,13 @@ def starting_design(problem: Problem) -> Mapping:
     return dict(zip(problem.design_names, problem.design_start()))
 
 
-__all__ = ["DEFAULT_NODES", "suspension_problem", "seat_acceleration", "suspension_limits", "group_limits",
+#: The example's record for the harness, the report and the command line (:mod:`.registry`).
+EXAMPLE = Example(
+    name="suspension", build=suspension_problem, problem_name="suspension", default_nodes=DEFAULT_NODES,
+    description="the 5-DOF vehicle suspension design of the report's Section 8 (min-max seat acceleration)",
+    peak_key="peak_seat_acceleration", group_limits=group_limits,
+    table_note="cost and re-sim peak in m/s^2; design in SI (N/m, N s/m); re-sim: the optimal design "
+               "re-simulated with a tight-tolerance integrator")
+
+__all__ = ["EXAMPLE", "DEFAULT_NODES", "suspension_problem", "seat_acceleration", "suspension_limits", "group_limits",
            "CONSTRAINT_GROUPS", "PATH_GROUPS", "DESIGN_GROUPS", "PEAK_GROUP"]

@@ -1,0 +1,247 @@
+"""The report of a comparison: rows of :mod:`dynopt_lite.compare` as text tables, CSV, JSON and figures.
+
+:func:`format_table` prints rows as two aligned tables (the optima with their re-simulation and
+``verified`` verdict; the solver effort), :func:`format_diagnostics` the worst-violated groups of a
+failed row; :func:`write_csv`, :func:`write_json` and :func:`write_report` store rows (the report adds
+the solutions and the figures of :mod:`dynopt_lite.plotting`). What a registered example shows (its
+verification entry, footnote, problem for the figures) comes from its record in
+:mod:`dynopt_lite.examples.registry`; this module computes nothing that the harness did not.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from .examples import example_of
+from .formulations import jacobian_structure
+
+#: Footnote of :func:`format_table` for rows of a problem that is not a registered example.
+DEFAULT_NOTE = ("cost in the problem's units; design in SI; re-sim: the optimum re-simulated with a "
+                "tight-tolerance integrator")
+
+
+def _fmt(value, spec: str) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return format(value, spec)
+
+
+def worst_violation(row: Mapping, limits: Mapping | None = None) -> tuple[str, float, float | None] | None:
+    """The row's most violated group in the re-simulation: (name, amount SI, amount / limit or None).
+
+    With ``limits`` (group -> limit, SI) groups are ranked by the fraction of their limit."""
+    check = row.get("verification") or {}
+    violations = {k: v for k, v in (check.get("max_violation") or {}).items() if v}
+    if not violations:
+        return None
+
+    def fraction(name):
+        limit = (limits or {}).get(name)
+        return violations[name] / limit if limit else None
+
+    key = (lambda k: fraction(k) if fraction(k) is not None else -1.0) if limits else violations.get
+    name = max(violations, key=key)
+    return name, violations[name], fraction(name)
+
+
+def _shown_key(rows: Sequence[Mapping]) -> tuple[str, bool]:
+    """(verification entry of the table, whether it is a true peak) for rows of one or more problems."""
+    examples = {example_of(row.get("problem")) for row in rows} - {None}
+    if len(examples) == 1:
+        example = examples.pop()
+        return example.shown_key, example.shown_key == example.peak_key
+    key = next((k for row in rows for k in (row.get("verification") or {}) if k != "max_violation"), "peak")
+    return key, key == "peak" or key.startswith("peak_")
+
+
+def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
+    """Rows as two aligned tables: the optima (cost, design, re-simulation, verdict) and the solver effort.
+
+    ``limits`` (group -> limit in SI, e.g. :func:`dynopt_lite.examples.suspension.group_limits`)
+    adds the worst re-simulated violation in per cent of its limit. The column ``verified`` is the
+    row's verdict (:func:`dynopt_lite.compare.judge_verification`; ``-`` when not judged)."""
+    rows = list(rows)
+    design_names = []
+    for row in rows:
+        for key in row.get("design") or {}:
+            if key not in design_names:
+                design_names.append(key)
+    shown, is_peak = _shown_key(rows)
+    optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
+               + ["re-sim peak" if is_peak else f"re-sim {shown}", "worst re-sim violation", "verified"]]
+    effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
+               "equality", "inequality", "jac nnz"]]
+    for row in rows:
+        check = row.get("verification") or {}
+        worst = worst_violation(row, limits)
+        if worst is None:
+            worst_text = "none" if check else "-"
+        else:
+            name, amount, fraction = worst
+            worst_text = f"{name} {amount:.3g}" + (f" ({100 * fraction:.2f} %)" if fraction is not None else "")
+        design = row.get("design") or {}
+        optimum.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]), row["status"],
+                        _fmt(row.get("cost"), ".5f")] + [_fmt(design.get(k), ".6g") for k in design_names]
+                       + [_fmt(check.get(shown), ".5f" if is_peak else ".3g"), worst_text,
+                          _fmt(row.get("verified"), "")])
+        effort.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]),
+                       _fmt(row.get("success"), ""), _fmt(row.get("iterations"), "d"),
+                       _fmt(row.get("wall_time_s"), ".2f"), _fmt(row.get("n_variables"), "d"),
+                       _fmt(row.get("n_equality"), "d"), _fmt(row.get("n_inequality"), "d"),
+                       _fmt(row.get("jac_nnz"), "d")])
+    examples = {example_of(row.get("problem")) for row in rows}
+    example = examples.pop() if len(examples) == 1 else None
+    note = example.table_note if example is not None and example.table_note else DEFAULT_NOTE
+    unverified = [f"{row['formulation']} on {row['backend']}: {row.get('verification_reason')}"
+                  for row in rows if row.get("verified") is False]
+    return (_align(optimum, 5) + "\n\n" + _align(effort, 4) + "\n\n" + note
+            + "".join("\nnot verified: " + line for line in unverified))
+
+
+def format_diagnostics(row: Mapping) -> str:
+    """The row's ``diagnostics`` (worst-violated constraint groups at the grid points of a failed
+    solve) as an aligned text block, or "" when there are none."""
+    entries = row.get("diagnostics") or []
+    if not entries:
+        return ""
+    table = [["group", "violation (SI)", "at t (s)"]]
+    table += [[e["group"], _fmt(e.get("violation"), ".3g"), _fmt(e.get("time_s"), ".4g")] for e in entries]
+    lines = _align(table, 1).splitlines()
+    title = f"{row['formulation']} on {row['backend']}: worst-violated constraint groups at the grid points"
+    return "\n".join([title] + ["  " + line for line in lines])
+
+
+def _align(table: list[list[str]], first_numeric: int) -> str:
+    widths = [max(len(str(r[i])) for r in table) for i in range(len(table[0]))]
+
+    def line(cells):
+        return "  ".join(str(c).rjust(w) if i >= first_numeric else str(c).ljust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([line(table[0]), rule] + [line(r) for r in table[1:]])
+
+
+def flatten_row(row: Mapping) -> dict:
+    """A row with nested objects flattened to dotted keys (``design.k1``,
+    ``verification.max_violation.seat_travel``): one CSV record. Scalar entries come first, in the
+    row's order, then the nested ones; lists become JSON text."""
+    out = {}
+
+    def walk(prefix, value):
+        if isinstance(value, Mapping):
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else str(key), item)
+        elif isinstance(value, (list, tuple)):
+            out[prefix] = json.dumps(value)
+        else:
+            out[prefix] = value
+    nested = [key for key, value in row.items() if isinstance(value, (Mapping, list, tuple))]
+    for key, value in row.items():
+        if key not in nested:
+            out[key] = value
+    for key in nested:
+        walk(key, row[key])
+    return out
+
+
+def write_csv(rows: Sequence[Mapping], path) -> Path:
+    """Write rows as CSV (one record per row, nested fields as dotted columns)."""
+    path = Path(path)
+    records = [flatten_row(row) for row in rows]
+    columns = []
+    for record in records:
+        for key in record:
+            if key not in columns:
+                columns.append(key)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
+        writer.writeheader()
+        for record in records:
+            writer.writerow({k: ("" if v is None else v) for k, v in record.items()})
+    return path
+
+
+def write_json(rows, path) -> Path:
+    """Write rows (a list, or one row) as JSON by :func:`dynopt_lite.io.save_table` (bit for bit;
+    readable back with :func:`dynopt_lite.io.load_table`)."""
+    from .io import save_table
+    return save_table(rows, path)
+
+
+def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
+    """The successful row with the lowest re-simulated peak (the design the figures show), or None."""
+    good = [r for r in rows if r.get("success") and r.get("design")]
+    if not good:
+        return None
+
+    def peak(row):
+        check = row.get("verification") or {}
+        value = next((v for k, v in check.items() if k != "max_violation"), None)
+        return value if value is not None else math.inf
+    return min(good, key=peak)
+
+
+def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 11,
+                 limits: Mapping | None = None, solutions: Sequence | None = None) -> list[Path]:
+    """Write ``table.csv``, ``table.json``, ``table.txt``, the solutions and the figures to ``directory``.
+
+    ``solutions`` (optional, e.g. the list filled by :func:`dynopt_lite.compare.compare`) are stored one
+    file each, ``solution_<formulation>_<backend>.npz`` by :func:`dynopt_lite.io.save_solution`, and load
+    back bit for bit with :func:`dynopt_lite.io.load_solution`.
+
+    Figures (PNG, matplotlib; call ``matplotlib.use("Agg")`` first where there is no display):
+    ``responses.png`` (the starting design and the optimum of :func:`reference_row`, re-simulated;
+    only for problems with design variables)
+    and ``sparsity_<formulation>.png`` for every formulation in the rows (pattern at
+    ``sparsity_nodes`` grid points, so the structure stays visible; the table has the counts at the
+    solve's grid). Without ``problem`` the figures need the rows to be of a registered example.
+    """
+    from . import plotting
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    rows = list(rows)
+    written = [write_csv(rows, directory / "table.csv"), write_json(rows, directory / "table.json")]
+    text = directory / "table.txt"
+    text.write_text(format_table(rows, limits) + "\n")
+    written.append(text)
+    if solutions:
+        from .io import save_solution
+        for solution in (s for s in solutions if s is not None):
+            written.append(save_solution(solution, directory / f"solution_{solution.formulation}_{solution.backend}.npz"))
+    if problem is None or isinstance(problem, str):
+        name = problem if problem is not None else next((r.get("problem") for r in rows if r.get("problem")), None)
+        example = example_of(name) if isinstance(name, str) else None
+        if example is None:
+            return written
+        parameters = next((r.get("parameters") for r in rows if r.get("parameters")), None) or {}
+        problem = example.build(**parameters)
+    import matplotlib.pyplot as plt
+
+    best = reference_row(rows)
+    designs = {"starting design": problem.design_start()}
+    if best is not None:
+        designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = \
+            [best["design"][k] for k in problem.design_names]
+    if problem.design_names:        # the arm and the gait have no design to re-simulate
+        fig = plotting.plot_responses(problem, designs)
+        written.append(_save(fig, directory / "responses.png"))
+        plt.close(fig)
+    for formulation in dict.fromkeys(r["formulation"] for r in rows):
+        nodes = min(sparsity_nodes, max(r["nodes"] for r in rows if r["formulation"] == formulation))
+        pattern, blocks = jacobian_structure(problem, formulation, nodes)
+        fig = plotting.plot_sparsity(pattern, blocks, title=f"{formulation}: constraint Jacobian at {nodes} "
+                                     f"grid points ({pattern.nnz} nonzeros)")
+        written.append(_save(fig, directory / f"sparsity_{formulation}.png"))
+        plt.close(fig)
+    return written
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    return path
