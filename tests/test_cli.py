@@ -1,4 +1,12 @@
-"""The command line ``dynopt-lite`` (in-process through ``main`` and once as ``python -m dynopt_lite``)."""
+"""The command line ``dynopt-lite`` on the suspension (in-process through ``main`` and as ``python -m
+dynopt_lite``): the JSON document and the tables, the verdict of the re-simulation and the exit
+status, one-line usage errors, the report written by ``--out``.
+
+What the verdicts rest on (IPOPT, measured; benchmarks/README.md, "Verification tolerance"): at 101
+nodes CD's worst re-simulated violation is about 2 % of its limit (front stroke), within the 5 %
+tolerance; at 3 nodes TR "succeeds" with cost 0 while its re-simulation exceeds the rear tyre limit
+by about 190 %.
+"""
 import json
 import os
 import subprocess
@@ -10,7 +18,7 @@ import pytest
 from dynopt_lite.cli import main
 from dynopt_lite.compare import ROW_KEYS, get_problem
 from dynopt_lite.io import load_solution
-from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS
+from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS, group_limits
 
 ROOT = Path(__file__).resolve().parent.parent
 #: a small grid where CD and Spline solve the suspension in well under a second
@@ -31,6 +39,7 @@ def check_row(row):
     assert all(value >= 0 for value in row["verification"]["max_violation"].values())
 
 
+# -- the JSON document and the tables ---------------------------------------------------------------
 def test_solve_json(capsys):
     code, out, err = run(capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi",
                          "--nodes", NODES, "--json")
@@ -38,8 +47,10 @@ def test_solve_json(capsys):
     row = json.loads(out)                       # exactly one JSON document
     check_row(row)
     assert (row["formulation"], row["backend"], row["solver"], row["nodes"]) == ("cd", "casadi", "ipopt", 101)
-    assert row["success"] and row["status"] == "Solve_Succeeded"
+    assert row["success"] is True and row["status"] == "Solve_Succeeded"
     assert row["n_variables"] > 0 and row["jac_nnz"] > 0 and row["iterations"] > 0
+    assert row["problem"] == "suspension" and row["parameters"] == {}
+    assert row["verified"] is True and "tolerance 5 %" in row["verification_reason"]
     assert "cd on casadi" in err                 # progress on stderr
 
 
@@ -53,6 +64,23 @@ def test_solve_table(capsys):
     assert lines[2].split()[:4] == ["spline", "casadi", "ipopt", "101"]
 
 
+# -- the verdict of the re-simulation and the exit status --------------------------------------------
+def test_unverified_row_exits_3(capsys):
+    """A grid far too coarse for the wheel hop: the solver succeeds, the re-simulation refutes it."""
+    code, out, err = run(capsys, "solve", "suspension", "-f", "tr", "--nodes", "3", "--json")
+    assert code == 3, err
+    row = json.loads(out)
+    assert row["success"] is True and row["verified"] is False
+    assert "rear_tyre" in row["verification_reason"] and "tolerance 5 %" in row["verification_reason"]
+    limits = group_limits(get_problem("suspension"))
+    assert row["verification"]["max_violation"]["rear_tyre"] > limits["rear_tyre"]      # measured 190 %
+    code, out, _ = run(capsys, "solve", "suspension", "-f", "tr", "--nodes", "3")
+    assert code == 3
+    header, rule, cells = out.splitlines()[:3]
+    assert header.split()[-1] == "verified" and cells.split()[-1] == "no"
+    assert "not verified: tr on casadi: the re-simulation violates rear_tyre" in out
+
+
 def test_failed_solve_exits_1(capsys):
     code, out, err = run(capsys, "solve", "suspension", "-f", "cd", "--nodes", NODES, "--max-iter", "3", "--json")
     assert code == 1
@@ -61,8 +89,12 @@ def test_failed_solve_exits_1(capsys):
     assert "Traceback" not in err
 
 
+# -- usage errors --------------------------------------------------------------------------------------
 @pytest.mark.parametrize("argv, fragment", [
     (["solve", "suspension", "-f", "euler"], "formulation must be one of"),
+    (["solve", "suspension", "--formulation", "rk4"], "formulation must be one of"),
+    (["solve", "suspension", "--formulation", "tr", "--nodes", "1"], "nodes must be >= 3"),
+    (["solve", "nothing", "--formulation", "tr"], "problem must be one of 'suspension'"),
     (["solve", "suspension", "-f", "cd", "-b", "matlab"], "backend must be one of"),
     (["solve", "suspension", "-f", "cd", "-b", "scipy", "-s", "ipopt"], "solver for backend 'scipy'"),
     (["solve", "suspension", "-f", "cd", "--nodes", "two"], "--nodes must be an integer"),
@@ -71,6 +103,9 @@ def test_failed_solve_exits_1(capsys):
     (["solve", "suspension"], "--formulation"),
     (["compare", "suspension", "--formulations", "tr,rk4"], "formulation must be one of"),
     (["compare", "suspension", "--backends", ""], "backends: give at least one"),
+    (["compare", "suspension", "--formulations", "tr,tr"], "formulations: 'tr' is given more than once"),
+    (["compare", "suspension", "--formulations", "cd, tr,cd"], "formulations: 'cd' is given more than once"),
+    (["compare", "suspension", "--backends", "casadi,casadi"], "backends: 'casadi' is given more than once"),
     (["simulate"], "invalid choice"),
     ([], "required"),
 ])
@@ -79,7 +114,7 @@ def test_usage_errors_exit_2_with_one_line(capsys, argv, fragment):
     assert code == 2
     assert out == ""
     assert len(err.strip().splitlines()) == 1 and fragment in err, err
-    assert "Traceback" not in err
+    assert err.startswith("dynopt-lite: error:") and "Traceback" not in err
 
 
 def test_help_and_list(capsys):
@@ -89,6 +124,7 @@ def test_help_and_list(capsys):
     assert code == 0 and "suspension" in out and "hermite" in out
 
 
+# -- the report of --out and the entry point -------------------------------------------------------
 def test_compare_json_and_out(capsys, tmp_path):
     out_dir = tmp_path / "report"
     code, out, err = run(capsys, "compare", "suspension", "--nodes", NODES, "--formulations", "cd,spline",
@@ -125,3 +161,7 @@ def test_python_dash_m(tmp_path):
                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
     assert bad.returncode == 2 and bad.stdout == ""
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
+    listed = subprocess.run([sys.executable, "-m", "dynopt_lite", "list"], capture_output=True, text=True, env=env,
+                            cwd=tmp_path, timeout=120)
+    assert listed.returncode == 0, listed.stderr
+    assert "suspension" in listed.stdout and "hermite" in listed.stdout
