@@ -1,13 +1,15 @@
 """The table of bad inputs in docs/bad_inputs.md, row by row.
 
-Each row of the table names a case id, the input, what it gets (an exception type, or ``Solution:
-<status>`` for a solve that fails) and a fragment of the message (``...`` stands for text left out;
+Each row of the table names a case id, the input, what it gets (an exception type, ``Solution:
+<status>`` for a solve that fails, or ``exit N`` for a command line run in-process) and a fragment of the message (``...`` stands for text left out;
 the pieces must appear in that order). The test reads the table from the doc and runs the case of
 each row, so the table and the tests cannot drift apart: a row without a case, or a case without a
 row, fails :func:`test_table_and_cases_agree`.
 """
 import builtins
+import contextlib
 import copy
+import io
 import json
 import math
 import re
@@ -17,6 +19,8 @@ import pytest
 
 import dynopt_lite as dl
 from dynopt_lite import validation
+from dynopt_lite.cli import main
+from dynopt_lite.compare import compare
 from dynopt_lite.datafiles import load_data
 from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
@@ -170,6 +174,23 @@ CASES = {
 }
 
 
+def _cli(*argv):
+    """``dynopt-lite ARGV`` in-process: (exit status, stdout + stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, out.getvalue() + err.getvalue()
+
+
+CASES.update({
+    # the comparison harness and the command line
+    "repeated-formulation-compare": lambda tmp: compare(isolator_problem(), formulations="tr,tr"),
+    "cli-repeated-formulation": lambda tmp: _cli("compare", "suspension", "--formulations", "tr,tr"),
+    "cli-repeated-backend": lambda tmp: _cli("compare", "suspension", "--backends", "casadi,casadi"),
+    "cli-unverified-coarse-grid": lambda tmp: _cli("solve", "suspension", "--formulation", "tr", "--nodes", "3"),
+})
+
+
 # -- the checks ---------------------------------------------------------------------------------
 def assert_pieces_in_order(message: str, documented: str) -> None:
     """Every piece of ``documented`` (split at ``...``) occurs in ``message``, in order."""
@@ -192,6 +213,12 @@ def test_table_and_cases_agree():
 def test_bad_input(row, tmp_path):
     assert row["id"] in CASES, f"table row {row['id']!r} has no case in {Path(__file__).name}"
     case, gets = CASES[row["id"]], row["gets"]
+    if gets.startswith("exit "):
+        code, printed = case(tmp_path)
+        assert code == int(gets.split()[1]), printed
+        assert "Traceback" not in printed
+        assert_pieces_in_order(printed, row["message"])
+        return
     if gets.startswith("Solution:"):
         solution = case(tmp_path)
         assert isinstance(solution, dl.Solution)
