@@ -36,7 +36,7 @@ from ..problem import Cost, DesignConstraint, DesignVariable, PathConstraint, Pr
 from .registry import Example
 
 #: Default number of grid points N + 1: 401, h = T / N = 6.25 ms (omega_hop h = 0.41).
-#: Measured with IPOPT (table in :mod:`dynopt_lite.compare`): the coarsest measured grid on which
+#: Measured with IPOPT (table in benchmarks/README.md, "The comparison harness"): the coarsest measured grid on which
 #: all seven formulations agree on the optimal peak within 1.5 % (0.53 %) and the re-simulation
 #: confirms every optimum (true peak within 0.6 % of the cost, worst violation 1.0 % of its limit).
 #: At 201 nodes CD sits 2.5 % below TR and re-simulates 6 % over the rear tyre limit; 801 nodes
