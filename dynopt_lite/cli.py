@@ -73,8 +73,8 @@ def _problem_flags() -> dict:
 
 
 def _solver_help() -> str:
-    return "; ".join(f"{backend}: {', '.join(names)} (default {default_solver('tr', backend)})"
-                     for backend, names in SOLVERS.items())
+    return ("; ".join(f"{backend}: {', '.join(names)}" for backend, names in SOLVERS.items())
+            + " (default: the formulation's default on the backend, e.g. ipopt on casadi)")
 
 
 def _build_parser() -> argparse.ArgumentParser:

@@ -52,8 +52,16 @@ import numpy as np
 from .examples import EXAMPLES, example_of, get_example
 from .formulations import FORMULATIONS, applicable_formulations, default_solver
 from .problem import Problem
-from .report import (flatten_row, format_diagnostics, format_table, reference_row, worst_violation, write_csv,
-                     write_json, write_report)
+from .report import (
+    flatten_row,
+    format_diagnostics,
+    format_table,
+    reference_row,
+    worst_violation,
+    write_csv,
+    write_json,
+    write_report,
+)
 from .solvers import SOLVERS
 from .validation import check_choice, check_nodes
 
@@ -339,7 +347,10 @@ class _Checkpoint:
         if not isinstance(stored, dict) or stored.get("key") != key or stored.get("row", {}).get("status") == "error":
             return None
         npz = path.with_suffix(".npz")
-        solution = load_solution(npz, problem) if npz.is_file() else None
+        try:
+            solution = load_solution(npz, problem) if npz.is_file() else None
+        except (OSError, ValueError):
+            return None                 # an unreadable solution file: solve the row again
         return stored["row"], solution
 
     def save(self, key: Mapping, row: Mapping, solution) -> Path:

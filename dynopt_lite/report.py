@@ -213,7 +213,8 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     if solutions:
         from .io import save_solution
         for solution in (s for s in solutions if s is not None):
-            written.append(save_solution(solution, directory / f"solution_{solution.formulation}_{solution.backend}.npz"))
+            name = f"solution_{solution.formulation}_{solution.backend}.npz"
+            written.append(save_solution(solution, directory / name))
     if problem is None or isinstance(problem, str):
         name = problem if problem is not None else next((r.get("problem") for r in rows if r.get("problem")), None)
         example = example_of(name) if isinstance(name, str) else None

@@ -1,8 +1,8 @@
 """The table of bad inputs in docs/bad_inputs.md, row by row.
 
 Each row of the table names a case id, the input, what it gets (an exception type, ``Solution:
-<status>`` for a solve that fails, or ``exit N`` for a command line run in-process) and a fragment of the message (``...`` stands for text left out;
-the pieces must appear in that order). The test reads the table from the doc and runs the case of
+<status>`` for a solve that fails, or ``exit N`` for a command line run in-process) and a fragment of
+the message (``...`` stands for text left out; the pieces must appear in that order). The test reads the table from the doc and runs the case of
 each row, so the table and the tests cannot drift apart: a row without a case, or a case without a
 row, fails :func:`test_table_and_cases_agree`.
 """

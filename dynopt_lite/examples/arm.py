@@ -22,8 +22,8 @@ a better one: a small bounded least-squares inverse kinematics (:func:`target_po
 posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
 and the torques are the inverse dynamics of that path. The guess is a callable t -> (q, qd, qdd, u),
 which ``solve`` accepts as ``initial_guess=`` (IPOPT then starts from its default barrier parameter,
-as from any guess that is not a successful Solution). The guess matters: from "simulation", IPOPT needs 366 (TR) and 297 (CD)
-iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937 instead of 0.03740).
+as from any guess that is not a successful Solution). The guess matters: from "simulation", IPOPT
+needs 366 (TR) and 297 (CD) iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937 instead of 0.03740).
 
 Verification
 ------------

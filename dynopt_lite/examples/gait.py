@@ -365,6 +365,7 @@ EXAMPLE = Example(
     parameters=(Parameter("speed", "--speed", "m/s", SPEED, 0.5, 2.0,
                           f"the walking speed (step time {STEP_LENGTH:g} m / V)"),))
 
-__all__ = ["EXAMPLE", "STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS", "verification_report",
+__all__ = ["EXAMPLE", "STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS",
+           "verification_report",
            "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
            "initial_guess", "guess_trajectory", "double_support", "resimulation_check"]
