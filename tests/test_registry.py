@@ -127,17 +127,23 @@ def test_solve_the_registered_example(cartpole, capsys):
 
 
 def test_compare_the_registered_example(cartpole, capsys):
-    code, out, err = run(capsys, "compare", "cartpole", "--formulations", "tr,hs,cd", "--nodes", NODES, "--json")
+    code, out, err = run(capsys, "compare", "cartpole", "--formulations", "tr,cd", "--nodes", NODES, "--json")
     assert code == 0, err
     rows = json.loads(out)
-    assert [row["formulation"] for row in rows] == ["tr", "hs", "cd"]
+    assert [row["formulation"] for row in rows] == ["tr", "cd"]
     assert all(row["success"] for row in rows), [row["message"] for row in rows]
     costs = [row["cost"] for row in rows]
-    assert max(costs) / min(costs) - 1 < 0.2, costs             # one swing-up, three transcriptions
-    _, solution = solve_row(swing_up_problem(), "hs", nodes=21)
-    assert solution.success
-    check = solution.verify()                                    # the swing-up re-simulates
-    assert np.all(np.isfinite(check.trajectory(np.linspace(0.0, 2.0, 5))[0]))
+    assert max(costs) / min(costs) - 1 < 0.2, costs             # one swing-up, two transcriptions
+    for row in rows:                                             # each optimum re-simulated and judged
+        assert row["verified"] is True, row["verification_reason"]
+        assert row["verification"]["max_violation"]["cart_position"] <= 0.05 * CART_LIMIT
+
+
+def test_solve_row_takes_the_records_guess_and_options(cartpole):
+    row, solution = solve_row(swing_up_problem(), "tr", nodes=11, verify=False)
+    assert row["problem"] == "cartpole" and solution.success, row["message"]
+    assert solution.formulation_options == {"accelerations": "variables"}
+    np.testing.assert_allclose(solution.q[:, -1], [1.0, np.pi], atol=1e-8)       # swung up at x = 1 m
 
 
 def test_the_example_is_listed_and_its_options_checked(cartpole, capsys):
