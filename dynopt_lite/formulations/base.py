@@ -20,6 +20,7 @@ Constraint vector g: the formulation's defects | boundary conditions | design co
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -134,7 +135,7 @@ class Transcription:
     resolution_limit = np.pi / 2
     #: bytes per scalar variable or constraint row of the traced NLP and the solver, per backend
     #: (measured: see :mod:`dynopt_lite.gridcheck`)
-    memory_per_grid_scalar = {"casadi": 3500.0, "scipy": 13000.0}
+    memory_per_grid_scalar: ClassVar[dict[str, float]] = {"casadi": 3500.0, "scipy": 13000.0}
 
     def __init__(self, problem: Problem, nodes: int):
         if not isinstance(problem, Problem):

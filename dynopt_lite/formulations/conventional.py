@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -127,7 +128,7 @@ class Conventional:
     resolution_limit = np.pi / 2
     #: bytes per scalar of the recursion (q, qd, qdd at the nodes) or constraint row: the CasADi path
     #: builds the recursion step by step as SX functions (measured: see :mod:`dynopt_lite.gridcheck`)
-    memory_per_grid_scalar = {"casadi": 70000.0, "scipy": 450.0}
+    memory_per_grid_scalar: ClassVar[dict[str, float]] = {"casadi": 70000.0, "scipy": 450.0}
 
     def __init__(self, problem: Problem, nodes: int, gradient: str = "auto", beta: float = 0.25,
                  gamma: float = 0.5, newton_tol: float = 1e-12, newton_max_iter: int = 25,
