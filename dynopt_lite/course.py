@@ -199,7 +199,8 @@ def check(name: str, answer) -> CheckResult:
         The exercise, ``"NN.k"`` (lesson NN, exercise k); an unknown name is a ValueError that lists
         the registered names.
     answer : number, str, bool, sequence, array or dict
-        Of the form the exercise asks for (:func:`describe`).
+        Of the form the exercise asks for (:func:`describe`). ``...`` (or None) only says what to
+        pass, without computing the reference: the lessons' check cells start that way.
 
     Returns
     -------
@@ -207,6 +208,8 @@ def check(name: str, answer) -> CheckResult:
         ``bool(result)`` is the verdict; it displays its message in a notebook.
     """
     entry = _lookup(name)
+    if answer is None or answer is Ellipsis:
+        return CheckResult(name, False, f"{name}: replace ... by {entry.asks}.")
     expected = _flatten(reference_answer(name))
     given = _flatten(answer)
     if len(given) != len(expected):

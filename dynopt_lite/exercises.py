@@ -204,14 +204,14 @@ def _ex_05_1():
 def _ex_05_2():
     from .stability import is_stable
     boundaries, previous = [], None
-    for value in np.arange(0.1, 8.0, 0.1):
+    for value in np.arange(0.25, 8.0, 0.25):
         state = is_stable("hermite", value)
         if previous is not None and state != previous[1]:
             lower, upper = previous[0], value
-            while upper - lower > 1e-6:
+            while upper - lower > 1e-5:
                 middle = (lower + upper) / 2
                 lower, upper = (middle, upper) if is_stable("hermite", middle) == previous[1] else (lower, middle)
-            boundaries.append((lower + upper) / 2)
+            boundaries.append(float((lower + upper) / 2))
         previous = (value, state)
     return tuple(boundaries)
 
@@ -305,7 +305,8 @@ def _ex_07_3():
     from .examples.suspension import suspension_problem
     from .results import check_design
     problem, design = _suspension_start()
-    return check_design(suspension_problem(h=0.03), design).peak / check_design(problem, design).peak
+    vector = [design[name] for name in problem.design_names]
+    return check_design(suspension_problem(h=0.03), vector).peak / check_design(problem, vector).peak
 
 
 # -- 08 arm ----------------------------------------------------------------------------------------
@@ -402,9 +403,9 @@ def _ex_10_1():
     return (size, size - int(np.sum(lower == upper)))
 
 
-@exercise("10.2", "{0.0: reached, 0.3: reached, 1.0: reached}: does TR from each knee bump (rad) reach the "
-          "optimum of the 0.6 rad start (cost within 1e-6)?",
-          "solve with initial_guess(problem, clearance_knee=bump) and compare the costs; the grid matters.")
+@exercise("10.2", "True if TR from the knee bump 0 rad reaches the optimum of the 0.6 rad start (cost within "
+          "1e-6) on the lesson's grid, else False",
+          "solve with initial_guess(problem, clearance_knee=0.0) and compare the costs; the grid matters.")
 def _ex_10_2():
     from . import api
     from .examples.gait import initial_guess, step_problem
@@ -415,8 +416,7 @@ def _ex_10_2():
         return api.solve(problem, "tr", nodes, initial_guess=initial_guess(problem, clearance_knee=bump),
                          formulation_options={"accelerations": "variables"}).cost
 
-    base = cost(0.6)
-    return {bump: bool(abs(cost(bump) / base - 1) < 1e-6) for bump in (0.0, 0.3, 1.0)}
+    return bool(abs(cost(0.0) / cost(0.6) - 1) < 1e-6)
 
 
 @exercise("10.3", "(variables, equality rows, inequality rows) of CD on the suspension at the default grid",

@@ -246,19 +246,31 @@ class Conventional:
         return dz[0], dz[1:]
 
     def finite_differences(self, z, step: float = FD_STEP):
-        """(cost, g, dcost/dz, dg/dz) by central differences, step ``step * max(1, |z_i|)``."""
+        """(cost, g, dcost/dz, dg/dz) by central differences, step ``step * max(1, |z_i|)``.
+
+        Only the design entries need new simulations (1 + 2 nb in all): beta does not enter the
+        response, so its differences re-evaluate the functions on the response at z.
+        """
         z = np.asarray(z, dtype=float)
         cost, g = self.values(z)
+        response = self._evaluated(z)["response"]
         dz = np.zeros((1 + self.n_g, self.nz))
         for i in range(self.nz):
             delta = step * max(1.0, abs(z[i]))
             plus, minus = z.copy(), z.copy()
             plus[i] += delta
             minus[i] -= delta
-            fp, gp = self.values(plus)
-            fm, gm = self.values(minus)
+            if i < self.nb:
+                (fp, gp), (fm, gm) = self.values(plus), self.values(minus)
+            else:
+                (fp, gp), (fm, gm) = self._functions_on(response, plus), self._functions_on(response, minus)
             dz[:, i] = (np.concatenate([[fp], gp]) - np.concatenate([[fm], gm])) / (2 * delta)
         return cost, g, dz[0], dz[1:]
+
+    def _functions_on(self, response, z):
+        """(cost, g) of the functions at z on a given response (no simulation)."""
+        cost_terms, g = self.functions.evaluate(self._w(response, z))
+        return float(np.sum(cost_terms)), np.asarray(g, dtype=float)
 
     # -- the same recursion, symbolically (CasADi path) ---------------------------------------------
     def newton_steps(self, setting="auto") -> int:

@@ -1,0 +1,109 @@
+"""dynopt_lite.course.check: right and wrong answers, hints that do not reveal the answer, bad names.
+
+The exercises used here have cheap references (counts and a static computation); the solution
+notebooks check every exercise's worked answer against its reference when nbval runs them.
+"""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dynopt_lite import course
+
+ROOT = Path(__file__).resolve().parent.parent
+CHEAP = ("03.3", "04.3", "07.1", "07.2")
+
+
+def _spellings(value):
+    """Ways a reference could be printed inside a message."""
+    leaves = [value] if np.isscalar(value) else list(np.ravel(np.asarray(value, dtype=object)))
+    texts = []
+    for leaf in leaves:
+        if isinstance(leaf, str):
+            texts.append(leaf)
+        else:
+            texts += [str(leaf), f"{float(leaf):.3g}", f"{float(leaf):.4g}", f"{float(leaf):.6g}"]
+    return texts
+
+
+@pytest.mark.parametrize("name", CHEAP)
+def test_the_reference_answer_is_right(name):
+    result = course.check(name, course.reference_answer(name))
+    assert result.correct and bool(result)
+    assert "right" in result.message and name in result.message
+
+
+@pytest.mark.parametrize("name", CHEAP)
+def test_a_wrong_answer_is_wrong_with_a_hint_and_no_answer(name):
+    reference = course.reference_answer(name)
+    if isinstance(reference, str):
+        wrong = "hermite" if reference != "hermite" else "tr"
+    else:
+        wrong = tuple(1.5 * np.ravel(reference) + 1) if np.ndim(reference) else 1.5 * reference + 1
+    result = course.check(name, wrong)
+    assert not result.correct and not bool(result)
+    assert "Hint:" in result.message and course.EXERCISES[name].hint in result.message
+    for text in _spellings(reference):
+        if isinstance(reference, str) or len(text) > 1:
+            assert text not in result.message.replace(name, ""), (name, text)
+
+
+def test_tolerances_decide():
+    reference = course.reference_answer("07.2")                  # rtol 1e-4
+    assert course.check("07.2", reference * (1 + 5e-5))
+    assert not course.check("07.2", reference * (1 + 5e-4))
+
+
+def test_an_answer_of_the_wrong_shape_is_wrong_and_says_what_is_asked():
+    result = course.check("07.1", 0.01)                          # three sags asked, one given
+    assert not result.correct
+    assert course.EXERCISES["07.1"].asks in result.message
+
+
+def test_non_numbers_and_non_finite_answers_are_wrong():
+    assert not course.check("03.3", "many")
+    assert not course.check("03.3", float("nan"))
+    assert not course.check("04.3", 3)
+
+
+def test_an_unknown_exercise_is_a_value_error_listing_the_names():
+    with pytest.raises(ValueError) as error:
+        course.check("99.9", 1.0)
+    message = str(error.value)
+    assert "99.9" in message
+    for name in course.exercise_names():
+        assert name in message
+
+
+def test_registering_twice_or_a_bad_name_is_a_value_error():
+    with pytest.raises(ValueError, match="registered twice"):
+        course.exercise("04.3", "x", "y")(lambda: 0)
+    with pytest.raises(ValueError, match="NN.k"):
+        course.exercise("four", "x", "y")
+    with pytest.raises(ValueError, match="rtol"):
+        course.exercise("98.1", "x", "y", rtol=-1.0)
+
+
+def test_every_exercise_has_a_hint_and_a_lesson():
+    lessons = {path.name[:2] for path in (ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")}
+    for name in course.exercise_names():
+        entry = course.EXERCISES[name]
+        assert entry.hint and entry.asks, name
+        assert name.split(".")[0] in lessons, name
+
+
+def _sources(path):
+    return [("".join(cell["source"]), cell["cell_type"]) for cell in json.loads(path.read_text())["cells"]]
+
+
+def test_every_registered_exercise_is_checked_in_its_lesson_and_its_solution():
+    for name in course.exercise_names():
+        lesson = next((ROOT / "lessons").glob(f"{name[:2]}_*.ipynb"))
+        solution = next((ROOT / "lessons" / "solutions").glob(f"{name[:2]}_*_solutions.ipynb"))
+        pattern = re.compile(rf"check\(\s*\"{re.escape(name)}\"")
+        assert any(pattern.search(source) for source, kind in _sources(lesson) if kind == "code"), (name, lesson.name)
+        assert any(pattern.search(source) for source, kind in _sources(solution) if kind == "code"), (name, solution.name)
