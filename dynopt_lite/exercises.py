@@ -114,14 +114,17 @@ def _ex_02_1():
     return float(np.log10(steps[int(np.argmin(errors))]))
 
 
-@exercise("02.2", "(variables of the nested problem, variables of TR) at 201 nodes",
-          "the nested optimizer sees the design and beta only; TR adds q and qd at every node.")
+@exercise("02.2", "(variables of the nested problem, variables of TR, Newmark simulations of the nested SLSQP "
+          "solve with direct gradients) at 101 nodes",
+          "the nested optimizer sees the design and beta only; TR adds q and qd at every node; "
+          "solution.stats['simulations'] counts the integrations.")
 def _ex_02_2():
-    from .api import transcribe
+    from .api import solve
     from .examples.oscillator import isolator_problem
-    from .formulations.conventional import Conventional
     problem = isolator_problem()
-    return (Conventional(problem, 201).nz, transcribe(problem, "tr", 201).layout.size)
+    nested = solve(problem, "conventional", nodes=101, backend="scipy", solver="slsqp",
+                   formulation_options={"gradient": "direct"})
+    return (nested.stats["n_variables"], _isolator_solution("tr", 101).stats["n_variables"], nested.stats["simulations"])
 
 
 # -- 03 first-order collocation --------------------------------------------------------------------
@@ -267,10 +270,13 @@ def _ex_06_2():
     return int(_suspension_nlp("cd", 41).numeric().jacobian_unscaled.n_colours)
 
 
-@exercise("06.3", "the number of stored nonzeros of the Lagrangian Hessian pattern (NLP.hess_pattern) of the "
-          "suspension with CD on 11 points", "count the blocks of (q, design) that a row of the residual couples.")
+@exercise("06.3", "the number of nonzeros of the full (symmetric) pattern of the Lagrangian Hessian "
+          "(NLP.hess_pattern plus its transpose) of the suspension with CD on 11 points",
+          "count the blocks of (q, qd, design) that a nonlinear term couples; a linear term adds nothing.")
 def _ex_06_3():
-    return int(_suspension_nlp("cd", 11).hess_pattern.nnz)
+    import scipy.sparse as sp
+    pattern = sp.csr_matrix(_suspension_nlp("cd", 11).hess_pattern, dtype=bool)
+    return int((pattern + pattern.T).nnz)
 
 
 # -- 07 suspension design --------------------------------------------------------------------------
