@@ -169,3 +169,141 @@ def _block_labels(blocks, total: int, smallest: float = 0.03):
         labels.append(f"{name} ({stop - start})")
     flush()
     return positions, labels
+
+
+# -- the suspension over its bump --------------------------------------------------------------------
+def _spring(x, y_bottom, y_top, width: float = 0.06, coils: int = 5):
+    """Zig-zag polyline of a spring on the vertical x = const from y_bottom to y_top."""
+    s = np.linspace(0.0, 1.0, 2 * coils + 3)
+    offsets = np.zeros_like(s)
+    offsets[2:-2:2], offsets[3:-2:2] = width, -width
+    return x + offsets, y_bottom + s * (y_top - y_bottom)
+
+
+def _damper(x, y_bottom, y_top, width: float = 0.05):
+    """Polylines of a dashpot (cylinder fixed below, piston rod from above) from y_bottom to y_top."""
+    middle = (y_bottom + y_top) / 2
+    cylinder = ([x - width, x - width, x + width, x + width],
+                [middle + 0.06, middle - 0.06, middle - 0.06, middle + 0.06])
+    rods = ([x, x, np.nan, x, x, np.nan, x - 0.7 * width, x + 0.7 * width],
+            [y_bottom, middle - 0.06, np.nan, middle, y_top, np.nan, middle, middle])
+    return cylinder, rods
+
+
+def animate_suspension(problem, designs: Mapping[str, Sequence[float]], frames: int = 40,
+                       exaggeration: float = 5.0, interval_ms: int = 80, dpi: int = 72):
+    """Animation of the 5-DOF suspension over its bump: several designs side by side, and a cursor
+    that moves along their seat accelerations.
+
+    Each design is re-simulated with the library's tight-tolerance integrator
+    (:func:`dynopt_lite.simulation.simulate`). The picture moves with the vehicle: the road passes
+    under the wheels. Every vertical displacement (road, wheels, body heave and pitch, seat) is
+    multiplied by ``exaggeration``, stated in the title; the rest positions and the lengths along the
+    vehicle are to scale. Tyres, suspensions and seat are drawn as a spring beside a damper.
+
+    Parameters
+    ----------
+    problem : Problem
+        A suspension problem (:func:`dynopt_lite.examples.suspension.suspension_problem`).
+    designs : mapping label -> design vector or verification
+        The designs to show (e.g. the start and the optimum): a design vector in the problem's order
+        (simulated here), or a :class:`dynopt_lite.results.Verification` of one (``check_design``,
+        ``Solution.verify()``), whose re-simulated trajectory is used as it is.
+    frames : int
+        Number of frames over [0, T] (keep it small in fast mode: each costs a redraw).
+    exaggeration : float
+        Factor on every vertical displacement, > 0.
+    interval_ms : int
+        Delay between frames, ms.
+    dpi : int
+        Resolution of the frames (``to_jshtml`` renders every frame at this resolution).
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        Show it in a notebook with ``IPython.display.HTML(animation.to_jshtml())``.
+    """
+    from matplotlib.animation import FuncAnimation
+
+    from .simulation import simulate
+
+    if not designs:
+        raise ValueError("designs must name at least one design (label -> design vector)")
+    if not np.isfinite(exaggeration) or exaggeration <= 0:
+        raise ValueError(f"exaggeration must be a finite number > 0; got {exaggeration!r}")
+    if not isinstance(frames, int) or frames < 2:
+        raise ValueError(f"frames must be an integer >= 2; got {frames!r}")
+    plt = _pyplot()
+    model = problem.model
+    p0 = model.parameter_map(problem.parameters(problem.design_start()))
+    a, b, d, v = (float(p0[name]) for name in ("a", "b", "d", "v"))
+    t_plot = np.linspace(0.0, problem.horizon, 400)
+    t_frames = np.linspace(0.0, problem.horizon, frames)
+    runs = {}
+    for label, design in designs.items():
+        trajectory = getattr(design, "trajectory", None)
+        if trajectory is None:
+            trajectory = simulate(problem, design)
+        qdd_plot = trajectory(t_plot)[2]
+        q_frames = trajectory(t_frames)[0]
+        runs[label] = {"acceleration": qdd_plot[0], "q": q_frames}
+    E = float(exaggeration)
+    wheel, body, seat = 0.3, 0.9, 1.4                        # rest heights of the drawing, m
+    x_front, x_rear, x_seat = 0.0, -(a + b), -a + d           # along the vehicle, front wheel at 0
+    s_road = np.linspace(x_rear - 1.5, x_front + 1.5, 300)
+
+    fig = plt.figure(figsize=(4.2 * len(runs), 5.0), dpi=dpi)
+    grid_spec = fig.add_gridspec(2, len(runs), height_ratios=[1.4, 1.0], hspace=0.15)
+    scenes = [fig.add_subplot(grid_spec[0, j]) for j in range(len(runs))]
+    ax_acc = fig.add_subplot(grid_spec[1, :])
+    for j, (label, run) in enumerate(runs.items()):
+        ax_acc.plot(t_plot, run["acceleration"], color=f"C{j}", label=label)
+    cursor = ax_acc.axvline(0.0, color="k", lw=1)
+    dots = [ax_acc.plot([], [], "o", color=f"C{j}")[0] for j in range(len(runs))]
+    ax_acc.set_xlabel("t (s)")
+    ax_acc.set_ylabel("seat acceleration (m/s²)")
+    ax_acc.legend(loc="upper right", fontsize="small")
+    fig.suptitle(f"vertical displacements exaggerated {E:g} times (lengths along the vehicle to scale)")
+
+    def strut(ax, x, y_low, y_high, colour):
+        xs, ys = _spring(x - 0.08, y_low, y_high)
+        ax.plot(xs, ys, color=colour, lw=1)
+        (cx, cy), (rx, ry) = _damper(x + 0.08, y_low, y_high)
+        ax.plot(cx, cy, color=colour, lw=1)
+        ax.plot(rx, ry, color=colour, lw=1)
+
+    def draw(k):
+        t = t_frames[k]
+        for j, (ax, (label, run)) in enumerate(zip(scenes, runs.items())):
+            ax.clear()
+            z1, z2, theta, z4, z5 = run["q"][:, k]
+            ax.fill_between(s_road, -0.2, E * model.road_profile(v * t + s_road, p0), color="0.85")
+            y_front, y_rear = (E * model.road_profile(v * t + x, p0) for x in (x_front, x_rear))
+            front_wheel, rear_wheel = wheel + E * z4, wheel + E * z5
+            front_body, rear_body = body + E * (z2 + a * theta), body + E * (z2 - b * theta)
+            seat_base, seat_mass = body + E * (z2 + d * theta), seat + E * z1
+            strut(ax, x_front, y_front, front_wheel, "0.3")
+            strut(ax, x_rear, y_rear, rear_wheel, "0.3")
+            strut(ax, x_front, front_wheel, front_body, f"C{j}")
+            strut(ax, x_rear, rear_wheel, rear_body, f"C{j}")
+            strut(ax, x_seat, seat_base, seat_mass, "C3")
+            ax.plot([x_rear - 0.3, x_front + 0.3], [rear_body - 0.3 * (front_body - rear_body) / (a + b),
+                                                    front_body + 0.3 * (front_body - rear_body) / (a + b)],
+                    lw=5, color=f"C{j}", solid_capstyle="round")
+            ax.plot([x_front, x_rear], [front_wheel, rear_wheel], "o", ms=16, color="0.2")
+            ax.plot([x_seat], [seat_mass], "s", ms=12, color="C3")
+            ax.set_xlim(s_road[0], s_road[-1])
+            ax.set_ylim(-0.2, seat + 0.6)
+            ax.set_aspect("equal")
+            ax.set_title(f"{label}, t = {t:.2f} s", fontsize="small")
+            ax.set_xticks([])
+            ax.set_yticks([])
+        cursor.set_xdata([t, t])
+        for dot, run in zip(dots, runs.values()):
+            dot.set_data([t], [np.interp(t, t_plot, run["acceleration"])])
+        return [cursor, *dots]
+
+    draw(0)
+    animation = FuncAnimation(fig, draw, frames=frames, interval=interval_ms)
+    plt.close(fig)
+    return animation
