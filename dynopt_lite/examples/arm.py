@@ -66,6 +66,11 @@ DEFAULT_NODES = 21
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
 #: Window length of the re-simulation of :func:`verification_report`, s (amplification about e^2.5).
 WINDOW_S = 0.1
+#: Converged effort J* of the default lift (2 kg, 1 s, :data:`TARGET`), s: Richardson extrapolation of TR,
+#: CD and Spline from 41 and 81 nodes (the grid study of ``tests/test_arm_task.py``).
+EFFORT_REFERENCE = 0.037013
+#: Spread of those three extrapolations (0.0370127 to 0.0370133), s: how well J* is known.
+EFFORT_REFERENCE_SPREAD = 6e-7
 
 
 def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET,
@@ -252,6 +257,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         ``grip_distance`` : |grip(q_sim(T)) - target| of the last window, m
         ``final_speed`` : max |qd_sim(T)|, rad/s
         ``grip_position`` : grip(q_sim(T)) of the last window, world frame, m (3,)
+        ``segments`` : list of (t, q) per window, the re-simulated joint angles (s; rad, (9, k))
     """
     arm, problem = solution.problem.model, solution.problem
     N = solution.nodes - 1
@@ -265,7 +271,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
     def rhs(t, x):
         return np.concatenate([x[N_JOINTS:], fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load).full().ravel()])
 
-    step, defect, x_end = N // windows, 0.0, None
+    step, defect, x_end, segments = N // windows, 0.0, None, []
     for first in range(0, N, step):
         last = first + step
         x0 = np.concatenate([solution.q[:, first], solution.qd[:, first]])
@@ -273,12 +279,13 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         if not ode.success:
             raise RuntimeError(f"resimulate_windows: the integrator failed: {ode.message}")
         x_end = ode.y[:, -1]
+        segments.append((ode.t, ode.y[:N_JOINTS]))
         defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
     grip = grip_position(x_end[:N_JOINTS], model=arm)
     return {"state_defect": defect,
             "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
             "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
-            "grip_position": np.asarray(grip, dtype=float)}
+            "grip_position": np.asarray(grip, dtype=float), "segments": segments}
 
 
 # -- the verification entry of the command line and dynopt_lite.compare ---------------------------

@@ -63,6 +63,11 @@ SPEED = 1.2
 #: and lesson 09): every formulation within 0.6 % of the converged cost, HS and Hermite re-simulated
 #: within 2 cm of the step length (1.7 mm, 1.0 mm measured).
 DEFAULT_NODES = 81
+#: Converged effort J* of the default step (:data:`STEP_LENGTH`, :data:`SPEED`), N^2 m^2 s: HS at 161 and
+#: 321 nodes (the grid study of ``tests/test_gait_task.py``).
+EFFORT_REFERENCE = 1210.835
+#: How well J* is known, N^2 m^2 s (half the difference of the 161- and 321-node values, rounded up).
+EFFORT_REFERENCE_UNCERTAINTY = 0.002
 #: Formulation options of the command line and the harness (as in the tests): TR and HS with the
 #: accelerations as variables.
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
