@@ -107,3 +107,23 @@ def test_every_registered_exercise_is_checked_in_its_lesson_and_its_solution():
         pattern = re.compile(rf"check\(\s*\"{re.escape(name)}\"")
         assert any(pattern.search(source) for source, kind in _sources(lesson) if kind == "code"), (name, lesson.name)
         assert any(pattern.search(source) for source, kind in _sources(solution) if kind == "code"), (name, solution.name)
+
+
+def test_the_suspension_animation_shows_both_designs_with_a_labelled_factor():
+    from matplotlib.animation import FuncAnimation
+
+    from dynopt_lite.examples.suspension import starting_design, suspension_problem
+    from dynopt_lite.plotting import animate_suspension
+    problem = suspension_problem(horizon=0.5)
+    design = np.array([starting_design(problem)[name] for name in problem.design_names])
+    animation = animate_suspension(problem, {"start": design, "stiffer": 1.2 * design}, frames=3, exaggeration=4.0,
+                                   dpi=30)
+    assert isinstance(animation, FuncAnimation)
+    figure = animation._fig
+    assert "exaggerated 4 times" in figure._suptitle.get_text()
+    assert len(figure.axes) == 3                               # two scenes and the acceleration plot
+    assert "<script" in animation.to_jshtml()
+    with pytest.raises(ValueError, match="exaggeration"):
+        animate_suspension(problem, {"start": design}, exaggeration=0.0)
+    with pytest.raises(ValueError, match="designs"):
+        animate_suspension(problem, {})
