@@ -8,20 +8,30 @@ on the product omega h only.
 
     two_step_map()    the matrix A(omega h)^2 of a formulation, column by column from two simulations
     amplification()   the spectral radius rho(A), the square root of that of A^2
+    is_stable()       rho(A) <= 1 (to round-off)
+    step_limit()      the first omega h beyond which rho(A) > 1, by bisection: a model whose highest
+                      natural frequency is omega_max needs h < step_limit / omega_max
+
+For CD, a two-step scheme, the map from (q_k, qd_k) is conjugate to its companion matrix through the
+equation of motion at node k, so the eigenvalues are the same. The conventional formulation integrates
+with Newmark's method (average acceleration by default), so its limit is Newmark's.
 
 Nothing here writes a formulation's relations: the map is read off the formulation's own solution of
 the square system, so that a change of a formulation changes its measured stability too.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .api import simulate_formulation
+from .formulations import SIMULTANEOUS
 from .models.oscillator import Oscillator
 from .problem import Problem
 from .validation import check_finite_scalar
 
-__all__ = ["amplification", "two_step_map"]
+__all__ = ["amplification", "is_stable", "step_limit", "two_step_map"]
 
 #: grid points of the measuring simulation: two steps, so that the map is read away from the start
 #: (a formulation's first step may use a starting stencil, e.g. CD's fictitious node)
@@ -67,3 +77,45 @@ def amplification(formulation: str, omega_h: float, **formulation_options) -> fl
     are the squares of those of A, so rho(A) = sqrt(rho(A^2))."""
     two_steps = two_step_map(formulation, omega_h, **formulation_options)
     return float(np.sqrt(np.max(np.abs(np.linalg.eigvals(two_steps)))))
+
+
+#: Amplification above 1 + this is unstable (round-off of the two-step simulation stays far below it).
+UNSTABLE_ABOVE = 1e-9
+
+def is_stable(formulation: str, omega_h: float, **options) -> bool:
+    """``amplification(...) <= 1 + UNSTABLE_ABOVE``."""
+    return amplification(formulation, omega_h, **options) <= 1 + UNSTABLE_ABOVE
+
+
+#: Default omega h samples of :func:`step_limit`: every 0.1 up to 8 (fine enough for Hermite's unstable
+#: window between 3 and 2 sqrt(3)), then a few large steps up to 100.
+SAMPLES = tuple(np.round(np.arange(0.1, 8.0, 0.1), 10)) + tuple(np.geomspace(8.0, 100.0, 6))
+
+
+def step_limit(formulation: str, samples=SAMPLES, tolerance: float = 1e-6, **options) -> float:
+    """The largest omega h below which ``formulation`` is stable from omega h -> 0 on; ``inf`` when every
+    sample is stable.
+
+    ``samples`` (increasing omega h values) are tested in turn; the first unstable one and the stable
+    one before it are refined by bisection to ``tolerance``. Windows of stability beyond the first
+    limit (Hermite's, for one) do not count: every mode of a model must be stable at once. The
+    conventional formulation has the limit of its Newmark integrator.
+    """
+    if formulation not in SIMULTANEOUS:          # the nested formulation integrates by Newmark's method
+        formulation = "newmark"
+    samples = np.asarray(samples, dtype=float)
+    if samples.ndim != 1 or samples.size == 0 or np.any(samples <= 0) or np.any(np.diff(samples) <= 0):
+        raise ValueError("samples must be a non-empty increasing sequence of omega h values > 0")
+    previous = 0.0
+    for value in samples:
+        if not is_stable(formulation, value, **options):
+            lower, upper = previous, float(value)
+            while upper - lower > tolerance:
+                middle = (lower + upper) / 2
+                if is_stable(formulation, middle, **options):
+                    lower = middle
+                else:
+                    upper = middle
+            return (lower + upper) / 2
+        previous = float(value)
+    return math.inf
