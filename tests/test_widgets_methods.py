@@ -13,7 +13,7 @@ def test_fd_step_panel_shows_truncation_and_round_off():
     assert panel.error is None and panel.step.continuous_update is False
     middle = panel.result
     assert middle.step == pytest.approx(1e-6) and middle.error < 1e-7
-    assert middle.simulations == 1 + 2 * 3                   # z = (k, c, beta)
+    assert middle.simulations == 1 + 2 * 2     # z = (k, c, beta): beta never enters the response
     panel.step.value = 1e-12
     small = panel.result
     assert small is not middle and small.error > 100 * middle.error   # round-off: error grows like 1/delta
