@@ -59,7 +59,7 @@ class FiniteDifferenceError:
     error : float
         Norm-wise relative difference of all m gradients from the direct method's.
     simulations : int
-        Newmark integrations the differences took (1 + 2 n_z).
+        Newmark integrations the differences took (1 + 2 n_b: the peak variable beta needs no simulation).
     """
 
     step: float
