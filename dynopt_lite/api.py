@@ -14,6 +14,7 @@ import scipy.sparse.linalg as spla
 
 from .feasibility import grid_violations, is_feasible, verdict
 from .formulations import FORMULATIONS, default_solver, get_formulation
+from .multipliers import kkt_outputs
 from .nlp import NLP
 from .problem import Problem
 from .results import Solution
@@ -200,7 +201,7 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
                     nodes=transcription.nodes, design=design, cost=cost, status=status, message=message,
                     success=success, t=transcription.t, q=q, qd=qd, qdd=qdd, u=u, stats=stats,
                     violations=amounts, violation_times=times, interpolant=transcription.interpolant(z), z=z,
-                    formulation_options=dict(formulation_options))
+                    formulation_options=dict(formulation_options), **kkt_outputs(nlp, raw))
 
 
 def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **formulation_options):

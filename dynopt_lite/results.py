@@ -42,7 +42,29 @@ class Verification:
 
 @dataclass
 class Solution:
-    """Result of a solve (see DESIGN.md): design, cost, status, trajectories, stats, verify()."""
+    """Result of a solve (see DESIGN.md): design, cost, status, trajectories, stats, verify().
+
+    Attributes (besides the self-explaining ones)
+    ----------
+    multipliers : dict
+        The Lagrange multipliers at the solution in the problem's units, per constraint group (name ->
+        one value per row, in the group's row order: the rows of ``constraint_values``, flattened) and
+        per bounded block of the decision vector (``"bounds:design"``, ``"bounds:u"``,
+        ``"bounds:peak"``: one value per entry, column by column). The one sign convention: they
+        make the Lagrangian ``L = J + sum_i mu_i g_i + sum_j nu_j z_j`` stationary, so a multiplier is
+        positive at an active upper bound, negative at an active lower bound and zero on a slack row,
+        and it is minus the derivative of the optimal cost J* with respect to that bound: for a limit
+        that moves all its active bounds outward, ``|dJ*/d limit| = sum |mu|`` over its rows (see
+        :func:`dynopt_lite.multipliers.multiplier_sum`). Units: cost units per unit of the row
+        (dynamics rows: per unit of their residual). Empty when the solver returned none.
+    history : list of dict
+        One entry per iteration, entry 0 the starting point (so ``len(history) ==
+        stats["iterations"] + 1``): ``iteration``, ``objective`` (the cost, in its units),
+        ``primal_infeasibility`` (largest violation, in the solver's scaled rows) and, where the solver
+        reports them, ``dual_infeasibility``, ``barrier_parameter`` (IPOPT, trust-constr),
+        ``step_length`` (IPOPT), ``step_norm`` (IPOPT, sqpmethod), ``trust_radius`` (trust-constr).
+        Empty when not recorded.
+    """
 
     problem: object
     formulation: str
@@ -65,6 +87,8 @@ class Solution:
     interpolant: object = None
     z: np.ndarray | None = None
     formulation_options: dict = field(default_factory=dict)
+    multipliers: dict = field(default_factory=dict)
+    history: list = field(default_factory=list)
     _verifications: dict = field(default_factory=dict, repr=False)
 
     @property

@@ -9,7 +9,15 @@ DEFAULT_SOLVER = {"scipy": "trust-constr", "casadi": "ipopt"}
 
 @dataclass
 class RawResult:
-    """What a backend returns: scaled solution y and the solver's own verdict."""
+    """What a backend returns: scaled solution y and the solver's own verdict.
+
+    ``multipliers``: (lam_y, lam_g) of the scaled NLP, in CasADi's convention: the gradient of
+    f + lam_g . g + lam_y . y vanishes, so a multiplier is positive at an active upper bound, negative
+    at an active lower bound and zero where its constraint is slack (None when the solver gives none).
+    ``history``: one dict per iteration, entry 0 the starting point (keys ``iteration``, ``objective``
+    of the scaled NLP, ``primal_infeasibility``, ``dual_infeasibility`` and the solver's own, such as
+    ``barrier_parameter``, ``step_length``, ``trust_radius``); None when not recorded.
+    """
 
     y: np.ndarray
     success: bool
@@ -17,3 +25,4 @@ class RawResult:
     message: str
     iterations: int
     multipliers: tuple | None = None
+    history: list | None = None

@@ -41,10 +41,15 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
     problem = {"x": y, "f": f, "g": g}
     if len(nlp.parameter_names):
         problem["p"] = nlp.parameter_symbols()
+    recorder = None
+    if solver == "sqpmethod" and "iteration_callback" not in opts:
+        recorder = opts["iteration_callback"] = _SqpRecorder(problem)
     try:
-        return ca.nlpsol("dynopt", solver, problem, opts)
+        nlpsol = ca.nlpsol("dynopt", solver, problem, opts)
     except RuntimeError as err:
         raise ValueError(f"CasADi rejected the options for {solver}: {_option_error(err, solver, options)}") from None
+    nlpsol.history_recorder = recorder          # kept alive with the solver, read by run()
+    return nlpsol
 
 
 def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
@@ -58,6 +63,9 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
         args["p"] = nlp.parameter_values()
     if multipliers is not None:
         args["lam_x0"], args["lam_g0"] = multipliers
+    recorder = getattr(nlpsol, "history_recorder", None)
+    if recorder is not None:
+        recorder.start(args)
     try:
         out = nlpsol(**args)
     except RuntimeError as err:
@@ -67,7 +75,73 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
     raw = RawResult(np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status,
                     int(stats.get("iter_count", 0)))
     raw.multipliers = (np.ravel(np.array(out["lam_x"])), np.ravel(np.array(out["lam_g"])))
+    raw.history = recorder.records if recorder is not None else _ipopt_history(stats)
     return raw
+
+
+def _ipopt_history(stats) -> list[dict] | None:
+    """IPOPT's per-iteration table (``stats()["iterations"]``, entry 0 the start) as RawResult.history."""
+    table = stats.get("iterations")
+    if not table or "obj" not in table:
+        return None
+    names = {"obj": "objective", "inf_pr": "primal_infeasibility", "inf_du": "dual_infeasibility",
+             "mu": "barrier_parameter", "alpha_pr": "step_length", "alpha_du": "dual_step_length",
+             "d_norm": "step_norm", "regularization_size": "regularization"}
+    return [{"iteration": k, **{new: float(table[old][k]) for old, new in names.items() if old in table}}
+            for k in range(len(table["obj"]))]
+
+
+class _SqpRecorder(ca.Callback):
+    """sqpmethod's ``iteration_callback``: one history entry per iterate (the start first) with the
+    objective, the primal infeasibility (largest bound or constraint violation), the dual infeasibility
+    (largest entry of the gradient of the Lagrangian) and the step norm, all of the scaled NLP."""
+
+    def __init__(self, problem):
+        ca.Callback.__init__(self)
+        y, f, g = problem["x"], problem["f"], problem["g"]
+        lam_g = ca.SX.sym("lam_g", g.numel())
+        inputs = [y, lam_g] + ([problem["p"]] if "p" in problem else [])
+        self._gradient = ca.Function("grad_lagrangian", inputs, [ca.gradient(f + ca.dot(lam_g, g), y)])
+        self._sizes = {"x": y.numel(), "lam_x": y.numel(), "g": g.numel(), "lam_g": g.numel(), "f": 1,
+                       "lam_p": problem["p"].numel() if "p" in problem else 0}
+        self.records, self._args = [], {}
+        self.construct("dynopt_sqp_history", {})
+
+    def start(self, args):
+        """Forget the last solve's records; keep its bounds and parameters for the measures."""
+        self.records, self._args = [], {key: np.ravel(np.array(value, dtype=float)) for key, value in args.items()}
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        size = self._sizes.get(ca.nlpsol_out(i), 0)
+        return ca.Sparsity.dense(size, 1) if size else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        values = {ca.nlpsol_out(i): np.ravel(np.array(a, dtype=float)) for i, a in enumerate(arg)}
+        a = self._args
+        y, g = values["x"], values["g"]
+        primal = max(np.max(a["lbg"] - g, initial=0.0), np.max(g - a["ubg"], initial=0.0),
+                     np.max(a["lbx"] - y, initial=0.0), np.max(y - a["ubx"], initial=0.0))
+        inputs = [y, values["lam_g"]] + ([a["p"]] if "p" in a else [])
+        gradient = np.ravel(np.array(self._gradient(*inputs))) + values["lam_x"]
+        step = float(np.max(np.abs(y - self._last), initial=0.0)) if self.records else 0.0
+        self._last = y
+        self.records.append({"iteration": len(self.records), "objective": float(values["f"][0]),
+                             "primal_infeasibility": float(primal),
+                             "dual_infeasibility": float(np.max(np.abs(gradient), initial=0.0)),
+                             "step_norm": step})
+        return [0]
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:

@@ -59,24 +59,28 @@ def check_options(solver: str, options) -> None:
 
 
 class _Clock:
-    """A SciPy callback that stops the solve (StopIteration) once ``limit`` seconds have passed."""
+    """A SciPy callback that stops the solve (StopIteration) once ``limit`` seconds have passed,
+    after handing each iterate to ``recorder`` (if given)."""
 
-    def __init__(self, limit):
-        self.limit, self.start, self.expired = limit, time.perf_counter(), False
+    def __init__(self, limit, recorder=None):
+        self.limit, self.start, self.expired, self.recorder = limit, time.perf_counter(), False, recorder
 
     def __call__(self, intermediate_result):
+        if self.recorder is not None:
+            self.recorder(intermediate_result)
         if self.limit is not None and time.perf_counter() - self.start > self.limit:
             self.expired = True
             raise StopIteration
 
 
-def minimize_within(options: dict, **arguments):
+def minimize_within(options: dict, recorder=None, **arguments):
     """``scipy.optimize.minimize(**arguments, options=...)`` with the library's ``max_wall_time``
     taken out of ``options``; returns ``(result, timeout)``, where ``timeout`` is a RawResult with
-    status ``"time_limit"`` when the clock stopped the solve, else None. Used by this module and by
-    the conventional formulation's SciPy path."""
+    status ``"time_limit"`` when the clock stopped the solve, else None. ``recorder`` (optional) gets
+    every iterate (SciPy's ``intermediate_result``). Used by this module and by the conventional
+    formulation's SciPy path."""
     options = dict(options)
-    clock = _Clock(options.pop(TIME_LIMIT_OPTION, None))
+    clock = _Clock(options.pop(TIME_LIMIT_OPTION, None), recorder)
     result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
@@ -104,12 +108,17 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
                     jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray()))
         opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose}
         opts.update(options)
-        result, timeout = minimize_within(opts, fun=numeric.cost, x0=y0, jac=numeric.cost_gradient,
-                                          bounds=bounds, constraints=constraints, method="SLSQP")
+        history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0)
+        result, timeout = minimize_within(opts, recorder=history, fun=numeric.cost, x0=y0,
+                                          jac=numeric.cost_gradient, bounds=bounds, constraints=constraints,
+                                          method="SLSQP")
         if timeout is not None:
             return timeout
-        return RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
-                         int(result.nit))
+        raw = RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
+                        int(result.nit), history=history.records)
+        raw.multipliers = slsqp_multipliers(result, numeric.cost_gradient, numeric.constraint_jacobian,
+                                            (lby, uby, lbg, ubg))
+        return raw
     zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
     cost_hess = ((lambda y: zero) if nlp.cost_is_linear
                  else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g))))
@@ -120,9 +129,13 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
         warnings.filterwarnings("ignore", message="Singular Jacobian")
-        result, timeout = minimize_within(opts, fun=numeric.cost, x0=y0, jac=numeric.cost_gradient,
-                                          hess=cost_hess, bounds=bounds, constraints=[constraint],
-                                          method="trust-constr")
+        history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0,
+                          start={"dual_infeasibility": float(np.max(np.abs(numeric.cost_gradient(y0)))),
+                                 "barrier_parameter": opts.get("initial_barrier_parameter", 0.1),
+                                 "trust_radius": opts.get("initial_tr_radius", 1.0)})
+        result, timeout = minimize_within(opts, recorder=history, fun=numeric.cost, x0=y0,
+                                          jac=numeric.cost_gradient, hess=cost_hess, bounds=bounds,
+                                          constraints=[constraint], method="trust-constr")
     if timeout is not None:
         return timeout
     success = result.status in (1, 2) and result.constr_violation < 1e-6
@@ -130,7 +143,79 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
         result.status, str(result.status))
     if result.status in (1, 2) and not success:
         status = "infeasible"
-    return RawResult(result.x, success, status, str(result.message), int(result.nit))
+    return RawResult(result.x, success, status, str(result.message), int(result.nit),
+                     multipliers=trust_constr_multipliers(result), history=history.records)
+
+
+class History:
+    """A SciPy callback recording one entry per iterate (RawResult.history), entry 0 the start.
+
+    Every entry has the objective and the primal infeasibility (largest bound or constraint violation)
+    of the scaled NLP, evaluated by ``cost`` and ``constraints`` at the iterate; trust-constr's
+    entries add its dual infeasibility (``optimality``, the largest entry of the gradient of the
+    Lagrangian), barrier parameter and trust radius. ``start`` holds extra keys of entry 0.
+    """
+
+    def __init__(self, cost, constraints, scaled_bounds, y0, start=None):
+        self.cost, self.constraints, self.bounds = cost, constraints, scaled_bounds
+        self.records = []
+        self.add(np.asarray(y0, dtype=float), dict(start or {}))
+
+    def add(self, y, extra):
+        lby, uby, lbg, ubg = self.bounds
+        g = self.constraints(y)
+        primal = max(np.max(lbg - g, initial=0.0), np.max(g - ubg, initial=0.0),
+                     np.max(lby - y, initial=0.0), np.max(y - uby, initial=0.0))
+        self.records.append({"iteration": len(self.records), "objective": float(self.cost(y)),
+                             "primal_infeasibility": float(primal), **extra})
+
+    def __call__(self, intermediate_result):
+        extra = {}
+        for source, key in (("optimality", "dual_infeasibility"), ("barrier_parameter", "barrier_parameter"),
+                            ("tr_radius", "trust_radius")):
+            if source in intermediate_result:
+                extra[key] = float(intermediate_result[source])
+        self.add(np.asarray(intermediate_result.x, dtype=float), extra)
+
+
+def trust_constr_multipliers(result):
+    """(lam_y, lam_g) from trust-constr's ``v``: the constraint's multipliers, then the bounds' (SciPy
+    puts bounds last); its Lagrangian is f + v . c, CasADi's convention."""
+    v = getattr(result, "v", None)
+    if v is None or len(v) != 2:
+        return None
+    return np.asarray(v[1], dtype=float).ravel(), np.asarray(v[0], dtype=float).ravel()
+
+
+def slsqp_multipliers(result, cost_gradient, constraint_jacobian, scaled_bounds, active_tolerance=1e-9):
+    """(lam_y, lam_g) from SLSQP's ``multipliers`` (SciPy >= 1.15; None before).
+
+    SLSQP's rows are the equality rows, then the inequality rows split by ``minimize`` into
+    g - lb >= 0 (rows with a finite lower bound) and ub - g >= 0 (finite upper bound), with the
+    Lagrangian f - m . c: so lam = -m on equality and lower rows and +m on upper rows. SLSQP does not
+    return bound multipliers: they are the remaining gradient of the Lagrangian, -(grad f + J^T lam),
+    on variables at a bound (within ``active_tolerance``) and 0 elsewhere."""
+    m = getattr(result, "multipliers", None)
+    if m is None:
+        return None
+    lby, uby, lbg, ubg = scaled_bounds
+    m = np.asarray(m, dtype=float).ravel()
+    equality = np.flatnonzero(lbg == ubg)
+    inequality = np.flatnonzero(lbg != ubg)
+    lower = inequality[np.isfinite(lbg[inequality])]
+    upper = inequality[np.isfinite(ubg[inequality])]
+    if m.size != equality.size + lower.size + upper.size:
+        return None
+    lam_g = np.zeros(lbg.size)
+    lam_g[equality] = -m[:equality.size]
+    lam_g[lower] -= m[equality.size:equality.size + lower.size]
+    lam_g[upper] += m[equality.size + lower.size:]
+    y = np.asarray(result.x, dtype=float)
+    residual = cost_gradient(y) + np.asarray(constraint_jacobian(y).T @ lam_g).ravel()
+    at_bound = (y - lby <= active_tolerance * np.maximum(1.0, np.abs(lby))) | \
+               (uby - y <= active_tolerance * np.maximum(1.0, np.abs(uby)))
+    lam_y = np.where(at_bound, -residual, 0.0)
+    return lam_y, lam_g
 
 
 def _slsqp_status(result) -> str:
