@@ -1,7 +1,8 @@
 """Results that last: save a Solution or a comparison table and load it back unchanged.
 
-A Solution is stored as one ``.npz`` file: its arrays (bit for bit) and a JSON header with the
-scalars, names, status, stats and violations. The Problem holds Python functions and is not stored;
+A Solution is stored as one ``.npz`` file: its arrays and multipliers (bit for bit) and a JSON header
+with the scalars, names, status, stats, violations, iteration history and the multipliers' group
+names. The Problem holds Python functions and is not stored;
 pass the same problem to :func:`load_solution` to get a Solution whose interpolant and ``verify()``
 work again (the interpolant is rebuilt from the stored decision vector by the same formulation).
 Comparison tables (lists of row dicts of JSON types) are stored as JSON; Python's float repr is the
@@ -18,7 +19,9 @@ from .results import Solution
 
 _ARRAYS = ("t", "q", "qd", "qdd", "u", "z")
 _SCALARS = ("formulation", "backend", "solver", "nodes", "design", "cost", "status", "message", "success",
-            "stats", "violations", "violation_times", "formulation_options")
+            "stats", "violations", "violation_times", "formulation_options", "history")
+#: npz key of the i-th multiplier array (its group name is the header's ``multiplier_names[i]``)
+_MULTIPLIER_KEY = "multipliers_{}"
 FORMAT = "dynopt_lite.solution/1"
 
 
@@ -31,6 +34,9 @@ def save_solution(solution: Solution, path) -> Path:
     header["format"] = FORMAT
     header["problem_name"] = getattr(solution.problem, "name", None)
     arrays = {key: getattr(solution, key) for key in _ARRAYS if getattr(solution, key) is not None}
+    header["multiplier_names"] = list(solution.multipliers)
+    for i, values in enumerate(solution.multipliers.values()):
+        arrays[_MULTIPLIER_KEY.format(i)] = np.asarray(values)
     np.savez(path, header=np.array(json.dumps(header)), **arrays)
     return path
 
@@ -51,11 +57,14 @@ def load_solution(path, problem=None) -> Solution:
         with np.load(path, allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
             arrays = {key: data[key] for key in _ARRAYS if key in data.files}
+            multipliers = {name: data[_MULTIPLIER_KEY.format(i)]
+                           for i, name in enumerate(header.get("multiplier_names", []))}
     except (ValueError, KeyError, OSError) as err:
         raise ValueError(f"{path} is not a dynopt_lite solution file: {err}") from None
     if header.get("format") != FORMAT:
         raise ValueError(f"{path} is not a dynopt_lite solution file (format {header.get('format')!r})")
-    fields = {key: header[key] for key in _SCALARS}
+    fields = {key: header[key] for key in _SCALARS if key in header}
+    fields["multipliers"] = multipliers
     fields["problem"] = problem
     for key in _ARRAYS:
         fields[key] = arrays.get(key)

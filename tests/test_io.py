@@ -14,12 +14,25 @@ def test_solution_round_trip_is_bit_for_bit(tmp_path):
     loaded = load_solution(path, problem)
     for key in ("t", "q", "qd", "qdd", "z"):
         assert np.array_equal(getattr(loaded, key), getattr(solution, key))
-    for key in ("design", "cost", "status", "success", "stats", "violations", "formulation_options"):
+    for key in ("design", "cost", "status", "success", "stats", "violations", "formulation_options", "history"):
         assert getattr(loaded, key) == getattr(solution, key)
+    assert len(loaded.history) == solution.stats["iterations"] + 1
+    assert list(loaded.multipliers) == list(solution.multipliers) and "displacement" in loaded.multipliers
+    for name, values in solution.multipliers.items():
+        assert np.array_equal(loaded.multipliers[name], values) and loaded.multipliers[name].dtype == values.dtype
     t = np.linspace(0, problem.horizon, 333)
     for a, b in zip(loaded(t)[:3], solution(t)[:3]):
         assert np.array_equal(a, b)
     assert loaded.verify().peak == solution.verify().peak
+
+
+def test_scipy_history_round_trip(tmp_path):
+    """trust-constr's history (other keys than IPOPT's) and multipliers load back bit for bit."""
+    problem = isolator_problem()
+    solution = dl.solve(problem, "hs", 21, "scipy", solver="trust-constr")
+    loaded = load_solution(save_solution(solution, tmp_path / "tc"), problem)
+    assert loaded.history == solution.history and "trust_radius" in loaded.history[-1]
+    assert all(np.array_equal(loaded.multipliers[k], v) for k, v in solution.multipliers.items())
 
 
 def test_table_round_trip(tmp_path):
