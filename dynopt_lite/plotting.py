@@ -169,3 +169,62 @@ def _block_labels(blocks, total: int, smallest: float = 0.03):
         labels.append(f"{name} ({stop - start})")
     flush()
     return positions, labels
+
+
+#: the panels of :func:`plot_history`: (history key, axis label), drawn on a log scale except the first
+HISTORY_PANELS = (("objective", "objective (cost units)"), ("primal_infeasibility", "primal infeasibility"),
+                  ("dual_infeasibility", "dual infeasibility"), ("barrier_parameter", "barrier parameter"))
+
+
+def plot_history(solutions, labels: Sequence[str] | None = None, axes=None):
+    """Iteration histories (:attr:`~dynopt_lite.results.Solution.history`) side by side: objective,
+    primal and dual infeasibility and barrier parameter against the iteration.
+
+    Parameters
+    ----------
+    solutions : Solution or sequence of Solutions
+        A key a solver does not report (SLSQP's dual infeasibility, an SQP's barrier parameter) is left
+        out of that panel.
+    labels : sequence of str, optional
+        Default: "formulation/backend/solver".
+    axes : four Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .results import Solution
+
+    solutions = [solutions] if isinstance(solutions, Solution) else list(solutions)
+    if not solutions or not all(isinstance(s, Solution) for s in solutions):
+        raise TypeError("plot_history: give a Solution or a non-empty sequence of Solutions")
+    if labels is None:
+        labels = [f"{s.formulation}/{s.backend}/{s.solver}" for s in solutions]
+    labels = list(labels)
+    if len(labels) != len(solutions):
+        raise ValueError(f"plot_history: {len(solutions)} solutions but {len(labels)} labels")
+    empty = [label for label, s in zip(labels, solutions) if not s.history]
+    if empty:
+        raise ValueError(f"plot_history: no iteration history in {', '.join(empty)}")
+    plt = _pyplot()
+    if axes is None:
+        _, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True, constrained_layout=True)
+    axes = np.ravel(axes)
+    if axes.size != len(HISTORY_PANELS):
+        raise ValueError(f"plot_history: axes must hold {len(HISTORY_PANELS)} Axes; got {axes.size}")
+    for solution, label in zip(solutions, labels):
+        for ax, (key, _) in zip(axes, HISTORY_PANELS):
+            points = [(e["iteration"], e[key]) for e in solution.history if e.get(key) is not None]
+            if key != "objective":
+                points = [(k, v) for k, v in points if v > 0]
+            if points:
+                ax.plot(*zip(*points), marker=".", label=label)
+    for index, (ax, (key, title)) in enumerate(zip(axes, HISTORY_PANELS)):
+        if index:
+            ax.set_yscale("log")
+        ax.set_ylabel(title)
+        ax.grid(True, which="both", alpha=0.3)
+    for ax in axes[-2:]:
+        ax.set_xlabel("iteration")
+    axes[0].legend()
+    return axes[0].figure

@@ -239,17 +239,33 @@ def adjoint_gradients(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, be
     G_q, G_qd, G_qdd : ndarray (K, n, m)
         Partials of the m functions with respect to the nodal values (transposed per node).
     """
+    lam, _, _ = adjoint_variables(partials, G_q, G_qd, G_qdd, h, beta, gamma)
+    return -np.einsum("knb,knm->mb", partials.b, lam)
+
+
+def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25,
+                      gamma: float = 0.5):
+    """The adjoint variables of the recursion (A1)-(A2), each (K, n, m) for m functions.
+
+    Returns
+    -------
+    lam : ndarray (K, n, m)
+        lambda_k of (A1), the adjoint of the step equation (N3) at node k.
+    q_pred_bar, qd_pred_bar : ndarray (K, n, m)
+        The adjoints of the predictors (q^p_k, qd^p_k) of (A2), q_bar_k - R_q,k^T lambda_k and
+        qd_bar_k - R_qd,k^T lambda_k: at k >= 1 the loads node k passes back through the Newmark
+        relations (N1)-(N2) of interval k-1, at k = 0 dpsi/dq_0 and dpsi/dqd_0 (the initial state).
+    """
     (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
     S = partials.step_matrices(h, beta, gamma)
     q_bar, qd_bar, qdd_bar = (np.array(G, dtype=float, copy=True) for G in (G_q, G_qd, G_qdd))
-    K = q_bar.shape[0]
-    total = np.zeros((partials.b.shape[2], q_bar.shape[2]))
-    for k in range(K - 1, 0, -1):
-        lam = np.linalg.solve(S[k].T, qdd_bar[k] + c_q * q_bar[k] + c_qd * qd_bar[k])     # (A1)
-        total -= partials.b[k].T @ lam
-        pred_bar = (q_bar[k] - partials.q[k].T @ lam, qd_bar[k] - partials.qd[k].T @ lam)
-        for j, target in enumerate((q_bar, qd_bar, qdd_bar)):                             # (A2)
-            target[k - 1] += P[0, j] * pred_bar[0] + P[1, j] * pred_bar[1]
-    lam0 = np.linalg.solve(S[0].T, qdd_bar[0])
-    total -= partials.b[0].T @ lam0
-    return total.T
+    lam, q_pred_bar, qd_pred_bar = (np.zeros_like(q_bar) for _ in range(3))
+    for k in range(q_bar.shape[0] - 1, -1, -1):
+        load = qdd_bar[k] + (c_q * q_bar[k] + c_qd * qd_bar[k] if k else 0.0)     # S_0 = R_qdd,0
+        lam[k] = np.linalg.solve(S[k].T, load)                                   # (A1)
+        q_pred_bar[k] = q_bar[k] - partials.q[k].T @ lam[k]
+        qd_pred_bar[k] = qd_bar[k] - partials.qd[k].T @ lam[k]
+        if k:
+            for j, target in enumerate((q_bar, qd_bar, qdd_bar)):                 # (A2)
+                target[k - 1] += P[0, j] * q_pred_bar[k] + P[1, j] * qd_pred_bar[k]
+    return lam, q_pred_bar, qd_pred_bar

@@ -38,7 +38,7 @@ def isolator(request):
 
 
 def test_displacement_multipliers_are_the_price_of_rattle_space(isolator):
-    backend, solve, solution = isolator
+    _, solve, solution = isolator
     mu = solution.multipliers["displacement"]
     assert mu.shape == (101,)
     price = _central_difference(lambda limit: isolator_problem(displacement_limit=limit),
@@ -50,7 +50,7 @@ def test_displacement_multipliers_are_the_price_of_rattle_space(isolator):
 def test_complementarity_to_the_barrier_parameter(isolator):
     """mu_i (g_i - bound) vanishes to the interior point's final barrier parameter (both solvers keep
     mu_i s_i near it), so multipliers vanish where a row is slack."""
-    backend, _, solution = isolator
+    solution = isolator[2]
     transcription = dl.transcribe(solution.problem, "hs", 101)
     values = transcription.constraint_values(solution.z)
     barrier = solution.history[-1]["barrier_parameter"]
@@ -155,3 +155,18 @@ def test_history_has_the_start_and_one_entry_per_iteration(backend, solver):
         assert history[-1]["barrier_parameter"] < history[0]["barrier_parameter"]
     if solver != "slsqp":
         assert history[-1]["dual_infeasibility"] < 1e-6
+
+
+def test_plot_history_draws_every_reported_quantity():
+    import matplotlib
+    matplotlib.use("Agg")
+    from dynopt_lite.plotting import plot_history
+    ipopt = dl.solve(isolator_problem(), "hs", 31, "casadi")
+    sqp = dl.solve(isolator_problem(), "hs", 31, "casadi", solver="sqpmethod")
+    figure = plot_history([ipopt, sqp])
+    objective, primal, dual, barrier = figure.axes[:4]
+    assert len(objective.lines) == len(primal.lines) == len(dual.lines) == 2
+    assert len(barrier.lines) == 1                    # only IPOPT has a barrier parameter
+    assert len(objective.lines[0].get_xdata()) == ipopt.stats["iterations"] + 1
+    with pytest.raises(TypeError, match="Solution"):
+        plot_history([])
