@@ -1,0 +1,387 @@
+"""A sparse line-search SQP of the library's own (``solver="sqp"`` on the CasADi backend).
+
+The report solves its formulations with a sparse SQP method (SNOPT's class). This module is a
+readable member of that class over the scaled NLP of :mod:`dynopt_lite.nlp`::
+
+    minimize f(y)   subject to   lbg <= g(y) <= ubg,   lby <= y <= uby.
+
+One iteration at (y, lam_g) reads as follows (CasADi's sign convention: the Lagrangian is
+L = f + lam_g' g + lam_y' y, a multiplier is positive at an active upper bound):
+
+1. **Derivatives**, compiled once by CasADi from the same traced formulation code as IPOPT's: the
+   gradient c = grad f(y), the sparse Jacobian A = dg/dy and the exact sparse Lagrangian Hessian
+   H = hess_yy (f + lam_g' g).
+2. **Regularization** (as IPOPT does it): the smallest delta in {0, delta_min, ..., delta_max} (grown by
+   a factor of ten, starting from a third of the last one used) for which the matrix
+
+       K = [[H + delta I, A_E'], [A_E, -eps I]]      (A_E: rows of the equality constraints)
+
+   has exactly n positive and m_E negative eigenvalues, counted from a sparse LDL' factorization.
+   Then H + delta I is positive definite on the null space of A_E, so the QP below is convex on its
+   equality constraints, whatever H's sign elsewhere; the Hessian's sparsity (small blocks per grid
+   point plus a few dense design and peak columns) is kept as it is.
+3. **QP**: the step d and the new multipliers (mu_g, mu_y) solve
+
+       minimize   1/2 d' (H + delta I + rho A_E' A_E) d + (c + rho A_E' r_E)' d
+       subject to lbg - g <= A d <= ubg - g,   lby - y <= d <= uby - y,
+
+   where r_E = g_E - lbg_E is the equality residual. The term rho/2 |A_E d + r_E|^2 vanishes on the
+   QP's feasible set, so it changes nothing in the solution; it makes the QP's Hessian positive
+   definite on the whole space (for rho large enough, by step 2), which a convex QP solver needs. The
+   QP is solved by a sparse QP solver that CasADi bundles (PIQP, a proximal interior-point method, by
+   default).
+4. **Line search** on the l1 merit function
+
+       phi(y) = f(y) + nu * v(y),   v(y) = sum_i max(lbg_i - g_i(y), g_i(y) - ubg_i, 0),
+
+   with penalty nu >= 1.1 max|mu_g| (raised when needed, never lowered): the QP step is a descent
+   direction, D = c' d - nu v(y) < 0, and the step length alpha = 1, 1/2, 1/4, ... is the first that
+   satisfies Armijo's condition phi(y + alpha d) <= phi(y) + 1e-4 alpha D. If the full step fails
+   (the Maratos effect of curved constraints), one second-order correction is tried first: the QP is
+   solved again with the constraint values g(y + d) - A d in place of g(y), and y + d + d_soc is
+   accepted if it satisfies Armijo's condition with alpha = 1.
+5. **Update**: y <- y + alpha d, lam <- lam + alpha (mu - lam).
+
+It stops with success when the primal infeasibility max_i (bound violation of g_i and y_i) is at most
+``constr_viol_tol`` and the dual infeasibility |c + A' lam_g + lam_y|_inf is at most
+``tol * max(1, |lam|_inf)``; otherwise with the status of what stopped it: ``"iteration_limit"``,
+``"time_limit"``, ``"qp_failed"`` (the QP solver found no solution: an infeasible linearization or a
+numerical failure), ``"regularization_failed"`` (no delta up to delta_max gave the right inertia),
+``"line_search_failed"`` (no step length down to 1e-10 decreased the merit function) or
+``"infeasible"`` (the QP solver proved the linearized constraints infeasible at a point where the
+constraint violation no longer decreases).
+
+Every iteration is recorded (:attr:`RawResult.history`): objective, primal and dual infeasibility,
+step length, merit value, penalty, regularization delta, the QP solver's iterations when it reports
+them and the number of constraint rows whose active status changed (the active-set changes), and
+the time spent in each part (derivatives, regularization, QP, line search).
+"""
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from . import RawResult
+
+#: options of :func:`solve` and their defaults
+DEFAULTS = {
+    "max_iter": 200,            # SQP iterations
+    "max_wall_time": np.inf,    # s, wall time of the solve
+    "tol": 1e-6,                # dual infeasibility, relative to max(1, |lam|_inf)
+    "constr_viol_tol": 1e-8,    # primal infeasibility, in scaled units
+    "qpsol": "piqp",            # a convex QP solver of casadi.conic (not "highs": it can kill the process)
+    "qpsol_options": {},        # passed to casadi.conic
+    "delta_min": 1e-8,          # smallest nonzero Hessian regularization
+    "delta_max": 1e8,           # largest; beyond it the solve stops with "regularization_failed"
+    "second_order_correction": True,
+    "verbose": False,           # print one line per iteration
+}
+#: QP solver options by plugin (merged under the caller's ``qpsol_options``)
+QP_DEFAULTS = {"piqp": {"piqp": {"eps_abs": 1e-8, "eps_rel": 1e-9, "max_iter": 200}},
+               "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000,
+                                 "polish": True}},
+               "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+               "proxqp": {}, "qpoases": {"sparse": True, "printLevel": "none"}}
+ARMIJO = 1e-4
+MIN_STEP = 1e-10
+
+
+def check_options(options: dict) -> dict:
+    """``options`` over :data:`DEFAULTS`; a ValueError names an unknown option and the allowed ones."""
+    unknown = sorted(set(options) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown option {unknown[0]!r} of solver 'sqp'; allowed: {', '.join(DEFAULTS)}")
+    merged = {**DEFAULTS, **options}
+    if not isinstance(merged["qpsol"], str) or not ca.has_conic(merged["qpsol"]):
+        raise ValueError(f"sqp option qpsol must name a QP solver of casadi.conic; got {merged['qpsol']!r}")
+    if not isinstance(merged["qpsol_options"], dict):
+        raise TypeError("sqp option qpsol_options must be a dict")
+    for name in ("max_iter",):
+        if not isinstance(merged[name], (int, np.integer)) or merged[name] < 0:
+            raise ValueError(f"sqp option {name} must be a non-negative integer; got {merged[name]!r}")
+    for name in ("max_wall_time", "tol", "constr_viol_tol", "delta_min", "delta_max"):
+        value = merged[name]
+        if not isinstance(value, (int, float, np.floating)) or not value > 0:
+            raise ValueError(f"sqp option {name} must be a positive number; got {value!r}")
+    return merged
+
+
+class ScaledNLP:
+    """The compiled functions of one scaled NLP: values, first and second derivatives, and the
+    regularized KKT matrix of step 2."""
+
+    def __init__(self, nlp):
+        y, f, g = nlp.casadi_problem()
+        p = nlp.parameter_symbols()
+        self.n, self.m = y.numel(), g.numel()
+        lam = ca.SX.sym("lam", self.m)
+        delta = ca.SX.sym("delta")
+        lby, uby, lbg, ubg = nlp.scaled_bounds()
+        self.equality = np.flatnonzero(lbg == ubg)
+        self.inequality = np.flatnonzero(lbg != ubg)
+        self.params = nlp.parameter_values()
+        jac = ca.jacobian(g, y)
+        # the QP's Hessian H + delta I (steps 2 and 3)
+        hess = ca.hessian(f + ca.dot(lam, g), y)[0] + delta * ca.SX.eye(self.n)
+        self.values = ca.Function("values", [y, p], [f, g])
+        self.first = ca.Function("first", [y, p], [f, g, ca.gradient(f, y), jac])
+        self.hessian = ca.Function("hessian", [y, p, lam, delta], [hess])
+        self.hess_sparsity, self.jac_sparsity = hess.sparsity(), jac.sparsity()
+        ones = ca.DM.ones
+        self.kkt_sparsity = ca.blockcat([[ones(hess.sparsity()), ones(jac.sparsity().T)],
+                                         [ones(jac.sparsity()), ca.DM.eye(self.m)]]).sparsity()
+        self.bounds = lby, uby, lbg, ubg
+
+
+def solve(nlp, y0, options: dict | None = None, multipliers=None) -> RawResult:
+    """Solve the scaled NLP ``nlp`` from ``y0`` by the SQP of the module docstring.
+
+    Parameters
+    ----------
+    nlp : dynopt_lite.nlp.NLP
+    y0 : array
+        Scaled starting point.
+    options : dict, optional
+        Keys of :data:`DEFAULTS`.
+    multipliers : (lam_y, lam_g), optional
+        Starting multipliers (warm start), CasADi's sign convention.
+    """
+    opts = check_options(dict(options or {}))
+    return SQP(ScaledNLP(nlp), opts).run(np.asarray(y0, dtype=float), multipliers)
+
+
+class SQP:
+    """The iteration of the module docstring over a :class:`ScaledNLP`."""
+
+    def __init__(self, problem: ScaledNLP, opts: dict):
+        self.p, self.opts = problem, opts
+        qp_opts = {"error_on_fail": False, **QP_DEFAULTS.get(opts["qpsol"], {}), **opts["qpsol_options"]}
+        self.qp = ca.conic("sqp_qp", opts["qpsol"], {"h": problem.hess_sparsity, "a": problem.jac_sparsity},
+                           qp_opts)
+        self.qp_options, self._elastic_qp = qp_opts, None
+        self.kkt_ldl = ca.Linsol("sqp_kkt_ldl", "ldl", problem.kkt_sparsity)
+        self._factorized = False
+        self.timing = {"derivatives": 0.0, "regularization": 0.0, "qp": 0.0, "line_search": 0.0}
+
+    # -- the parts of one iteration -----------------------------------------------------------------
+    def violation(self, g):
+        """Constraint violation of every row of g (zero where the bounds hold)."""
+        _, _, lbg, ubg = self.p.bounds
+        return np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
+
+    def regularized_hessian(self, y, lam_g, A, working, first_delta):
+        """Step 2: (delta, H + delta I + rho A_E'A_E) for the smallest delta in first_delta, 10
+        first_delta, ... (0, delta_min, ... if first_delta is 0) that gives the KKT matrix of the
+        working set the inertia (n, m, 0), by the signs of the pivots of its sparse LDL' factorization;
+        (None, None) if none up to delta_max does."""
+        p, o = self.p, self.opts
+        candidates = [0.0] if first_delta == 0.0 else []
+        delta = max(first_delta, o["delta_min"])
+        while delta <= o["delta_max"]:
+            candidates.append(delta)
+            delta *= 10
+        # rows of the working set are constraints of the KKT matrix; the others are weighted off by a
+        # large diagonal (their Schur complement A_i' A_i / 1e10 is negligible)
+        lower = -ca.diag(ca.DM(np.where(working, 1e-10, 1e10)))
+        for delta in candidates:
+            H = p.hessian(y, p.params, lam_g, delta)
+            if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
+                return delta, H
+        return None, None
+
+    def has_inertia(self, K) -> bool:
+        """True if K has n positive and m negative eigenvalues (no zero one)."""
+        start = time.perf_counter()
+        if not self._factorized:
+            self.kkt_ldl.sfact(K)       # the symbolic factorization: once, the sparsity never changes
+            self._factorized = True
+        try:
+            self.kkt_ldl.nfact(K)
+            right = self.kkt_ldl.neig(K) == self.p.m and self.kkt_ldl.rank(K) == self.p.n + self.p.m
+        except RuntimeError:
+            right = False
+        self.timing["regularization"] += time.perf_counter() - start
+        return right
+
+    def solve_qp(self, H, c, A, g, y, lam, nu=None):
+        """Step 3: the QP at y with constraint values g, warm-started from multipliers lam = (lam_y,
+        lam_g); returns (d, mu_y, mu_g, linearized violation, ok, status, iterations).
+
+        With a penalty ``nu`` it solves the elastic QP instead (SNOPT's elastic mode, for an infeasible
+        linearization): every row gets slacks s+, s- >= 0 (lbg - g <= A d + s+ - s- <= ubg - g) and the
+        objective gets nu * sum(s+ + s-), the l1 penalty of the merit function, so the QP is always
+        feasible and its step decreases the merit function whenever it decreases the linearized
+        violation sum(s+ + s-).
+        """
+        p = self.p
+        lby, uby, lbg, ubg = p.bounds
+        bounds = {"lba": lbg - g, "uba": ubg - g, "lbx": lby - y, "ubx": uby - y}
+        if nu is None:
+            qp, args = self.qp, {"h": H, "g": c, "a": A, "lam_x0": lam[0], "lam_a0": lam[1], **bounds}
+        else:
+            m = p.m
+            qp = self.elastic_qp()
+            eye = ca.DM.eye(m)
+            args = {"h": ca.diagcat(H, ca.DM(2 * m, 2 * m)), "a": ca.horzcat(A, eye, -eye),
+                    "g": np.concatenate([c, np.full(2 * m, nu)]), "lba": bounds["lba"], "uba": bounds["uba"],
+                    "lbx": np.concatenate([bounds["lbx"], np.zeros(2 * m)]),
+                    "ubx": np.concatenate([bounds["ubx"], np.full(2 * m, np.inf)]),
+                    "lam_a0": lam[1], "lam_x0": np.concatenate([lam[0], np.zeros(2 * m)])}
+        start = time.perf_counter()
+        out = qp(**args)
+        self.timing["qp"] += time.perf_counter() - start
+        stats = qp.stats()
+        x = np.ravel(np.array(out["x"]))
+        d, slack = x[:p.n], x[p.n:]
+        mu_y, mu_g = np.ravel(np.array(out["lam_x"]))[:p.n], np.ravel(np.array(out["lam_a"]))
+        ok = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
+        linear_violation = float(np.sum(np.maximum(slack, 0.0)))
+        return d, mu_y, mu_g, linear_violation, ok, str(stats.get("return_status", "")), \
+            int(stats.get("iter_count", -1))
+
+    def elastic_qp(self):
+        """The conic of the elastic QP (built on first use)."""
+        if self._elastic_qp is None:
+            p, m = self.p, self.p.m
+            h = ca.diagcat(p.hess_sparsity, ca.Sparsity(2 * m, 2 * m))
+            a = ca.horzcat(p.jac_sparsity, ca.Sparsity.diag(m), ca.Sparsity.diag(m))
+            self._elastic_qp = ca.conic("sqp_elastic_qp", self.opts["qpsol"], {"h": h, "a": a}, self.qp_options)
+        return self._elastic_qp
+
+    def merit(self, y, nu):
+        """phi(y) = f(y) + nu v(y) and the values f, g."""
+        f, g = self.p.values(y, self.p.params)
+        f, g = float(f), np.ravel(np.array(g))
+        return f + nu * float(np.sum(self.violation(g))), f, g
+
+    # -- the loop ---------------------------------------------------------------------------------------
+    def run(self, y, multipliers=None) -> RawResult:
+        p, o = self.p, self.opts
+        lby, uby, lbg, ubg = p.bounds
+        start = time.perf_counter()
+        y = np.clip(y, lby, uby)
+        lam_y, lam_g = (np.zeros(p.n), np.zeros(p.m)) if multipliers is None else \
+            (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
+        nu, delta, active = 1.0, 0.0, None
+        history = []
+        status, message = "iteration_limit", f"iteration limit ({o['max_iter']}) reached"
+        iteration = 0
+        while True:
+            # step 1 and the convergence test
+            t0 = time.perf_counter()
+            f, g, c, A = p.first(y, p.params)
+            f, g, c = float(f), np.ravel(np.array(g)), np.ravel(np.array(c))
+            viol = self.violation(g)
+            primal = float(max(np.max(viol, initial=0.0), np.max(np.maximum(lby - y, y - uby), initial=0.0)))
+            dual = float(np.max(np.abs(c + np.ravel(np.array(ca.mtimes(A.T, ca.DM(lam_g)))) + lam_y), initial=0.0))
+            lam_size = max(1.0, float(np.max(np.abs(lam_g), initial=0.0)), float(np.max(np.abs(lam_y), initial=0.0)))
+            entry = {"iteration": iteration, "objective": f, "primal_infeasibility": primal,
+                     "dual_infeasibility": dual, "merit": f + nu * float(np.sum(viol)), "penalty": nu}
+            history.append(entry)
+            if primal <= o["constr_viol_tol"] and dual <= o["tol"] * lam_size:
+                status, message = "converged", (f"converged in {iteration} iterations: primal infeasibility "
+                                                f"{primal:.2e}, dual infeasibility {dual:.2e}")
+                break
+            if iteration >= o["max_iter"]:
+                break
+            if time.perf_counter() - start > o["max_wall_time"]:
+                status, message = "time_limit", f"wall-time limit ({o['max_wall_time']} s) reached"
+                break
+            # step 2
+            t1 = time.perf_counter()
+            self.timing["derivatives"] += t1 - t0
+            working = np.zeros(p.m, dtype=bool)
+            working[p.equality] = True
+            working[p.inequality] = np.abs(lam_g[p.inequality]) > 1e-8 * lam_size
+            first = 0.0 if delta == 0.0 else max(o["delta_min"], delta / 3)
+            # steps 2 and 3, again with a larger delta while the QP's active set makes the regularized
+            # Hessian indefinite on its null space (at most three times)
+            for attempt in range(4):
+                delta, H = self.regularized_hessian(y, lam_g, A, working, first)
+                if delta is None:
+                    break
+                d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                    H, c, A, g, y, (lam_y, lam_g))
+                if not ok:          # a QP nonconvex off the working set: once more with a larger delta
+                    delta_up, H_up = self.regularized_hessian(y, lam_g, A, working, max(1e-2, 100 * delta))
+                    if delta_up is not None:
+                        delta, H = delta_up, H_up
+                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                            H, c, A, g, y, (lam_y, lam_g))
+                elastic = not ok
+                if elastic:         # elastic mode if the QP has no solution
+                    d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                        H, c, A, g, y, (lam_y, lam_g), nu)
+                qp_working = np.zeros(p.m, dtype=bool)
+                qp_working[p.equality] = True
+                qp_working[p.inequality] = np.abs(mu_g[p.inequality]) > 1e-8 * lam_size
+                if not ok or np.array_equal(qp_working, working) or attempt == 3:
+                    break
+                lower = -ca.diag(ca.DM(np.where(qp_working, 1e-10, 1e10)))
+                if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
+                    break
+                working, first = qp_working, max(o["delta_min"], 10 * delta)
+            t3, qp_time_before = time.perf_counter(), self.timing["qp"]
+            if delta is None:
+                status, message = "regularization_failed", ("no Hessian regularization up to delta_max gave the "
+                                                            "KKT matrix the inertia of a convex QP")
+                break
+            now_active = qp_working[p.inequality]
+            entry.update(regularization=delta, qp_status=qp_status, qp_iterations=qp_iterations, elastic=elastic,
+                         qp_solves=attempt + 1, active_constraints=int(np.sum(now_active)),
+                         active_set_changes=int(np.sum(now_active != active)) if active is not None
+                         else int(np.sum(now_active)))
+            active = now_active
+            if not ok:
+                status = "qp_failed"
+                message = f"the QP solver {o['qpsol']} found no step, even in elastic mode ({qp_status})"
+                break
+            if elastic and linear_violation >= (1 - 1e-6) * float(np.sum(viol)) and primal > o["constr_viol_tol"]:
+                status, message = "infeasible", ("the linearized constraints are infeasible and the elastic QP "
+                                                 "does not decrease their violation: a local minimum of the "
+                                                 "constraint violation")
+                break
+            # step 4
+            nu = max(nu, 1.1 * float(np.max(np.abs(mu_g), initial=0.0)))
+            merit = f + nu * float(np.sum(viol))
+            slope = float(c @ d) - nu * (float(np.sum(viol)) - linear_violation)
+            alpha, y_new, soc = 1.0, None, False
+            while alpha >= MIN_STEP:
+                y_try = np.clip(y + alpha * d, lby, uby)
+                merit_try, _, g_try = self.merit(y_try, nu)
+                if merit_try <= merit + ARMIJO * alpha * slope:
+                    y_new = y_try
+                    break
+                if alpha == 1.0 and o["second_order_correction"]:
+                    g_shift = g_try - np.ravel(np.array(ca.mtimes(A, ca.DM(d))))
+                    d_soc, mu_y_soc, mu_g_soc, _, ok_soc, _, _ = self.solve_qp(H, c, A, g_shift, y, (mu_y, mu_g),
+                                                                               nu if elastic else None)
+                    if ok_soc:
+                        y_try = np.clip(y + d_soc, lby, uby)
+                        if self.merit(y_try, nu)[0] <= merit + ARMIJO * slope:
+                            y_new, soc, mu_y, mu_g = y_try, True, mu_y_soc, mu_g_soc
+                            break
+                alpha /= 2
+            t4 = time.perf_counter()
+            self.timing["line_search"] += t4 - t3 - (self.timing["qp"] - qp_time_before)
+            entry.update(step_length=alpha if y_new is not None else 0.0, second_order_correction=soc,
+                         merit=merit, penalty=nu, time_s=t4 - t0)
+            if o["verbose"]:
+                print(f"{iteration:4d} f={f:.8e} pr={primal:.2e} du={dual:.2e} delta={delta:.1e} "
+                      f"alpha={alpha:.2e}{' soc' if soc else ''} nu={nu:.2e} active={entry['active_constraints']} "
+                      f"changes={entry['active_set_changes']} qp={qp_status}{' elastic' if elastic else ''} solves={attempt + 1} t={t4 - t0:.2f}", flush=True)
+            if y_new is None:
+                status, message = "line_search_failed", "no step length down to 1e-10 decreased the l1 merit function"
+                break
+            # step 5
+            y = y_new
+            lam_y = lam_y + alpha * (mu_y - lam_y)
+            lam_g = lam_g + alpha * (mu_g - lam_g)
+            iteration += 1
+        raw = RawResult(y, status == "converged", status, message, iteration)
+        raw.multipliers = (lam_y, lam_g)
+        raw.history = history
+        raw.timing = dict(self.timing)
+        return raw
