@@ -143,7 +143,8 @@ def _problem_overrides(args) -> dict:
 def _iteration_options(solver_names, max_iter):
     if max_iter is None:
         return {}
-    keys = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "trust-constr": "maxiter", "slsqp": "maxiter"}
+    keys = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "sqp": "max_iter", "trust-constr": "maxiter",
+            "slsqp": "maxiter"}
     return {solver: {keys[solver]: max_iter} for solver in solver_names}
 
 

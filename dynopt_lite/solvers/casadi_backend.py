@@ -71,7 +71,11 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
-    """Build and solve the scaled NLP with CasADi's ``nlpsol``."""
+    """Build and solve the scaled NLP with CasADi's ``nlpsol`` (``solver="sqp"``: the library's own SQP
+    of :mod:`dynopt_lite.solvers.sqp` over the same CasADi functions)."""
+    if solver == "sqp":
+        from .sqp import solve as sqp_solve
+        return sqp_solve(nlp, y0, {**options, "verbose": bool(verbose or options.get("verbose", False))})
     return run(build(nlp, solver, options, verbose), nlp, y0)
 
 

@@ -114,14 +114,15 @@ class ScaledNLP:
 
     def __init__(self, nlp):
         y, f, g = nlp.casadi_problem()
-        p = nlp.parameter_symbols()
+        has_parameters = len(nlp.parameter_names) > 0
+        p = nlp.parameter_symbols() if has_parameters else ca.SX.sym("p", 0)
         self.n, self.m = y.numel(), g.numel()
         lam = ca.SX.sym("lam", self.m)
         delta = ca.SX.sym("delta")
         lby, uby, lbg, ubg = nlp.scaled_bounds()
         self.equality = np.flatnonzero(lbg == ubg)
         self.inequality = np.flatnonzero(lbg != ubg)
-        self.params = nlp.parameter_values()
+        self.params = nlp.parameter_values() if has_parameters else np.zeros(0)
         jac = ca.jacobian(g, y)
         # the QP's Hessian H + delta I (steps 2 and 3)
         hess = ca.hessian(f + ca.dot(lam, g), y)[0] + delta * ca.SX.eye(self.n)
@@ -259,7 +260,7 @@ class SQP:
     # -- the loop ---------------------------------------------------------------------------------------
     def run(self, y, multipliers=None) -> RawResult:
         p, o = self.p, self.opts
-        lby, uby, lbg, ubg = p.bounds
+        lby, uby = p.bounds[:2]
         start = time.perf_counter()
         y = np.clip(y, lby, uby)
         lam_y, lam_g = (np.zeros(p.n), np.zeros(p.m)) if multipliers is None else \
@@ -270,7 +271,7 @@ class SQP:
         iteration = 0
         while True:
             # step 1 and the convergence test
-            t0 = time.perf_counter()
+            t0, before = time.perf_counter(), dict(self.timing)
             f, g, c, A = p.first(y, p.params)
             f, g, c = float(f), np.ravel(np.array(g)), np.ravel(np.array(c))
             viol = self.violation(g)
@@ -304,12 +305,14 @@ class SQP:
                     break
                 d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                     H, c, A, g, y, (lam_y, lam_g))
-                if not ok:          # a QP nonconvex off the working set: once more with a larger delta
+                retries = 0
+                while not ok and retries < 3:   # a QP nonconvex off the working set: larger deltas
                     delta_up, H_up = self.regularized_hessian(y, lam_g, A, working, max(1e-2, 100 * delta))
-                    if delta_up is not None:
-                        delta, H = delta_up, H_up
-                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                            H, c, A, g, y, (lam_y, lam_g))
+                    if delta_up is None:
+                        break
+                    delta, H, retries = delta_up, H_up, retries + 1
+                    d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                        H, c, A, g, y, (lam_y, lam_g))
                 elastic = not ok
                 if elastic:         # elastic mode if the QP has no solution
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
@@ -367,7 +370,8 @@ class SQP:
             t4 = time.perf_counter()
             self.timing["line_search"] += t4 - t3 - (self.timing["qp"] - qp_time_before)
             entry.update(step_length=alpha if y_new is not None else 0.0, second_order_correction=soc,
-                         merit=merit, penalty=nu, time_s=t4 - t0)
+                         merit=merit, penalty=nu, time_s=t4 - t0,
+                         **{f"time_{part}_s": self.timing[part] - before[part] for part in self.timing})
             if o["verbose"]:
                 print(f"{iteration:4d} f={f:.8e} pr={primal:.2e} du={dual:.2e} delta={delta:.1e} "
                       f"alpha={alpha:.2e}{' soc' if soc else ''} nu={nu:.2e} active={entry['active_constraints']} "
@@ -383,5 +387,4 @@ class SQP:
         raw = RawResult(y, status == "converged", status, message, iteration)
         raw.multipliers = (lam_y, lam_g)
         raw.history = history
-        raw.timing = dict(self.timing)
         return raw

@@ -1,0 +1,136 @@
+"""Benchmark of the library's sparse SQP (``solver="sqp"``) against IPOPT in the same run.
+
+Rows: the suspension (every simultaneous formulation at N = 200, 400, 800, 1600 intervals by default)
+and the arm (hs) and gait (hs, tr) at their default grids, each solved as the command line does
+(:func:`dynopt_lite.compare.solve_row`) by IPOPT and by the SQP. Columns: status, iterations, solve
+time (``stats["wall_time_s"]``), time per iteration, cost and its relative difference to IPOPT's; for
+the SQP also the profile of where an iteration's time goes, summed over its iteration history
+(:attr:`RawResult.history`): derivative evaluation (f, g, gradient, Jacobian; the Hessian is
+evaluated inside the regularization), regularization (Hessian and inertia checks by LDL'), QP and
+line search (without the QP of a second-order correction, which counts as QP).
+
+Every solve runs in a fresh subprocess (``--worker``) with one BLAS thread and a timeout
+(``--budget`` seconds), so a stuck or crashed solve costs only its row.
+
+Usage (from the repository root)::
+
+    PYTHONPATH=. python benchmarks/sqp.py                       # the full table
+    PYTHONPATH=. python benchmarks/sqp.py --nodes 201 --formulations tr,cd --no-humans
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
+PARTS = ("derivatives", "regularization", "qp", "line_search")
+
+
+def worker(example: str, formulation: str, nodes: int | None, solver: str) -> dict:
+    """One solve; the SQP's RawResult is caught on its way out of the CasADi backend."""
+    from dynopt_lite.compare import solve_row
+    from dynopt_lite.solvers import casadi_backend
+
+    caught = {}
+    original = casadi_backend.solve
+
+    def solve_and_keep(*args, **kwargs):
+        raw = original(*args, **kwargs)
+        caught["raw"] = raw
+        return raw
+
+    casadi_backend.solve = solve_and_keep
+    if example == "suspension":
+        from dynopt_lite.examples.suspension import suspension_problem
+        problem = suspension_problem()
+    else:
+        problem = example
+    row, solution = solve_row(problem, formulation, "casadi", nodes, solver, verify=False)
+    if solution is None:
+        return {"status": row.get("status", "error"), "message": str(row.get("message", ""))[:200]}
+    out = {"status": solution.status, "iterations": solution.stats["iterations"], "nodes": solution.nodes,
+           "solve_s": solution.stats["wall_time_s"], "build_s": solution.stats["build_time_s"],
+           "cost": solution.cost}
+    history = getattr(caught.get("raw"), "history", None)
+    if history:
+        out["profile"] = {part: sum(entry.get(f"time_{part}_s", 0.0) for entry in history) for part in PARTS}
+        out["qp_solves"] = sum(entry.get("qp_solves", 0) for entry in history)
+        out["active_set_changes"] = sum(entry.get("active_set_changes", 0) for entry in history)
+    return out
+
+
+def run_one(example, formulation, nodes, solver, budget) -> dict:
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(ROOT))
+    command = [sys.executable, __file__, "--worker", example, formulation, str(nodes or 0), solver]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=budget, env=env, check=False)
+    except subprocess.TimeoutExpired:
+        return {"status": f"timeout ({budget:.0f} s)"}
+    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
+    if done.returncode != 0 or not lines:
+        return {"status": f"crashed (exit {done.returncode})", "message": done.stderr.strip()[-200:]}
+    return json.loads(lines[-1])
+
+
+def table(rows) -> str:
+    head = ("| example | formulation | nodes | solver | status | iterations | solve s | s / iteration | cost | "
+            "vs IPOPT | derivatives | regularization | QP | line search |")
+    lines = [head, "|" + "|".join("---" for _ in range(14)) + "|"]
+    for r in rows:
+        it = r.get("iterations")
+        per = r["solve_s"] / it if it else None
+        prof = r.get("profile")
+        shares = ["" for _ in PARTS]
+        if prof:
+            total = sum(prof.values()) or 1.0
+            shares = [f"{100 * prof[part] / total:.0f} %" for part in PARTS]
+        fmt = lambda v, spec: "" if v is None else format(v, spec)   
+        lines.append("| " + " | ".join([r["example"], r["formulation"], str(r.get("nodes", "")), r["solver"],
+                                        str(r["status"]), fmt(it, "d"), fmt(r.get("solve_s"), ".2f"),
+                                        fmt(per, ".3f"), fmt(r.get("cost"), ".6g"),
+                                        fmt(r.get("vs_ipopt"), "+.2e"), *shares]) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worker", nargs=4, metavar=("EXAMPLE", "FORMULATION", "NODES", "SOLVER"))
+    parser.add_argument("--nodes", default="201,401,801,1601", help="suspension grid points, comma-separated")
+    parser.add_argument("--formulations", default=",".join(FORMULATIONS))
+    parser.add_argument("--no-humans", action="store_true", help="leave out the arm and the gait")
+    parser.add_argument("--budget", type=float, default=900.0, help="seconds per solve")
+    parser.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    args = parser.parse_args(argv)
+    if args.worker:
+        example, formulation, nodes, solver = args.worker
+        print(json.dumps(worker(example, formulation, int(nodes) or None, solver)), flush=True)
+        return
+    cases = [("suspension", f, int(n)) for n in args.nodes.split(",") if n for f in args.formulations.split(",")]
+    if not args.no_humans:
+        cases += [("arm", "hs", None), ("gait", "hs", None), ("gait", "tr", None)]
+    rows = []
+    for example, formulation, nodes in cases:
+        pair = {}
+        for solver in ("ipopt", "sqp"):
+            result = run_one(example, formulation, nodes, solver, args.budget)
+            result.update(example=example, formulation=formulation, solver=solver)
+            result.setdefault("nodes", nodes)
+            pair[solver] = result
+            rows.append(result)
+        if pair["ipopt"].get("cost") and pair["sqp"].get("cost") is not None:
+            pair["sqp"]["vs_ipopt"] = pair["sqp"]["cost"] / pair["ipopt"]["cost"] - 1
+        print(f"{example} {formulation} {nodes}: " + ", ".join(
+            f"{s} {pair[s]['status']} {pair[s].get('iterations')} it {pair[s].get('solve_s', 0):.1f} s"
+            for s in pair), file=sys.stderr, flush=True)
+    print(table(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
