@@ -77,8 +77,8 @@ def _build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--formulation", "-f", required=True, help=f"one of {', '.join(FORMULATIONS)}")
     solve.add_argument("--backend", "-b", default="casadi", help=f"one of {', '.join(SOLVERS)} (default casadi)")
     solve.add_argument("--solver", "-s", default=None,
-                       help="casadi: ipopt (default) or sqpmethod; scipy: trust-constr (default; slsqp "
-                            "for the conventional formulation) or slsqp")
+                       help="casadi: ipopt (default), sqp (the library's sparse SQP) or sqpmethod; scipy: "
+                            "trust-constr (default; slsqp for the conventional formulation) or slsqp")
 
     compare = commands.add_parser("compare", help="solve a benchmark with many formulations and backends")
     compare.add_argument("problem", help=f"benchmark problem ({problems})")
