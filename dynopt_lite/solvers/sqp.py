@@ -5,56 +5,62 @@ readable member of that class over the scaled NLP of :mod:`dynopt_lite.nlp`::
 
     minimize f(y)   subject to   lbg <= g(y) <= ubg,   lby <= y <= uby.
 
-One iteration at (y, lam_g) reads as follows (CasADi's sign convention: the Lagrangian is
-L = f + lam_g' g + lam_y' y, a multiplier is positive at an active upper bound):
+One iteration at (y, lam) reads as follows (CasADi's sign convention: the Lagrangian is
+L = f + lam_g' g + lam_y' y, and a multiplier is positive at an active upper bound):
 
-1. **Derivatives**, compiled once by CasADi from the same traced formulation code as IPOPT's: the
-   gradient c = grad f(y), the sparse Jacobian A = dg/dy and the exact sparse Lagrangian Hessian
+1. **Derivatives**, compiled once by CasADi from the same traced formulation code that IPOPT gets:
+   the gradient c = grad f(y), the sparse Jacobian A = dg/dy and the exact sparse Hessian
    H = hess_yy (f + lam_g' g).
-2. **Regularization** (as IPOPT does it): the smallest delta in {0, delta_min, ..., delta_max} (grown by
-   a factor of ten, starting from a third of the last one used) for which the matrix
+2. **Regularization** (IPOPT's inertia correction, on the SQP's working set W: the equality rows and
+   the inequality rows active in the last QP): the smallest delta in 0, delta_min, 10 delta_min, ...
+   (from a third of the last one used) for which
 
-       K = [[H + delta I, A_E'], [A_E, -eps I]]      (A_E: rows of the equality constraints)
+       K = [[H + delta I, A'], [A, -D]],   D_i = 1e-10 for rows i in W, 1e10 for the others,
 
-   has exactly n positive and m_E negative eigenvalues, counted from a sparse LDL' factorization.
-   Then H + delta I is positive definite on the null space of A_E, so the QP below is convex on its
-   equality constraints, whatever H's sign elsewhere; the Hessian's sparsity (small blocks per grid
-   point plus a few dense design and peak columns) is kept as it is.
-3. **QP**: the step d and the new multipliers (mu_g, mu_y) solve
+   has n positive and m negative eigenvalues, counted from the pivots of a sparse LDL'
+   factorization. Then H + delta I is positive definite on the null space of the working set's rows
+   (a row outside W only adds A_i' A_i / 1e10): the QP is convex where its solution lies, and the
+   Hessian keeps its sparsity (small blocks per grid point plus a few dense design and peak
+   columns), which eigenvalue clipping of the whole matrix would not.
+3. **QP**: the step d and the QP's multipliers (mu_y, mu_g) solve
 
-       minimize   1/2 d' (H + delta I + rho A_E' A_E) d + (c + rho A_E' r_E)' d
+       minimize   1/2 d' (H + delta I) d + c' d
        subject to lbg - g <= A d <= ubg - g,   lby - y <= d <= uby - y,
 
-   where r_E = g_E - lbg_E is the equality residual. The term rho/2 |A_E d + r_E|^2 vanishes on the
-   QP's feasible set, so it changes nothing in the solution; it makes the QP's Hessian positive
-   definite on the whole space (for rho large enough, by step 2), which a convex QP solver needs. The
-   QP is solved by a sparse QP solver that CasADi bundles (PIQP, a proximal interior-point method, by
-   default).
+   by a sparse QP solver that CasADi bundles (PIQP, a proximal interior-point method, by default).
+   If the QP's active set differs from W and its KKT matrix lacks the inertia of step 2, delta is
+   raised and the QP solved again (at most three times); if the QP solver fails, delta is raised a
+   hundredfold (at most three times); if it still fails, the **elastic QP** is solved (SNOPT's
+   elastic mode): every row gets slacks s+, s- >= 0 (lbg - g <= A d + s+ - s- <= ubg - g) and the
+   objective gets nu * sum(s+ + s-), so that it always has a solution.
 4. **Line search** on the l1 merit function
 
        phi(y) = f(y) + nu * v(y),   v(y) = sum_i max(lbg_i - g_i(y), g_i(y) - ubg_i, 0),
 
-   with penalty nu >= 1.1 max|mu_g| (raised when needed, never lowered): the QP step is a descent
-   direction, D = c' d - nu v(y) < 0, and the step length alpha = 1, 1/2, 1/4, ... is the first that
-   satisfies Armijo's condition phi(y + alpha d) <= phi(y) + 1e-4 alpha D. If the full step fails
-   (the Maratos effect of curved constraints), one second-order correction is tried first: the QP is
-   solved again with the constraint values g(y + d) - A d in place of g(y), and y + d + d_soc is
-   accepted if it satisfies Armijo's condition with alpha = 1.
+   with the penalty nu >= 1.1 max|mu_g| (raised when needed, never lowered). The QP step is a
+   descent direction of phi, with slope D = c' d - nu (v(y) - v_lin) (v_lin: the elastic slacks,
+   zero for a feasible QP), and the step length alpha = 1, 1/2, 1/4, ... is the first that satisfies
+   Armijo's condition phi(y + alpha d) <= phi(y) + 1e-4 alpha D. If the full step fails (the Maratos
+   effect of curved constraints), one second-order correction is tried first: the QP again with
+   the constraint values g(y + d) - A d in place of g(y), and y + d_soc accepted if it satisfies
+   Armijo's condition with alpha = 1.
 5. **Update**: y <- y + alpha d, lam <- lam + alpha (mu - lam).
 
-It stops with success when the primal infeasibility max_i (bound violation of g_i and y_i) is at most
-``constr_viol_tol`` and the dual infeasibility |c + A' lam_g + lam_y|_inf is at most
-``tol * max(1, |lam|_inf)``; otherwise with the status of what stopped it: ``"iteration_limit"``,
-``"time_limit"``, ``"qp_failed"`` (the QP solver found no solution: an infeasible linearization or a
-numerical failure), ``"regularization_failed"`` (no delta up to delta_max gave the right inertia),
-``"line_search_failed"`` (no step length down to 1e-10 decreased the merit function) or
-``"infeasible"`` (the QP solver proved the linearized constraints infeasible at a point where the
-constraint violation no longer decreases).
+It stops with success (status ``"converged"``) when the primal infeasibility (the largest bound
+violation of g and y, scaled units) is at most ``constr_viol_tol`` and the dual infeasibility
+|c + A' lam_g + lam_y|_inf is at most ``tol * max(1, |lam|_inf)``; otherwise with the status of what
+stopped it: ``"iteration_limit"``, ``"time_limit"`` (``max_wall_time``), ``"qp_failed"`` (no QP
+solution even in elastic mode), ``"regularization_failed"`` (no delta up to ``delta_max`` gave the
+inertia), ``"line_search_failed"`` (no step length down to 1e-10 decreased phi) or ``"infeasible"``
+(the linearized constraints are infeasible and the elastic QP does not decrease their violation:
+a stationary point of the constraint violation).
 
-Every iteration is recorded (:attr:`RawResult.history`): objective, primal and dual infeasibility,
-step length, merit value, penalty, regularization delta, the QP solver's iterations when it reports
-them and the number of constraint rows whose active status changed (the active-set changes), and
-the time spent in each part (derivatives, regularization, QP, line search).
+Every iteration is recorded (:attr:`dynopt_lite.solvers.RawResult.history`, one dict per iterate):
+objective, primal and dual infeasibility, merit value and penalty, and for the iterations that took
+a step the step length, regularization delta, QP status and solves, elastic mode, second-order
+correction, the number of active inequality rows and of rows whose active status changed since the
+last QP (the active-set changes), and the time of the iteration by part (``time_derivatives_s``,
+``time_regularization_s``, ``time_qp_s``, ``time_line_search_s``).
 """
 from __future__ import annotations
 
@@ -109,8 +115,8 @@ def check_options(options: dict) -> dict:
 
 
 class ScaledNLP:
-    """The compiled functions of one scaled NLP: values, first and second derivatives, and the
-    regularized KKT matrix of step 2."""
+    """The compiled functions of one scaled NLP (values, first derivatives, the regularized Hessian of
+    step 2) and the sparsity of the KKT matrix of step 2."""
 
     def __init__(self, nlp):
         y, f, g = nlp.casadi_problem()
@@ -173,7 +179,7 @@ class SQP:
         return np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
 
     def regularized_hessian(self, y, lam_g, A, working, first_delta):
-        """Step 2: (delta, H + delta I + rho A_E'A_E) for the smallest delta in first_delta, 10
+        """Step 2: (delta, H + delta I) for the smallest delta in first_delta, 10
         first_delta, ... (0, delta_min, ... if first_delta is 0) that gives the KKT matrix of the
         working set the inertia (n, m, 0), by the signs of the pivots of its sparse LDL' factorization;
         (None, None) if none up to delta_max does."""
