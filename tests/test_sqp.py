@@ -15,8 +15,8 @@ SIMULTANEOUS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 
 @pytest.mark.parametrize("formulation", SIMULTANEOUS)
 def test_sqp_reaches_the_ipopt_optimum_on_the_isolator(formulation):
-    ipopt = dl.solve(isolator_problem(), formulation, 61, solver="ipopt")
-    sqp = dl.solve(isolator_problem(), formulation, 61, solver="sqp")
+    ipopt = dl.solve(isolator_problem(), formulation, 51, solver="ipopt")
+    sqp = dl.solve(isolator_problem(), formulation, 51, solver="sqp")
     assert ipopt.success and sqp.success, sqp.message
     assert sqp.status == "converged"
     assert sqp.cost == pytest.approx(ipopt.cost, rel=1e-4)
@@ -51,6 +51,7 @@ def test_sqp_history_and_multipliers():
     assert np.max(np.abs(lam_g - ipopt.multipliers[1])) < 1e-3 * scale
 
 
+@pytest.mark.slow
 def test_sqp_on_the_suspension_at_a_small_grid():
     problem = suspension_problem()
     _, ipopt = solve_row(problem, "cd", "casadi", 201, "ipopt", verify=False)

@@ -48,9 +48,9 @@ L = f + lam_g' g + lam_y' y, and a multiplier is positive at an active upper bou
 
 It stops with success (status ``"converged"``) when the primal infeasibility (the largest bound
 violation of g and y, scaled units) is at most ``constr_viol_tol`` and the dual infeasibility
-|c + A' lam_g + lam_y|_inf is at most ``tol * max(1, |lam|_inf)``; otherwise with the status of what
-stopped it: ``"iteration_limit"``, ``"time_limit"`` (``max_wall_time``), ``"qp_failed"`` (no QP
-solution even in elastic mode), ``"regularization_failed"`` (no delta up to ``delta_max`` gave the
+|c + A' lam_g + lam_y|_inf is at most ``tol * s_d``, s_d = max(1, mean |lam| / 100) (IPOPT's
+scaling); otherwise with the status of what stopped it: ``"iteration_limit"``, ``"time_limit"``
+(``max_wall_time``), ``"qp_failed"`` (no QP solution even in elastic mode), ``"regularization_failed"`` (no delta up to ``delta_max`` gave the
 inertia), ``"line_search_failed"`` (no step length down to 1e-10 decreased phi) or ``"infeasible"``
 (the linearized constraints are infeasible and the elastic QP does not decrease their violation:
 a stationary point of the constraint violation).
@@ -75,7 +75,7 @@ from . import RawResult
 DEFAULTS = {
     "max_iter": 200,            # SQP iterations
     "max_wall_time": np.inf,    # s, wall time of the solve
-    "tol": 1e-6,                # dual infeasibility, relative to max(1, |lam|_inf)
+    "tol": 1e-6,                # dual infeasibility, relative to max(1, mean |lam| / 100) as in IPOPT
     "constr_viol_tol": 1e-8,    # primal infeasibility, in scaled units
     "qpsol": "piqp",            # a convex QP solver of casadi.conic (not "highs": it can kill the process)
     "qpsol_options": {},        # passed to casadi.conic
@@ -284,10 +284,12 @@ class SQP:
             primal = float(max(np.max(viol, initial=0.0), np.max(np.maximum(lby - y, y - uby), initial=0.0)))
             dual = float(np.max(np.abs(c + np.ravel(np.array(ca.mtimes(A.T, ca.DM(lam_g)))) + lam_y), initial=0.0))
             lam_size = max(1.0, float(np.max(np.abs(lam_g), initial=0.0)), float(np.max(np.abs(lam_y), initial=0.0)))
+            # IPOPT's scaling of the dual infeasibility: the mean multiplier size over 100, at least 1
+            dual_scale = max(1.0, (float(np.sum(np.abs(lam_g))) + float(np.sum(np.abs(lam_y)))) / (p.n + p.m) / 100)
             entry = {"iteration": iteration, "objective": f, "primal_infeasibility": primal,
                      "dual_infeasibility": dual, "merit": f + nu * float(np.sum(viol)), "penalty": nu}
             history.append(entry)
-            if primal <= o["constr_viol_tol"] and dual <= o["tol"] * lam_size:
+            if primal <= o["constr_viol_tol"] and dual <= o["tol"] * dual_scale:
                 status, message = "converged", (f"converged in {iteration} iterations: primal infeasibility "
                                                 f"{primal:.2e}, dual infeasibility {dual:.2e}")
                 break
