@@ -5,7 +5,7 @@ import pytest
 
 import dynopt_lite as dl
 from dynopt_lite.compare import solve_row
-from dynopt_lite.examples.oscillator import isolator_problem
+from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT, isolator_problem
 from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.solvers import SOLVERS
 from dynopt_lite.solvers.sqp import DEFAULTS
@@ -75,13 +75,12 @@ def test_sqp_time_limit_is_reported():
 
 
 def test_sqp_reports_an_infeasible_problem():
-    # a peak force below what the displacement limit allows with a rest start is impossible: ask for
-    # |q| <= 1e-6 m on a problem whose start moves the mass (nonzero initial velocity)
-    problem = isolator_problem().replace(initial_state=([0.0], [1.0]))
+    # the initial displacement is three times the displacement limit: no trajectory meets both
+    problem = isolator_problem().replace(initial_state=([3 * ISOLATOR_DISPLACEMENT_LIMIT], [0.0]))
     solution = dl.solve(problem, "tr", 41, solver="sqp", initial_guess="interpolation")
     assert not solution.success
-    assert solution.status in ("infeasible", "line_search_failed")
-    assert "worst violated groups" in solution.message
+    assert solution.status == "infeasible"
+    assert "worst violated groups: initial_state" in solution.message
 
 
 def test_sqp_rejects_unknown_options():

@@ -32,7 +32,8 @@ L = f + lam_g' g + lam_y' y, and a multiplier is positive at an active upper bou
    raised and the QP solved again (at most three times); if the QP solver fails, delta is raised a
    hundredfold (at most three times); if it still fails, the **elastic QP** is solved (SNOPT's
    elastic mode): every row gets slacks s+, s- >= 0 (lbg - g <= A d + s+ - s- <= ubg - g) and the
-   objective gets nu * sum(s+ + s-), so that it always has a solution.
+   objective gets nu * sum(s+ + s-), so that it always has a solution; nu is raised tenfold (up to
+   1e8) while the elastic step does not decrease the linearized violation sum(s+ + s-).
 4. **Line search** on the l1 merit function
 
        phi(y) = f(y) + nu * v(y),   v(y) = sum_i max(lbg_i - g_i(y), g_i(y) - ubg_i, 0),
@@ -91,6 +92,8 @@ QP_DEFAULTS = {"piqp": {"piqp": {"eps_abs": 1e-8, "eps_rel": 1e-9, "max_iter": 2
                "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
                "proxqp": {}, "qpoases": {"sparse": True, "printLevel": "none"}}
 ARMIJO = 1e-4
+#: largest penalty of the elastic QP before the linearized constraints are declared infeasible
+NU_MAX = 1e8
 MIN_STEP = 1e-10
 
 
@@ -322,9 +325,12 @@ class SQP:
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                         H, c, A, g, y, (lam_y, lam_g))
                 elastic = not ok
-                if elastic:         # elastic mode if the QP has no solution
+                while elastic:      # elastic mode if the QP has no solution; nu raised until it helps
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                         H, c, A, g, y, (lam_y, lam_g), nu)
+                    if not ok or linear_violation < (1 - 1e-6) * float(np.sum(viol)) or nu >= NU_MAX:
+                        break
+                    nu *= 10
                 qp_working = np.zeros(p.m, dtype=bool)
                 qp_working[p.equality] = True
                 qp_working[p.inequality] = np.abs(mu_g[p.inequality]) > 1e-8 * lam_size
