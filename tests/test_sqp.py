@@ -51,7 +51,6 @@ def test_sqp_history_and_multipliers():
     assert np.max(np.abs(lam_g - ipopt.multipliers[1])) < 1e-3 * scale
 
 
-@pytest.mark.slow
 def test_sqp_on_the_suspension_at_a_small_grid():
     problem = suspension_problem()
     _, ipopt = solve_row(problem, "cd", "casadi", 201, "ipopt", verify=False)
