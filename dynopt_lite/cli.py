@@ -49,7 +49,7 @@ from .solvers import SOLVERS
 PROG = "dynopt-lite"
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: The iteration-limit option of each solver, for ``--max-iter``.
-ITERATION_OPTIONS = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "trust-constr": "maxiter",
+ITERATION_OPTIONS = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "sqp": "max_iter", "trust-constr": "maxiter",
                      "slsqp": "maxiter"}
 
 
