@@ -42,7 +42,7 @@ class Verification:
 
 @dataclass
 class Solution:
-    """Result of a solve (see DESIGN.md): design, cost, status, trajectories, stats, verify().
+    """Result of a solve: design, cost, status, trajectories, stats, verify().
 
     Attributes (besides the self-explaining ones)
     ----------

@@ -91,7 +91,7 @@ def check_keys(what: str, keys: Iterable, allowed: Iterable[str], where: str = "
 class MissingFieldError(KeyError, ValueError):
     """A required field is missing from input data (a data file's dict).
 
-    A ValueError, as DESIGN.md asks of bad input, and a KeyError for callers written when it was one.
+    A ValueError, as every bad input gets (README, "Bad input and failures"), and a KeyError, as a missing mapping key is.
     Its ``str`` is the plain message (a KeyError's would be quoted).
     """
 

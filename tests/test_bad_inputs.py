@@ -266,7 +266,7 @@ def test_bad_input(row, tmp_path):
 
 
 def test_missing_field_error_is_a_value_and_a_key_error(tmp_path):
-    """DESIGN.md's ValueError for bad input, and still the KeyError that older callers catch."""
+    """The ValueError every bad input gets, and the KeyError of a missing mapping key."""
     data = {k: v for k, v in load_data("suspension_5dof").items() if k != "road"}
     for caught in (ValueError, KeyError):
         with pytest.raises(caught, match=r"^suspension_5dof data: missing field 'road'$"):
