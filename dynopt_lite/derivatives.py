@@ -1,4 +1,17 @@
-"""Sparse derivatives for the SciPy path, in plain NumPy.
+"""Sparse derivatives for the SciPy path: a readable NumPy engine and a compiled one.
+
+Two engines give the same exact sparse Jacobians and Lagrangian Hessians (tests/test_derivatives.py
+checks them against each other):
+
+* ``"compiled"`` (:class:`CompiledSparse`): CasADi functions of the symbols that tracing the
+  formulation code once with CasADi SX produced (:class:`dynopt_lite.nlp.NLP`), evaluated numerically
+  by CasADi's virtual machine and returned as ``scipy.sparse`` matrices. No model equation is written
+  a second time: the symbols are the formulation's own NumPy-style code run on SX. The Hessian is
+  CasADi's algorithmic second derivative of the weighted sum of the traced functions, so its cost
+  grows with the expression graph (a few small dense blocks per grid point), not with a colouring of
+  the whole NLP. The SciPy solve path uses it by default.
+* ``"complex-step"`` (:class:`ComplexStepJacobian`, :class:`LagrangianHessian`): everything in
+  NumPy, the derivative ideas visible in a few lines:
 
 * Jacobians by the complex step, exact to round-off (no step-size tuning): for a group of columns
   that share no row (a *colour*), one complex evaluation ``F(z + i eps sum_{j in c} e_j)`` gives all
@@ -14,6 +27,7 @@ Sparsity patterns come from tracing the same formulation code once with CasADi s
 """
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
@@ -137,3 +151,46 @@ class LagrangianHessian:
             values[mirror] = Hd[cols[mirror]]
         H = sp.csr_matrix((values, (rows, cols)), shape=(self.n, self.n))
         return (H + H.T) / 2
+
+
+class CompiledSparse:
+    """A sparse matrix expression of traced CasADi SX symbols, compiled once into a ``ca.Function``
+    and evaluated to ``scipy.sparse.csc_matrix`` with the expression's fixed structure.
+
+    Parameters
+    ----------
+    name : str
+    inputs : list of ca.SX
+        The symbols the expression depends on, in the order the call passes their values.
+    expression : ca.SX
+        Any sparse matrix expression of ``inputs``; its structural nonzeros are the output.
+    """
+
+    def __init__(self, name: str, inputs, expression):
+        sparsity = expression.sparsity()
+        # the structural nonzeros as one dense column, in CasADi's column-major order, so that a call
+        # returns a plain vector laid out like the CSC arrays below
+        self.function = ca.Function(name, list(inputs), [expression.nz[:]])
+        self.shape = sparsity.shape
+        self.indptr = np.array(sparsity.colind(), dtype=np.int64)
+        self.indices = np.array(sparsity.row(), dtype=np.int64)
+        #: row and column of every stored entry (for scaling the data in place)
+        self.rows = self.indices
+        self.cols = np.repeat(np.arange(self.shape[1]), np.diff(self.indptr))
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indices.size)
+
+    def data(self, *values) -> np.ndarray:
+        """The structural nonzeros at ``values`` (one array per input), in CSC order."""
+        if not self.nnz:
+            return np.zeros(0)
+        return np.asarray(self.function(*values), dtype=float).ravel()
+
+    def matrix(self, data) -> sp.csc_matrix:
+        """A CSC matrix of this structure holding ``data`` (e.g. :meth:`data`, rescaled)."""
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+    def __call__(self, *values) -> sp.csc_matrix:
+        return self.matrix(self.data(*values))

@@ -20,7 +20,8 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .derivatives import ComplexStepJacobian, LagrangianHessian
+from .derivatives import CompiledSparse, ComplexStepJacobian, LagrangianHessian
+from .validation import check_choice
 
 
 class NLP:
@@ -68,10 +69,15 @@ class NLP:
             self.transcription.symbolic_parameters = None
         self.n_f = cost_terms.numel()
         self._z_sym, self._f_terms_sym, self._g_sym = z, cost_terms, g
-        self.jac_pattern = _to_scipy(ca.jacobian(ca.vertcat(cost_terms, g), z).sparsity())
-        lam = ca.SX.sym("lam", self.n_g)
-        lagrangian = ca.sum1(cost_terms) + ca.dot(lam, g)
-        self.hess_pattern = _to_scipy(ca.hessian(lagrangian, z)[0].sparsity())
+        # the derivatives' structure, and their symbols for the SciPy path's compiled engine
+        # (NumericNLP, derivatives="compiled"): weights w of the stacked [cost terms; g], Lagrangian w . F
+        stacked = ca.vertcat(cost_terms, g)
+        jacobian = ca.jacobian(stacked, z)
+        weights = ca.SX.sym("w", stacked.numel())
+        hessian = ca.hessian(ca.dot(weights, stacked), z)[0]
+        self._derivative_symbols = {"jacobian": jacobian, "weights": weights, "hessian": hessian}
+        self.jac_pattern = _to_scipy(jacobian.sparsity())
+        self.hess_pattern = _to_scipy(hessian.sparsity())
         self.cost_is_linear = ca.hessian(ca.sum1(cost_terms), z)[0].nnz() == 0
 
     @property
@@ -146,10 +152,15 @@ class NLP:
         new._numeric = None
         return new
 
-    def numeric(self) -> "NumericNLP":
+    def numeric(self, derivatives: str = "complex-step") -> "NumericNLP":
+        """The NumPy-facing evaluation of this NLP with derivative engine ``derivatives``
+        (:data:`DERIVATIVES`; one instance per engine, kept)."""
+        check_choice("derivatives", derivatives, DERIVATIVES)
         if self._numeric is None:
-            self._numeric = NumericNLP(self)
-        return self._numeric
+            self._numeric = {}
+        if derivatives not in self._numeric:
+            self._numeric[derivatives] = NumericNLP(self, derivatives)
+        return self._numeric[derivatives]
 
     def evaluate(self, z):
         """Unscaled (cost, g) at z by NumPy (the SciPy path's evaluation)."""
@@ -157,30 +168,80 @@ class NLP:
         return float(np.real(np.sum(f_terms))), np.real(np.asarray(g))
 
 
+#: derivative engines of the SciPy path (:mod:`dynopt_lite.derivatives`): CasADi functions compiled from
+#: the traced symbols, or the readable NumPy engine (complex-step Jacobians, differenced gradients)
+DERIVATIVES = ("compiled", "complex-step")
+
+
 class NumericNLP:
-    """NumPy evaluation of a scaled NLP with exact sparse derivatives (the SciPy path)."""
+    """Numeric evaluation of a scaled NLP with exact sparse derivatives (the SciPy path).
 
-    def __init__(self, nlp: NLP):
-        self.nlp = nlp
-        n_f = nlp.n_f
+    Parameters
+    ----------
+    nlp : NLP
+    derivatives : {"complex-step", "compiled"}
+        ``"complex-step"``: values by NumPy evaluation of the formulation, Jacobians by coloured complex
+        steps, Lagrangian Hessians by coloured differences of those gradients. ``"compiled"``: values,
+        Jacobians and Lagrangian Hessians by CasADi functions of the symbols traced from the same
+        formulation code (:class:`dynopt_lite.derivatives.CompiledSparse`), at the NLP parameters'
+        current values. Both give the same numbers to round-off (the Hessian to the differences'
+        truncation error).
+    """
 
-        def stacked(z):
-            f_terms, g = nlp.transcription.evaluate(z)
-            return np.concatenate([np.ravel(f_terms), np.ravel(g)])
+    def __init__(self, nlp: NLP, derivatives: str = "complex-step"):
+        check_choice("derivatives", derivatives, DERIVATIVES)
+        self.nlp, self.derivatives = nlp, derivatives
+        self._n_f = n_f = nlp.n_f
+        if derivatives == "complex-step":
+            def stacked(z):
+                f_terms, g = nlp.transcription.evaluate(z)
+                return np.concatenate([np.ravel(f_terms), np.ravel(g)])
 
-        self._stacked = stacked
-        self.jacobian_unscaled = ComplexStepJacobian(stacked, nlp.jac_pattern)
-        self.hessian_unscaled = LagrangianHessian(self.jacobian_unscaled, nlp.hess_pattern)
-        self._n_f = n_f
+            self._stacked = stacked
+            self.jacobian_unscaled = ComplexStepJacobian(stacked, nlp.jac_pattern)
+            self.hessian_unscaled = LagrangianHessian(self.jacobian_unscaled, nlp.hess_pattern)
+            return
+        z, p = nlp._z_sym, nlp._p_sym
+        symbols = nlp._derivative_symbols
+        jacobian, weights = symbols["jacobian"], symbols["weights"]
+        self._values = ca.Function("values", [z, p], [ca.sum1(nlp._f_terms_sym), nlp._g_sym])
+        self._cost_gradient = ca.Function("cost_gradient", [z, p], [ca.densify(ca.sum1(jacobian[:n_f, :]))])
+        self._stacked_jacobian = CompiledSparse("jacobian", [z, p], jacobian)
+        self._constraint_jacobian = CompiledSparse("constraint_jacobian", [z, p], jacobian[n_f:, :])
+        self._hessian = CompiledSparse("hessian", [z, p, weights], symbols["hessian"])
+        self._last_values = (None, None)
+        self.jacobian_unscaled = self._compiled_jacobian_unscaled
+        self.hessian_unscaled = self._compiled_hessian_unscaled
+
+    # the compiled engine's unscaled derivatives of the stacked [cost terms; g], as jacobian_unscaled(z)
+    # and hessian_unscaled(z, weights) (the complex-step engine's are the objects of its derivatives)
+    def _compiled_jacobian_unscaled(self, z) -> sp.csr_matrix:
+        return sp.csr_matrix(self._stacked_jacobian(np.asarray(z, dtype=float), self.nlp.parameter_values()))
+
+    def _compiled_hessian_unscaled(self, z, weights) -> sp.csr_matrix:
+        return sp.csr_matrix(self._hessian(np.asarray(z, dtype=float), self.nlp.parameter_values(),
+                                           np.asarray(weights, dtype=float)))
+
+    def _compiled_values(self, y):
+        """(cost, g) unscaled at scaled y, kept for the last y (the solver asks cost and g at each point)."""
+        key = np.asarray(y, dtype=float).tobytes()
+        if self._last_values[0] != key:
+            f, g = self._values(self.nlp.from_scaled(y), self.nlp.parameter_values())
+            self._last_values = (key, (float(f), np.asarray(g, dtype=float).ravel()))
+        return self._last_values[1]
 
     # scaled interface, y = z / s_z
     def cost(self, y):
         nlp = self.nlp
+        if self.derivatives == "compiled":
+            return float(nlp.s_f * self._compiled_values(y)[0])
         f_terms, _ = nlp.transcription.evaluate(nlp.from_scaled(y))
         return float(nlp.s_f * np.sum(f_terms))
 
     def constraints(self, y):
         nlp = self.nlp
+        if self.derivatives == "compiled":
+            return self._compiled_values(y)[1] * nlp.s_g
         _, g = nlp.transcription.evaluate(nlp.from_scaled(y))
         return np.asarray(g, dtype=float) * nlp.s_g
 
@@ -189,11 +250,18 @@ class NumericNLP:
 
     def cost_gradient(self, y):
         nlp = self.nlp
+        if self.derivatives == "compiled":
+            gradient = np.asarray(self._cost_gradient(nlp.from_scaled(y), nlp.parameter_values()), dtype=float)
+            return gradient.ravel() * nlp.s_z * nlp.s_f
         J = self._jac(y)
         return np.asarray(J[: self._n_f].sum(axis=0)).ravel() * nlp.s_z * nlp.s_f
 
     def constraint_jacobian(self, y):
         nlp = self.nlp
+        if self.derivatives == "compiled":
+            jac = self._constraint_jacobian
+            data = jac.data(nlp.from_scaled(y), nlp.parameter_values())
+            return sp.csr_matrix(jac.matrix(data * nlp.s_g[jac.rows] * nlp.s_z[jac.cols]))
         J = self._jac(y)[self._n_f:]
         return sp.csr_matrix(sp.diags(nlp.s_g) @ J @ sp.diags(nlp.s_z))
 
@@ -201,6 +269,10 @@ class NumericNLP:
         """Hessian of cost_weight * f(y) + multipliers . g(y) in scaled variables."""
         nlp = self.nlp
         weights = np.concatenate([np.full(self._n_f, cost_weight * nlp.s_f), multipliers * nlp.s_g])
+        if self.derivatives == "compiled":
+            hess = self._hessian
+            data = hess.data(nlp.from_scaled(y), nlp.parameter_values(), weights)
+            return sp.csr_matrix(hess.matrix(data * nlp.s_z[hess.rows] * nlp.s_z[hess.cols]))
         H = self.hessian_unscaled(nlp.from_scaled(y), weights)
         S = sp.diags(nlp.s_z)
         return sp.csr_matrix(S @ H @ S)

@@ -1,8 +1,9 @@
 """SciPy path: ``trust-constr`` with exact sparse derivatives, or dense ``SLSQP``.
 
-Values come from NumPy evaluation of the formulation; Jacobians from coloured complex steps and
-Hessians of the Lagrangian from coloured differences of those exact gradients
-(:mod:`dynopt_lite.derivatives`). SLSQP is dense (memory n^2, work n^3 per iteration): it warns above
+Values, sparse Jacobians and exact sparse Hessians of the Lagrangian come from one of the derivative
+engines of :mod:`dynopt_lite.derivatives`, chosen by the library's solver option ``derivatives``:
+``"compiled"`` (default; CasADi functions of the traced formulation code) or ``"complex-step"`` (NumPy
+evaluation, coloured complex steps and differences of those exact gradients: the readable engine). SLSQP is dense (memory n^2, work n^3 per iteration): it warns above
 about a thousand variables.
 """
 from __future__ import annotations
@@ -11,18 +12,24 @@ import inspect
 import math
 import time
 import warnings
+from contextlib import nullcontext
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import Bounds, NonlinearConstraint, minimize
 
-from ..validation import check_keys
+from ..validation import check_choice, check_keys
 from . import RawResult
+from .augmented_system import using_projections
 
 SLSQP_WARN_SIZE = 1000
 #: the library's own option of the SciPy path (not SciPy's): stop after this many seconds of wall time
 #: (checked once per iteration), status ``"time_limit"``; IPOPT's counterpart is ``ipopt.max_wall_time``
 TIME_LIMIT_OPTION = "max_wall_time"
+#: the library's option of the SciPy path choosing the derivative engine (:data:`dynopt_lite.nlp.DERIVATIVES`):
+#: "compiled" (default: CasADi functions of the traced formulation) or "complex-step" (the NumPy engine)
+DERIVATIVES_OPTION = "derivatives"
+DEFAULT_DERIVATIVES = "compiled"
 #: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
 _MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints",
                        "callback"}
@@ -47,10 +54,15 @@ def solver_options(solver: str) -> tuple[str, ...] | None:
 def check_options(solver: str, options) -> None:
     """Raise a ValueError naming an option that SciPy's ``solver`` does not take (trust-constr would
     raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names
-    (SciPy's, plus the library's ``max_wall_time``)."""
+    (SciPy's, plus the library's ``max_wall_time`` and ``derivatives``)."""
     allowed = solver_options(solver)
     if allowed is not None:
-        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION], f" for SciPy's {solver}")
+        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION],
+                   f" for SciPy's {solver}")
+    if DERIVATIVES_OPTION in options:
+        from ..nlp import DERIVATIVES
+        check_choice(f"solver option {DERIVATIVES_OPTION} (the SciPy path's derivative engine)",
+                     options[DERIVATIVES_OPTION], DERIVATIVES)
     if TIME_LIMIT_OPTION in options:
         limit = options[TIME_LIMIT_OPTION]
         if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
@@ -77,6 +89,9 @@ def minimize_within(options: dict, **arguments):
     the conventional formulation's SciPy path."""
     options = dict(options)
     clock = _Clock(options.pop(TIME_LIMIT_OPTION, None))
+    # the derivative engine is the caller's choice (solve below; the conventional formulation's
+    # gradients come from its sensitivity analysis): not SciPy's option
+    options.pop(DERIVATIVES_OPTION, None)
     result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
@@ -88,7 +103,8 @@ def minimize_within(options: dict, **arguments):
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
     """Solve the scaled NLP with scipy.optimize.minimize."""
     check_options(solver, options)
-    numeric = nlp.numeric()
+    options = dict(options)
+    numeric = nlp.numeric(options.pop(DERIVATIVES_OPTION, DEFAULT_DERIVATIVES))
     lby, uby, lbg, ubg = nlp.scaled_bounds()
     bounds = Bounds(lby, uby)
     if solver == "slsqp":
@@ -117,7 +133,10 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
                                      hess=lambda y, v: numeric.lagrangian_hessian(y, 0.0, v))
     opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
     opts.update(options)
-    with warnings.catch_warnings():
+    # SciPy's own factorization of the augmented system only if asked for by name (factorization_method);
+    # by default the library's AMD-ordered quasi-definite one (see augmented_system)
+    projections = nullcontext() if "factorization_method" in opts else using_projections()
+    with warnings.catch_warnings(), projections:
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
         warnings.filterwarnings("ignore", message="Singular Jacobian")
         result, timeout = minimize_within(opts, fun=numeric.cost, x0=y0, jac=numeric.cost_gradient,
