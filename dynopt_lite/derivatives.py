@@ -164,33 +164,45 @@ class CompiledSparse:
         The symbols the expression depends on, in the order the call passes their values.
     expression : ca.SX
         Any sparse matrix expression of ``inputs``; its structural nonzeros are the output.
+    symmetric : bool
+        The expression is symmetric (a Hessian): only its lower triangle is compiled and evaluated, and
+        the upper one mirrored from it, so the result is exactly symmetric.
     """
 
-    def __init__(self, name: str, inputs, expression):
-        sparsity = expression.sparsity()
-        # the structural nonzeros as one dense column, in CasADi's column-major order, so that a call
-        # returns a plain vector laid out like the CSC arrays below
-        self.function = ca.Function(name, list(inputs), [expression.nz[:]])
+    def __init__(self, name: str, inputs, expression, symmetric: bool = False):
+        compiled = ca.tril(expression) if symmetric else expression
+        sparsity = compiled.sparsity()
+        # the structural nonzeros as one dense column, in CasADi's column-major order
+        self.function = ca.Function(name, list(inputs), [compiled.nz[:]])
         self.shape = sparsity.shape
-        self.indptr = np.array(sparsity.colind(), dtype=np.int64)
-        self.indices = np.array(sparsity.row(), dtype=np.int64)
-        #: row and column of every stored entry (for scaling the data in place)
-        self.rows = self.indices
-        self.cols = np.repeat(np.arange(self.shape[1]), np.diff(self.indptr))
+        rows = np.array(sparsity.row(), dtype=np.int64)
+        cols = np.repeat(np.arange(self.shape[1]), np.diff(np.array(sparsity.colind(), dtype=np.int64)))
+        #: index of the evaluated entry that each stored entry of the result takes
+        source = np.arange(rows.size)
+        if symmetric:
+            mirror = rows != cols
+            rows, cols = np.concatenate([rows, cols[mirror]]), np.concatenate([cols, rows[mirror]])
+            source = np.concatenate([source, source[mirror]])
+        by_column = np.lexsort((rows, cols))
+        #: row and column of every stored entry, in CSC order (for scaling the data in place)
+        self.rows, self.cols, self._source = rows[by_column], cols[by_column], source[by_column]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.cols, minlength=self.shape[1]))])
+        self._identity = not symmetric
 
     @property
     def nnz(self) -> int:
-        return int(self.indices.size)
+        return int(self.rows.size)
 
     def data(self, *values) -> np.ndarray:
         """The structural nonzeros at ``values`` (one array per input), in CSC order."""
         if not self.nnz:
             return np.zeros(0)
-        return np.asarray(self.function(*values), dtype=float).ravel()
+        evaluated = np.asarray(self.function(*values), dtype=float).ravel()
+        return evaluated if self._identity else evaluated[self._source]
 
     def matrix(self, data) -> sp.csc_matrix:
         """A CSC matrix of this structure holding ``data`` (e.g. :meth:`data`, rescaled)."""
-        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+        return sp.csc_matrix((data, self.rows, self.indptr), shape=self.shape)
 
     def __call__(self, *values) -> sp.csc_matrix:
         return self.matrix(self.data(*values))

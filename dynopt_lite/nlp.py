@@ -208,7 +208,7 @@ class NumericNLP:
         self._cost_gradient = ca.Function("cost_gradient", [z, p], [ca.densify(ca.sum1(jacobian[:n_f, :]))])
         self._stacked_jacobian = CompiledSparse("jacobian", [z, p], jacobian)
         self._constraint_jacobian = CompiledSparse("constraint_jacobian", [z, p], jacobian[n_f:, :])
-        self._hessian = CompiledSparse("hessian", [z, p, weights], symbols["hessian"])
+        self._hessian = CompiledSparse("hessian", [z, p, weights], symbols["hessian"], symmetric=True)
         self._last_values = (None, None)
         self.jacobian_unscaled = self._compiled_jacobian_unscaled
         self.hessian_unscaled = self._compiled_hessian_unscaled
@@ -272,7 +272,7 @@ class NumericNLP:
         if self.derivatives == "compiled":
             hess = self._hessian
             data = hess.data(nlp.from_scaled(y), nlp.parameter_values(), weights)
-            return sp.csr_matrix(hess.matrix(data * nlp.s_z[hess.rows] * nlp.s_z[hess.cols]))
+            return sp.csr_matrix(hess.matrix(data * (nlp.s_z[hess.rows] * nlp.s_z[hess.cols])))
         H = self.hessian_unscaled(nlp.from_scaled(y), weights)
         S = sp.diags(nlp.s_z)
         return sp.csr_matrix(S @ H @ S)

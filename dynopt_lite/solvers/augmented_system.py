@@ -24,7 +24,7 @@ This module solves the same systems differently:
   regularization changes the solves only by round-off when ``A`` has full row rank; when it does not,
   the solves are those of the regularized system (no exception, as in IPOPT's ``delta_c``).
 
-:func:`using_projections` installs :func:`augmented_system_projections` in SciPy's private module for the
+:func:`using_projections` installs a :class:`Projections` in SciPy's private module for the
 duration of one solve (SciPy's function keeps the same signature and returns the same three
 operators).
 """
@@ -45,25 +45,69 @@ REGULARIZATION = 1e-12
 MAX_REFINEMENT = 8
 
 
+class AugmentedStructure:
+    """The ordering and permuted pattern of ``K_delta`` for one sparsity pattern of ``A`` (m x n, CSC with
+    sorted indices); trust-constr's Jacobians keep their pattern from iteration to iteration, so this is
+    computed once per solve and :meth:`factorize` only places the values.
+
+    Parameters
+    ----------
+    A : scipy.sparse.csc_matrix with sorted indices
+    """
+
+    def __init__(self, A):
+        m, n = A.shape
+        size = n + m
+        a_rows, a_cols = A.indices, np.repeat(np.arange(n), np.diff(A.indptr))
+        entries = np.arange(A.nnz)
+        # entries of K_delta: identity, A (block (2, 1)), A^T (block (1, 2)), -delta I; source: index into
+        # A.data, or IDENTITY / REGULARIZED
+        rows = np.concatenate([np.arange(n), n + a_rows, a_cols, n + np.arange(m)])
+        cols = np.concatenate([np.arange(n), a_cols, n + a_rows, n + np.arange(m)])
+        source = np.concatenate([np.full(n, _IDENTITY), entries, entries, np.full(m, _REGULARIZED)])
+        by_column = np.lexsort((rows, cols))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=size))])
+        pattern = ca.Sparsity(size, size, indptr.tolist(), rows[by_column].tolist())
+        self.order = np.array(pattern.amd(), dtype=np.int64)
+        position = np.empty(size, dtype=np.int64)
+        position[self.order] = np.arange(size)
+        p_rows, p_cols = position[rows], position[cols]
+        permuted = np.lexsort((p_rows, p_cols))
+        self.indices = p_rows[permuted]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(p_cols, minlength=size))])
+        self.source = source[permuted]
+        self.from_a = self.source >= 0
+        self.shape = (size, size)
+        self.n, self.m = n, m
+
+    def factorize(self, A) -> "QuasiDefiniteAugmentedSystem":
+        return QuasiDefiniteAugmentedSystem(A, self)
+
+
+_IDENTITY, _REGULARIZED = -1, -2
+
+
+def _pattern_key(A) -> tuple:
+    return A.shape, A.indptr.tobytes(), A.indices.tobytes()
+
+
 class QuasiDefiniteAugmentedSystem:
     """Solver for ``[[I, A^T], [A, 0]] x = b`` by an AMD-ordered factorization of the regularized matrix.
 
     Parameters
     ----------
-    A : sparse (m, n)
+    A : scipy.sparse.csc_matrix with sorted indices (m, n)
+    structure : AugmentedStructure, optional
+        Of A's pattern (computed when not given).
     """
 
-    def __init__(self, A):
-        A = sp.csc_matrix(A)
-        m, n = A.shape
-        self.n, self.m = n, m
-        self.K = sp.block_array([[sp.eye_array(n), A.T], [A, None]], format="csc")
-        regularized = (self.K - sp.diags_array(np.r_[np.zeros(n), np.full(m, REGULARIZATION)])).tocsc()
-        regularized.sort_indices()
-        size = n + m
-        pattern = ca.Sparsity(size, size, regularized.indptr.tolist(), regularized.indices.tolist())
-        self.order = np.array(pattern.amd(), dtype=np.int64)
-        permuted = regularized[self.order][:, self.order].tocsc()
+    def __init__(self, A, structure: AugmentedStructure | None = None):
+        structure = AugmentedStructure(A) if structure is None else structure
+        self.n, self.m, self.order = structure.n, structure.m, structure.order
+        self.A, self.AT = sp.csr_matrix(A), sp.csr_matrix(A.T)
+        data = np.where(structure.source == _IDENTITY, 1.0, -REGULARIZATION)
+        data[structure.from_a] = A.data[structure.source[structure.from_a]]
+        permuted = sp.csc_matrix((data, structure.indices, structure.indptr), shape=structure.shape)
         self.lu = spla.splu(permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0,
                             options={"SymmetricMode": True})
 
@@ -72,63 +116,84 @@ class QuasiDefiniteAugmentedSystem:
         x[self.order] = self.lu.solve(rhs[self.order])
         return x
 
+    def _residual(self, rhs, x):
+        """rhs - K x with the exact K = [[I, A^T], [A, 0]]."""
+        n = self.n
+        return rhs - np.concatenate([x[:n] + self.AT @ x[n:], self.A @ x[:n]])
+
     def solve(self, rhs) -> np.ndarray:
         """The solution of the exact (unregularized) system, by iterative refinement."""
         rhs = np.asarray(rhs, dtype=float)
         x = self._solve_regularized(rhs)
-        residual = rhs - self.K @ x
+        residual = self._residual(rhs, x)
         norm = np.linalg.norm(residual, np.inf)
         for _ in range(MAX_REFINEMENT):
             if not np.isfinite(norm) or norm <= 1e-15 * max(np.linalg.norm(rhs, np.inf), 1.0):
                 break
-            step = self._solve_regularized(residual)
-            candidate = x + step
-            candidate_residual = rhs - self.K @ candidate
+            candidate = x + self._solve_regularized(residual)
+            candidate_residual = self._residual(rhs, candidate)
             candidate_norm = np.linalg.norm(candidate_residual, np.inf)
-            if not candidate_norm < 0.9 * norm:     # stalled at round-off
+            if candidate_norm < norm:
+                x, residual = candidate, candidate_residual
+            # converging steps gain orders of magnitude; a gain below 10x means round-off is reached
+            converging = candidate_norm < 0.1 * norm
+            norm = min(norm, candidate_norm)
+            if not converging:
                 break
-            x, residual, norm = candidate, candidate_residual, candidate_norm
         return x
 
 
-def augmented_system_projections(A, m, n, orth_tol, max_refin, tol):
-    """The null-space, least-squares and row-space operators of SciPy's
-    ``scipy.optimize._trustregion_constr.projections.augmented_system_projections`` (same signature,
-    same systems), solved by :class:`QuasiDefiniteAugmentedSystem`. ``orth_tol``, ``max_refin`` and
-    ``tol`` are accepted for the signature; the refinement of :meth:`QuasiDefiniteAugmentedSystem.solve`
-    replaces SciPy's."""
-    system = QuasiDefiniteAugmentedSystem(A)
+class Projections:
+    """SciPy's ``augmented_system_projections(A, m, n, orth_tol, max_refin, tol)`` (same signature, same
+    three operators: null space, least squares, row space), solved by
+    :class:`QuasiDefiniteAugmentedSystem`; keeps the :class:`AugmentedStructure` of the last pattern.
+    ``orth_tol``, ``max_refin`` and ``tol`` are accepted for the signature: the refinement of
+    :meth:`QuasiDefiniteAugmentedSystem.solve` replaces SciPy's."""
 
-    def null_space(x):
-        # [I A^T; A 0] [z; aux] = [x; 0]: z = x - A^T (A A^T)^-1 A x
-        return system.solve(np.concatenate([x, np.zeros(m)]))[:n]
+    def __init__(self):
+        self._structure = (None, None)
+        self.factorizations = 0
 
-    def least_squares(x):
-        # [I A^T; A 0] [aux; z] = [x; 0]: z = (A A^T)^-1 A x
-        return system.solve(np.concatenate([x, np.zeros(m)]))[n:n + m]
+    def __call__(self, A, m, n, orth_tol, max_refin, tol):
+        A = sp.csc_matrix(A, dtype=float)
+        A.sort_indices()
+        key = _pattern_key(A)
+        if self._structure[0] != key:
+            self._structure = (key, AugmentedStructure(A))
+        system = self._structure[1].factorize(A)
+        self.factorizations += 1
 
-    def row_space(x):
-        # [I A^T; A 0] [z; aux] = [0; x]: z = A^T (A A^T)^-1 x
-        return system.solve(np.concatenate([np.zeros(n), x]))[:n]
+        def null_space(x):
+            # [I A^T; A 0] [z; aux] = [x; 0]: z = x - A^T (A A^T)^-1 A x
+            return system.solve(np.concatenate([x, np.zeros(m)]))[:n]
 
-    return null_space, least_squares, row_space
+        def least_squares(x):
+            # [I A^T; A 0] [aux; z] = [x; 0]: z = (A A^T)^-1 A x
+            return system.solve(np.concatenate([x, np.zeros(m)]))[n:n + m]
+
+        def row_space(x):
+            # [I A^T; A 0] [z; aux] = [0; x]: z = A^T (A A^T)^-1 x
+            return system.solve(np.concatenate([np.zeros(n), x]))[:n]
+
+        return null_space, least_squares, row_space
 
 
 @contextmanager
 def using_projections():
-    """Within the block, SciPy's trust-constr factorizes its sparse augmented systems by
-    :func:`augmented_system_projections`; SciPy's own function is restored on exit. If the installed
-    SciPy has no such private function, nothing is replaced."""
+    """Within the block, SciPy's trust-constr factorizes its sparse augmented systems by a
+    :class:`Projections` (yielded; None if the installed SciPy has no such private function, and then
+    nothing is replaced); SciPy's own function is restored on exit."""
     try:
         from scipy.optimize._trustregion_constr import projections as module
     except ImportError:
         module = None
     original = getattr(module, "augmented_system_projections", None)
     if original is None:
-        yield False
+        yield None
         return
-    module.augmented_system_projections = augmented_system_projections
+    projections = Projections()
+    module.augmented_system_projections = projections
     try:
-        yield True
+        yield projections
     finally:
         module.augmented_system_projections = original
