@@ -152,7 +152,7 @@ class NLP:
         new._numeric = None
         return new
 
-    def numeric(self, derivatives: str = "complex-step") -> "NumericNLP":
+    def numeric(self, derivatives: str = "complex-step") -> NumericNLP:
         """The NumPy-facing evaluation of this NLP with derivative engine ``derivatives``
         (:data:`DERIVATIVES`; one instance per engine, kept)."""
         check_choice("derivatives", derivatives, DERIVATIVES)

@@ -80,7 +80,7 @@ class AugmentedStructure:
         self.shape = (size, size)
         self.n, self.m = n, m
 
-    def factorize(self, A) -> "QuasiDefiniteAugmentedSystem":
+    def factorize(self, A) -> QuasiDefiniteAugmentedSystem:
         return QuasiDefiniteAugmentedSystem(A, self)
 
 

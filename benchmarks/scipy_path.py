@@ -1,0 +1,173 @@
+"""The SciPy path (trust-constr) against IPOPT, in the same run, with the profile of a trust-constr iteration.
+
+Rows: the suspension (every simultaneous formulation, N = 200 and more intervals) and the arm and gait
+examples at their default grids (hs, the command line's initial guesses and formulation options, through
+:func:`dynopt_lite.compare.solve_row`, exactly as ``dynopt-lite solve NAME --formulation F --backend B``
+runs them). For each configuration IPOPT runs first, then trust-constr; a row gives iterations, the
+solver call's wall time (``stats["wall_time_s"]``), time per iteration, the cost, and for trust-constr
+its cost relative to IPOPT's and its time as a multiple of IPOPT's.
+
+Every trust-constr solve is profiled: the time spent in the derivative engine (the methods of
+:class:`dynopt_lite.nlp.NumericNLP`: values, gradient, Jacobian, Lagrangian Hessian), in the
+factorizations of the augmented system and in the solves with it
+(:mod:`dynopt_lite.solvers.augmented_system`), and the rest (SciPy's own Python: the barrier
+bookkeeping, projected CG, the trust-region logic, assembling its matrices). Methods are wrapped with
+timers for the run and restored afterwards; no library change.
+
+Usage (from the repository root; one BLAS thread is set below)::
+
+    PYTHONPATH=. python benchmarks/scipy_path.py                       # suspension N = 200, arm, gait
+    PYTHONPATH=. python benchmarks/scipy_path.py --intervals 200,400,800,1600 --examples none
+    PYTHONPATH=. python benchmarks/scipy_path.py --formulations tr --intervals 200 --examples arm
+    PYTHONPATH=. python benchmarks/scipy_path.py --json benchmarks/scipy_path.json --markdown
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import json
+import platform
+import time
+from contextlib import contextmanager
+
+SIMULTANEOUS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
+EXAMPLES = {"arm": "hs", "gait": "hs"}
+DERIVATIVE_METHODS = ("cost", "constraints", "cost_gradient", "constraint_jacobian", "lagrangian_hessian")
+
+
+@contextmanager
+def timed_methods(targets):
+    """Wrap ``(cls, name)`` methods with timers: ``totals[label] = [calls, seconds]``; restored on exit."""
+    totals, originals = {}, []
+    for cls, name, label in targets:
+        method = getattr(cls, name)
+        originals.append((cls, name, method))
+        totals.setdefault(label, [0, 0.0])
+
+        def timed(*args, _method=method, _label=label, **kwargs):
+            start = time.perf_counter()
+            try:
+                return _method(*args, **kwargs)
+            finally:
+                totals[_label][0] += 1
+                totals[_label][1] += time.perf_counter() - start
+        setattr(cls, name, timed)
+    try:
+        yield totals
+    finally:
+        for cls, name, method in originals:
+            setattr(cls, name, method)
+
+
+def _profile_targets():
+    from dynopt_lite.nlp import NumericNLP
+    from dynopt_lite.solvers import augmented_system
+    targets = [(NumericNLP, name, "derivatives") for name in DERIVATIVE_METHODS]
+    targets += [(augmented_system.Projections, "__call__", "factorization"),
+                (augmented_system.QuasiDefiniteAugmentedSystem, "solve", "augmented solves")]
+    return targets
+
+
+def measure(problem: str, formulation: str, nodes: int | None, budget: float) -> list[dict]:
+    """IPOPT then trust-constr on one configuration; two rows."""
+    from dynopt_lite.compare import solve_row
+    rows = []
+    for backend in ("casadi", "scipy"):
+        options = {"max_wall_time": budget} if backend == "scipy" else {}
+        with timed_methods(_profile_targets() if backend == "scipy" else []) as totals:
+            row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
+        record = {"problem": problem, "formulation": formulation, "backend": backend,
+                  "solver": row.get("solver"), "status": row.get("status"), "success": bool(row.get("success")),
+                  "nodes": row.get("nodes")}
+        if solution is not None:
+            stats = solution.stats
+            iterations = int(stats["iterations"])
+            seconds = float(stats["wall_time_s"])
+            record.update({"iterations": iterations, "solve_s": seconds, "build_s": float(stats["build_time_s"]),
+                           "ms_per_iteration": 1e3 * seconds / max(iterations, 1), "cost": float(solution.cost),
+                           "n_variables": int(stats["n_variables"])})
+            if backend == "scipy":
+                record["profile_s"] = {label: spent for label, (calls, spent) in totals.items()}
+                record["profile_calls"] = {label: calls for label, (calls, spent) in totals.items()}
+                record["profile_s"]["rest (SciPy)"] = seconds - sum(record["profile_s"].values())
+        rows.append(record)
+    ipopt, trust = rows
+    if "cost" in ipopt and "cost" in trust:
+        trust["cost_vs_ipopt"] = trust["cost"] / ipopt["cost"] - 1
+        trust["time_vs_ipopt"] = trust["solve_s"] / ipopt["solve_s"]
+    return rows
+
+
+def _cell(row, key, fmt):
+    return format(row[key], fmt) if key in row else "-"
+
+
+def table(rows) -> str:
+    head = ("| problem | formulation | points | solver | status | iter | solve s | ms/iter | cost | "
+            "cost vs IPOPT | time vs IPOPT |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        versus = (f"{_cell(r, 'cost_vs_ipopt', '+.1e')} | {_cell(r, 'time_vs_ipopt', '.1f')}x"
+                  if r["backend"] == "scipy" else " | ")
+        lines.append(f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['solver']} | {r['status']} | "
+                     f"{_cell(r, 'iterations', 'd')} | {_cell(r, 'solve_s', '.2f')} | "
+                     f"{_cell(r, 'ms_per_iteration', '.1f')} | {_cell(r, 'cost', '.7g')} | {versus} |")
+    return "\n".join(lines)
+
+
+def profile_table(rows) -> str:
+    labels = ("derivatives", "factorization", "augmented solves", "rest (SciPy)")
+    head = "| problem | formulation | points | iter | " + " | ".join(f"{label} ms/iter (%)" for label in labels) + " |"
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        if r["backend"] != "scipy" or "profile_s" not in r:
+            continue
+        per = r["iterations"] or 1
+        cells = " | ".join(f"{1e3 * r['profile_s'][label] / per:.1f} ({r['profile_s'][label] / r['solve_s']:.0%})"
+                           for label in labels)
+        lines.append(f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['iterations']} | {cells} |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--intervals", default="200", help="suspension grids, N intervals (comma-separated)")
+    parser.add_argument("--formulations", default=",".join(SIMULTANEOUS))
+    parser.add_argument("--examples", default="arm,gait", help="arm, gait, both or none (hs, default grid)")
+    parser.add_argument("--budget", type=float, default=600.0, help="trust-constr max_wall_time per solve, s")
+    parser.add_argument("--json", help="write the rows to this file")
+    parser.add_argument("--markdown", action="store_true", help="print the tables as Markdown only")
+    args = parser.parse_args(argv)
+    import casadi
+    import numpy
+    import scipy
+    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"CasADi {casadi.__version__}, NumPy {numpy.__version__}, SciPy {scipy.__version__}; "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average at start {os.getloadavg()}",
+          flush=True)
+    configurations = [("suspension", f, int(n) + 1) for n in args.intervals.split(",") if n
+                      for f in args.formulations.split(",") if f]
+    examples = [] if args.examples == "none" else [e for e in args.examples.split(",") if e]
+    configurations += [(name, EXAMPLES[name], None) for name in examples]
+    rows = []
+    for problem, formulation, nodes in configurations:
+        pair = measure(problem, formulation, nodes, args.budget)
+        rows += pair
+        if not args.markdown:
+            for r in pair:
+                print(json.dumps({k: v for k, v in r.items() if k != "profile_calls"}), flush=True)
+    print(f"# load average at end {os.getloadavg()}")
+    print(table(rows))
+    print()
+    print(profile_table(rows))
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(rows, handle, indent=1)
+
+
+if __name__ == "__main__":
+    main()
