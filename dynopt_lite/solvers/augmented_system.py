@@ -42,7 +42,7 @@ import scipy.sparse.linalg as spla
 #: barrier method's end (slack columns going to zero), large enough for stable diagonal pivots
 REGULARIZATION = 1e-12
 #: at most this many refinement steps per solve (each one solve with the factors)
-MAX_REFINEMENT = 8
+MAX_REFINEMENT = 10
 
 
 class AugmentedStructure:
@@ -105,6 +105,8 @@ class QuasiDefiniteAugmentedSystem:
         structure = AugmentedStructure(A) if structure is None else structure
         self.n, self.m, self.order = structure.n, structure.m, structure.order
         self.A, self.AT = sp.csr_matrix(A), sp.csr_matrix(A.T)
+        #: size of K's entries, for the round-off level of a residual
+        self.scale = max(1.0, float(np.max(np.abs(A.data), initial=0.0)))
         data = np.where(structure.source == _IDENTITY, 1.0, -REGULARIZATION)
         data[structure.from_a] = A.data[structure.source[structure.from_a]]
         permuted = sp.csc_matrix((data, structure.indices, structure.indptr), shape=structure.shape)
@@ -122,24 +124,22 @@ class QuasiDefiniteAugmentedSystem:
         return rhs - np.concatenate([x[:n] + self.AT @ x[n:], self.A @ x[:n]])
 
     def solve(self, rhs) -> np.ndarray:
-        """The solution of the exact (unregularized) system, by iterative refinement."""
+        """The solution of the exact (unregularized) system, by iterative refinement: until the residual
+        is at round-off (backward error of order 1e-14), or stops falling."""
         rhs = np.asarray(rhs, dtype=float)
         x = self._solve_regularized(rhs)
         residual = self._residual(rhs, x)
         norm = np.linalg.norm(residual, np.inf)
         for _ in range(MAX_REFINEMENT):
-            if not np.isfinite(norm) or norm <= 1e-15 * max(np.linalg.norm(rhs, np.inf), 1.0):
+            round_off = 1e-14 * (np.linalg.norm(rhs, np.inf) + self.scale * np.linalg.norm(x, np.inf))
+            if not np.isfinite(norm) or norm <= round_off:
                 break
             candidate = x + self._solve_regularized(residual)
             candidate_residual = self._residual(rhs, candidate)
             candidate_norm = np.linalg.norm(candidate_residual, np.inf)
-            if candidate_norm < norm:
-                x, residual = candidate, candidate_residual
-            # converging steps gain orders of magnitude; a gain below 10x means round-off is reached
-            converging = candidate_norm < 0.1 * norm
-            norm = min(norm, candidate_norm)
-            if not converging:
+            if not candidate_norm < 0.9 * norm:     # no longer converging
                 break
+            x, residual, norm = candidate, candidate_residual, candidate_norm
         return x
 
 
