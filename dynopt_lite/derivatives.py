@@ -1,7 +1,7 @@
 """Sparse derivatives for the SciPy path: a readable NumPy engine and a compiled one.
 
-Two engines give the same exact sparse Jacobians and Lagrangian Hessians (tests/test_derivatives.py
-checks them against each other):
+Two engines give the same sparse Jacobians (to round-off) and Lagrangian Hessians (to the error of
+the differences below); tests/test_derivatives.py checks them against each other and against CasADi:
 
 * ``"compiled"`` (:class:`CompiledSparse`): CasADi functions of the symbols that tracing the
   formulation code once with CasADi SX produced (:class:`dynopt_lite.nlp.NLP`), evaluated numerically
@@ -13,15 +13,16 @@ checks them against each other):
 * ``"complex-step"`` (:class:`ComplexStepJacobian`, :class:`LagrangianHessian`): everything in
   NumPy, the derivative ideas visible in a few lines:
 
-* Jacobians by the complex step, exact to round-off (no step-size tuning): for a group of columns
-  that share no row (a *colour*), one complex evaluation ``F(z + i eps sum_{j in c} e_j)`` gives all
-  their entries, ``Im F / eps``. The number of evaluations is the number of colours: a few times the
-  stencil width, not the number of variables.
-* Hessians of the Lagrangian by central differences of those exact gradients, also grouped by colours.
-  Dense rows and columns (design variables couple to every node) are recovered by symmetry: they are
-  differenced one by one and left out when the remaining columns are coloured. For Lagrangians whose
-  third derivatives vanish (linear models, bilinear design coupling) the result is exact to
-  round-off; otherwise its error is O(eps^2) ~ 1e-12 relative.
+  - Jacobians by the complex step, exact to round-off (no step-size tuning): for a group of columns
+    that share no row (a *colour*), one complex evaluation ``F(z + i eps sum_{j in c} e_j)`` gives all
+    their entries, ``Im F / eps``. The number of evaluations is the number of colours: a few times the
+    stencil width, not the number of variables.
+  - Hessians of the Lagrangian by central differences of those exact gradients, also grouped by
+    colours. Dense rows and columns (design variables couple to every node) are recovered by symmetry:
+    they are differenced one by one and left out when the remaining columns are coloured. For
+    Lagrangians whose third derivatives vanish (linear models, bilinear design coupling) the
+    differences carry no truncation error, only round-off amplified by one over the step (taken in SI
+    units); otherwise the truncation error is O(step^2).
 
 Sparsity patterns come from tracing the same formulation code once with CasADi symbols.
 """
