@@ -1,19 +1,34 @@
-"""Sparse derivatives for the SciPy path, in plain NumPy.
+"""Sparse derivatives for the SciPy path: a readable NumPy engine and a compiled one.
 
-* Jacobians by the complex step, exact to round-off (no step-size tuning): for a group of columns
-  that share no row (a *colour*), one complex evaluation ``F(z + i eps sum_{j in c} e_j)`` gives all
-  their entries, ``Im F / eps``. The number of evaluations is the number of colours: a few times the
-  stencil width, not the number of variables.
-* Hessians of the Lagrangian by central differences of those exact gradients, also grouped by colours.
-  Dense rows and columns (design variables couple to every node) are recovered by symmetry: they are
-  differenced one by one and left out when the remaining columns are coloured. For Lagrangians whose
-  third derivatives vanish (linear models, bilinear design coupling) the result is exact to
-  round-off; otherwise its error is O(eps^2) ~ 1e-12 relative.
+Two engines give the same sparse Jacobians (to round-off) and Lagrangian Hessians (to the error of
+the differences below); tests/test_derivatives.py checks them against each other and against CasADi:
+
+* ``"compiled"`` (:class:`CompiledSparse`): CasADi functions of the symbols that tracing the
+  formulation code once with CasADi SX produced (:class:`dynopt_lite.nlp.NLP`), evaluated numerically
+  by CasADi's virtual machine and returned as ``scipy.sparse`` matrices. No model equation is written
+  a second time: the symbols are the formulation's own NumPy-style code run on SX. The Hessian is
+  CasADi's algorithmic second derivative of the weighted sum of the traced functions, so its cost
+  grows with the expression graph (a few small dense blocks per grid point), not with a colouring of
+  the whole NLP. The SciPy solve path uses it by default.
+* ``"complex-step"`` (:class:`ComplexStepJacobian`, :class:`LagrangianHessian`): everything in
+  NumPy, the derivative ideas visible in a few lines:
+
+  - Jacobians by the complex step, exact to round-off (no step-size tuning): for a group of columns
+    that share no row (a *colour*), one complex evaluation ``F(z + i eps sum_{j in c} e_j)`` gives all
+    their entries, ``Im F / eps``. The number of evaluations is the number of colours: a few times the
+    stencil width, not the number of variables.
+  - Hessians of the Lagrangian by central differences of those exact gradients, also grouped by
+    colours. Dense rows and columns (design variables couple to every node) are recovered by symmetry:
+    they are differenced one by one and left out when the remaining columns are coloured. For
+    Lagrangians whose third derivatives vanish (linear models, bilinear design coupling) the
+    differences carry no truncation error, only round-off amplified by one over the step (taken in SI
+    units); otherwise the truncation error is O(step^2).
 
 Sparsity patterns come from tracing the same formulation code once with CasADi symbols.
 """
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
@@ -137,3 +152,58 @@ class LagrangianHessian:
             values[mirror] = Hd[cols[mirror]]
         H = sp.csr_matrix((values, (rows, cols)), shape=(self.n, self.n))
         return (H + H.T) / 2
+
+
+class CompiledSparse:
+    """A sparse matrix expression of traced CasADi SX symbols, compiled once into a ``ca.Function``
+    and evaluated to ``scipy.sparse.csc_matrix`` with the expression's fixed structure.
+
+    Parameters
+    ----------
+    name : str
+    inputs : list of ca.SX
+        The symbols the expression depends on, in the order the call passes their values.
+    expression : ca.SX
+        Any sparse matrix expression of ``inputs``; its structural nonzeros are the output.
+    symmetric : bool
+        The expression is symmetric (a Hessian): only its lower triangle is compiled and evaluated, and
+        the upper one mirrored from it, so the result is exactly symmetric.
+    """
+
+    def __init__(self, name: str, inputs, expression, symmetric: bool = False):
+        compiled = ca.tril(expression) if symmetric else expression
+        sparsity = compiled.sparsity()
+        # the structural nonzeros as one dense column, in CasADi's column-major order
+        self.function = ca.Function(name, list(inputs), [compiled.nz[:]])
+        self.shape = sparsity.shape
+        rows = np.array(sparsity.row(), dtype=np.int64)
+        cols = np.repeat(np.arange(self.shape[1]), np.diff(np.array(sparsity.colind(), dtype=np.int64)))
+        #: index of the evaluated entry that each stored entry of the result takes
+        source = np.arange(rows.size)
+        if symmetric:
+            mirror = rows != cols
+            rows, cols = np.concatenate([rows, cols[mirror]]), np.concatenate([cols, rows[mirror]])
+            source = np.concatenate([source, source[mirror]])
+        by_column = np.lexsort((rows, cols))
+        #: row and column of every stored entry, in CSC order (for scaling the data in place)
+        self.rows, self.cols, self._source = rows[by_column], cols[by_column], source[by_column]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.cols, minlength=self.shape[1]))])
+        self._identity = not symmetric
+
+    @property
+    def nnz(self) -> int:
+        return int(self.rows.size)
+
+    def data(self, *values) -> np.ndarray:
+        """The structural nonzeros at ``values`` (one array per input), in CSC order."""
+        if not self.nnz:
+            return np.zeros(0)
+        evaluated = np.asarray(self.function(*values), dtype=float).ravel()
+        return evaluated if self._identity else evaluated[self._source]
+
+    def matrix(self, data) -> sp.csc_matrix:
+        """A CSC matrix of this structure holding ``data`` (e.g. :meth:`data`, rescaled)."""
+        return sp.csc_matrix((data, self.rows, self.indptr), shape=self.shape)
+
+    def __call__(self, *values) -> sp.csc_matrix:
+        return self.matrix(self.data(*values))

@@ -1,12 +1,15 @@
 """SciPy path: ``trust-constr`` with exact sparse derivatives, or dense ``SLSQP``.
 
-Values and derivatives come from the NLP's :meth:`~dynopt_lite.nlp.NLP.numeric` evaluation (for the
-simultaneous formulations: Jacobians from coloured complex steps and Hessians of the Lagrangian from
-coloured differences of those exact gradients, :mod:`dynopt_lite.derivatives`; for the conventional
-formulation: the design sensitivity analysis). An NLP without exact Hessians (``exact_hessian``
-False) gets trust-constr with BFGS updates, whose interior point stops on its ``gtol`` test while the
-barrier parameter is still large unless the barrier starts small: :data:`QUASI_NEWTON_OPTIONS`.
-SLSQP is dense (memory n^2, work n^3 per iteration): it warns above about a thousand variables.
+Values and derivatives come from the NLP's :meth:`~dynopt_lite.nlp.NLP.numeric` evaluation. For the
+simultaneous formulations: sparse Jacobians and exact sparse Hessians of the Lagrangian from one of the
+derivative engines of :mod:`dynopt_lite.derivatives`, chosen by the library's solver option
+``derivatives``: ``"compiled"`` (default; CasADi functions of the traced formulation code) or
+``"complex-step"`` (NumPy evaluation, coloured complex steps and differences of those exact gradients:
+the readable engine). For the conventional formulation: the design sensitivity analysis. An NLP without
+exact Hessians (``exact_hessian`` False) gets trust-constr with BFGS updates, whose interior point stops
+on its ``gtol`` test while the barrier parameter is still large unless the barrier starts small:
+:data:`QUASI_NEWTON_OPTIONS`. SLSQP is dense (memory n^2, work n^3 per iteration): it warns above about a
+thousand variables.
 """
 from __future__ import annotations
 
@@ -14,14 +17,16 @@ import inspect
 import math
 import time
 import warnings
+from contextlib import nullcontext
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
 
 from ..feasibility import FEASIBILITY_TOLERANCE
-from ..validation import check_keys
+from ..validation import check_choice, check_keys
 from . import RawResult
+from .augmented_system import using_projections
 
 SLSQP_WARN_SIZE = 1000
 #: trust-constr defaults with quasi-Newton (BFGS) Hessians: the barrier starts at the final tolerance
@@ -30,6 +35,10 @@ QUASI_NEWTON_OPTIONS = {"gtol": 1e-12, "initial_barrier_parameter": 1e-8, "initi
 #: the library's own option of the SciPy path (not SciPy's): stop after this many seconds of wall time
 #: (checked once per iteration), status ``"time_limit"``; IPOPT's counterpart is ``ipopt.max_wall_time``
 TIME_LIMIT_OPTION = "max_wall_time"
+#: the library's option of the SciPy path choosing the derivative engine (:data:`dynopt_lite.nlp.DERIVATIVES`):
+#: "compiled" (default: CasADi functions of the traced formulation) or "complex-step" (the NumPy engine)
+DERIVATIVES_OPTION = "derivatives"
+DEFAULT_DERIVATIVES = "compiled"
 #: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
 _MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints",
                        "callback"}
@@ -54,10 +63,15 @@ def solver_options(solver: str) -> tuple[str, ...] | None:
 def check_options(solver: str, options) -> None:
     """Raise a ValueError naming an option that SciPy's ``solver`` does not take (trust-constr would
     raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names
-    (SciPy's, plus the library's ``max_wall_time``)."""
+    (SciPy's, plus the library's ``max_wall_time`` and ``derivatives``)."""
     allowed = solver_options(solver)
     if allowed is not None:
-        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION], f" for SciPy's {solver}")
+        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION],
+                   f" for SciPy's {solver}")
+    if DERIVATIVES_OPTION in options:
+        from ..nlp import DERIVATIVES
+        check_choice(f"solver option {DERIVATIVES_OPTION} (the SciPy path's derivative engine)",
+                     options[DERIVATIVES_OPTION], DERIVATIVES)
     if TIME_LIMIT_OPTION in options:
         limit = options[TIME_LIMIT_OPTION]
         if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
@@ -87,6 +101,9 @@ def minimize_within(options: dict, recorder=None, **arguments):
     every iterate (SciPy's ``intermediate_result``)."""
     options = dict(options)
     clock = _Clock(options.pop(TIME_LIMIT_OPTION, None), recorder)
+    # the derivative engine is the caller's choice (solve below; the conventional formulation's
+    # gradients come from its sensitivity analysis): not SciPy's option
+    options.pop(DERIVATIVES_OPTION, None)
     result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
@@ -98,7 +115,8 @@ def minimize_within(options: dict, recorder=None, **arguments):
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
     """Solve the scaled NLP with scipy.optimize.minimize."""
     check_options(solver, options)
-    numeric = nlp.numeric()
+    options = dict(options)
+    numeric = nlp.numeric(options.pop(DERIVATIVES_OPTION, DEFAULT_DERIVATIVES))
     lby, uby, lbg, ubg = nlp.scaled_bounds()
     bounds = Bounds(lby, uby)
     if solver == "slsqp":
@@ -137,7 +155,10 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     constraint = NonlinearConstraint(numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian,
                                      hess=constraint_hess)
     opts.update(options)
-    with warnings.catch_warnings():
+    # SciPy's own factorization of the augmented system only if asked for by name (factorization_method);
+    # by default the library's AMD-ordered quasi-definite one (see augmented_system)
+    projections = nullcontext() if "factorization_method" in opts else using_projections()
+    with warnings.catch_warnings(), projections:
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
         warnings.filterwarnings("ignore", message="Singular Jacobian")
         history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0,
