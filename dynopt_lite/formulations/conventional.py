@@ -567,9 +567,15 @@ class ConventionalNLP:
         return np.zeros(0)
 
     # -- SciPy path: this object is its own numeric evaluation ------------------------------------
-    def numeric(self) -> ConventionalNLP:
+    def numeric(self, derivatives: str | None = None) -> ConventionalNLP:
         """The SciPy path's evaluation in scaled variables (``cost``, ``constraints``,
-        ``cost_gradient``, ``constraint_jacobian``): this object."""
+        ``cost_gradient``, ``constraint_jacobian``): this object. Its gradients come from the design
+        sensitivity analysis (formulation option ``gradient``), so the SciPy path's ``derivatives``
+        engines of the simultaneous formulations do not apply: naming one is an error."""
+        if derivatives is not None:
+            raise ValueError(f"solver option derivatives={derivatives!r} does not apply to the conventional "
+                             "formulation: its gradients come from design sensitivity analysis; choose it with "
+                             "formulation_options={'gradient': 'direct' | 'adjoint' | 'auto'}")
         self.transcription.path_stats = {"gradient": self.method}
         return self
 

@@ -116,7 +116,12 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     """Solve the scaled NLP with scipy.optimize.minimize."""
     check_options(solver, options)
     options = dict(options)
-    numeric = nlp.numeric(options.pop(DERIVATIVES_OPTION, DEFAULT_DERIVATIVES))
+    engine = options.pop(DERIVATIVES_OPTION, None)
+    # the simultaneous formulations' default engine; an NLP without exact Hessians (the conventional
+    # formulation) has gradients of its own and takes an engine only to refuse it
+    if engine is None and nlp.exact_hessian:
+        engine = DEFAULT_DERIVATIVES
+    numeric = nlp.numeric(engine)
     lby, uby, lbg, ubg = nlp.scaled_bounds()
     bounds = Bounds(lby, uby)
     if solver == "slsqp":
