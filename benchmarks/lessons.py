@@ -11,7 +11,7 @@ Usage (from the repository root)::
 
     PYTHONPATH=. python benchmarks/lessons.py              # fast mode, as CI
     PYTHONPATH=. python benchmarks/lessons.py --full       # full mode
-    PYTHONPATH=. python benchmarks/lessons.py --full lessons/10_evaluation_of_formulations.ipynb
+    PYTHONPATH=. python benchmarks/lessons.py --full lessons/12_evaluation_of_formulations.ipynb
 """
 from __future__ import annotations
 

@@ -128,13 +128,13 @@ def _ex_02_2():
 
 
 # -- 03 first-order collocation --------------------------------------------------------------------
-@exercise("03.1", "(order of TR's velocity error, order of HS's velocity error) between 201 and 401 nodes",
+@exercise("04.1", "(order of TR's velocity error, order of HS's velocity error) between 201 and 401 nodes",
           "log2 of the ratio of the errors of qd at the grid points on two grids that halve h.", atol=0.15)
 def _ex_03_1():
     return (_order("tr", 201, 401, which=1), _order("hs", 201, 401, which=1))
 
 
-@exercise("03.2", "the number of nodes TR needs to match the error of HS at 51 nodes",
+@exercise("04.2", "the number of nodes TR needs to match the error of HS at 51 nodes",
           "fit C in e = C h^2 on TR at 101 nodes, solve C h^2 = e_HS(51) for h, nodes = T / h + 1.", rtol=0.05)
 def _ex_03_2():
     from .examples.oscillator import simulation_problem
@@ -143,7 +143,7 @@ def _ex_03_2():
     return int(np.ceil(horizon / np.sqrt(_nodal_error("hs", 51) / constant))) + 1
 
 
-@exercise("03.3", "the number of constraint-Jacobian nonzeros of TR with accelerations as variables at 101 nodes",
+@exercise("04.3", "the number of constraint-Jacobian nonzeros of TR with accelerations as variables at 101 nodes",
           "count the unknowns each row touches: both defects, the residual at every node, the initial conditions.")
 def _ex_03_3():
     from .api import transcribe
@@ -154,7 +154,7 @@ def _ex_03_3():
 
 
 # -- 04 second-order formulations I ----------------------------------------------------------------
-@exercise("04.1", "(measured order of Newmark with beta = 1/6, gamma = 1/2 between 201 and 401 nodes, "
+@exercise("06.1", "(measured order of Newmark with beta = 1/6, gamma = 1/2 between 201 and 401 nodes, "
           "its error at 401 nodes divided by average acceleration's)",
           "gamma decides the order; beta changes the error constant. Measure both errors against the closed form.",
           rtol=0.05)
@@ -163,7 +163,7 @@ def _ex_04_1():
     return (_order("newmark", 201, 401, beta=1 / 6, gamma=0.5), linear / _nodal_error("newmark", 401))
 
 
-@exercise("04.2", "q at the last node (m) of your explicit central-difference march on 101 nodes",
+@exercise("06.2", "q at the last node (m) of your explicit central-difference march on 101 nodes",
           "start from q_-1 = q_0 - h qd_0 + h^2 qdd_0 / 2 and solve each equation of motion for q_(j+1).",
           rtol=1e-9, atol=1e-12)
 def _ex_04_2():
@@ -172,7 +172,7 @@ def _ex_04_2():
     return float(simulate_formulation(simulation_problem(), "cd", 101).q[0, -1])
 
 
-@exercise("04.3", "the name of the formulation (cd, newmark, tr or hs) with the fewest variables at 101 nodes",
+@exercise("06.3", "the name of the formulation (cd, newmark, tr or hs) with the fewest variables at 101 nodes",
           "count the unknowns per node of each formulation; the fictitious nodes add two.")
 def _ex_04_3():
     from .api import transcribe
@@ -183,7 +183,7 @@ def _ex_04_3():
 
 
 # -- 05 second-order formulations II ---------------------------------------------------------------
-@exercise("05.1", "(order of Hermite's q, order of Hermite's qdd) at the interval midpoints, 201 -> 401 nodes",
+@exercise("07.1", "(order of Hermite's q, order of Hermite's qdd) at the interval midpoints, 201 -> 401 nodes",
           "evaluate the solution's interpolant at the midpoints and compare with the closed form.", atol=0.15)
 def _ex_05_1():
     from .api import simulate_formulation
@@ -201,7 +201,7 @@ def _ex_05_1():
     return tuple(float(np.log2(a / b)) for a, b in zip(*errors))
 
 
-@exercise("05.2", "the three boundaries of Hermite's stability in omega h, in increasing order",
+@exercise("07.2", "the three boundaries of Hermite's stability in omega h, in increasing order",
           "bisect on 'amplification <= 1' between a stable and an unstable omega h; there are three sign changes "
           "below 8.", atol=1e-4)
 def _ex_05_2():
@@ -219,7 +219,7 @@ def _ex_05_2():
     return tuple(boundaries)
 
 
-@exercise("05.3", "the Spline step limit (s) of the suspension's starting design",
+@exercise("07.3", "the Spline step limit (s) of the suspension's starting design",
           "the limit in omega h over the highest natural frequency, from scipy.linalg.eigh(K, M).", rtol=1e-3)
 def _ex_05_3():
     import scipy.linalg
@@ -232,7 +232,7 @@ def _ex_05_3():
     return step_limit("spline", samples=np.arange(0.25, 5.0, 0.25), tolerance=1e-6) / omega_max
 
 
-@exercise("05.4", "the optimal cost (N) of the nested formulation with beta = 1/6 inside, 101 nodes",
+@exercise("07.4", "the optimal cost (N) of the nested formulation with beta = 1/6 inside, 101 nodes",
           "compare with the simultaneous formulation whose nodal values satisfy Newmark's relations with "
           "beta = 1/6 (section 5).", rtol=1e-5)
 def _ex_05_4():
@@ -240,7 +240,7 @@ def _ex_05_4():
 
 
 # -- 06 sparsity and solvers -----------------------------------------------------------------------
-@exercise("06.1", "trust-constr's cost with gtol=1e-10 relative to IPOPT's, minus one (TR, 51 nodes, the "
+@exercise("08.1", "trust-constr's cost with gtol=1e-10 relative to IPOPT's, minus one (TR, 51 nodes, the "
           "lesson's start)", "pass gtol through dl.solve(..., 'scipy', 'trust-constr', gtol=1e-10); the gap "
           "shrinks but stays positive.", rtol=0.2)
 def _ex_06_1():
@@ -264,13 +264,13 @@ def _suspension_nlp(formulation: str, nodes: int):
     return NLP(transcription, z, scaling=False)
 
 
-@exercise("06.2", "the number of Jacobian colours of the suspension's CD transcription at 41 nodes",
+@exercise("08.2", "the number of Jacobian colours of the suspension's CD transcription at 41 nodes",
           "the widest row is a lower bound; greedy_colouring(nlp.jac_pattern) gives the library's count.")
 def _ex_06_2():
     return int(_suspension_nlp("cd", 41).numeric().jacobian_unscaled.n_colours)
 
 
-@exercise("06.3", "the number of nonzeros of the full (symmetric) pattern of the Lagrangian Hessian "
+@exercise("08.3", "the number of nonzeros of the full (symmetric) pattern of the Lagrangian Hessian "
           "(NLP.hess_pattern plus its transpose) of the suspension with CD on 11 points",
           "count the blocks of (q, qd, design) that a nonlinear term couples; a linear term adds nothing.")
 def _ex_06_3():
@@ -287,14 +287,14 @@ def _suspension_start():
     return problem, starting_design(problem)
 
 
-@exercise("07.1", "(seat sag, front sag, rear sag) of the starting design, m",
+@exercise("09.1", "(seat sag, front sag, rear sag) of the starting design, m",
           "each sag is a static load over a spring stiffness; model.static_sag(design) measures them.", rtol=1e-6)
 def _ex_07_1():
     problem, design = _suspension_start()
     return tuple(float(value) for value in problem.model.static_sag(design))
 
 
-@exercise("07.2", "the highest undamped natural frequency (Hz) of the starting design",
+@exercise("09.2", "the highest undamped natural frequency (Hz) of the starting design",
           "scipy.linalg.eigh(K, M) gives omega^2; f = omega / (2 pi).", rtol=1e-4)
 def _ex_07_2():
     import scipy.linalg
@@ -304,7 +304,7 @@ def _ex_07_2():
     return float(np.sqrt(np.max(omega2)) / (2 * np.pi))
 
 
-@exercise("07.3", "the peak seat acceleration on the 0.03 m bump divided by that on the benchmark's bump "
+@exercise("09.3", "the peak seat acceleration on the 0.03 m bump divided by that on the benchmark's bump "
           "(any design)", "the model is linear and starts at rest: how do the responses scale with the road?",
           rtol=1e-4)
 def _ex_07_3():
@@ -334,7 +334,7 @@ def _arm_solution(load_mass: float = 2.0, duration: float = 1.0):
     return api.solve(problem, "tr", nodes, initial_guess=start, formulation_options=options)
 
 
-@exercise("08.1", "the name of the joint (arm.coordinate_names) with the smallest diagonal entry of M at the "
+@exercise("10.1", "the name of the joint (arm.coordinate_names) with the smallest diagonal entry of M at the "
           "lift's initial posture, 2 kg load", "which segment turns about its own long axis, with the load on it?")
 def _ex_08_1():
     from .examples.arm import lifting_problem
@@ -344,13 +344,13 @@ def _ex_08_1():
     return problem.model.coordinate_names[int(np.argmin(np.diag(mass_matrix(q0, 2.0))))]
 
 
-@exercise("08.2", "the effort of the 4 kg lift divided by that of the 2 kg lift (TR, the lesson's grid)",
+@exercise("10.2", "the effort of the 4 kg lift divided by that of the 2 kg lift (TR, the lesson's grid)",
           "warm start the 4 kg solve from the 2 kg optimum; the effort is quadratic in the torques.", rtol=0.01)
 def _ex_08_2():
     return _arm_solution(4.0).cost / _arm_solution().cost
 
 
-@exercise("08.3", "True if the effort of the 1.5 s lift is below that of the 1 s lift, else False",
+@exercise("10.3", "True if the effort of the 1.5 s lift is below that of the 1 s lift, else False",
           "an integral over a longer time of a smaller integrand: compute both efforts.")
 def _ex_08_3():
     return bool(_arm_solution(2.0, 1.5).cost < _arm_solution().cost)
@@ -366,7 +366,7 @@ def _gait_solution(formulation: str = "hs"):
                      formulation_options={"accelerations": "variables"})
 
 
-@exercise("09.1", "the fraction of the kinetic energy lost at the heel strike of the lesson's optimum",
+@exercise("11.1", "the fraction of the kinetic energy lost at the heel strike of the lesson's optimum",
           "kinetic energy = total energy minus that at rest, before (old stance foot) and after (new stance foot).",
           rtol=1e-3)
 def _ex_09_1():
@@ -381,14 +381,14 @@ def _ex_09_1():
     return float(1 - kinetic(q_next, qd_next) / kinetic(qT, qdT))
 
 
-@exercise("09.2", "the re-simulated landing error (cm) of the TR step on the lesson's grid",
+@exercise("11.2", "the re-simulated landing error (cm) of the TR step on the lesson's grid",
           "examples.gait.resimulation_check(solution)['landing_distance'] is in metres.", rtol=0.05)
 def _ex_09_2():
     from .examples.gait import resimulation_check
     return 100 * resimulation_check(_gait_solution("tr"))["landing_distance"]
 
 
-@exercise("09.3", "the Froude number v^2 / (g L) of walking at 1.6 m/s, L the leg length (shank + thigh)",
+@exercise("11.3", "the Froude number v^2 / (g L) of walking at 1.6 m/s, L the leg length (shank + thigh)",
           "the model's parameters hold l_leg, l_thigh and g.", rtol=1e-3)
 def _ex_09_3():
     from .examples.gait import step_problem
@@ -397,7 +397,7 @@ def _ex_09_3():
 
 
 # -- 10 evaluation of the formulations -------------------------------------------------------------
-@exercise("10.1", "(variables, free variables) of HS with accelerations as variables on the walker at twice "
+@exercise("12.1", "(variables, free variables) of HS with accelerations as variables on the walker at twice "
           "the lesson's intervals", "predicted_sizes of the lesson, with N' = 2N: free = variables - equalities.")
 def _ex_10_1():
     from .api import transcribe
@@ -409,7 +409,7 @@ def _ex_10_1():
     return (size, size - int(np.sum(lower == upper)))
 
 
-@exercise("10.2", "True if TR from the knee bump 0 rad reaches the optimum of the 0.6 rad start (cost within "
+@exercise("12.2", "True if TR from the knee bump 0 rad reaches the optimum of the 0.6 rad start (cost within "
           "1e-6) on the lesson's grid, else False",
           "solve with initial_guess(problem, clearance_knee=0.0) and compare the costs; the grid matters.")
 def _ex_10_2():
@@ -425,7 +425,7 @@ def _ex_10_2():
     return bool(abs(cost(0.0) / cost(0.6) - 1) < 1e-6)
 
 
-@exercise("10.3", "(variables, equality rows, inequality rows) of CD on the suspension at the default grid",
+@exercise("12.3", "(variables, equality rows, inequality rows) of CD on the suspension at the default grid",
           "two small grids give the affine law; extrapolate to DEFAULT_NODES.")
 def _ex_10_3():
     from .api import transcribe

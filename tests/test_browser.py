@@ -4,11 +4,11 @@
 Two lessons are opened, each a copy run from JupyterLab's Run menu with ``DYNOPT_LITE_FAST=1`` in
 the server's environment, and every cell must run without a traceback:
 
-* lesson 07 (the suspension design, an example lesson): the bump-height slider of the re-solving
+* lesson 09 (the suspension design, an example lesson): the bump-height slider of the re-solving
   panel is moved with the keyboard (an arrow key on the focused slider handle, as a user would); the
   panel must show a new optimum: the readout and the peak seat acceleration change, and the re-solve
   succeeds;
-* lesson 05 (a method lesson): the omega h slider of the stability panel is moved one step with the
+* lesson 07 (a method lesson): the omega h slider of the stability panel is moved one step with the
   keyboard, then set to 2.1 by typing into its readout; the status must follow, and at 2.1 name CD,
   the explicit central-difference method, as unstable.
 
@@ -37,8 +37,8 @@ import pytest
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
-LESSON = ROOT / "lessons" / "07_suspension_design.ipynb"
-METHOD_LESSON = ROOT / "lessons" / "05_second_order_formulations_ii.ipynb"
+LESSON = ROOT / "lessons" / "09_suspension_design.ipynb"
+METHOD_LESSON = ROOT / "lessons" / "07_second_order_formulations_ii.ipynb"
 CHROMIUM = Path(os.environ.get("DYNOPT_LITE_CHROMIUM", "/usr/bin/chromium"))
 SERVER_START_TIMEOUT = 60.0      # s
 RUN_ALL_TIMEOUT = 150.0          # s, the lesson in fast mode and the panel's first solve
@@ -108,7 +108,7 @@ def _request(url: str, method: str = "GET", token: str = "", timeout: float = 5.
 
 @pytest.fixture
 def lab(tmp_path):
-    """A JupyterLab server on 127.0.0.1 serving copies of lessons 07 and 05; stopped with its kernels after."""
+    """A JupyterLab server on 127.0.0.1 serving copies of lessons 09 and 07; stopped with its kernels after."""
     work, settings, runtime = tmp_path / "lessons", tmp_path / "lab-settings", tmp_path / "runtime"
     for folder in (work, settings, runtime, tmp_path / "workspaces", tmp_path / "config"):
         folder.mkdir()

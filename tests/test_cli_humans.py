@@ -5,7 +5,7 @@ Grids and what the assertions rest on (IPOPT from the examples' initial guesses,
 
 - arm, TR (accelerations as variables) at 11 nodes: 14 iterations, effort 0.038454 s, 3.9 % above
   the converged J* = 0.037013 of tests/test_arm_task.py (second order: about four times its 1.04 % at
-  21 nodes; lesson 08 allows 8 % at 11 nodes). The optimal torques re-simulated in 0.1 s windows from
+  21 nodes; lesson 10 allows 8 % at 11 nodes). The optimal torques re-simulated in 0.1 s windows from
   the grid states end 1.6 mm from the target (CD: 4.7 mm at 11 nodes), well inside the task's 1 cm;
   the open-loop replay of the whole second ends 0.58 m off (errors grow like exp(20 t)), which the row
   reports separately. With a 5 kg load the effort is 0.0960 s (2.5 times the 2 kg effort).

@@ -15,7 +15,7 @@ import pytest
 from dynopt_lite import course
 
 ROOT = Path(__file__).resolve().parent.parent
-CHEAP = ("03.3", "04.3", "07.1", "07.2")
+CHEAP = ("04.3", "06.3", "09.1", "09.2")
 
 
 def _spellings(value):
@@ -53,21 +53,21 @@ def test_a_wrong_answer_is_wrong_with_a_hint_and_no_answer(name):
 
 
 def test_tolerances_decide():
-    reference = course.reference_answer("07.2")                  # rtol 1e-4
-    assert course.check("07.2", reference * (1 + 5e-5))
-    assert not course.check("07.2", reference * (1 + 5e-4))
+    reference = course.reference_answer("09.2")                  # rtol 1e-4
+    assert course.check("09.2", reference * (1 + 5e-5))
+    assert not course.check("09.2", reference * (1 + 5e-4))
 
 
 def test_an_answer_of_the_wrong_shape_is_wrong_and_says_what_is_asked():
-    result = course.check("07.1", 0.01)                          # three sags asked, one given
+    result = course.check("09.1", 0.01)                          # three sags asked, one given
     assert not result.correct
-    assert course.EXERCISES["07.1"].asks in result.message
+    assert course.EXERCISES["09.1"].asks in result.message
 
 
 def test_non_numbers_and_non_finite_answers_are_wrong():
-    assert not course.check("03.3", "many")
-    assert not course.check("03.3", float("nan"))
-    assert not course.check("04.3", 3)
+    assert not course.check("04.3", "many")
+    assert not course.check("04.3", float("nan"))
+    assert not course.check("06.3", 3)
 
 
 def test_an_unknown_exercise_is_a_value_error_listing_the_names():
@@ -81,7 +81,7 @@ def test_an_unknown_exercise_is_a_value_error_listing_the_names():
 
 def test_registering_twice_or_a_bad_name_is_a_value_error():
     with pytest.raises(ValueError, match="registered twice"):
-        course.exercise("04.3", "x", "y")(lambda: 0)
+        course.exercise("06.3", "x", "y")(lambda: 0)
     with pytest.raises(ValueError, match="NN.k"):
         course.exercise("four", "x", "y")
     with pytest.raises(ValueError, match="rtol"):

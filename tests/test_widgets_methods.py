@@ -32,7 +32,7 @@ def test_transcription_panel_redraws_the_pattern_and_the_error():
     coarse = panel.result
     N = coarse.nodes - 1
     assert coarse.pattern.shape == (2 * (N + 1), 2 * (N + 1))      # simulation mode: a square system
-    assert coarse.nonzeros == 8 * N + 2                               # lesson 03's count for TR
+    assert coarse.nonzeros == 8 * N + 2                               # lesson 04's count for TR
     panel.nodes.value = 41
     fine = panel.result
     assert fine.nonzeros == 8 * 40 + 2

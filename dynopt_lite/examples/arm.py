@@ -55,12 +55,12 @@ from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_arm_task.py``
-#: and lesson 08): the formulations agree on the effort within 1.1 % and the windowed re-simulations
+#: and lesson 10): the formulations agree on the effort within 1.1 % and the windowed re-simulations
 #: end within 1 cm of the target (measured 0.5 mm TR, 1.2 mm CD, 2e-3 mm HS; see
 #: :func:`verification_report`).
 DEFAULT_NODES = 21
 #: Formulation options of the command line and the harness: TR and HS with the accelerations as
-#: variables, as in the tests and lesson 08. Measured with IPOPT from :func:`initial_guess` at 11 / 21
+#: variables, as in the tests and lesson 10. Measured with IPOPT from :func:`initial_guess` at 11 / 21
 #: nodes: TR 14 / 16 iterations (1.0 / 1.7 s) against 65 / 69 (19 / 39 s) with eliminated
 #: accelerations, HS 15 / 16 (1.7 / 3.7 s) against 66 / 74 (40 / 81 s); the same optima.
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}

@@ -61,7 +61,7 @@ from .registry import Example, Parameter
 STEP_LENGTH = 0.6
 SPEED = 1.2
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_gait_task.py``
-#: and lesson 09): every formulation within 0.6 % of the converged cost, HS and Hermite re-simulated
+#: and lesson 11): every formulation within 0.6 % of the converged cost, HS and Hermite re-simulated
 #: within 2 cm of the step length (1.7 mm, 1.0 mm measured).
 DEFAULT_NODES = 81
 #: Converged effort J* of the default step (:data:`STEP_LENGTH`, :data:`SPEED`), N^2 m^2 s: HS at 161 and

@@ -1,4 +1,4 @@
-"""A panel for the lifting arm of lesson 08: load mass, duration and target sliders that re-solve
+"""A panel for the lifting arm of lesson 10: load mass, duration and target sliders that re-solve
 (presentation only).
 
     arm_lift_panel()   sliders m_load (kg), T (s) and the target (x, y, z in m) -> the lift of

@@ -1,4 +1,4 @@
-"""A panel for the walking step of lesson 09: speed and step length sliders that re-solve (presentation only).
+"""A panel for the walking step of lesson 11: speed and step length sliders that re-solve (presentation only).
 
     gait_step_panel()      sliders V (m/s) and S (m) -> the periodic step re-solved with
                            :func:`dynopt_lite.solve`, warm started from the previous optimum,

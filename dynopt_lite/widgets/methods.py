@@ -1,10 +1,10 @@
-"""Panels where the methods are taught, lessons 02 to 05 (presentation only).
+"""Panels where the methods are taught, lessons 02 to 07 (presentation only).
 
     fd_step_panel()          lesson 02: the relative step of central differences against the error of
                              the gradients (truncation at large steps, round-off at small ones)
-    transcription_panel()    lessons 03 and 04: formulation and nodes -> the labelled Jacobian sparsity
+    transcription_panel()    lessons 04 and 06: formulation and nodes -> the labelled Jacobian sparsity
                              picture and the error of the simulation against the closed form
-    stability_panel()        lesson 05: omega h -> every formulation's amplification per step and a
+    stability_panel()        lesson 07: omega h -> every formulation's amplification per step and a
                              free-vibration response
 
 Each follows :mod:`dynopt_lite.widgets.base` (controls with ``continuous_update=False``, ``status``,
@@ -156,7 +156,7 @@ def fd_step_panel(problem: Problem | None = None, design=None, nodes: int = 101,
                                  step_range, sweep)
 
 
-# -- lessons 03 and 04: what a formulation builds, and how accurate it is -------------------------
+# -- lessons 04 and 06: what a formulation builds, and how accurate it is -------------------------
 @dataclass
 class TranscriptionView:
     """One formulation on one grid, as :class:`TranscriptionPanel` shows it.
@@ -264,7 +264,7 @@ def transcription_panel(formulations=("tr", "hs"), formulation: str | None = Non
     Parameters
     ----------
     formulations : sequence of str
-        The dropdown's simultaneous formulations (lesson 03: TR and HS; lesson 04: the second-order ones).
+        The dropdown's simultaneous formulations (lesson 04: TR and HS; lesson 06: the second-order ones).
     formulation : str, optional
         Starting formulation (default: the first).
     nodes, nodes_range : int, (min, max, step)
@@ -290,7 +290,7 @@ def transcription_panel(formulations=("tr", "hs"), formulation: str | None = Non
     return TranscriptionPanel(problem, formulations, formulation, int(nodes), nodes_range)
 
 
-# -- lesson 05: stability against omega h -------------------------------------------------------------
+# -- lesson 07: stability against omega h -------------------------------------------------------------
 @dataclass
 class StabilityView:
     """Every formulation at one omega h, as :class:`StabilityPanel` shows it.

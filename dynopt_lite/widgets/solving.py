@@ -1,8 +1,8 @@
-"""Panels about solving, lessons 06 and 10 (presentation only).
+"""Panels about solving, lessons 08 and 12 (presentation only).
 
-    scaling_panel()       lesson 06: solver and scaling on/off -> iterations and optimum of each run,
+    scaling_panel()       lesson 08: solver and scaling on/off -> iterations and optimum of each run,
                           collected side by side (scaling changes the path, not the optimum)
-    formulation_panel()   lesson 10: formulation and grid -> the NLP's size, the effort, and the
+    formulation_panel()   lesson 12: formulation and grid -> the NLP's size, the effort, and the
                           accuracy of the optimum by re-simulation, collected in a work-precision picture
 
 Both follow :mod:`dynopt_lite.widgets.base` and compute through :func:`dynopt_lite.solve` and
@@ -32,7 +32,7 @@ _STYLE = {"description_width": "initial"}
 _BACKEND_OF = {solver: backend for backend, solvers in SOLVERS.items() for solver in solvers}
 
 
-# -- lesson 06: scaling and solvers --------------------------------------------------------------------
+# -- lesson 08: scaling and solvers --------------------------------------------------------------------
 class ScalingPanel(Panel):
     """A solver dropdown and a scaling toggle over one NLP; every run is kept and compared. Built by
     :func:`scaling_panel`."""
@@ -124,7 +124,7 @@ def scaling_panel(problem: Problem | None = None, formulation: str = "cd", nodes
     return ScalingPanel(problem, formulation, nodes, solvers, solver, scaling, initial_guess, options)
 
 
-# -- lesson 10: choosing a formulation -----------------------------------------------------------------
+# -- lesson 12: choosing a formulation -----------------------------------------------------------------
 @dataclass
 class FormulationRun:
     """One solve of :class:`FormulationPanel` with its re-simulation.

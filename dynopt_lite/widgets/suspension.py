@@ -1,4 +1,4 @@
-"""A panel for lesson 07: re-solve the suspension design when a slider moves (presentation only).
+"""A panel for lesson 09: re-solve the suspension design when a slider moves (presentation only).
 
     suspension_panel()   sliders for bump height h (m), speed v (m/s), seat-travel limit (m), a
                          formulation and a grid size; each change re-solves through
@@ -103,5 +103,5 @@ class SuspensionPanel(Panel):
 
 
 def suspension_panel(formulation: str = "cd", nodes: int = 101, **options) -> SuspensionPanel:
-    """The panel of lesson 07 (see the module docstring); ``options`` go to IPOPT via CasADi."""
+    """The panel of lesson 09 (see the module docstring); ``options`` go to IPOPT via CasADi."""
     return SuspensionPanel(formulation, nodes, **options)
