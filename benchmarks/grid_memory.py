@@ -1,13 +1,15 @@
 """Measure the memory a grid costs: the factor ``dynopt_lite.gridcheck.BYTES_PER_GRID_SCALAR``.
 
 For each formulation and grid, a fresh process builds and solves the suspension problem with one
-solver iteration (IPOPT on the CasADi path, the default SciPy solver on the SciPy path) and reports the growth of its peak resident memory
+solver iteration (IPOPT on the CasADi path, the default SciPy solver on the SciPy path) and reports the
+growth of its peak resident memory
 (``resource.getrusage``) over the memory after the imports, with the grid size the registry entry
 estimates (scalar variables plus constraint rows). The factor is the growth between two grids
 divided by the growth of the grid size.
 
     python benchmarks/grid_memory.py [--formulations tr,hs,cd] [--nodes 2001,8001] [--backend casadi]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +35,9 @@ print(json.dumps({"formulation": formulation, "nodes": nodes, "bytes": after - b
 
 
 def measure(formulation: str, nodes: int, backend: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", CHILD, formulation, str(nodes), backend], capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, formulation, str(nodes), backend], capture_output=True, text=True, check=True
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -48,11 +51,15 @@ def main(argv=None):
     for formulation in args.formulations.split(","):
         records = [measure(formulation, n, args.backend) for n in grids]
         for r in records:
-            print(f"{formulation:8s} {args.backend:6s} nodes {r['nodes']:7d}  size {r['size']:10.0f}  peak growth "
-                  f"{r['bytes'] / 1e6:9.1f} MB  ({r['bytes'] / r['size']:.0f} B per scalar)")
+            print(
+                f"{formulation:8s} {args.backend:6s} nodes {r['nodes']:7d}  size {r['size']:10.0f}  peak growth "
+                f"{r['bytes'] / 1e6:9.1f} MB  ({r['bytes'] / r['size']:.0f} B per scalar)"
+            )
         for a, b in itertools.pairwise(records):
-            print(f"{formulation:8s} {args.backend:6s} factor {a['nodes']} -> {b['nodes']}: "
-                  f"{(b['bytes'] - a['bytes']) / (b['size'] - a['size']):.0f} B per scalar")
+            print(
+                f"{formulation:8s} {args.backend:6s} factor {a['nodes']} -> {b['nodes']}: "
+                f"{(b['bytes'] - a['bytes']) / (b['size'] - a['size']):.0f} B per scalar"
+            )
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ Usage (from the repository root)::
     PYTHONPATH=. python benchmarks/lessons.py --full       # full mode
     PYTHONPATH=. python benchmarks/lessons.py --full lessons/12_evaluation_of_formulations.ipynb
 """
+
 from __future__ import annotations
 
 import argparse
@@ -43,8 +44,22 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "lessons.xml"
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval-lax",
-                               *arguments.paths, f"--junitxml={report}"], check=False, cwd=ROOT, env=env)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                "--nbval-lax",
+                *arguments.paths,
+                f"--junitxml={report}",
+            ],
+            check=False,
+            cwd=ROOT,
+            env=env,
+        )
         wall = time.perf_counter() - start
         per_notebook = defaultdict(float)
         cells = defaultdict(int)
@@ -62,10 +77,15 @@ def main(argv=None) -> int:
         seconds = per_notebook[name]
         verdict = "" if arguments.full else f"  {'yes' if seconds < NOTEBOOK_BUDGET_S else 'NO'}"
         print(f"{name:{width}s}  {cells[name]:5d}  {failed[name]:6d}  {seconds:7.1f}{verdict}")
-    total = (f"whole set {wall:.0f} s wall" if arguments.full else
-             f"whole set {wall:.0f} s wall (budget {TOTAL_BUDGET_S:.0f} s: {'within' if wall < TOTAL_BUDGET_S else 'OVER'})")
-    print(f"\n{len(per_notebook)} notebooks, slowest {max(per_notebook.values(), default=0):.1f} s; {total}; "
-          f"pytest exit status {done.returncode}")
+    total = (
+        f"whole set {wall:.0f} s wall"
+        if arguments.full
+        else f"whole set {wall:.0f} s wall (budget {TOTAL_BUDGET_S:.0f} s: {'within' if wall < TOTAL_BUDGET_S else 'OVER'})"  # noqa: E501
+    )
+    print(
+        f"\n{len(per_notebook)} notebooks, slowest {max(per_notebook.values(), default=0):.1f} s; {total}; "
+        f"pytest exit status {done.returncode}"
+    )
     return done.returncode
 
 

@@ -29,6 +29,7 @@ Pinned so that the comparison with the library is like for like:
 
 Run ``python benchmarks/opti_baseline.py --nodes 200`` for a one-off check.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -43,8 +44,14 @@ from dynopt_lite.examples.suspension import suspension_limits, suspension_proble
 
 #: IPOPT options of the baseline: the library's tolerances (solvers/casadi_backend.IPOPT_DEFAULTS),
 #: everything else IPOPT's default.
-BASELINE_IPOPT = {"ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                  "print_time": 0, "record_time": True}     # record_time: timings in stats(), no output
+BASELINE_IPOPT = {
+    "ipopt.tol": 1e-8,
+    "ipopt.max_iter": 3000,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": 0,
+    "record_time": True,
+}  # record_time: timings in stats(), no output
 
 
 def _numbers():
@@ -54,8 +61,15 @@ def _numbers():
     par = dict(model.parameters)
     limits = suspension_limits(model)
     lower, upper = problem.design_bounds()
-    return {"par": par, "limits": limits, "lower": lower, "upper": upper, "start": problem.design_start(),
-            "names": problem.design_names, "T": problem.horizon}
+    return {
+        "par": par,
+        "limits": limits,
+        "lower": lower,
+        "upper": upper,
+        "start": problem.design_start(),
+        "names": problem.design_names,
+        "T": problem.horizon,
+    }
 
 
 def road(t, par):
@@ -77,11 +91,9 @@ def matrices(par):
     """M and D (numeric) of the spec: delta = D q - y."""
     a, b, d = par["a"], par["b"], par["d"]
     M = np.diag([par["m1"], par["m2"], par["I"], par["m4"], par["m5"]])
-    D = np.array([[1, -1, -d, 0, 0],
-                  [0, 1, a, -1, 0],
-                  [0, 1, -b, 0, -1],
-                  [0, 0, 0, 1, 0],
-                  [0, 0, 0, 0, 1]], dtype=float)
+    D = np.array(
+        [[1, -1, -d, 0, 0], [0, 1, a, -1, 0], [0, 1, -b, 0, -1], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1]], dtype=float
+    )
     return M, D
 
 
@@ -97,8 +109,10 @@ def _simulate_start(nums, N):
 
     def accel(t, q, qd):
         y_f, y_r, dy_f, dy_r = road(np.atleast_1d(t), par)
-        y = np.zeros((5, y_f.size)); y[3], y[4] = y_f, y_r
-        dy = np.zeros((5, y_f.size)); dy[3], dy[4] = dy_f, dy_r
+        y = np.zeros((5, y_f.size))
+        y[3], y[4] = y_f, y_r
+        dy = np.zeros((5, y_f.size))
+        dy[3], dy[4] = dy_f, dy_r
         F = D.T @ (np.diag(kvec) @ y + np.diag(cvec) @ dy)
         return Minv @ (F - C @ qd - K @ q)
 
@@ -107,8 +121,9 @@ def _simulate_start(nums, N):
         return np.concatenate([x[5:], accel(t, q, qd)[:, 0]])
 
     T = nums["T"]
-    ode = solve_ivp(rhs, (0.0, T), np.zeros(10), method="DOP853", rtol=1e-8, atol=1e-10, dense_output=True,
-                    max_step=T / 200)
+    ode = solve_ivp(
+        rhs, (0.0, T), np.zeros(10), method="DOP853", rtol=1e-8, atol=1e-10, dense_output=True, max_step=T / 200
+    )
     t = np.linspace(0.0, T, N + 1)
     X = ode.sol(t)
     zdd1 = accel(t, X[:5], X[5:])[0]
@@ -126,9 +141,9 @@ def build_opti(N: int, options: dict | None = None):
     Minv = np.linalg.inv(M)
 
     opti = ca.Opti()
-    X = opti.variable(10, N + 1)          # states (q, qd) at the grid points
-    p = opti.variable(6)                  # k1, c1, k2, c2, k3, c3
-    beta = opti.variable()                # peak |zdd1|
+    X = opti.variable(10, N + 1)  # states (q, qd) at the grid points
+    p = opti.variable(6)  # k1, c1, k2, c2, k3, c3
+    beta = opti.variable()  # peak |zdd1|
 
     # dynamics xdot = f(x, p, road) as a Function, called at every node
     x_s, p_s, r_s = ca.MX.sym("x", 10), ca.MX.sym("p", 6), ca.MX.sym("r", 4)
@@ -150,12 +165,13 @@ def build_opti(N: int, options: dict | None = None):
     opti.subject_to(X[:, 0] == 0)
     for k in range(N):
         opti.subject_to(X[:, k + 1] == X[:, k] + h / 2 * (xdot[k] + xdot[k + 1]))
-    limits = np.array([lim["seat_travel"], lim["front_stroke"], lim["rear_stroke"], lim["front_tyre"],
-                       lim["rear_tyre"]])
+    limits = np.array(
+        [lim["seat_travel"], lim["front_stroke"], lim["rear_stroke"], lim["front_tyre"], lim["rear_tyre"]]
+    )
     for k in range(N + 1):
         delta = ca.mtimes(D, X[:5, k]) - ca.DM([0, 0, 0, y_f[k], y_r[k]])
         opti.subject_to(opti.bounded(-limits, delta, limits))
-        opti.subject_to(opti.bounded(-beta, xdot[k][5], beta))     # zdd1 = xdot row 5
+        opti.subject_to(opti.bounded(-beta, xdot[k][5], beta))  # zdd1 = xdot row 5
     W_f = par["g"] * (par["m2"] * par["b"] + par["m1"] * (par["b"] + par["d"])) / (par["a"] + par["b"])
     W_r = par["g"] * (par["m2"] * par["a"] + par["m1"] * (par["a"] - par["d"])) / (par["a"] + par["b"])
     opti.subject_to(par["m1"] * par["g"] / p[0] <= lim["seat_sag"])
@@ -187,22 +203,40 @@ def solve_baseline(N: int, options: dict | None = None) -> dict:
         stats, ok = opti.stats(), False
         cost, design = float(opti.debug.value(beta)), np.array(opti.debug.value(p)).ravel()
     t3, c3 = time.perf_counter(), time.process_time()
-    return {"N": N, "success": ok and bool(stats.get("success", False)),
-            "status": str(stats.get("return_status")), "cost": cost,
-            "design": dict(zip(nums["names"], design.tolist())), "iterations": int(stats.get("iter_count", 0)),
-            "build_time_s": (t1 - t0) + (t2 - t1), "model_build_s": t1 - t0, "start_s": t2 - t1,
-            "solve_time_s": t3 - t2, "total_s": t3 - t0, "build_cpu_s": c2 - c0, "solve_cpu_s": c3 - c2, "n_variables": int(opti.nx), "n_constraints": int(opti.ng),
-            "ipopt_timing": {k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_"))
-                             or k == "iter_count"},
-            "n_calls": {k: int(v) for k, v in stats.items() if k.startswith("n_call_")}}
+    return {
+        "N": N,
+        "success": ok and bool(stats.get("success", False)),
+        "status": str(stats.get("return_status")),
+        "cost": cost,
+        "design": dict(zip(nums["names"], design.tolist())),
+        "iterations": int(stats.get("iter_count", 0)),
+        "build_time_s": (t1 - t0) + (t2 - t1),
+        "model_build_s": t1 - t0,
+        "start_s": t2 - t1,
+        "solve_time_s": t3 - t2,
+        "total_s": t3 - t0,
+        "build_cpu_s": c2 - c0,
+        "solve_cpu_s": c3 - c2,
+        "n_variables": int(opti.nx),
+        "n_constraints": int(opti.ng),
+        "ipopt_timing": {
+            k: float(v) for k, v in stats.items() if k.startswith(("t_proc_", "t_wall_")) or k == "iter_count"
+        },
+        "n_calls": {k: int(v) for k, v in stats.items() if k.startswith("n_call_")},
+    }
 
 
 def library_tr(N: int) -> dict:
     """The library's TR optimum at N intervals (CasADi, IPOPT defaults of the library)."""
     from dynopt_lite.api import solve
+
     sol = solve(suspension_problem(), "tr", N + 1, "casadi")
-    return {"cost": float(sol.cost), "design": dict(sol.design), "success": bool(sol.success),
-            "iterations": sol.stats["iterations"]}
+    return {
+        "cost": float(sol.cost),
+        "design": dict(sol.design),
+        "success": bool(sol.success),
+        "iterations": sol.stats["iterations"],
+    }
 
 
 def relative_difference(baseline: dict, library: dict) -> float:
@@ -212,8 +246,9 @@ def relative_difference(baseline: dict, library: dict) -> float:
     return float(max(diffs))
 
 
-def check_against_library(N: int, tolerance: float = 1e-6, baseline: dict | None = None,
-                          library: dict | None = None) -> float:
+def check_against_library(
+    N: int, tolerance: float = 1e-6, baseline: dict | None = None, library: dict | None = None
+) -> float:
     """Assert the baseline reaches the library's TR optimum within ``tolerance`` (relative)."""
     baseline = solve_baseline(N) if baseline is None else baseline
     library = library_tr(N) if library is None else library

@@ -32,6 +32,7 @@ Usage (from the repository root)::
     PYTHONPATH=. python benchmarks/run.py --nodes 200,400 --formulations tr,cd --backends casadi
     PYTHONPATH=. python benchmarks/run.py --report benchmarks/results.json  # tables from a JSON file
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,8 +52,12 @@ ROOT = HERE.parent
 FORMULATIONS = ("conventional", "tr", "hs", "cd", "newmark", "hermite", "spline")
 SIMULTANEOUS = FORMULATIONS[1:]
 #: (backend, solver) pairs; sqpmethod is opt-in (``--solvers``), practical on small problems only
-SOLVER_PAIRS = {"ipopt": ("casadi", "ipopt"), "trust-constr": ("scipy", "trust-constr"),
-                "slsqp": ("scipy", "slsqp"), "sqpmethod": ("casadi", "sqpmethod")}
+SOLVER_PAIRS = {
+    "ipopt": ("casadi", "ipopt"),
+    "trust-constr": ("scipy", "trust-constr"),
+    "slsqp": ("scipy", "slsqp"),
+    "sqpmethod": ("casadi", "sqpmethod"),
+}
 DEFAULT_SOLVERS = ("ipopt", "trust-constr", "slsqp")
 #: options pinned for the library-versus-baseline comparison, applied to BOTH sides: IPOPT relaxes
 #: every bound by bound_relax_factor (1e-8) in the units the solver sees; the library's scaled
@@ -60,8 +65,7 @@ DEFAULT_SOLVERS = ("ipopt", "trust-constr", "slsqp")
 #: so with the default the two reach optima 4e-4 apart. With 0 both solve the same constraints.
 COMPARISON_OPTIONS = {"ipopt.bound_relax_factor": 0.0}
 #: the conventional formulation's gradient study: design variables added in this order
-GRADIENT_PARAMETERS = ("k1", "c1", "k2", "c2", "k3", "c3", "k4", "k5", "c4", "c5", "m1", "m2", "I",
-                       "m4", "m5", "d")
+GRADIENT_PARAMETERS = ("k1", "c1", "k2", "c2", "k3", "c3", "k4", "k5", "c4", "c5", "m1", "m2", "I", "m4", "m5", "d")
 GRADIENT_NB = (1, 2, 4, 6, 8, 12, 16)
 
 
@@ -70,12 +74,14 @@ GRADIENT_NB = (1, 2, 4, 6, 8, 12, 16)
 # ------------------------------------------------------------------------------------------------
 def _maxrss_mb() -> float:
     import resource
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: KiB
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
 def _instrument_casadi():
     """Wrap casadi_backend.build to keep the nlpsol it creates and time its creation."""
     from dynopt_lite.solvers import casadi_backend
+
     record = {}
     original = casadi_backend.build
 
@@ -127,6 +133,7 @@ def _ipopt_stats(record) -> dict:
 def _instrument_backend_cpu():
     """Wrap the backends' solve functions to measure their process (CPU) time."""
     from dynopt_lite.solvers import casadi_backend, scipy_backend
+
     record = {"solve_cpu_s": 0.0}
 
     def timed(fn):
@@ -136,6 +143,7 @@ def _instrument_backend_cpu():
                 return fn(*args, **kwargs)
             finally:
                 record["solve_cpu_s"] += time.process_time() - start
+
         return wrapper
 
     casadi_backend.solve = timed(casadi_backend.solve)
@@ -145,8 +153,10 @@ def _instrument_backend_cpu():
 
 def _library(spec) -> dict:
     import numpy as np
+
     from dynopt_lite.api import solve
     from dynopt_lite.examples.suspension import suspension_problem
+
     problem = suspension_problem()
     record = _instrument_casadi() if spec["backend"] == "casadi" else {}
     cpu = _instrument_backend_cpu()
@@ -154,20 +164,29 @@ def _library(spec) -> dict:
     profiler = None
     if spec.get("profile"):
         import cProfile
+
         profiler = cProfile.Profile()
         profiler.enable()
-    sol = solve(problem, spec["formulation"], spec["N"] + 1, spec["backend"], spec["solver"],
-                **spec.get("options", {}))
+    sol = solve(problem, spec["formulation"], spec["N"] + 1, spec["backend"], spec["solver"], **spec.get("options", {}))
     cpu_total = time.process_time() - cpu_start
     if profiler is not None:
         profiler.disable()
     stats = sol.stats
-    out = {"status": sol.status, "success": bool(sol.success), "cost": float(sol.cost),
-           "design": {k: float(v) for k, v in sol.design.items()}, "iterations": int(stats["iterations"]),
-           "build_s": float(stats["build_time_s"]), "solve_s": float(stats["wall_time_s"]),
-           "n_variables": int(stats["n_variables"]), "n_equality": int(stats["n_equality"]),
-           "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"]),
-           "solve_cpu_s": cpu["solve_cpu_s"], "build_cpu_s": cpu_total - cpu["solve_cpu_s"]}
+    out = {
+        "status": sol.status,
+        "success": bool(sol.success),
+        "cost": float(sol.cost),
+        "design": {k: float(v) for k, v in sol.design.items()},
+        "iterations": int(stats["iterations"]),
+        "build_s": float(stats["build_time_s"]),
+        "solve_s": float(stats["wall_time_s"]),
+        "n_variables": int(stats["n_variables"]),
+        "n_equality": int(stats["n_equality"]),
+        "n_inequality": int(stats["n_inequality"]),
+        "jac_nnz": int(stats["jac_nnz"]),
+        "solve_cpu_s": cpu["solve_cpu_s"],
+        "build_cpu_s": cpu_total - cpu["solve_cpu_s"],
+    }
     ipopt = _ipopt_stats(record)
     if ipopt:
         out["ipopt"] = ipopt
@@ -182,6 +201,7 @@ def _library(spec) -> dict:
 def _profile_text(profiler, limit: int = 25) -> str:
     import io
     import pstats
+
     stream = io.StringIO()
     pstats.Stats(profiler, stream=stream).sort_stats("tottime").print_stats(limit)
     return stream.getvalue()
@@ -190,23 +210,41 @@ def _profile_text(profiler, limit: int = 25) -> str:
 def _baseline(spec) -> dict:
     sys.path.insert(0, str(HERE))
     import opti_baseline
+
     r = opti_baseline.solve_baseline(spec["N"], spec.get("options", {}))
-    return {"status": r["status"], "success": r["success"], "cost": r["cost"], "design": r["design"],
-            "iterations": r["iterations"], "build_s": r["build_time_s"], "model_build_s": r["model_build_s"],
-            "start_s": r["start_s"], "solve_s": r["solve_time_s"], "n_variables": r["n_variables"],
-            "build_cpu_s": r["build_cpu_s"], "solve_cpu_s": r["solve_cpu_s"],
-            "ipopt": {**r["ipopt_timing"], **r["n_calls"]}}
+    return {
+        "status": r["status"],
+        "success": r["success"],
+        "cost": r["cost"],
+        "design": r["design"],
+        "iterations": r["iterations"],
+        "build_s": r["build_time_s"],
+        "model_build_s": r["model_build_s"],
+        "start_s": r["start_s"],
+        "solve_s": r["solve_time_s"],
+        "n_variables": r["n_variables"],
+        "build_cpu_s": r["build_cpu_s"],
+        "solve_cpu_s": r["solve_cpu_s"],
+        "ipopt": {**r["ipopt_timing"], **r["n_calls"]},
+    }
 
 
 def _gradients(spec) -> dict:
     from dynopt_lite.examples.suspension import suspension_problem
     from dynopt_lite.formulations.conventional import design_gradients
     from dynopt_lite.problem import DesignVariable
+
     problem = suspension_problem()
     problem = problem.replace(design=_design_variables(problem, spec["nb"], DesignVariable))
     result = design_gradients(problem, nodes=spec["N"] + 1, method=spec["method"])
-    return {"status": "ok", "success": True, "time_s": float(result.time_s), "simulations": int(result.simulations),
-            "n_functions": int(1 + result.constraints.size), "nz": int(result.z.size)}
+    return {
+        "status": "ok",
+        "success": True,
+        "time_s": float(result.time_s),
+        "simulations": int(result.simulations),
+        "n_functions": int(1 + result.constraints.size),
+        "nz": int(result.z.size),
+    }
 
 
 def _design_variables(problem, nb, DesignVariable):
@@ -225,10 +263,12 @@ def _design_variables(problem, nb, DesignVariable):
 
 
 def worker(spec: dict) -> dict:
-    import numpy  # noqa: F401  (imports before the reference RSS)
     import casadi  # noqa: F401
+    import numpy  # noqa: F401  (imports before the reference RSS)
     import scipy.optimize  # noqa: F401
+
     import dynopt_lite.api  # noqa: F401
+
     rss_imports = _maxrss_mb()
     start = time.perf_counter()
     kind = spec["kind"]
@@ -243,20 +283,33 @@ def worker(spec: dict) -> dict:
 # driver
 # ------------------------------------------------------------------------------------------------
 def _key(spec) -> str:
-    parts = [spec["kind"], spec.get("formulation", ""), spec.get("solver", ""), spec.get("method", ""),
-             str(spec["N"]), str(spec.get("nb", "")), json.dumps(spec.get("options", {}), sort_keys=True),
-             str(spec.get("repeat", 0))]
+    parts = [
+        spec["kind"],
+        spec.get("formulation", ""),
+        spec.get("solver", ""),
+        spec.get("method", ""),
+        str(spec["N"]),
+        str(spec.get("nb", "")),
+        json.dumps(spec.get("options", {}), sort_keys=True),
+        str(spec.get("repeat", 0)),
+    ]
     return "|".join(parts)
 
 
 def run_spec(spec: dict, timeout: float) -> dict:
     """Run one measurement in a subprocess; a run over ``timeout`` s is killed and reported."""
     env = dict(os.environ)
-    env.update({"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                "PYTHONPATH": os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])})
-    for attempt in range(3):
+    env.update(
+        {
+            "OPENBLAS_NUM_THREADS": "1",
+            "OMP_NUM_THREADS": "1",
+            "MKL_NUM_THREADS": "1",
+            "PYTHONPATH": os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p]),
+        }
+    )
+    for _attempt in range(3):
         result = _run_once(spec, timeout, env)
-        if result.get("returncode", 0) >= 0:     # killed by a signal (not by our timeout): retry
+        if result.get("returncode", 0) >= 0:  # killed by a signal (not by our timeout): retry
             return result
         print(f"    worker killed by signal {-result['returncode']}; retrying", flush=True)
     return result
@@ -265,30 +318,46 @@ def run_spec(spec: dict, timeout: float) -> dict:
 def _run_once(spec, timeout, env) -> dict:
     start = time.perf_counter()
     try:
-        proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(spec)],
-                              capture_output=True, text=True, timeout=timeout, env=env, cwd=str(ROOT))
+        proc = subprocess.run(
+            [sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(spec)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=env,
+            cwd=str(ROOT),
+        )
     except subprocess.TimeoutExpired:
-        return {"status": "timeout", "success": False, "timeout_s": timeout,
-                "wall_s": time.perf_counter() - start}
+        return {"status": "timeout", "success": False, "timeout_s": timeout, "wall_s": time.perf_counter() - start}
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     if proc.returncode != 0 or not lines:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
-        return {"status": "error", "success": False, "error": " | ".join(tail), "returncode": proc.returncode,
-                "wall_s": time.perf_counter() - start}
-    return json.loads(lines[-1][len("RESULT "):])
+        return {
+            "status": "error",
+            "success": False,
+            "error": " | ".join(tail),
+            "returncode": proc.returncode,
+            "wall_s": time.perf_counter() - start,
+        }
+    return json.loads(lines[-1][len("RESULT ") :])
 
 
 def machine() -> dict:
-    info = {"date": time.strftime("%Y-%m-%d %H:%M %Z"), "python": platform.python_version(),
-            "platform": platform.platform(), "nproc": os.cpu_count()}
+    info = {
+        "date": time.strftime("%Y-%m-%d %H:%M %Z"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "nproc": os.cpu_count(),
+    }
     try:
         text = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        info["cpu"] = next((l.split(":", 1)[1].strip() for l in text.splitlines() if l.startswith("Model name")), "")
+        info["cpu"] = next(
+            (line.split(":", 1)[1].strip() for line in text.splitlines() if line.startswith("Model name")), ""
+        )
     except OSError:
         info["cpu"] = platform.processor()
     try:
         with open("/proc/meminfo") as fh:
-            info["memory_gb"] = round(int(fh.readline().split()[1]) / 1024 ** 2, 1)
+            info["memory_gb"] = round(int(fh.readline().split()[1]) / 1024**2, 1)
     except OSError:
         pass
     try:
@@ -298,6 +367,7 @@ def machine() -> dict:
     import casadi
     import numpy
     import scipy
+
     info.update({"casadi": casadi.__version__, "numpy": numpy.__version__, "scipy": scipy.__version__})
     return info
 
@@ -347,7 +417,8 @@ def plan(args) -> list[dict]:
             return (0, 0, 0)
         simultaneous = spec["formulation"] != "conventional"
         return (2, int(simultaneous), spec["N"] if simultaneous else 0)
-    return sorted(specs + extra, key=priority)          # sorted() is stable: the order within a class stays
+
+    return sorted(specs + extra, key=priority)  # sorted() is stable: the order within a class stays
 
 
 def _median_result(runs: list[dict]) -> dict:
@@ -381,7 +452,7 @@ def per_iteration(r: dict, cpu: bool = False) -> float | None:
 
 
 def execute(args, specs, results: dict, save) -> None:
-    over_budget = {}      # (formulation, solver) -> smallest N that timed out: larger N are skipped
+    over_budget = {}  # (formulation, solver) -> smallest N that timed out: larger N are skipped
     for r in results.values():
         s = r.get("spec", {})
         if r.get("status") == "timeout" and s.get("kind") == "library":
@@ -392,8 +463,10 @@ def execute(args, specs, results: dict, save) -> None:
             _comparison(args, spec["N"], results, save)
             continue
         if spec["kind"] == "library" and spec["N"] > over_budget.get((spec["formulation"], spec["solver"]), math.inf):
-            print(f"  skip {spec['formulation']} {spec['solver']} N = {spec['N']}: a smaller N ran over the budget",
-                  flush=True)
+            print(
+                f"  skip {spec['formulation']} {spec['solver']} N = {spec['N']}: a smaller N ran over the budget",
+                flush=True,
+            )
             continue
         repeats = args.repeats
         if spec["kind"] == "library" and spec["backend"] == "scipy" and spec["formulation"] != "conventional":
@@ -438,8 +511,11 @@ def _comparison(args, N, results, save):
 def _progress(spec, r):
     label = " ".join(str(spec.get(k, "")) for k in ("kind", "formulation", "solver", "method", "N", "nb", "repeat"))
     t = r.get("solve_s", r.get("time_s", r.get("wall_s", 0.0)))
-    print(f"  [{time.strftime('%H:%M:%S')}] {label}: {r.get('status')} {t:.3f} s "
-          f"(iterations {r.get('iterations', '-')}, peak {r.get('peak_mb', float('nan')):.0f} MB)", flush=True)
+    print(
+        f"  [{time.strftime('%H:%M:%S')}] {label}: {r.get('status')} {t:.3f} s "
+        f"(iterations {r.get('iterations', '-')}, peak {r.get('peak_mb', float('nan')):.0f} MB)",
+        flush=True,
+    )
 
 
 # ------------------------------------------------------------------------------------------------
@@ -452,8 +528,15 @@ def grouped(results: dict) -> dict:
         if not isinstance(r, dict) or "spec" not in r:
             continue
         s = r["spec"]
-        key = (s["kind"], s.get("formulation", ""), s.get("solver", ""), s.get("method", ""), s["N"],
-               s.get("nb", 0), s.get("role", ""))
+        key = (
+            s["kind"],
+            s.get("formulation", ""),
+            s.get("solver", ""),
+            s.get("method", ""),
+            s["N"],
+            s.get("nb", 0),
+            s.get("role", ""),
+        )
         buckets.setdefault(key, []).append(r)
     return {k: _median_result(v) for k, v in buckets.items()}
 
@@ -479,19 +562,25 @@ def report(results: dict, meta: dict | None = None) -> str:
     ms = lambda v: v * 1e3 if v is not None else None  # noqa: E731
     lines = []
     if meta:
-        lines.append(f"Machine: {meta.get('cpu')}, {meta.get('nproc')} cores, {meta.get('memory_gb')} GB; "
-                     f"Python {meta.get('python')}, CasADi {meta.get('casadi')}, NumPy {meta.get('numpy')}, "
-                     f"SciPy {meta.get('scipy')}; {meta.get('date')}; load average at start "
-                     f"{tuple(round(x, 1) for x in meta.get('load_average_start', ()))}")
+        lines.append(
+            f"Machine: {meta.get('cpu')}, {meta.get('nproc')} cores, {meta.get('memory_gb')} GB; "
+            f"Python {meta.get('python')}, CasADi {meta.get('casadi')}, NumPy {meta.get('numpy')}, "
+            f"SciPy {meta.get('scipy')}; {meta.get('date')}; load average at start "
+            f"{tuple(round(x, 1) for x in meta.get('load_average_start', ()))}"
+        )
         for again in meta.get("resumed", []):
-            lines.append(f"Resumed {again.get('date')} (load average {tuple(round(x, 1) for x in again.get('load_average_start', ()))}): "
-                         "the runs missing from the file were measured then.")
+            lines.append(
+                f"Resumed {again.get('date')} (load average {tuple(round(x, 1) for x in again.get('load_average_start', ()))}): "  # noqa: E501
+                "the runs missing from the file were measured then."
+            )
         lines.append("")
     # main table
     lines.append("### Every formulation and solver (median of the repeats; N intervals)")
     lines.append("")
-    lines.append("| formulation | solver | N | status | iter | build s | solve s | solve CPU s | ms/iter "
-                 "| CPU ms/iter | nlpsol create s | IPOPT internal % | peak MB | +MB | cost |")
+    lines.append(
+        "| formulation | solver | N | status | iter | build s | solve s | solve CPU s | ms/iter "
+        "| CPU ms/iter | nlpsol create s | IPOPT internal % | peak MB | +MB | cost |"
+    )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lib = {k: v for k, v in g.items() if k[0] == "library" and k[6] == ""}
     order = {f: i for i, f in enumerate(FORMULATIONS)}
@@ -504,23 +593,28 @@ def report(results: dict, meta: dict | None = None) -> str:
         if status == "timeout":
             status = f"timeout > {r.get('timeout_s', 0):.0f} s"
         it = r.get("iterations")
-        lines.append(f"| {key[1]} | {key[2]} | {key[4]} | {status} | {it if it is not None else '-'} "
-                     f"| {_fmt(r.get('build_s'))} | {_fmt(r.get('solve_s'))} | {_fmt(r.get('solve_cpu_s'))} "
-                     f"| {_fmt(ms(per_iteration(r)))} | {_fmt(ms(per_iteration(r, cpu=True)))} "
-                     f"| {_fmt(ip.get('nlpsol_create_s'))} | {_fmt(internal, '.0f')} "
-                     f"| {_fmt(r.get('peak_mb'), '.0f')} | {_fmt(r.get('delta_mb'), '.0f')} | {_fmt(r.get('cost'), '.6f')} |")
+        lines.append(
+            f"| {key[1]} | {key[2]} | {key[4]} | {status} | {it if it is not None else '-'} "
+            f"| {_fmt(r.get('build_s'))} | {_fmt(r.get('solve_s'))} | {_fmt(r.get('solve_cpu_s'))} "
+            f"| {_fmt(ms(per_iteration(r)))} | {_fmt(ms(per_iteration(r, cpu=True)))} "
+            f"| {_fmt(ip.get('nlpsol_create_s'))} | {_fmt(internal, '.0f')} "
+            f"| {_fmt(r.get('peak_mb'), '.0f')} | {_fmt(r.get('delta_mb'), '.0f')} | {_fmt(r.get('cost'), '.6f')} |"
+        )
     lines.append("")
     # exponents
     lines.append("### Fitted exponents against N (least squares on log-log over the converged N)")
     lines.append("")
-    lines.append("| formulation | solver | N measured | iterations | solve (wall) | solve (CPU) | per iteration (wall) "
-                 "| per iteration (CPU) | per iteration 200 -> 1600 (wall / CPU) |")
+    lines.append(
+        "| formulation | solver | N measured | iterations | solve (wall) | solve (CPU) | per iteration (wall) "
+        "| per iteration (CPU) | per iteration 200 -> 1600 (wall / CPU) |"
+    )
     lines.append("|---|---|---|---|---|---|---|---|---|")
     pairs = sorted({(k[1], k[2]) for k in lib}, key=lambda p: (solver_order.get(p[1], 9), order.get(p[0], 9)))
     exponents = {}
     for f, s in pairs:
-        rows = sorted(((k[4], r) for k, r in lib.items() if k[1] == f and k[2] == s and r.get("success")),
-                      key=lambda x: x[0])
+        rows = sorted(
+            ((k[4], r) for k, r in lib.items() if k[1] == f and k[2] == s and r.get("success")), key=lambda x: x[0]
+        )
         ns = [n for n, _ in rows]
         e_solve = fit_exponent(ns, [r["solve_s"] for _, r in rows])
         e_solve_cpu = fit_exponent(ns, [r.get("solve_cpu_s") for _, r in rows])
@@ -531,13 +625,20 @@ def report(results: dict, meta: dict | None = None) -> str:
         if 200 in d and 1600 in d:
             two = math.log(per_iteration(d[1600]) / per_iteration(d[200])) / math.log(8)
             two_cpu = math.log(per_iteration(d[1600], True) / per_iteration(d[200], True)) / math.log(8)
-        exponents[(f, s)] = {"solve": e_solve, "solve_cpu": e_solve_cpu, "per_iteration": e_iter,
-                             "per_iteration_cpu": e_iter_cpu, "per_iteration_200_1600": two,
-                             "per_iteration_200_1600_cpu": two_cpu}
-        lines.append(f"| {f} | {s} | {','.join(map(str, ns)) or '-'} "
-                     f"| {','.join(str(r['iterations']) for _, r in rows) or '-'} "
-                     f"| {_fmt(e_solve, '.2f')} | {_fmt(e_solve_cpu, '.2f')} | {_fmt(e_iter, '.2f')} "
-                     f"| {_fmt(e_iter_cpu, '.2f')} | {_fmt(two, '.2f')} / {_fmt(two_cpu, '.2f')} |")
+        exponents[(f, s)] = {
+            "solve": e_solve,
+            "solve_cpu": e_solve_cpu,
+            "per_iteration": e_iter,
+            "per_iteration_cpu": e_iter_cpu,
+            "per_iteration_200_1600": two,
+            "per_iteration_200_1600_cpu": two_cpu,
+        }
+        lines.append(
+            f"| {f} | {s} | {','.join(map(str, ns)) or '-'} "
+            f"| {','.join(str(r['iterations']) for _, r in rows) or '-'} "
+            f"| {_fmt(e_solve, '.2f')} | {_fmt(e_solve_cpu, '.2f')} | {_fmt(e_iter, '.2f')} "
+            f"| {_fmt(e_iter_cpu, '.2f')} | {_fmt(two, '.2f')} / {_fmt(two_cpu, '.2f')} |"
+        )
     lines.append("")
     # comparison
     comp = {k[4]: {} for k in g if k[6] == "comparison"}
@@ -547,12 +648,17 @@ def report(results: dict, meta: dict | None = None) -> str:
     if comp:
         sys.path.insert(0, str(HERE))
         import opti_baseline
-        lines.append("### Library TR (CasADi/IPOPT) versus the plain Opti baseline "
-                     f"(both with {COMPARISON_OPTIONS}; median of the repeats; ratios = baseline / library)")
+
+        lines.append(
+            "### Library TR (CasADi/IPOPT) versus the plain Opti baseline "
+            f"(both with {COMPARISON_OPTIONS}; median of the repeats; ratios = baseline / library)"
+        )
         lines.append("")
-        lines.append("| N | library iter | library build s | library solve s | library total s | baseline iter "
-                     "| baseline build s | baseline solve s | baseline total s | total ratio | total ratio (CPU) "
-                     "| solve ratio | per-iteration ratio (wall / CPU) | optimum rel. diff |")
+        lines.append(
+            "| N | library iter | library build s | library solve s | library total s | baseline iter "
+            "| baseline build s | baseline solve s | baseline total s | total ratio | total ratio (CPU) "
+            "| solve ratio | per-iteration ratio (wall / CPU) | optimum rel. diff |"
+        )
         lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for N in sorted(comp):
             L, B = comp[N].get("library"), comp[N].get("baseline")
@@ -564,19 +670,24 @@ def report(results: dict, meta: dict | None = None) -> str:
             lc, bc = L["build_cpu_s"] + L["solve_cpu_s"], B["build_cpu_s"] + B["solve_cpu_s"]
             diff = opti_baseline.relative_difference(B, L) if L.get("success") and B.get("success") else None
 
-            def pi(cpu):
+            def pi(cpu, B=B, L=L):
                 b, l_ = per_iteration(B, cpu), per_iteration(L, cpu)
                 return b / l_ if b and l_ else None
-            lines.append(f"| {N} | {L['iterations']} | {_fmt(L['build_s'])} | {_fmt(L['solve_s'])} | {_fmt(lt)} "
-                         f"| {B['iterations']} | {_fmt(B['build_s'])} | {_fmt(B['solve_s'])} | {_fmt(bt)} "
-                         f"| {_fmt(bt / lt, '.2f')} | {_fmt(bc / lc, '.2f')} | {_fmt(B['solve_s'] / L['solve_s'], '.2f')} "
-                         f"| {_fmt(pi(False), '.2f')} / {_fmt(pi(True), '.2f')} | {_fmt(diff, '.1e')} |")
+
+            lines.append(
+                f"| {N} | {L['iterations']} | {_fmt(L['build_s'])} | {_fmt(L['solve_s'])} | {_fmt(lt)} "
+                f"| {B['iterations']} | {_fmt(B['build_s'])} | {_fmt(B['solve_s'])} | {_fmt(bt)} "
+                f"| {_fmt(bt / lt, '.2f')} | {_fmt(bc / lc, '.2f')} | {_fmt(B['solve_s'] / L['solve_s'], '.2f')} "
+                f"| {_fmt(pi(False), '.2f')} / {_fmt(pi(True), '.2f')} | {_fmt(diff, '.1e')} |"
+            )
         lines.append("")
     # gradients
     grads = {k: r for k, r in g.items() if k[0] == "gradients"}
     if grads:
-        lines.append("### Conventional formulation: gradient cost, direct versus adjoint (values and gradients of "
-                     "all m = 1 + n_g functions, one Newmark simulation)")
+        lines.append(
+            "### Conventional formulation: gradient cost, direct versus adjoint (values and gradients of "
+            "all m = 1 + n_g functions, one Newmark simulation)"
+        )
         lines.append("")
         lines.append("| N | nb | functions m | direct s | adjoint s | adjoint / direct | direct +MB | adjoint +MB |")
         lines.append("|---|---|---|---|---|---|---|---|")
@@ -585,10 +696,12 @@ def report(results: dict, meta: dict | None = None) -> str:
             a = grads.get(("gradients", "", "", "adjoint", N, nb, ""))
             dt, at = (d or {}).get("time_s"), (a or {}).get("time_s")
             m = (d or a or {}).get("n_functions")
-            lines.append(f"| {N} | {nb} | {m if m else '-'} | {_fmt(dt) if dt else (d or {}).get('status', '-')} "
-                         f"| {_fmt(at) if at else (a or {}).get('status', '-')} "
-                         f"| {_fmt(at / dt if at and dt else None, '.1f')} | {_fmt((d or {}).get('delta_mb'), '.0f')} "
-                         f"| {_fmt((a or {}).get('delta_mb'), '.0f')} |")
+            lines.append(
+                f"| {N} | {nb} | {m if m else '-'} | {_fmt(dt) if dt else (d or {}).get('status', '-')} "
+                f"| {_fmt(at) if at else (a or {}).get('status', '-')} "
+                f"| {_fmt(at / dt if at and dt else None, '.1f')} | {_fmt((d or {}).get('delta_mb'), '.0f')} "
+                f"| {_fmt((a or {}).get('delta_mb'), '.0f')} |"
+            )
         lines.append("")
     lines.extend(targets(g, exponents))
     for key, r in sorted((k, r) for k, r in lib.items() if r.get("profile")):
@@ -605,7 +718,7 @@ def _profile_rows(text: str, limit: int = 18) -> list[str]:
     rows = text.splitlines()
     start = next((i for i, line in enumerate(rows) if line.strip().startswith("ncalls")), 0)
     head = [line.strip() for line in rows[:start] if "function calls" in line]
-    return head + rows[start:start + 1 + limit]
+    return head + rows[start : start + 1 + limit]
 
 
 def targets(g, exponents) -> list[str]:
@@ -614,16 +727,20 @@ def targets(g, exponents) -> list[str]:
     comp_B = g.get(("baseline", "", "", "", 800, 0, "comparison"))
     if comp_L and comp_B and "solve_s" in comp_L and "solve_s" in comp_B:
         ratio = (comp_B["build_s"] + comp_B["solve_s"]) / (comp_L["build_s"] + comp_L["solve_s"])
-        ratio_cpu = ((comp_B["build_cpu_s"] + comp_B["solve_cpu_s"]) / (comp_L["build_cpu_s"] + comp_L["solve_cpu_s"]))
-        lines.append(f"* TR at N = 800, plain Opti baseline / library (build + solve): {ratio:.2f}x wall, "
-                     f"{ratio_cpu:.2f}x CPU -> {'MET' if min(ratio, ratio_cpu) >= 2 else 'NOT MET'} (target >= 2x)")
+        ratio_cpu = (comp_B["build_cpu_s"] + comp_B["solve_cpu_s"]) / (comp_L["build_cpu_s"] + comp_L["solve_cpu_s"])
+        lines.append(
+            f"* TR at N = 800, plain Opti baseline / library (build + solve): {ratio:.2f}x wall, "
+            f"{ratio_cpu:.2f}x CPU -> {'MET' if min(ratio, ratio_cpu) >= 2 else 'NOT MET'} (target >= 2x)"
+        )
     for f in SIMULTANEOUS:
         e = exponents.get((f, "ipopt"))
         if e and e.get("per_iteration_200_1600") is not None:
             v, c = e["per_iteration_200_1600"], e["per_iteration_200_1600_cpu"]
-            lines.append(f"* {f}: time per IPOPT iteration ~ N^{v:.2f} wall, N^{c:.2f} CPU between N = 200 and 1600 "
-                         f"(fit over all N: N^{_fmt(e['per_iteration'], '.2f')} / N^{_fmt(e['per_iteration_cpu'], '.2f')}) "
-                         f"-> {'MET' if max(v, c) <= 1.2 else 'NOT MET'} (target <= 1.2)")
+            lines.append(
+                f"* {f}: time per IPOPT iteration ~ N^{v:.2f} wall, N^{c:.2f} CPU between N = 200 and 1600 "
+                f"(fit over all N: N^{_fmt(e['per_iteration'], '.2f')} / N^{_fmt(e['per_iteration_cpu'], '.2f')}) "
+                f"-> {'MET' if max(v, c) <= 1.2 else 'NOT MET'} (target <= 1.2)"
+            )
     for f in SIMULTANEOUS:
         tc = g.get(("library", f, "trust-constr", "", 200, 0, ""))
         ip = g.get(("library", f, "ipopt", "", 200, 0, ""))
@@ -633,10 +750,12 @@ def targets(g, exponents) -> list[str]:
             elif "solve_s" in tc:
                 ratio = tc["solve_s"] / ip["solve_s"]
                 ratio_cpu = tc["solve_cpu_s"] / ip["solve_cpu_s"]
-                lines.append(f"* {f}: trust-constr / IPOPT solve time at N = 200 = {ratio:.0f}x wall, {ratio_cpu:.0f}x CPU "
-                             f"({tc['iterations']} vs {ip['iterations']} iterations, status {tc['status']}; per "
-                             f"iteration {per_iteration(tc, True) / per_iteration(ip, True):.0f}x CPU) -> "
-                             f"{'MET' if max(ratio, ratio_cpu) <= 20 else 'NOT MET'} (target <= 20x)")
+                lines.append(
+                    f"* {f}: trust-constr / IPOPT solve time at N = 200 = {ratio:.0f}x wall, {ratio_cpu:.0f}x CPU "
+                    f"({tc['iterations']} vs {ip['iterations']} iterations, status {tc['status']}; per "
+                    f"iteration {per_iteration(tc, True) / per_iteration(ip, True):.0f}x CPU) -> "
+                    f"{'MET' if max(ratio, ratio_cpu) <= 20 else 'NOT MET'} (target <= 20x)"
+                )
     lines.append("")
     return lines
 
@@ -646,25 +765,41 @@ def main(argv=None):
     parser.add_argument("--nodes", default="200,400,800,1600", help="comma-separated N (intervals)")
     parser.add_argument("--formulations", default=",".join(FORMULATIONS))
     parser.add_argument("--backends", default="casadi,scipy")
-    parser.add_argument("--solvers", default=",".join(DEFAULT_SOLVERS),
-                        help=f"comma-separated, of {', '.join(SOLVER_PAIRS)}")
+    parser.add_argument(
+        "--solvers", default=",".join(DEFAULT_SOLVERS), help=f"comma-separated, of {', '.join(SOLVER_PAIRS)}"
+    )
     parser.add_argument("--quick", action="store_true", help="smoke run: N = 100, 200; one repeat")
     parser.add_argument("--budget", type=float, default=900.0, help="seconds per SciPy solve (then killed)")
-    parser.add_argument("--slsqp-budget", type=float, default=300.0,
-                        help="seconds per SLSQP solve (dense: 'only where it finishes in a few minutes')")
+    parser.add_argument(
+        "--slsqp-budget",
+        type=float,
+        default=300.0,
+        help="seconds per SLSQP solve (dense: 'only where it finishes in a few minutes')",
+    )
     parser.add_argument("--casadi-timeout", type=float, default=3600.0, help="seconds per CasADi solve")
     parser.add_argument("--repeats", type=int, default=3, help="repeats of each library solve (median)")
-    parser.add_argument("--baseline-repeats", type=int, default=3,
-                        help="interleaved repeats of library TR and the Opti baseline (median)")
-    parser.add_argument("--scipy-repeats", type=int, default=1,
-                        help="repeats of SciPy solves of simultaneous formulations (minutes each)")
+    parser.add_argument(
+        "--baseline-repeats",
+        type=int,
+        default=3,
+        help="interleaved repeats of library TR and the Opti baseline (median)",
+    )
+    parser.add_argument(
+        "--scipy-repeats",
+        type=int,
+        default=1,
+        help="repeats of SciPy solves of simultaneous formulations (minutes each)",
+    )
     parser.add_argument("--trust-constr-max-n", type=int, default=400)
     parser.add_argument("--slsqp-max-n", type=int, default=200)
     parser.add_argument("--gradient-n", type=int, default=200, help="N of the direct/adjoint study over nb")
     parser.add_argument("--gradient-nb", default=",".join(map(str, GRADIENT_NB)))
     parser.add_argument("--gradient-nodes", default="100,200,400,800", help="N of the direct/adjoint study at nb = 6")
-    parser.add_argument("--profile", action="store_true",
-                        help="cProfile every library solve (slows Python code); top functions in the JSON and report")
+    parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="cProfile every library solve (slows Python code); top functions in the JSON and report",
+    )
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-gradients", action="store_true")
     parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
@@ -685,7 +820,7 @@ def main(argv=None):
         args.repeats = args.baseline_repeats = 1
         args.gradient_nb, args.gradient_nodes, args.gradient_n = "1,6,16", "100", 100
         args.budget = min(args.budget, 300.0)
-        args.casadi_timeout = min(args.casadi_timeout, 180.0)   # N = 100 is under-resolved: see README
+        args.casadi_timeout = min(args.casadi_timeout, 180.0)  # N = 100 is under-resolved: see README
     args.gradient_nb = [int(x) for x in str(args.gradient_nb).split(",") if x]
     args.gradient_nodes = [int(x) for x in str(args.gradient_nodes).split(",") if x]
 

@@ -21,6 +21,7 @@ Usage (from the repository root; one BLAS thread is set below)::
     PYTHONPATH=. python benchmarks/scipy_path.py --formulations tr --intervals 200 --examples arm
     PYTHONPATH=. python benchmarks/scipy_path.py --json benchmarks/scipy_path.json --markdown
 """
+
 from __future__ import annotations
 
 import os
@@ -55,6 +56,7 @@ def timed_methods(targets):
             finally:
                 totals[_label][0] += 1
                 totals[_label][1] += time.perf_counter() - start
+
         setattr(cls, name, timed)
     try:
         yield totals
@@ -66,30 +68,47 @@ def timed_methods(targets):
 def _profile_targets():
     from dynopt_lite.nlp import NumericNLP
     from dynopt_lite.solvers import augmented_system
+
     targets = [(NumericNLP, name, "derivatives") for name in DERIVATIVE_METHODS]
-    targets += [(augmented_system.Projections, "__call__", "factorization"),
-                (augmented_system.QuasiDefiniteAugmentedSystem, "solve", "augmented solves")]
+    targets += [
+        (augmented_system.Projections, "__call__", "factorization"),
+        (augmented_system.QuasiDefiniteAugmentedSystem, "solve", "augmented solves"),
+    ]
     return targets
 
 
 def measure(problem: str, formulation: str, nodes: int | None, budget: float) -> list[dict]:
     """IPOPT then trust-constr on one configuration; two rows."""
     from dynopt_lite.compare import solve_row
+
     rows = []
     for backend in ("casadi", "scipy"):
         options = {"max_wall_time": budget} if backend == "scipy" else {}
         with timed_methods(_profile_targets() if backend == "scipy" else []) as totals:
             row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
-        record = {"problem": problem, "formulation": formulation, "backend": backend,
-                  "solver": row.get("solver"), "status": row.get("status"), "success": bool(row.get("success")),
-                  "nodes": row.get("nodes")}
+        record = {
+            "problem": problem,
+            "formulation": formulation,
+            "backend": backend,
+            "solver": row.get("solver"),
+            "status": row.get("status"),
+            "success": bool(row.get("success")),
+            "nodes": row.get("nodes"),
+        }
         if solution is not None:
             stats = solution.stats
             iterations = int(stats["iterations"])
             seconds = float(stats["wall_time_s"])
-            record.update({"iterations": iterations, "solve_s": seconds, "build_s": float(stats["build_time_s"]),
-                           "ms_per_iteration": 1e3 * seconds / max(iterations, 1), "cost": float(solution.cost),
-                           "n_variables": int(stats["n_variables"])})
+            record.update(
+                {
+                    "iterations": iterations,
+                    "solve_s": seconds,
+                    "build_s": float(stats["build_time_s"]),
+                    "ms_per_iteration": 1e3 * seconds / max(iterations, 1),
+                    "cost": float(solution.cost),
+                    "n_variables": int(stats["n_variables"]),
+                }
+            )
             if backend == "scipy":
                 record["profile_s"] = {label: spent for label, (calls, spent) in totals.items()}
                 record["profile_calls"] = {label: calls for label, (calls, spent) in totals.items()}
@@ -107,15 +126,22 @@ def _cell(row, key, fmt):
 
 
 def table(rows) -> str:
-    head = ("| problem | formulation | points | solver | status | iter | solve s | ms/iter | cost | "
-            "cost vs IPOPT | time vs IPOPT |")
+    head = (
+        "| problem | formulation | points | solver | status | iter | solve s | ms/iter | cost | "
+        "cost vs IPOPT | time vs IPOPT |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
-        versus = (f"{_cell(r, 'cost_vs_ipopt', '+.1e')} | {_cell(r, 'time_vs_ipopt', '.1f')}x"
-                  if r["backend"] == "scipy" else " | ")
-        lines.append(f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['solver']} | {r['status']} | "
-                     f"{_cell(r, 'iterations', 'd')} | {_cell(r, 'solve_s', '.2f')} | "
-                     f"{_cell(r, 'ms_per_iteration', '.1f')} | {_cell(r, 'cost', '.7g')} | {versus} |")
+        versus = (
+            f"{_cell(r, 'cost_vs_ipopt', '+.1e')} | {_cell(r, 'time_vs_ipopt', '.1f')}x"
+            if r["backend"] == "scipy"
+            else " | "
+        )
+        lines.append(
+            f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['solver']} | {r['status']} | "
+            f"{_cell(r, 'iterations', 'd')} | {_cell(r, 'solve_s', '.2f')} | "
+            f"{_cell(r, 'ms_per_iteration', '.1f')} | {_cell(r, 'cost', '.7g')} | {versus} |"
+        )
     return "\n".join(lines)
 
 
@@ -127,8 +153,9 @@ def profile_table(rows) -> str:
         if r["backend"] != "scipy" or "profile_s" not in r:
             continue
         per = r["iterations"] or 1
-        cells = " | ".join(f"{1e3 * r['profile_s'][label] / per:.1f} ({r['profile_s'][label] / r['solve_s']:.0%})"
-                           for label in labels)
+        cells = " | ".join(
+            f"{1e3 * r['profile_s'][label] / per:.1f} ({r['profile_s'][label] / r['solve_s']:.0%})" for label in labels
+        )
         lines.append(f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['iterations']} | {cells} |")
     return "\n".join(lines)
 
@@ -145,12 +172,16 @@ def main(argv=None):
     import casadi
     import numpy
     import scipy
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"CasADi {casadi.__version__}, NumPy {numpy.__version__}, SciPy {scipy.__version__}; "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average at start {os.getloadavg()}",
-          flush=True)
-    configurations = [("suspension", f, int(n) + 1) for n in args.intervals.split(",") if n
-                      for f in args.formulations.split(",") if f]
+
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"CasADi {casadi.__version__}, NumPy {numpy.__version__}, SciPy {scipy.__version__}; "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average at start {os.getloadavg()}",
+        flush=True,
+    )
+    configurations = [
+        ("suspension", f, int(n) + 1) for n in args.intervals.split(",") if n for f in args.formulations.split(",") if f
+    ]
     examples = [] if args.examples == "none" else [e for e in args.examples.split(",") if e]
     configurations += [(name, EXAMPLES[name], None) for name in examples]
     rows = []

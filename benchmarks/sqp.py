@@ -17,6 +17,7 @@ Usage (from the repository root)::
     PYTHONPATH=. python benchmarks/sqp.py                       # the full table
     PYTHONPATH=. python benchmarks/sqp.py --nodes 201 --formulations tr,cd --no-humans
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,15 +48,21 @@ def worker(example: str, formulation: str, nodes: int | None, solver: str) -> di
     casadi_backend.solve = solve_and_keep
     if example == "suspension":
         from dynopt_lite.examples.suspension import suspension_problem
+
         problem = suspension_problem()
     else:
         problem = example
     row, solution = solve_row(problem, formulation, "casadi", nodes, solver, verify=False)
     if solution is None:
         return {"status": row.get("status", "error"), "message": str(row.get("message", ""))[:200]}
-    out = {"status": solution.status, "iterations": solution.stats["iterations"], "nodes": solution.nodes,
-           "solve_s": solution.stats["wall_time_s"], "build_s": solution.stats["build_time_s"],
-           "cost": solution.cost}
+    out = {
+        "status": solution.status,
+        "iterations": solution.stats["iterations"],
+        "nodes": solution.nodes,
+        "solve_s": solution.stats["wall_time_s"],
+        "build_s": solution.stats["build_time_s"],
+        "cost": solution.cost,
+    }
     history = getattr(caught.get("raw"), "history", None)
     if history:
         out["profile"] = {part: sum(entry.get(f"time_{part}_s", 0.0) for entry in history) for part in PARTS}
@@ -78,8 +85,10 @@ def run_one(example, formulation, nodes, solver, budget) -> dict:
 
 
 def table(rows) -> str:
-    head = ("| example | formulation | nodes | solver | status | iterations | solve s | s / iteration | cost | "
-            "vs IPOPT | derivatives | regularization | QP | line search |")
+    head = (
+        "| example | formulation | nodes | solver | status | iterations | solve s | s / iteration | cost | "
+        "vs IPOPT | derivatives | regularization | QP | line search |"
+    )
     lines = [head, "|" + "|".join("---" for _ in range(14)) + "|"]
     for r in rows:
         it = r.get("iterations")
@@ -89,11 +98,26 @@ def table(rows) -> str:
         if prof:
             total = sum(prof.values()) or 1.0
             shares = [f"{100 * prof[part] / total:.0f} %" for part in PARTS]
-        fmt = lambda v, spec: "" if v is None else format(v, spec)   
-        lines.append("| " + " | ".join([r["example"], r["formulation"], str(r.get("nodes", "")), r["solver"],
-                                        str(r["status"]), fmt(it, "d"), fmt(r.get("solve_s"), ".2f"),
-                                        fmt(per, ".3f"), fmt(r.get("cost"), ".6g"),
-                                        fmt(r.get("vs_ipopt"), "+.2e"), *shares]) + " |")
+        fmt = lambda v, spec: "" if v is None else format(v, spec)
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    r["example"],
+                    r["formulation"],
+                    str(r.get("nodes", "")),
+                    r["solver"],
+                    str(r["status"]),
+                    fmt(it, "d"),
+                    fmt(r.get("solve_s"), ".2f"),
+                    fmt(per, ".3f"),
+                    fmt(r.get("cost"), ".6g"),
+                    fmt(r.get("vs_ipopt"), "+.2e"),
+                    *shares,
+                ]
+            )
+            + " |"
+        )
     return "\n".join(lines)
 
 
@@ -124,9 +148,15 @@ def main(argv=None):
             rows.append(result)
         if pair["ipopt"].get("cost") and pair["sqp"].get("cost") is not None:
             pair["sqp"]["vs_ipopt"] = pair["sqp"]["cost"] / pair["ipopt"]["cost"] - 1
-        print(f"{example} {formulation} {nodes}: " + ", ".join(
-            f"{s} {pair[s]['status']} {pair[s].get('iterations')} it {pair[s].get('solve_s', 0):.1f} s"
-            for s in pair), file=sys.stderr, flush=True)
+        print(
+            f"{example} {formulation} {nodes}: "
+            + ", ".join(
+                f"{s} {pair[s]['status']} {pair[s].get('iterations')} it {pair[s].get('solve_s', 0):.1f} s"
+                for s in pair
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
     print(table(rows))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))

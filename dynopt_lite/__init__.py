@@ -5,18 +5,34 @@ Dynamic Digital Human Models": the conventional (nested) formulation with design
 TR and HS collocation of the first-order equations, and CD, Newmark, Hermite and Spline directly on the
 second-order equations, solved by SciPy or CasADi.
 """
+
 from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
 from .formulations.conventional import design_gradients, newmark_response
-from .problem import (BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint,
-                      Problem, Response)
+from .problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem, Response
 from .results import Solution, Verification, check_design
 from .simulation import simulate
 from .solvers import SOLVERS
 
 __version__ = "0.1.0"
 
-__all__ = ["solve", "simulate_formulation", "simulate", "transcribe", "check_design", "newmark_response",
-           "design_gradients", "Problem", "DesignVariable", "PathConstraint",
-           "DesignConstraint", "BoundaryCondition", "Cost", "Response", "Solution", "Verification",
-           "FORMULATIONS", "SOLVERS"]
+__all__ = [
+    "solve",
+    "simulate_formulation",
+    "simulate",
+    "transcribe",
+    "check_design",
+    "newmark_response",
+    "design_gradients",
+    "Problem",
+    "DesignVariable",
+    "PathConstraint",
+    "DesignConstraint",
+    "BoundaryCondition",
+    "Cost",
+    "Response",
+    "Solution",
+    "Verification",
+    "FORMULATIONS",
+    "SOLVERS",
+]

@@ -1,6 +1,7 @@
 """The entry points: :func:`solve` (design optimization) and :func:`simulate_formulation`
 (simulation by optimization: the design fixed and no cost, each simultaneous formulation is a square
 system whose solution is the response, the report's point (iii))."""
+
 from __future__ import annotations
 
 import time
@@ -38,10 +39,11 @@ def _check_formulation_options(formulation: str, options) -> dict:
     if options is None:
         return {}
     if not isinstance(options, Mapping):
-        raise TypeError(f"formulation_options must be a mapping (dict) of option name to value; got "
-                        f"{type(options).__name__} {options!r}")
-    check_keys("formulation option", options, formulation_option_names(formulation),
-               f" of formulation {formulation!r}")
+        raise TypeError(
+            f"formulation_options must be a mapping (dict) of option name to value; got "
+            f"{type(options).__name__} {options!r}"
+        )
+    check_keys("formulation option", options, formulation_option_names(formulation), f" of formulation {formulation!r}")
     return dict(options)
 
 
@@ -55,9 +57,11 @@ def _start(problem: Problem, initial_guess, entry):
         return None, initial_guess.design_vector
     if isinstance(initial_guess, str) and initial_guess == "simulation":
         return None, problem.design_start()
-    raise ValueError(f"initial_guess for formulation {entry.name!r} must be 'simulation' (start at the "
-                     f"problem's starting design) or a Solution (start at its design): the formulation "
-                     f"simulates every design itself, so a trajectory cannot start it; got {initial_guess!r}")
+    raise ValueError(
+        f"initial_guess for formulation {entry.name!r} must be 'simulation' (start at the "
+        f"problem's starting design) or a Solution (start at its design): the formulation "
+        f"simulates every design itself, so a trajectory cannot start it; got {initial_guess!r}"
+    )
 
 
 def _trajectory_source(problem: Problem, initial_guess):
@@ -71,9 +75,12 @@ def _trajectory_source(problem: Problem, initial_guess):
     if initial_guess == "simulation":
         if problem.initial_state is not None:
             return simulate(problem, design, rtol=1e-8, atol=1e-10), design
-        warnings.warn(f"initial_guess='simulation' needs an initial state, which problem {problem.name!r} "
-                      "does not fix; using 'interpolation' (give a callable t -> (q, qd, qdd, u) for a better "
-                      "start)", stacklevel=3)
+        warnings.warn(
+            f"initial_guess='simulation' needs an initial state, which problem {problem.name!r} "
+            "does not fix; using 'interpolation' (give a callable t -> (q, qd, qdd, u) for a better "
+            "start)",
+            stacklevel=3,
+        )
     return _interpolation(problem), design
 
 
@@ -95,12 +102,15 @@ def _checked_trajectory(problem: Problem, trajectory):
                 value = np.repeat(problem.force_start[:, None], t.size, axis=1)
             value = np.asarray(value, dtype=float)
             if value.shape != (rows, t.size):
-                raise ValueError(f"initial_guess callable: {name} must have shape ({rows}, {t.size}) for "
-                                 f"{t.size} times; got {value.shape}")
+                raise ValueError(
+                    f"initial_guess callable: {name} must have shape ({rows}, {t.size}) for "
+                    f"{t.size} times; got {value.shape}"
+                )
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"initial_guess callable: {name} contains NaN or infinite values")
             out.append(value)
         return tuple(out)
+
     return at
 
 
@@ -119,12 +129,22 @@ def _interpolation(problem: Problem):
         q = q0[:, None] * (1 - s) + qT[:, None] * s
         qd = np.repeat(((qT - q0) / T)[:, None], t.size, axis=1)
         return q, qd, np.zeros_like(q), (force(t) if force is not None else None)
+
     return at
 
 
-def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: str = "casadi",
-          solver: str | None = None, initial_guess="simulation", scaling: bool = True,
-          verbose: bool = False, formulation_options: dict | None = None, **options) -> Solution:
+def solve(
+    problem: Problem,
+    formulation: str = "tr",
+    nodes: int = 101,
+    backend: str = "casadi",
+    solver: str | None = None,
+    initial_guess="simulation",
+    scaling: bool = True,
+    verbose: bool = False,
+    formulation_options: dict | None = None,
+    **options,
+) -> Solution:
     """Solve a dynamic response optimization problem.
 
     Every formulation takes the same path: its registry entry
@@ -173,6 +193,7 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     formulation_options = _check_formulation_options(formulation, formulation_options)
     if backend == "scipy":
         from .solvers.scipy_backend import check_options
+
         check_options(solver, options)
     check_grid(problem, entry, nodes, formulation_options, backend)
     start = time.perf_counter()
@@ -197,8 +218,9 @@ def solve(problem: Problem, formulation: str = "tr", nodes: int = 101, backend: 
     return _solution(problem, built, nlp, raw, backend, solver, build_time, solve_time, formulation_options)
 
 
-def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time,
-              formulation_options):
+def _solution(
+    problem, transcription, nlp, raw: RawResult, backend, solver, build_time, solve_time, formulation_options
+):
     """The Solution of every formulation: the NLP-like object's point ``raw.y`` (unscaled by its
     ``s_z``), its values and grid violations per constraint group, feasibility judged in the row
     units the solver saw (``s_g``), and the formulation's nodal values, interpolant and stats."""
@@ -209,17 +231,42 @@ def _solution(problem, transcription, nlp, raw: RawResult, backend, solver, buil
     q, qd, qdd, u = transcription.numeric_node_values(z)
     n_eq = int(np.sum(nlp.lbg == nlp.ubg))
     blocks = transcription.layout.blocks
-    stats = {"iterations": raw.iterations, "wall_time_s": solve_time, "build_time_s": build_time,
-             "n_variables": nlp.n_z, "n_equality": n_eq, "n_inequality": nlp.n_g - n_eq,
-             "jac_nnz": nlp.jacobian_nonzeros,
-             "peak_index": blocks["peak"].start if "peak" in blocks else None,
-             **transcription.solution_stats()}
+    stats = {
+        "iterations": raw.iterations,
+        "wall_time_s": solve_time,
+        "build_time_s": build_time,
+        "n_variables": nlp.n_z,
+        "n_equality": n_eq,
+        "n_inequality": nlp.n_g - n_eq,
+        "jac_nnz": nlp.jacobian_nonzeros,
+        "peak_index": blocks["peak"].start if "peak" in blocks else None,
+        **transcription.solution_stats(),
+    }
     design = {name: float(z[blocks["design"].start + i]) for i, name in enumerate(problem.design_names)}
-    return Solution(problem=problem, formulation=transcription.name, backend=backend, solver=solver,
-                    nodes=transcription.nodes, design=design, cost=cost, status=status, message=message,
-                    success=success, t=transcription.t, q=q, qd=qd, qdd=qdd, u=u, stats=stats,
-                    violations=amounts, violation_times=times, interpolant=transcription.interpolant(z), z=z,
-                    formulation_options=dict(formulation_options), **kkt_outputs(nlp, raw))
+    return Solution(
+        problem=problem,
+        formulation=transcription.name,
+        backend=backend,
+        solver=solver,
+        nodes=transcription.nodes,
+        design=design,
+        cost=cost,
+        status=status,
+        message=message,
+        success=success,
+        t=transcription.t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        u=u,
+        stats=stats,
+        violations=amounts,
+        violation_times=times,
+        interpolant=transcription.interpolant(z),
+        z=z,
+        formulation_options=dict(formulation_options),
+        **kkt_outputs(nlp, raw),
+    )
 
 
 def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **formulation_options):
@@ -234,8 +281,14 @@ def transcribe(problem: Problem, formulation: str = "tr", nodes: int = 101, **fo
     return entry(problem, nodes, **formulation_options)
 
 
-def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int = 101,
-                         tolerance: float = 1e-12, max_iterations: int = 20, **formulation_options) -> Solution:
+def simulate_formulation(
+    problem: Problem,
+    formulation: str = "tr",
+    nodes: int = 101,
+    tolerance: float = 1e-12,
+    max_iterations: int = 20,
+    **formulation_options,
+) -> Solution:
     """Simulation by optimization: solve the square system of a simultaneous formulation.
 
     The design is fixed at the problem's starting design; the forces at its starting forces. The
@@ -262,20 +315,21 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
         if name in transcription.layout.blocks:
             fixed[transcription.layout.blocks[name].slice] = True
     if transcription.nu:
-        z[transcription.layout.blocks["u"].slice] = np.tile(problem.force_start,
-                                                            transcription.layout.blocks["u"].cols)
+        z[transcription.layout.blocks["u"].slice] = np.tile(problem.force_start, transcription.layout.blocks["u"].cols)
     free = np.flatnonzero(~fixed)
     nlp = NLP(transcription, z, scaling=False)
     if nlp.n_g != free.size:
-        raise ValueError(f"simulation mode needs a square system: {nlp.n_g} equations for {free.size} "
-                         f"unknowns (give exactly the initial state as boundary condition)")
+        raise ValueError(
+            f"simulation mode needs a square system: {nlp.n_g} equations for {free.size} "
+            f"unknowns (give exactly the initial state as boundary condition)"
+        )
     jac = nlp.numeric().jacobian_unscaled
     iterations, previous = 0, np.inf
     # Newton until the residual (relative to the size of the equations' terms, |J| |z|) reaches
     # ``tolerance`` or stops decreasing: round-off sets a floor that grows with 1/h^2
     for iterations in range(1, max_iterations + 1):
         _, g = nlp.evaluate(z)
-        J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+        J = sp.csc_matrix(jac(z)[nlp.n_f :][:, free])
         term_size = np.asarray(abs(J) @ np.abs(z[free])).ravel() + np.abs(g) + 1e-300
         relative = float(np.max(np.abs(g) / np.maximum(term_size, 1.0), initial=0.0))
         if relative <= tolerance or relative >= previous / 2:
@@ -284,17 +338,22 @@ def simulate_formulation(problem: Problem, formulation: str = "tr", nodes: int =
         previous = relative
         z[free] -= spla.spsolve(J, g)
     _, g = nlp.evaluate(z)
-    J = sp.csc_matrix(jac(z)[nlp.n_f:][:, free])
+    J = sp.csc_matrix(jac(z)[nlp.n_f :][:, free])
     term_size = np.asarray(abs(J) @ np.abs(z[free])).ravel() + np.abs(g)
     relative = float(np.max(np.abs(g) / np.maximum(term_size, 1.0), initial=0.0))
     residual_norm = float(np.max(np.abs(g), initial=0.0))
     success = relative <= max(tolerance, 1e-10)
-    raw = RawResult(z, success, "converged" if success else "newton_not_converged",
-                    f"Newton: residual {residual_norm:.3g} (relative {relative:.3g}) after {iterations} "
-                    "iterations", iterations)
+    raw = RawResult(
+        z,
+        success,
+        "converged" if success else "newton_not_converged",
+        f"Newton: residual {residual_norm:.3g} (relative {relative:.3g}) after {iterations} iterations",
+        iterations,
+    )
     raw.y = z  # unscaled NLP: y == z
-    solution = _solution(sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start,
-                         0.0, formulation_options)
+    solution = _solution(
+        sim_problem, transcription, nlp, raw, "scipy", "newton", time.perf_counter() - start, 0.0, formulation_options
+    )
     # a square system is solved when Newton's relative residual is at round-off, whatever the
     # absolute size of rows with 1/h^2 factors
     solution.success, solution.status = raw.success, raw.status

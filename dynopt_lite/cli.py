@@ -34,6 +34,7 @@ Exit status: 0 when every solve succeeds and no row is unverified, 1 when a solv
 usage error (one line on stderr, no traceback), 3 when every solve succeeds but a row is not verified
 by its re-simulation, 130 when interrupted.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,8 +50,13 @@ from .solvers import SOLVERS
 PROG = "dynopt-lite"
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_UNVERIFIED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: The iteration-limit option of each solver, for ``--max-iter``.
-ITERATION_OPTIONS = {"ipopt": "ipopt.max_iter", "sqpmethod": "max_iter", "sqp": "max_iter", "trust-constr": "maxiter",
-                     "slsqp": "maxiter"}
+ITERATION_OPTIONS = {
+    "ipopt": "ipopt.max_iter",
+    "sqpmethod": "max_iter",
+    "sqp": "max_iter",
+    "trust-constr": "maxiter",
+    "slsqp": "maxiter",
+}
 
 
 class UsageError(Exception):
@@ -58,13 +64,14 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):          # one line, no usage dump
+    def error(self, message):  # one line, no usage dump
         raise UsageError(message)
 
 
 def _problem_flags() -> dict:
     """Flag -> [(example, Parameter)] over the registered examples, in registration order."""
     from .examples import EXAMPLES
+
     flags = {}
     for example in EXAMPLES.values():
         for parameter in example.parameters:
@@ -73,14 +80,20 @@ def _problem_flags() -> dict:
 
 
 def _solver_help() -> str:
-    return ("; ".join(f"{backend}: {', '.join(names)}" for backend, names in SOLVERS.items())
-            + " (default: the formulation's default on the backend, e.g. ipopt on casadi)")
+    return (
+        "; ".join(f"{backend}: {', '.join(names)}" for backend, names in SOLVERS.items())
+        + " (default: the formulation's default on the backend, e.g. ipopt on casadi)"
+    )
 
 
 def _build_parser() -> argparse.ArgumentParser:
     from .examples import EXAMPLES
-    parser = _Parser(prog=PROG, description="Optimization-based formulations for dynamic response "
-                     "optimization (Wang & Arora): solve and compare the worked examples.")
+
+    parser = _Parser(
+        prog=PROG,
+        description="Optimization-based formulations for dynamic response "
+        "optimization (Wang & Arora): solve and compare the worked examples.",
+    )
     commands = parser.add_subparsers(dest="command", metavar="{solve,compare,list}", parser_class=_Parser)
     commands.required = True
     problems = ", ".join(EXAMPLES)
@@ -93,25 +106,40 @@ def _build_parser() -> argparse.ArgumentParser:
 
     compare = commands.add_parser("compare", help="solve an example with many formulations and backends")
     compare.add_argument("problem", help=f"example problem ({problems})")
-    compare.add_argument("--formulations", default=None,
-                         help="comma-separated formulations, each once (default: every one that applies)")
-    compare.add_argument("--backends", default="casadi",
-                         help=f"comma-separated backends from {', '.join(SOLVERS)}, each once (default: casadi; "
-                              "SciPy's trust-constr takes minutes per formulation on the suspension)")
+    compare.add_argument(
+        "--formulations", default=None, help="comma-separated formulations, each once (default: every one that applies)"
+    )
+    compare.add_argument(
+        "--backends",
+        default="casadi",
+        help=f"comma-separated backends from {', '.join(SOLVERS)}, each once (default: casadi; "
+        "SciPy's trust-constr takes minutes per formulation on the suspension)",
+    )
     flags = _problem_flags()
     for sub in (solve, compare):
-        sub.add_argument("--nodes", "-n", default=None, help="number of grid points N + 1 "
-                         "(default: the problem's default grid)")
+        sub.add_argument(
+            "--nodes", "-n", default=None, help="number of grid points N + 1 (default: the problem's default grid)"
+        )
         sub.add_argument("--json", action="store_true", help="print one JSON document on stdout")
-        sub.add_argument("--out", default=None, metavar="DIR",
-                         help="also write table.csv, table.json, table.txt, the solutions (.npz) and the figures "
-                              "to DIR (compare: finished rows kept in DIR/rows, reused by a rerun)")
+        sub.add_argument(
+            "--out",
+            default=None,
+            metavar="DIR",
+            help="also write table.csv, table.json, table.txt, the solutions (.npz) and the figures "
+            "to DIR (compare: finished rows kept in DIR/rows, reused by a rerun)",
+        )
         sub.add_argument("--max-iter", default=None, help="iteration limit of the solver")
         sub.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
         for flag, owners in flags.items():
             unit = owners[0][1].unit
-            sub.add_argument(flag, default=None, metavar=unit.upper(), help="; ".join(
-                f"{example.name} only: {p.help}, {p.allowed} (default {p.default:g})" for example, p in owners))
+            sub.add_argument(
+                flag,
+                default=None,
+                metavar=unit.upper(),
+                help="; ".join(
+                    f"{example.name} only: {p.help}, {p.allowed} (default {p.default:g})" for example, p in owners
+                ),
+            )
 
     commands.add_parser("list", help="list problems, problem options, formulations, backends and solvers")
     return parser
@@ -146,8 +174,10 @@ def _problem_parameters(args, example) -> tuple[dict, dict]:
         except ValueError:
             value = math.nan
         if not math.isfinite(value) or not parameter.lower <= value <= parameter.upper:
-            raise UsageError(f"{flag} must be a finite number from {parameter.lower:g} to {parameter.upper:g} "
-                             f"{parameter.unit}; got {text!r}")
+            raise UsageError(
+                f"{flag} must be a finite number from {parameter.lower:g} to {parameter.upper:g} "
+                f"{parameter.unit}; got {text!r}"
+            )
         given[parameter.keyword] = value
     return example.parameter_values(given), given
 
@@ -157,8 +187,10 @@ def _iteration_options(solver_names, max_iter):
         return {}
     unknown = sorted(set(solver_names) - set(ITERATION_OPTIONS))
     if unknown:
-        raise UsageError(f"--max-iter: the iteration-limit option of solver {unknown[0]!r} is not known to the "
-                         f"command line (known: {', '.join(ITERATION_OPTIONS)})")
+        raise UsageError(
+            f"--max-iter: the iteration-limit option of solver {unknown[0]!r} is not known to the "
+            f"command line (known: {', '.join(ITERATION_OPTIONS)})"
+        )
     return {solver: {ITERATION_OPTIONS[solver]: max_iter} for solver in solver_names}
 
 
@@ -168,14 +200,20 @@ def _emit_json(document) -> None:
 
 def _list() -> int:
     from .examples import EXAMPLES
+
     print("problems:     " + ", ".join(EXAMPLES))
     for example in EXAMPLES.values():
-        options = "".join(f"; {p.flag} {p.unit.upper()}: {p.help} ({p.allowed}, default {p.default:g})"
-                          for p in example.parameters)
+        options = "".join(
+            f"; {p.flag} {p.unit.upper()}: {p.help} ({p.allowed}, default {p.default:g})" for p in example.parameters
+        )
         print(f"  {example.name}: {example.description} (default {example.default_nodes} nodes){options}")
-    print("problem options: " + ", ".join(f"{flag} {owners[0][1].unit.upper()} ("
-                                          + ", ".join(e.name for e, _ in owners) + ")"
-                                          for flag, owners in _problem_flags().items()))
+    print(
+        "problem options: "
+        + ", ".join(
+            f"{flag} {owners[0][1].unit.upper()} (" + ", ".join(e.name for e, _ in owners) + ")"
+            for flag, owners in _problem_flags().items()
+        )
+    )
     print("formulations: " + ", ".join(FORMULATIONS))
     for backend, solvers in SOLVERS.items():
         print(f"backend {backend}: solvers " + ", ".join(solvers))
@@ -200,13 +238,15 @@ def _run(args) -> int:
         formulations = [args.formulation]
     else:
         backends = harness.parse_names("backends", args.backends, tuple(SOLVERS))
-        formulations = harness.parse_names("formulations", applicable if args.formulations is None
-                                           else args.formulations, FORMULATIONS)
+        formulations = harness.parse_names(
+            "formulations", applicable if args.formulations is None else args.formulations, FORMULATIONS
+        )
     for name in formulations:
         if name not in applicable:
-            raise UsageError(f"formulation {name!r} does not apply to problem {args.problem!r} (the conventional "
-                             f"formulation optimizes design variables only, and it has none); choose one of "
-                             + ", ".join(applicable))
+            raise UsageError(
+                f"formulation {name!r} does not apply to problem {args.problem!r} (the conventional "
+                f"formulation optimizes design variables only, and it has none); choose one of " + ", ".join(applicable)
+            )
     units = {p.keyword: p.unit for p in example.parameters}
     label = args.problem + "".join(f" ({k} = {v:g} {units[k]})" for k, v in given.items())
     say = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
@@ -217,35 +257,58 @@ def _run(args) -> int:
         check_choice(f"solver for backend {args.backend!r}", solver, SOLVERS[args.backend])
         grid = check_nodes(nodes if nodes is not None else example.default_nodes)
         say(f"{label}: {args.formulation} on {args.backend} ({solver}), {grid} nodes ...")
-        row, solution = harness.solve_row(problem, args.formulation, args.backend, grid, solver,
-                                          _iteration_options([solver], max_iter).get(solver),
-                                          parameters=parameters)
+        row, solution = harness.solve_row(
+            problem,
+            args.formulation,
+            args.backend,
+            grid,
+            solver,
+            _iteration_options([solver], max_iter).get(solver),
+            parameters=parameters,
+        )
         solutions = [solution] if solution is not None else []
-        say(f"{args.formulation} on {args.backend}: {row['status']}"
-            + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else ""))
+        say(
+            f"{args.formulation} on {args.backend}: {row['status']}"
+            + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else "")
+        )
         rows, document = [row], row
     else:
         solver_names = {default_solver(f, b) for f in formulations for b in backends}
         solutions, reused = [], []
         checkpoint = Path(args.out) / "rows" if args.out else None
         try:
-            rows = harness.compare(problem, nodes=nodes, formulations=formulations, backends=backends,
-                                   progress=say, options=_iteration_options(solver_names, max_iter),
-                                   solutions=solutions, parameters=parameters, checkpoint=checkpoint,
-                                   reused=reused)
+            rows = harness.compare(
+                problem,
+                nodes=nodes,
+                formulations=formulations,
+                backends=backends,
+                progress=say,
+                options=_iteration_options(solver_names, max_iter),
+                solutions=solutions,
+                parameters=parameters,
+                checkpoint=checkpoint,
+                reused=reused,
+            )
         except KeyboardInterrupt:
             if checkpoint is not None:
                 kept = len(list(checkpoint.glob("row_*.json"))) if checkpoint.is_dir() else 0
-                print(f"{PROG}: interrupted; {kept} finished row(s) kept in {checkpoint}: run the same command "
-                      "again to resume", file=sys.stderr)
+                print(
+                    f"{PROG}: interrupted; {kept} finished row(s) kept in {checkpoint}: run the same command "
+                    "again to resume",
+                    file=sys.stderr,
+                )
             raise
         if reused:
-            print(f"{PROG}: reused {len(reused)} finished row(s) from {checkpoint} (delete them to solve again): "
-                  + ", ".join(path.name for path in reused), file=sys.stderr)
+            print(
+                f"{PROG}: reused {len(reused)} finished row(s) from {checkpoint} (delete them to solve again): "
+                + ", ".join(path.name for path in reused),
+                file=sys.stderr,
+            )
         document = rows
     if args.out:
         say(f"writing tables and figures to {args.out} ...")
         import matplotlib
+
         matplotlib.use("Agg")
         try:
             written = harness.write_report(rows, args.out, problem, limits=limits, solutions=solutions)
@@ -275,7 +338,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
         return _run(args)
-    except SystemExit as exc:           # --help, --version: argparse has printed what was asked
+    except SystemExit as exc:  # --help, --version: argparse has printed what was asked
         return int(exc.code or 0) if isinstance(exc.code, (int, type(None))) else EXIT_USAGE
     except UsageError as err:
         print(f"{PROG}: error: {err} (see {PROG} --help)", file=sys.stderr)
@@ -291,5 +354,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
-if __name__ == "__main__":      # pragma: no cover
+if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -35,6 +35,7 @@ relaxes each bound by a small amount in the solver's scaled units, which with th
 :mod:`dynopt_lite.nlp` lets the min-max bound slip below the peak at the grid points on fine grids.
 Measurements of the harness on the benchmarks are in ``benchmarks/README.md``.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -67,8 +68,23 @@ from .validation import check_choice, check_nodes
 
 #: Keys of every row, in table order (besides ``problem``, ``parameters``, ``message``, ``build_time_s``,
 #: ``diagnostics``, ``verified`` and ``verification_reason``).
-ROW_KEYS = ("formulation", "backend", "solver", "nodes", "status", "success", "cost", "design", "iterations",
-            "wall_time_s", "n_variables", "n_equality", "n_inequality", "jac_nnz", "verification")
+ROW_KEYS = (
+    "formulation",
+    "backend",
+    "solver",
+    "nodes",
+    "status",
+    "success",
+    "cost",
+    "design",
+    "iterations",
+    "wall_time_s",
+    "n_variables",
+    "n_equality",
+    "n_inequality",
+    "jac_nnz",
+    "verification",
+)
 BACKENDS = tuple(SOLVERS)
 #: Options given to every solve with that solver (override with ``options``; an example's record may
 #: replace them).
@@ -80,11 +96,32 @@ VERIFICATION_TOLERANCE = 0.05
 #: Format tag of the stored rows of a checkpoint directory.
 ROW_FORMAT = "dynopt_lite.row/1"
 
-__all__ = ["ROW_KEYS", "BACKENDS", "SOLVER_OPTIONS", "VERIFICATION_TOLERANCE", "compare", "solve_row",
-           "row_from_solution", "row_key", "get_problem", "registered_name", "default_nodes",
-           "default_formulations", "parse_names", "verification_entry", "judge_verification", "diagnostics_entry",
-           "format_table", "format_diagnostics", "flatten_row", "write_csv", "write_json", "write_report",
-           "reference_row", "worst_violation"]
+__all__ = [
+    "ROW_KEYS",
+    "BACKENDS",
+    "SOLVER_OPTIONS",
+    "VERIFICATION_TOLERANCE",
+    "compare",
+    "solve_row",
+    "row_from_solution",
+    "row_key",
+    "get_problem",
+    "registered_name",
+    "default_nodes",
+    "default_formulations",
+    "parse_names",
+    "verification_entry",
+    "judge_verification",
+    "diagnostics_entry",
+    "format_table",
+    "format_diagnostics",
+    "flatten_row",
+    "write_csv",
+    "write_json",
+    "write_report",
+    "reference_row",
+    "worst_violation",
+]
 
 
 # -- problems -------------------------------------------------------------------------------------
@@ -118,8 +155,9 @@ def _resolve_problem(problem, parameters: Mapping | None = None) -> tuple[Proble
     if isinstance(problem, Problem):
         return problem, registered_name(problem) or problem.name
     names = ", ".join(map(repr, EXAMPLES))
-    raise TypeError(f"problem must be a registered name ({names}) or a dynopt_lite Problem; got "
-                    f"{type(problem).__name__}")
+    raise TypeError(
+        f"problem must be a registered name ({names}) or a dynopt_lite Problem; got {type(problem).__name__}"
+    )
 
 
 def parse_names(field: str, values, allowed: Sequence[str]) -> list[str]:
@@ -152,13 +190,13 @@ def verification_entry(solution, peak_key: str = "peak") -> dict:
     {group: worst violation (SI, 0 when satisfied)}}`` for the problem's path, design, peak and
     boundary-condition groups (the initial state, which the re-simulation imposes, left out)."""
     check = solution.verify()
-    violations = {name: _json_number(value) for name, value in check.max_violation.items()
-                  if name != "initial_state"}
+    violations = {name: _json_number(value) for name, value in check.max_violation.items() if name != "initial_state"}
     return {peak_key: _json_number(check.peak), "max_violation": violations}
 
 
-def judge_verification(verification: Mapping | None, limits: Mapping | None,
-                       tolerance: float = VERIFICATION_TOLERANCE) -> tuple[bool | None, str]:
+def judge_verification(
+    verification: Mapping | None, limits: Mapping | None, tolerance: float = VERIFICATION_TOLERANCE
+) -> tuple[bool | None, str]:
     """The verdict on a row's re-simulation: ``(verified, reason)``.
 
     ``verified`` is False when a group of ``limits`` (group -> limit, SI) has a re-simulated violation
@@ -170,39 +208,58 @@ def judge_verification(verification: Mapping | None, limits: Mapping | None,
     if not limits:
         return None, "no group limits to judge the re-simulation against"
     violations = verification.get("max_violation") or {}
-    fractions = {group: (violations.get(group) or 0.0) / limit for group, limit in limits.items()
-                 if limit and math.isfinite(limit) and group in violations}
+    fractions = {
+        group: (violations.get(group) or 0.0) / limit
+        for group, limit in limits.items()
+        if limit and math.isfinite(limit) and group in violations
+    }
     if not fractions:
         return None, "the re-simulation reports none of the limited groups"
     worst = max(fractions, key=fractions.get)
     share = f"{worst} by {100 * fractions[worst]:.3g} % of its limit (tolerance {100 * tolerance:g} %)"
     if fractions[worst] > tolerance:
         over = sum(fraction > tolerance for fraction in fractions.values())
-        return False, (f"the re-simulation violates {share}"
-                       + (f"; {over} groups beyond the tolerance" if over > 1 else ""))
+        return False, (
+            f"the re-simulation violates {share}" + (f"; {over} groups beyond the tolerance" if over > 1 else "")
+        )
     if fractions[worst] == 0:
         return True, "the re-simulation violates no limited group"
     return True, f"the re-simulation violates at worst {share}"
 
 
-def row_from_solution(solution, problem_name: str | None = None, verify: bool = True,
-                      parameters: Mapping | None = None) -> dict:
+def row_from_solution(
+    solution, problem_name: str | None = None, verify: bool = True, parameters: Mapping | None = None
+) -> dict:
     """One row of the comparison table from a Solution (see the module docstring)."""
     stats = solution.stats
     example = example_of(problem_name) if problem_name is not None else example_of(solution.problem)
-    name = problem_name if problem_name is not None else (example.name if example is not None
-                                                          else getattr(solution.problem, "name", None))
-    row = {"problem": name, "parameters": dict(parameters or {}), "formulation": solution.formulation,
-           "backend": solution.backend, "solver": solution.solver, "nodes": int(solution.nodes),
-           "status": str(solution.status), "success": bool(solution.success), "cost": _json_number(solution.cost),
-           "design": {k: _json_number(v) for k, v in solution.design.items()},
-           "iterations": int(stats["iterations"]) if stats.get("iterations") is not None else None,
-           "wall_time_s": _json_number(stats.get("wall_time_s")),
-           "build_time_s": _json_number(stats.get("build_time_s")),
-           "n_variables": int(stats["n_variables"]), "n_equality": int(stats["n_equality"]),
-           "n_inequality": int(stats["n_inequality"]), "jac_nnz": int(stats["jac_nnz"]),
-           "message": str(solution.message), "verification": None,
-           "diagnostics": diagnostics_entry(solution)}
+    name = (
+        problem_name
+        if problem_name is not None
+        else (example.name if example is not None else getattr(solution.problem, "name", None))
+    )
+    row = {
+        "problem": name,
+        "parameters": dict(parameters or {}),
+        "formulation": solution.formulation,
+        "backend": solution.backend,
+        "solver": solution.solver,
+        "nodes": int(solution.nodes),
+        "status": str(solution.status),
+        "success": bool(solution.success),
+        "cost": _json_number(solution.cost),
+        "design": {k: _json_number(v) for k, v in solution.design.items()},
+        "iterations": int(stats["iterations"]) if stats.get("iterations") is not None else None,
+        "wall_time_s": _json_number(stats.get("wall_time_s")),
+        "build_time_s": _json_number(stats.get("build_time_s")),
+        "n_variables": int(stats["n_variables"]),
+        "n_equality": int(stats["n_equality"]),
+        "n_inequality": int(stats["n_inequality"]),
+        "jac_nnz": int(stats["jac_nnz"]),
+        "message": str(solution.message),
+        "verification": None,
+        "diagnostics": diagnostics_entry(solution),
+    }
     if solution.formulation_options:
         row["formulation_options"] = dict(solution.formulation_options)
     row.update(dict.fromkeys(example.extra_row_keys if example is not None else ()))
@@ -215,7 +272,7 @@ def row_from_solution(solution, problem_name: str | None = None, verify: bool = 
                 row["verification"] = verification_entry(solution, example.peak_key if example else "peak")
             limits = example.group_limits(solution.problem) if example and example.group_limits else None
             verified, reason = judge_verification(row["verification"], limits)
-        except Exception as err:    # noqa: BLE001 - a failed re-simulation is reported, not raised
+        except Exception as err:  # noqa: BLE001 - a failed re-simulation is reported, not raised
             row["message"] += f"; verification failed: {type(err).__name__}: {err}"
             verified, reason = False, f"the re-simulation failed: {type(err).__name__}: {err}"
     row["verified"], row["verification_reason"] = verified, reason
@@ -231,37 +288,66 @@ def diagnostics_entry(solution, count: int = 5) -> list[dict]:
     out by ``worst_violations``, the rule of the failure messages."""
     if solution.success:
         return []
-    return [{"group": str(group), "time_s": _json_number(time_s), "violation": _json_number(amount)}
-            for group, amount, time_s in solution.worst_violations(count)]
+    return [
+        {"group": str(group), "time_s": _json_number(time_s), "violation": _json_number(amount)}
+        for group, amount, time_s in solution.worst_violations(count)
+    ]
 
 
 def _error_row(problem_name, parameters, formulation, backend, solver, nodes, err: BaseException) -> dict:
     where = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
     location = f" ({Path(where.filename).name}:{where.lineno})" if where else ""
     example = example_of(problem_name)
-    return {"problem": problem_name, "parameters": dict(parameters or {}), "formulation": formulation,
-            "backend": backend, "solver": solver, "nodes": nodes, "status": "error", "success": False, "cost": None,
-            "design": {}, "iterations": None, "wall_time_s": None, "build_time_s": None, "n_variables": None,
-            "n_equality": None, "n_inequality": None, "jac_nnz": None,
-            "message": f"{type(err).__name__}: {err}{location}", "verification": None, "diagnostics": [],
-            "verified": None, "verification_reason": "not re-simulated (the solve raised)",
-            **dict.fromkeys(example.extra_row_keys if example is not None else ())}
+    return {
+        "problem": problem_name,
+        "parameters": dict(parameters or {}),
+        "formulation": formulation,
+        "backend": backend,
+        "solver": solver,
+        "nodes": nodes,
+        "status": "error",
+        "success": False,
+        "cost": None,
+        "design": {},
+        "iterations": None,
+        "wall_time_s": None,
+        "build_time_s": None,
+        "n_variables": None,
+        "n_equality": None,
+        "n_inequality": None,
+        "jac_nnz": None,
+        "message": f"{type(err).__name__}: {err}{location}",
+        "verification": None,
+        "diagnostics": [],
+        "verified": None,
+        "verification_reason": "not re-simulated (the solve raised)",
+        **dict.fromkeys(example.extra_row_keys if example is not None else ()),
+    }
 
 
-def _settings(name: str, formulation: str, solver: str, options: Mapping | None,
-              formulation_options: Mapping | None) -> tuple[dict, dict]:
+def _settings(
+    name: str, formulation: str, solver: str, options: Mapping | None, formulation_options: Mapping | None
+) -> tuple[dict, dict]:
     """(solver options, formulation options) of one solve: the example's defaults (or
     :data:`SOLVER_OPTIONS`) with the caller's merged over them."""
     example = example_of(name)
     base = example.solver_options if example is not None and example.solver_options is not None else SOLVER_OPTIONS
     defaults = example.formulation_options.get(formulation, {}) if example is not None else {}
-    return ({**base.get(solver, {}), **dict(options or {})},
-            {**defaults, **dict(formulation_options or {})})
+    return ({**base.get(solver, {}), **dict(options or {})}, {**defaults, **dict(formulation_options or {})})
 
 
-def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | None = None,
-              solver: str | None = None, options: Mapping | None = None, formulation_options: Mapping | None = None,
-              verify: bool = True, initial_guess=None, parameters: Mapping | None = None):
+def solve_row(
+    problem,
+    formulation: str,
+    backend: str = "casadi",
+    nodes: int | None = None,
+    solver: str | None = None,
+    options: Mapping | None = None,
+    formulation_options: Mapping | None = None,
+    verify: bool = True,
+    initial_guess=None,
+    parameters: Mapping | None = None,
+):
     """Solve one (formulation, backend) pair; returns ``(row, solution)``.
 
     ValueError and TypeError (bad input) propagate; any other failure of the solve becomes a row with
@@ -271,6 +357,7 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     is given by name, and are recorded in the row.
     """
     from .api import solve
+
     problem, name = _resolve_problem(problem, parameters)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
     check_choice("formulation", formulation, FORMULATIONS)
@@ -279,32 +366,61 @@ def solve_row(problem, formulation: str, backend: str = "casadi", nodes: int | N
     check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
     opts, formulation_options = _settings(name, formulation, solver, options, formulation_options)
     example = example_of(name)
-    if initial_guess is None and example is not None and example.initial_guess is not None \
-            and formulation_entry(formulation).trajectory_guess:
+    if (
+        initial_guess is None
+        and example is not None
+        and example.initial_guess is not None
+        and formulation_entry(formulation).trajectory_guess
+    ):
         initial_guess = example.initial_guess(problem)
     extra = {} if initial_guess is None else {"initial_guess": initial_guess}
     try:
-        solution = solve(problem, formulation, nodes=nodes, backend=backend, solver=solver,
-                         formulation_options=formulation_options or None, **extra, **opts)
+        solution = solve(
+            problem,
+            formulation,
+            nodes=nodes,
+            backend=backend,
+            solver=solver,
+            formulation_options=formulation_options or None,
+            **extra,
+            **opts,
+        )
     except (ValueError, TypeError) as err:
         if isinstance(err, np.linalg.LinAlgError):
             return _error_row(name, parameters, formulation, backend, solver, nodes, err), None
         raise
-    except Exception as err:        # noqa: BLE001 - one failed solve must not lose the whole table
+    except Exception as err:  # noqa: BLE001 - one failed solve must not lose the whole table
         return _error_row(name, parameters, formulation, backend, solver, nodes, err), None
     return row_from_solution(solution, name, verify=verify, parameters=parameters), solution
 
 
 # -- resuming an interrupted comparison ---------------------------------------------------------------
-def row_key(problem_name: str, parameters: Mapping | None, nodes: int, formulation: str, backend: str,
-            solver: str, options: Mapping | None = None, formulation_options: Mapping | None = None,
-            verify: bool = True) -> dict:
+def row_key(
+    problem_name: str,
+    parameters: Mapping | None,
+    nodes: int,
+    formulation: str,
+    backend: str,
+    solver: str,
+    options: Mapping | None = None,
+    formulation_options: Mapping | None = None,
+    verify: bool = True,
+) -> dict:
     """What a row depends on, as JSON types: the key under which a checkpoint stores it. The options
     are the ones the solve gets (the example's defaults merged with the caller's)."""
     opts, fopts = _settings(problem_name, formulation, solver, options, formulation_options)
-    key = {"format": ROW_FORMAT, "problem": problem_name, "parameters": dict(parameters or {}), "nodes": int(nodes),
-           "formulation": formulation, "backend": backend, "solver": solver, "options": opts,
-           "formulation_options": fopts, "verify": bool(verify)}
+    key = {
+        "format": ROW_FORMAT,
+        "problem": problem_name,
+        "parameters": dict(parameters or {}),
+        "nodes": int(nodes),
+        "formulation": formulation,
+        "backend": backend,
+        "solver": solver,
+        "options": opts,
+        "formulation_options": fopts,
+        "verify": bool(verify),
+    }
     return json.loads(json.dumps(key, sort_keys=True, default=str))
 
 
@@ -340,6 +456,7 @@ class _Checkpoint:
         """``(row, solution or None)`` stored under ``key``, or None (never stored, or a failed solve that
         raised, which is tried again)."""
         from .io import load_solution
+
         path = self.path(key)
         try:
             stored = json.loads(path.read_text())
@@ -351,13 +468,14 @@ class _Checkpoint:
         try:
             solution = load_solution(npz, problem) if npz.is_file() else None
         except (OSError, ValueError):
-            return None                 # an unreadable solution file: solve the row again
+            return None  # an unreadable solution file: solve the row again
         return stored["row"], solution
 
     def save(self, key: Mapping, row: Mapping, solution) -> Path:
         """Store a finished row (and its Solution) atomically: the solution first, then the row file,
         whose presence marks the row finished."""
         from .io import save_solution
+
         path = self.path(key)
         if solution is not None:
             _write_atomically(path.with_suffix(".npz"), lambda temporary: save_solution(solution, temporary))
@@ -366,11 +484,19 @@ class _Checkpoint:
         return path
 
 
-def compare(problem="suspension", nodes: int | None = None, formulations: Iterable[str] | str | None = None,
-            backends: Iterable[str] | str = BACKENDS, progress: Callable[[str], None] | None = None,
-            solvers: Mapping[str, str] | None = None, options: Mapping[str, Mapping] | None = None,
-            solutions: list | None = None, parameters: Mapping | None = None, checkpoint=None,
-            reused: list | None = None) -> list[dict]:
+def compare(
+    problem="suspension",
+    nodes: int | None = None,
+    formulations: Iterable[str] | str | None = None,
+    backends: Iterable[str] | str = BACKENDS,
+    progress: Callable[[str], None] | None = None,
+    solvers: Mapping[str, str] | None = None,
+    options: Mapping[str, Mapping] | None = None,
+    solutions: list | None = None,
+    parameters: Mapping | None = None,
+    checkpoint=None,
+    reused: list | None = None,
+) -> list[dict]:
     """Solve ``problem`` with every formulation on every backend; one row per solve.
 
     Parameters
@@ -408,8 +534,9 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
     """
     problem, name = _resolve_problem(problem, parameters)
     nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
-    formulations = parse_names("formulations", default_formulations(problem) if formulations is None
-                               else formulations, FORMULATIONS)
+    formulations = parse_names(
+        "formulations", default_formulations(problem) if formulations is None else formulations, FORMULATIONS
+    )
     backends = parse_names("backends", backends, BACKENDS)
     solvers = dict(solvers or {})
     for backend, solver in solvers.items():
@@ -431,18 +558,22 @@ def compare(problem="suspension", nodes: int | None = None, formulations: Iterab
                 row, solution = stored
                 if reused is not None:
                     reused.append(store.path(key))
-                say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}, reused the finished row "
-                    f"{store.path(key).name}")
+                say(
+                    f"[{count}/{total}] {formulation} on {backend}: {row['status']}, reused the finished row "
+                    f"{store.path(key).name}"
+                )
             else:
                 say(f"[{count}/{total}] {name}: {formulation} on {backend} ({solver}), {nodes} nodes ...")
                 start = time.perf_counter()
                 row, solution = solve_row(problem, formulation, backend, nodes, solver, extra, parameters=parameters)
                 if store:
                     store.save(key, row, solution)
-                say(f"[{count}/{total}] {formulation} on {backend}: {row['status']}"
+                say(
+                    f"[{count}/{total}] {formulation} on {backend}: {row['status']}"
                     + (f", cost {row['cost']:.6g}" if row["cost"] is not None else "")
                     + (", not verified" if row.get("verified") is False else "")
-                    + f" ({time.perf_counter() - start:.1f} s with set-up and re-simulation)")
+                    + f" ({time.perf_counter() - start:.1f} s with set-up and re-simulation)"
+                )
             rows.append(row)
             if solutions is not None:
                 solutions.append(solution)

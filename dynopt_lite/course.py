@@ -21,6 +21,7 @@ being revealed:
 The reference functions live in :mod:`dynopt_lite.exercises`; a reference is computed on the first
 :func:`check` of its exercise and kept for the session.
 """
+
 from __future__ import annotations
 
 import os
@@ -136,6 +137,7 @@ def exercise(name: str, asks: str, hint: str, rtol: float = 0.0, atol: float = 0
 
 def _registry() -> dict[str, Exercise]:
     from . import exercises  # noqa: F401  (registers the exercises on first use)
+
     return EXERCISES
 
 
@@ -213,10 +215,15 @@ def check(name: str, answer) -> CheckResult:
     expected = _flatten(reference_answer(name))
     given = _flatten(answer)
     if len(given) != len(expected):
-        return CheckResult(name, False, f"{name}: not yet: expected {entry.asks} "
-                                        f"({len(expected)} value(s)); got {len(given)} value(s).")
-    correct = all(path_a == path_e and _leaf_matches(a, e, entry.rtol, entry.atol)
-                  for (path_a, a), (path_e, e) in zip(given, expected))
+        return CheckResult(
+            name,
+            False,
+            f"{name}: not yet: expected {entry.asks} ({len(expected)} value(s)); got {len(given)} value(s).",
+        )
+    correct = all(
+        path_a == path_e and _leaf_matches(a, e, entry.rtol, entry.atol)
+        for (path_a, a), (path_e, e) in zip(given, expected)
+    )
     if correct:
         return CheckResult(name, True, f"{name}: right.")
     return CheckResult(name, False, f"{name}: not yet. Hint: {entry.hint}")

@@ -8,6 +8,7 @@ same tree, else the installed package data, read through :mod:`importlib.resourc
 with :func:`load_data`, which reports a missing or malformed file, or a missing field, in one readable
 sentence.
 """
+
 from __future__ import annotations
 
 import json
@@ -58,11 +59,13 @@ def load_data(name: str, directory: str | Path | None = None) -> dict:
     try:
         return json.loads(path.read_bytes().decode("utf-8"))
     except json.JSONDecodeError as err:
-        raise ValueError(f"data file {path} is not valid JSON: {err.msg} at line {err.lineno}, "
-                         f"column {err.colno}") from None
+        raise ValueError(
+            f"data file {path} is not valid JSON: {err.msg} at line {err.lineno}, column {err.colno}"
+        ) from None
     except UnicodeDecodeError as err:
-        raise ValueError(f"data file {path} is not UTF-8 text: byte {err.object[err.start]:#04x} at "
-                         f"offset {err.start}") from None
+        raise ValueError(
+            f"data file {path} is not UTF-8 text: byte {err.object[err.start]:#04x} at offset {err.start}"
+        ) from None
 
 
 def field(data: dict, *keys: str, source: str = "data file"):
@@ -71,6 +74,6 @@ def field(data: dict, *keys: str, source: str = "data file"):
     value = data
     for depth, key in enumerate(keys):
         if not isinstance(value, dict) or key not in value:
-            raise MissingFieldError(f"{source}: missing field {'.'.join(keys[:depth + 1])!r}")
+            raise MissingFieldError(f"{source}: missing field {'.'.join(keys[: depth + 1])!r}")
         value = value[key]
     return value

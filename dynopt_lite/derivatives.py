@@ -26,6 +26,7 @@ the differences below); tests/test_derivatives.py checks them against each other
 
 Sparsity patterns come from tracing the same formulation code once with CasADi symbols.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -54,7 +55,7 @@ def greedy_colouring(pattern: sp.spmatrix, ignore_rows=None) -> np.ndarray:
     n = P.shape[1]
     colour = np.full(n, -1, dtype=int)
     for j in range(n):
-        neighbours = conflicts.indices[conflicts.indptr[j]:conflicts.indptr[j + 1]]
+        neighbours = conflicts.indices[conflicts.indptr[j] : conflicts.indptr[j + 1]]
         used = set(colour[neighbours][colour[neighbours] >= 0].tolist())
         c = 0
         while c in used:
@@ -143,8 +144,9 @@ class LagrangianHessian:
         for c in range(self.n_colours):
             direction = (self.colour == c).astype(float)
             step = HESSIAN_STEP
-            Hd = (self.gradient(z + step * direction, weights)
-                  - self.gradient(z - step * direction, weights)) / (2 * step)
+            Hd = (self.gradient(z + step * direction, weights) - self.gradient(z - step * direction, weights)) / (
+                2 * step
+            )
             in_colour = self.colour[cols] == c
             take = in_colour & (col_dense | ~row_dense)
             values[take] = Hd[rows[take]]

@@ -1,6 +1,7 @@
 """The verdict on a solver's answer, shared by every formulation: worst violation of each constraint
 group at the grid points (SI units, with the time it occurs), feasibility judged in the units the
 solver saw, and the message that names the worst groups when a solve fails."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,9 +13,14 @@ FEASIBILITY_TOLERANCE = 1e-6
 NEGLIGIBLE_VIOLATION = 1e-9
 #: statuses of a solve stopped by a limit (IPOPT, sqpmethod, trust-constr, SLSQP in both paths) and
 #: the limit's name
-LIMIT_STATUSES = {"Maximum_Iterations_Exceeded": "iteration limit", "iteration_limit": "iteration limit",
-                  "slsqp_status_9": "iteration limit", "Maximum_WallTime_Exceeded": "wall-time limit",
-                  "Maximum_CpuTime_Exceeded": "CPU-time limit", "time_limit": "wall-time limit"}
+LIMIT_STATUSES = {
+    "Maximum_Iterations_Exceeded": "iteration limit",
+    "iteration_limit": "iteration limit",
+    "slsqp_status_9": "iteration limit",
+    "Maximum_WallTime_Exceeded": "wall-time limit",
+    "Maximum_CpuTime_Exceeded": "CPU-time limit",
+    "time_limit": "wall-time limit",
+}
 
 
 def grid_violations(groups, lower, upper, g) -> tuple[dict, dict]:
@@ -24,8 +30,7 @@ def grid_violations(groups, lower, upper, g) -> tuple[dict, dict]:
     for group in groups:
         part = excess[group.slice]
         amounts[group.name] = float(part.max()) if part.size else 0.0
-        times[group.name] = (float(group.times[int(np.argmax(part))])
-                             if group.times is not None and part.size else None)
+        times[group.name] = float(group.times[int(np.argmax(part))]) if group.times is not None and part.size else None
     return amounts, times
 
 
@@ -65,11 +70,14 @@ def verdict(raw, amounts: dict, times: dict, feasible: bool) -> tuple[bool, str,
         bad = sorted(((v, k) for k, v in violated.items()), reverse=True)[:3]
         if bad:
             message += "; worst violated groups: " + ", ".join(
-                f"{k} by {v:.3g}" + (f" at t = {times[k]:.4g} s" if times[k] is not None else "")
-                for v, k in bad)
+                f"{k} by {v:.3g}" + (f" at t = {times[k]:.4g} s" if times[k] is not None else "") for v, k in bad
+            )
         else:
             separator = ": " if message == status else "; "
             limit = LIMIT_STATUSES.get(raw.status)
-            message += separator + (f"{limit} reached; no constraint group violated at the grid (the cost may "
-                                    "not be optimal)" if limit else "no constraint group violated at the grid")
+            message += separator + (
+                f"{limit} reached; no constraint group violated at the grid (the cost may not be optimal)"
+                if limit
+                else "no constraint group violated at the grid"
+            )
     return success, status, message

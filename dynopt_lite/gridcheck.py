@@ -22,6 +22,7 @@ grid with h omega_max above the formulation's ``resolution_limit`` (a documented
 registry entry: four grid points per period of the fastest mode, pi / 2, for most; see each module)
 gets a UserWarning naming the mode and the node count that resolves it.
 """
+
 from __future__ import annotations
 
 import math
@@ -65,9 +66,11 @@ def check_memory(problem, entry, nodes: int, options=None, backend: str | None =
     path = f" ({backend} backend)" if backend else ""
     if estimate > available:
         largest = int(nodes * available / estimate)
-        raise ValueError(f"nodes = {nodes} needs an estimated {estimate / 1e9:.3g} GB for formulation "
-                         f"{entry.name!r} on problem {problem.name!r}{path}, more than the {available / 1e9:.3g} GB "
-                         f"this machine has available; the largest node count that fits is about {largest}")
+        raise ValueError(
+            f"nodes = {nodes} needs an estimated {estimate / 1e9:.3g} GB for formulation "
+            f"{entry.name!r} on problem {problem.name!r}{path}, more than the {available / 1e9:.3g} GB "
+            f"this machine has available; the largest node count that fits is about {largest}"
+        )
 
 
 def fastest_mode(problem):
@@ -109,10 +112,14 @@ def check_resolution(problem, entry, nodes: int) -> None:
     names = problem.model.coordinate_names
     where = f", mostly in {names[dof]!r}" if dof < len(names) else ""
     needed = math.ceil(problem.horizon * omega / limit) + 1
-    warnings.warn(f"nodes = {nodes} is too coarse for the fastest mode of model {problem.model.name!r}: "
-                  f"omega = {omega:.4g} rad/s ({omega / (2 * math.pi):.4g} Hz){where}, so h omega = "
-                  f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
-                  f"at least {needed} nodes resolve it", UserWarning, stacklevel=4)
+    warnings.warn(
+        f"nodes = {nodes} is too coarse for the fastest mode of model {problem.model.name!r}: "
+        f"omega = {omega:.4g} rad/s ({omega / (2 * math.pi):.4g} Hz){where}, so h omega = "
+        f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
+        f"at least {needed} nodes resolve it",
+        UserWarning,
+        stacklevel=4,
+    )
 
 
 def check_grid(problem, entry, nodes: int, options=None, backend: str | None = None) -> None:

@@ -6,6 +6,7 @@ A related problem of another duration (a faster step, a slower lift) starts best
 sequence of postures at the new pace: the velocities and accelerations scale with the pace, the
 forces are kept.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -45,4 +46,5 @@ def time_scaled_guess(solution: Solution, problem: Problem):
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)) * ratio, 0.0, old_horizon)
         q, qd, qdd, u = solution.interpolant(t)
         return q, ratio * qd, ratio**2 * qdd, u
+
     return at

@@ -9,6 +9,7 @@ vector).
 Comparison tables (lists of row dicts of JSON types) are stored as JSON; Python's float repr is the
 shortest string that reads back to the same double, so values round-trip bit for bit.
 """
+
 from __future__ import annotations
 
 import json
@@ -19,8 +20,22 @@ import numpy as np
 from .results import Solution
 
 _ARRAYS = ("t", "q", "qd", "qdd", "u", "z")
-_SCALARS = ("formulation", "backend", "solver", "nodes", "design", "cost", "status", "message", "success",
-            "stats", "violations", "violation_times", "formulation_options", "history")
+_SCALARS = (
+    "formulation",
+    "backend",
+    "solver",
+    "nodes",
+    "design",
+    "cost",
+    "status",
+    "message",
+    "success",
+    "stats",
+    "violations",
+    "violation_times",
+    "formulation_options",
+    "history",
+)
 #: npz key of the i-th multiplier array (its group name is the header's ``multiplier_names[i]``)
 _MULTIPLIER_KEY = "multipliers_{}"
 FORMAT = "dynopt_lite.solution/1"
@@ -58,8 +73,9 @@ def load_solution(path, problem=None) -> Solution:
         with np.load(path, allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
             arrays = {key: data[key] for key in _ARRAYS if key in data.files}
-            multipliers = {name: data[_MULTIPLIER_KEY.format(i)]
-                           for i, name in enumerate(header.get("multiplier_names", []))}
+            multipliers = {
+                name: data[_MULTIPLIER_KEY.format(i)] for i, name in enumerate(header.get("multiplier_names", []))
+            }
     except (ValueError, KeyError, OSError) as err:
         raise ValueError(f"{path} is not a dynopt_lite solution file: {err}") from None
     if header.get("format") != FORMAT:
@@ -71,6 +87,7 @@ def load_solution(path, problem=None) -> Solution:
         fields[key] = arrays.get(key)
     solution = Solution(**fields)
     from .formulations import formulation_entry
+
     solution.interpolant = formulation_entry(solution.formulation).stored_interpolant(solution, problem)
     return solution
 

@@ -15,6 +15,7 @@ so mu and nu are in cost units per unit of their constraint or variable: the sig
 :attr:`dynopt_lite.results.Solution.multipliers`. The histories' objectives are divided by s_f likewise;
 their infeasibilities stay in the solver's own (scaled) measure.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -62,8 +63,14 @@ def unscaled_history(history, s_f) -> list[dict]:
         return []
     out = []
     for entry in history:
-        entry = {key: (float(value) if isinstance(value, (int, float, np.integer, np.floating))
-                       and not isinstance(value, bool) else value) for key, value in entry.items()}
+        entry = {
+            key: (
+                float(value)
+                if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+                else value
+            )
+            for key, value in entry.items()
+        }
         if entry.get("objective") is not None:
             entry["objective"] = entry["objective"] / s_f
         entry["iteration"] = int(entry["iteration"])
@@ -73,9 +80,12 @@ def unscaled_history(history, s_f) -> list[dict]:
 
 def kkt_outputs(nlp, raw) -> dict:
     """``multipliers`` and ``history`` of a Solution built from an NLP and a backend's RawResult."""
-    return {"multipliers": unscaled_multipliers(raw.multipliers, nlp.transcription.groups, nlp.layout.blocks,
-                                                nlp.s_z, nlp.s_g, nlp.s_f),
-            "history": unscaled_history(getattr(raw, "history", None), nlp.s_f)}
+    return {
+        "multipliers": unscaled_multipliers(
+            raw.multipliers, nlp.transcription.groups, nlp.layout.blocks, nlp.s_z, nlp.s_g, nlp.s_f
+        ),
+        "history": unscaled_history(getattr(raw, "history", None), nlp.s_f),
+    }
 
 
 def multiplier_sum(solution, group: str, side: str = "both") -> float:

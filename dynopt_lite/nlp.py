@@ -19,6 +19,7 @@ bounds, ``s_z``/``s_g``/``s_f``, :meth:`~NLP.scaled_bounds`, :meth:`~NLP.to_scal
 derivatives in scaled variables), ``exact_hessian`` (False: the SciPy path uses quasi-Newton
 updates), the NLP parameters and :meth:`~NLP.evaluate`.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -49,8 +50,10 @@ class NLP:
         design_names = set(transcription.problem.design_names)
         for name in parameters:
             if name not in model_parameters or name in design_names:
-                raise ValueError(f"NLP parameter {name!r} must be a model parameter that is not a design "
-                                 f"variable; allowed: {', '.join(k for k in model_parameters if k not in design_names)}")
+                raise ValueError(
+                    f"NLP parameter {name!r} must be a model parameter that is not a design "
+                    f"variable; allowed: {', '.join(k for k in model_parameters if k not in design_names)}"
+                )
         self.parameter_names = tuple(parameters)
         self.layout = transcription.layout
         self.n_z = self.layout.size
@@ -69,8 +72,7 @@ class NLP:
     def _trace(self):
         z = ca.SX.sym("z", self.n_z)
         self._p_sym = ca.SX.sym("p", len(self.parameter_names))
-        self.transcription.symbolic_parameters = {name: self._p_sym[i]
-                                                  for i, name in enumerate(self.parameter_names)}
+        self.transcription.symbolic_parameters = {name: self._p_sym[i] for i, name in enumerate(self.parameter_names)}
         try:
             cost_terms, g = self.transcription.evaluate(z)
         finally:
@@ -91,16 +93,17 @@ class NLP:
     @property
     def jacobian_nonzeros(self) -> int:
         """Nonzeros of the constraint Jacobian dg/dz."""
-        return int(self.jac_pattern[self.n_f:].nnz)
+        return int(self.jac_pattern[self.n_f :].nnz)
 
     def constraint_jacobian_pattern(self) -> sp.csr_matrix:
-        return sp.csr_matrix(self.jac_pattern[self.n_f:])
+        return sp.csr_matrix(self.jac_pattern[self.n_f :])
 
     # -- scaling -----------------------------------------------------------------------------
     def _choose_scaling(self):
         def derivatives(z):
             J = sp.csr_matrix(self.numeric().jacobian_unscaled(z))
-            return np.asarray(J[: self.n_f].sum(axis=0)).ravel(), J[self.n_f:]
+            return np.asarray(J[: self.n_f].sum(axis=0)).ravel(), J[self.n_f :]
+
         self.s_z, self.s_g, self.s_f = choose_scaling(self.layout.blocks.values(), self.z0, derivatives)
 
     # -- scaled problem data ---------------------------------------------------------------
@@ -130,11 +133,12 @@ class NLP:
         params = self.transcription.problem.model.parameters
         return np.array([params[name] for name in self.parameter_names], dtype=float)
 
-    def rebind(self, transcription) -> "NLP":
+    def rebind(self, transcription) -> NLP:
         """The same traced and scaled NLP for a problem of identical structure (other bounds or
         parameter values): no re-tracing. Used to re-solve from widgets."""
-        if [(g.name, g.size) for g in transcription.groups] != [(g.name, g.size) for g in self.transcription.groups] \
-                or transcription.layout.size != self.n_z:
+        if [(g.name, g.size) for g in transcription.groups] != [
+            (g.name, g.size) for g in self.transcription.groups
+        ] or transcription.layout.size != self.n_z:
             raise ValueError("rebind: the new problem's constraint groups or variables differ in structure")
         new = object.__new__(NLP)
         new.__dict__.update(self.__dict__)
@@ -185,6 +189,7 @@ class NumericNLP:
         self.nlp, self.derivatives = nlp, derivatives
         self._n_f = n_f = nlp.n_f
         if derivatives == "complex-step":
+
             def stacked(z):
                 f_terms, g = nlp.transcription.evaluate(z)
                 return np.concatenate([np.ravel(f_terms), np.ravel(g)])
@@ -211,8 +216,9 @@ class NumericNLP:
         return sp.csr_matrix(self._stacked_jacobian(np.asarray(z, dtype=float), self.nlp.parameter_values()))
 
     def _compiled_hessian_unscaled(self, z, weights) -> sp.csr_matrix:
-        return sp.csr_matrix(self._hessian(np.asarray(z, dtype=float), self.nlp.parameter_values(),
-                                           np.asarray(weights, dtype=float)))
+        return sp.csr_matrix(
+            self._hessian(np.asarray(z, dtype=float), self.nlp.parameter_values(), np.asarray(weights, dtype=float))
+        )
 
     def _compiled_values(self, y):
         """(cost, g) unscaled at scaled y, kept for the last y (the solver asks cost and g at each point)."""
@@ -254,7 +260,7 @@ class NumericNLP:
             jac = self._constraint_jacobian
             data = jac.data(nlp.from_scaled(y), nlp.parameter_values())
             return sp.csr_matrix(jac.matrix(data * nlp.s_g[jac.rows] * nlp.s_z[jac.cols]))
-        J = self._jac(y)[self._n_f:]
+        J = self._jac(y)[self._n_f :]
         return sp.csr_matrix(sp.diags(nlp.s_g) @ J @ sp.diags(nlp.s_z))
 
     def lagrangian_hessian(self, y, cost_weight, multipliers):

@@ -5,6 +5,7 @@ for responses, :func:`dynopt_lite.compare.jacobian_structure` or an NLP's patter
 returns the matplotlib Figure. Pass ``ax`` (or ``axes``) to draw into your own figure. Where there is no
 display (CI, the command line) call ``matplotlib.use("Agg")`` before the first plot.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
@@ -14,11 +15,17 @@ import numpy as np
 
 def _pyplot():
     import matplotlib.pyplot as plt
+
     return plt
 
 
-def plot_responses(problem, designs: Mapping[str, Sequence[float]] | Sequence, labels: Sequence[str] | None = None,
-                   axes=None, samples: int = 2001):
+def plot_responses(
+    problem,
+    designs: Mapping[str, Sequence[float]] | Sequence,
+    labels: Sequence[str] | None = None,
+    axes=None,
+    samples: int = 2001,
+):
     """Re-simulated responses of several designs: the min-max response and every path constraint
     relative to its limit.
 
@@ -65,17 +72,30 @@ def plot_responses(problem, designs: Mapping[str, Sequence[float]] | Sequence, l
         style = styles[index % len(styles)]
         if cost is not None and cost.peak is not None:
             r = np.real(np.ravel(cost.peak(response)))
-            axes[0].plot(t, r, style, color="k" if index == 0 else colours[0],
-                         label=f"{label}: peak {check.peak:.3g}")
+            axes[0].plot(t, r, style, color="k" if index == 0 else colours[0], label=f"{label}: peak {check.peak:.3g}")
         for j, pc in enumerate(problem.path_constraints):
             values = np.atleast_2d(np.real(pc.fn(response)))
-            limit = np.max(np.abs(np.concatenate([np.ravel(np.broadcast_to(pc.lower, (pc.size,))),
-                                                  np.ravel(np.broadcast_to(pc.upper, (pc.size,)))])))
+            limit = np.max(
+                np.abs(
+                    np.concatenate(
+                        [
+                            np.ravel(np.broadcast_to(pc.lower, (pc.size,))),
+                            np.ravel(np.broadcast_to(pc.upper, (pc.size,))),
+                        ]
+                    )
+                )
+            )
             limit = limit if np.isfinite(limit) and limit > 0 else 1.0
             for row in values:
-                axes[1].plot(t, row / limit, style, color=colours[j % len(colours)], lw=1.2,
-                             label=pc.name if index == 0 else None)
-        axes[1].plot([], [], style, color="0.3", label=label)        # line style = design
+                axes[1].plot(
+                    t,
+                    row / limit,
+                    style,
+                    color=colours[j % len(colours)],
+                    lw=1.2,
+                    label=pc.name if index == 0 else None,
+                )
+        axes[1].plot([], [], style, color="0.3", label=label)  # line style = design
     response_name = "min-max response"
     if cost is not None and cost.peak is not None:
         response_name = getattr(cost.peak, "__name__", cost.peak_name).replace("_", " ")
@@ -83,8 +103,9 @@ def plot_responses(problem, designs: Mapping[str, Sequence[float]] | Sequence, l
     axes[0].set_ylabel(response_name + unit)
     axes[0].axhline(0.0, color="0.7", lw=0.8)
     axes[0].legend(loc="upper right", fontsize=8)
-    axes[0].set_title(f"{getattr(problem, 'name', 'problem')}: responses re-simulated with a tight-tolerance "
-                      "integrator")
+    axes[0].set_title(
+        f"{getattr(problem, 'name', 'problem')}: responses re-simulated with a tight-tolerance integrator"
+    )
     for level in (-1.0, 1.0):
         axes[1].axhline(level, color="r", lw=1.0, ls="--")
     axes[1].set_ylabel("path constraint / its limit")
@@ -122,7 +143,7 @@ def plot_sparsity(pattern, blocks=None, ax=None, title: str | None = None, marke
         height = float(np.clip(width * n_rows / max(n_cols, 1), 4.0, 11.0))
         fig, ax = plt.subplots(figsize=(width, height), constrained_layout=True)
     fig = ax.figure
-    if markersize is None:       # about one cell of the matrix, in points
+    if markersize is None:  # about one cell of the matrix, in points
         box = ax.get_position()
         cell = min(box.width * fig.get_figwidth() / max(n_cols, 1), box.height * fig.get_figheight() / max(n_rows, 1))
         markersize = float(np.clip(72.0 * cell, 0.5, 5.0))
@@ -160,6 +181,7 @@ def _block_labels(blocks, total: int, smallest: float = 0.03):
             positions.append((start + stop - 1) / 2)
             labels.append(", ".join(name for name, _, _ in run) + f" ({stop - start})")
             run.clear()
+
     for name, start, stop in blocks:
         if stop - start < smallest * total:
             run.append((name, start, stop))
@@ -183,15 +205,25 @@ def _spring(x, y_bottom, y_top, width: float = 0.06, coils: int = 5):
 def _damper(x, y_bottom, y_top, width: float = 0.05):
     """Polylines of a dashpot (cylinder fixed below, piston rod from above) from y_bottom to y_top."""
     middle = (y_bottom + y_top) / 2
-    cylinder = ([x - width, x - width, x + width, x + width],
-                [middle + 0.06, middle - 0.06, middle - 0.06, middle + 0.06])
-    rods = ([x, x, np.nan, x, x, np.nan, x - 0.7 * width, x + 0.7 * width],
-            [y_bottom, middle - 0.06, np.nan, middle, y_top, np.nan, middle, middle])
+    cylinder = (
+        [x - width, x - width, x + width, x + width],
+        [middle + 0.06, middle - 0.06, middle - 0.06, middle + 0.06],
+    )
+    rods = (
+        [x, x, np.nan, x, x, np.nan, x - 0.7 * width, x + 0.7 * width],
+        [y_bottom, middle - 0.06, np.nan, middle, y_top, np.nan, middle, middle],
+    )
     return cylinder, rods
 
 
-def animate_suspension(problem, designs: Mapping[str, Sequence[float]], frames: int = 40,
-                       exaggeration: float = 5.0, interval_ms: int = 80, dpi: int = 72):
+def animate_suspension(
+    problem,
+    designs: Mapping[str, Sequence[float]],
+    frames: int = 40,
+    exaggeration: float = 5.0,
+    interval_ms: int = 80,
+    dpi: int = 72,
+):
     """Animation of the 5-DOF suspension over its bump: several designs side by side, and a cursor
     that moves along their seat accelerations.
 
@@ -248,8 +280,8 @@ def animate_suspension(problem, designs: Mapping[str, Sequence[float]], frames: 
         q_frames = trajectory(t_frames)[0]
         runs[label] = {"acceleration": qdd_plot[0], "q": q_frames}
     E = float(exaggeration)
-    wheel, body, seat = 0.3, 0.9, 1.4                        # rest heights of the drawing, m
-    x_front, x_rear, x_seat = 0.0, -(a + b), -a + d           # along the vehicle, front wheel at 0
+    wheel, body, seat = 0.3, 0.9, 1.4  # rest heights of the drawing, m
+    x_front, x_rear, x_seat = 0.0, -(a + b), -a + d  # along the vehicle, front wheel at 0
     s_road = np.linspace(x_rear - 1.5, x_front + 1.5, 300)
 
     fig = plt.figure(figsize=(4.2 * len(runs), 5.0), dpi=dpi)
@@ -287,9 +319,16 @@ def animate_suspension(problem, designs: Mapping[str, Sequence[float]], frames: 
             strut(ax, x_front, front_wheel, front_body, f"C{j}")
             strut(ax, x_rear, rear_wheel, rear_body, f"C{j}")
             strut(ax, x_seat, seat_base, seat_mass, "C3")
-            ax.plot([x_rear - 0.3, x_front + 0.3], [rear_body - 0.3 * (front_body - rear_body) / (a + b),
-                                                    front_body + 0.3 * (front_body - rear_body) / (a + b)],
-                    lw=5, color=f"C{j}", solid_capstyle="round")
+            ax.plot(
+                [x_rear - 0.3, x_front + 0.3],
+                [
+                    rear_body - 0.3 * (front_body - rear_body) / (a + b),
+                    front_body + 0.3 * (front_body - rear_body) / (a + b),
+                ],
+                lw=5,
+                color=f"C{j}",
+                solid_capstyle="round",
+            )
             ax.plot([x_front, x_rear], [front_wheel, rear_wheel], "o", ms=16, color="0.2")
             ax.plot([x_seat], [seat_mass], "s", ms=12, color="C3")
             ax.set_xlim(s_road[0], s_road[-1])
@@ -307,9 +346,15 @@ def animate_suspension(problem, designs: Mapping[str, Sequence[float]], frames: 
     animation = FuncAnimation(fig, draw, frames=frames, interval=interval_ms)
     plt.close(fig)
     return animation
+
+
 #: the panels of :func:`plot_history`: (history key, axis label), drawn on a log scale except the first
-HISTORY_PANELS = (("objective", "objective (cost units)"), ("primal_infeasibility", "primal infeasibility"),
-                  ("dual_infeasibility", "dual infeasibility"), ("barrier_parameter", "barrier parameter"))
+HISTORY_PANELS = (
+    ("objective", "objective (cost units)"),
+    ("primal_infeasibility", "primal infeasibility"),
+    ("dual_infeasibility", "dual infeasibility"),
+    ("barrier_parameter", "barrier parameter"),
+)
 
 
 def plot_history(solutions, labels: Sequence[str] | None = None, axes=None):
@@ -355,7 +400,7 @@ def plot_history(solutions, labels: Sequence[str] | None = None, axes=None):
                 points = [(k, v) for k, v in points if v > 0]
             if points:
                 ax.plot(*zip(*points), marker=".", label=label)
-    for index, (ax, (key, title)) in enumerate(zip(axes, HISTORY_PANELS)):
+    for index, (ax, (_key, title)) in enumerate(zip(axes, HISTORY_PANELS)):
         if index:
             ax.set_yscale("log")
         ax.set_ylabel(title)

@@ -14,6 +14,7 @@ User functions receive a :class:`Response` (times, trajectory blocks of shape (n
 parameter mapping ``p`` with design values) and return a row (K,) or a block (m, K), written with
 :mod:`dynopt_lite.xp` so that they also work on CasADi symbols.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
@@ -48,14 +49,17 @@ class DesignVariable:
 
     def __post_init__(self):
         if not isinstance(self.name, str):
-            raise TypeError(f"design variable name must be a str (a parameter name of the model); "
-                            f"got {type(self.name).__name__} {self.name!r}")
+            raise TypeError(
+                f"design variable name must be a str (a parameter name of the model); "
+                f"got {type(self.name).__name__} {self.name!r}"
+            )
         lower, upper = check_bounds(f"design variable {self.name}", self.lower, self.upper, ())
         self.lower, self.upper = float(lower), float(upper)
         self.start = check_finite_scalar(f"design variable {self.name} start", self.start)
         if not self.lower <= self.start <= self.upper:
-            raise ValueError(f"design variable {self.name}: start {self.start} lies outside its bounds "
-                             f"[{self.lower}, {self.upper}]")
+            raise ValueError(
+                f"design variable {self.name}: start {self.start} lies outside its bounds [{self.lower}, {self.upper}]"
+            )
 
 
 @dataclass
@@ -168,14 +172,19 @@ class Problem:
             if not isinstance(d, DesignVariable):
                 raise TypeError(f"design entries must be DesignVariable; got {type(d).__name__}")
             if d.name not in self.model.parameters:
-                raise ValueError(f"design variable {d.name!r} is not a parameter of model "
-                                 f"{self.model.name!r}; allowed: {', '.join(self.model.parameters)}")
+                raise ValueError(
+                    f"design variable {d.name!r} is not a parameter of model "
+                    f"{self.model.name!r}; allowed: {', '.join(self.model.parameters)}"
+                )
         if len(set(names)) != len(names):
             raise ValueError(f"design variable names must be unique; got {names}")
         n, nu = self.model.n, self.model.nu
         if nu:
-            lower, upper = (_pair("force_bounds", self.force_bounds, "(lower, upper)")
-                            if self.force_bounds is not None else (-np.inf, np.inf))
+            lower, upper = (
+                _pair("force_bounds", self.force_bounds, "(lower, upper)")
+                if self.force_bounds is not None
+                else (-np.inf, np.inf)
+            )
             self.force_bounds = check_bounds("force_bounds", lower, upper, (nu,))
             start = np.zeros(nu) if self.force_start is None else self.force_start
             self.force_start = np.clip(check_array("force_start", start, (nu,)), *self.force_bounds)
@@ -204,11 +213,15 @@ class Problem:
             seen.add(group.name)
             size = group.size
             if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
-                raise TypeError(f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
-                                f"or per condition); got {type(size).__name__} {size!r}")
+                raise TypeError(
+                    f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
+                    f"or per condition); got {type(size).__name__} {size!r}"
+                )
             if size < 1:
-                raise ValueError(f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
-                                 f"or per condition); got {size}")
+                raise ValueError(
+                    f"constraint {group.name}: size must be an integer >= 1 (rows per time point "
+                    f"or per condition); got {size}"
+                )
             group.size = int(size)
             if not callable(group.fn):
                 raise TypeError(f"constraint {group.name}: fn must be callable; got {type(group.fn).__name__}")
@@ -243,19 +256,34 @@ class Problem:
         for pc in self.path_constraints:
             shape = rows_of(pc.fn, response)
             shape = (1, *shape) if shape is not None and len(shape) == 1 else shape
-            expect("path constraint", pc.name, shape, (pc.size, K),
-                   f"its size is {pc.size}: fn must return a block ({pc.size}, K) for K time points"
-                   + (" (or a row (K,))" if pc.size == 1 else ""))
+            expect(
+                "path constraint",
+                pc.name,
+                shape,
+                (pc.size, K),
+                f"its size is {pc.size}: fn must return a block ({pc.size}, K) for K time points"
+                + (" (or a row (K,))" if pc.size == 1 else ""),
+            )
         for dc in self.design_constraints:
             shape = rows_of(dc.fn, p)
             shape = (int(np.prod(shape)),) if shape is not None else None
-            expect("design constraint", dc.name, shape, (dc.size,),
-                   f"its size is {dc.size}: fn must return {dc.size} value(s)")
+            expect(
+                "design constraint",
+                dc.name,
+                shape,
+                (dc.size,),
+                f"its size is {dc.size}: fn must return {dc.size} value(s)",
+            )
         for bc in self._bcs:
             shape = rows_of(bc.fn, zeros[:, 0], zeros[:, 0], zeros[:, -1], zeros[:, -1], p)
             shape = (int(np.prod(shape)),) if shape is not None else None
-            expect("boundary condition", bc.name, shape, (bc.size,),
-                   f"its size is {bc.size}: fn must return {bc.size} value(s)")
+            expect(
+                "boundary condition",
+                bc.name,
+                shape,
+                (bc.size,),
+                f"its size is {bc.size}: fn must return {bc.size} value(s)",
+            )
         if self.cost is not None:
             for term in ("peak", "integral"):
                 fn = getattr(self.cost, term)
@@ -278,8 +306,10 @@ class Problem:
         return np.array([d.start for d in self.design], dtype=float)
 
     def design_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.array([d.lower for d in self.design], dtype=float),
-                np.array([d.upper for d in self.design], dtype=float))
+        return (
+            np.array([d.lower for d in self.design], dtype=float),
+            np.array([d.upper for d in self.design], dtype=float),
+        )
 
     def parameters(self, design_values) -> dict:
         """The model's parameter mapping with the design variables set to ``design_values``."""
@@ -289,18 +319,30 @@ class Problem:
             values[d.name] = float(value) if isinstance(value, (np.floating, np.integer)) else value
         return values
 
-    def with_design(self, design_values, **changes) -> "Problem":
+    def with_design(self, design_values, **changes) -> Problem:
         """The same problem with the starting design replaced (bounds kept)."""
-        new_design = [DesignVariable(d.name, d.lower, d.upper, v)
-                      for d, v in zip(self.design, design_values)]
+        new_design = [DesignVariable(d.name, d.lower, d.upper, v) for d, v in zip(self.design, design_values)]
         return self.replace(design=new_design, **changes)
 
-    def replace(self, **changes) -> "Problem":
+    def replace(self, **changes) -> Problem:
         """A copy with some fields replaced (re-validated)."""
-        fields = {k: getattr(self, k) for k in ("model", "horizon", "design", "force_bounds",
-                                                  "initial_state", "final_state", "boundary_conditions",
-                                                  "design_constraints", "path_constraints", "cost",
-                                                  "name", "force_start")}
+        fields = {
+            k: getattr(self, k)
+            for k in (
+                "model",
+                "horizon",
+                "design",
+                "force_bounds",
+                "initial_state",
+                "final_state",
+                "boundary_conditions",
+                "design_constraints",
+                "path_constraints",
+                "cost",
+                "name",
+                "force_start",
+            )
+        }
         fields.update(changes)
         return Problem(**fields)
 
@@ -328,17 +370,21 @@ def _fix_state(q0, v0, final: bool):
 
     def fn(q_start, v_start, q_end, v_end, p):
         from . import xp
+
         q, v = (q_end, v_end) if final else (q_start, v_start)
         return xp.concat([q, v]) - xp.vector(target, like=q)
+
     return fn
 
 
 def _fix_final(parts):
     def fn(q_start, v_start, q_end, v_end, p):
         from . import xp
+
         values = []
         for kind, target in parts:
             actual = q_end if kind == "q" else v_end
             values.append(actual - xp.vector(target, like=actual))
         return xp.concat(values)
+
     return fn

@@ -7,6 +7,7 @@ the solutions and the figures of :mod:`dynopt_lite.plotting`). What a registered
 verification entry, footnote, problem for the figures) comes from its record in
 :mod:`dynopt_lite.examples.registry`; this module computes nothing that the harness did not.
 """
+
 from __future__ import annotations
 
 import csv
@@ -19,8 +20,9 @@ from .examples import example_of
 from .formulations import jacobian_structure
 
 #: Footnote of :func:`format_table` for rows of a problem that is not a registered example.
-DEFAULT_NOTE = ("cost in the problem's units; design in SI; re-sim: the optimum re-simulated with a "
-                "tight-tolerance integrator")
+DEFAULT_NOTE = (
+    "cost in the problem's units; design in SI; re-sim: the optimum re-simulated with a tight-tolerance integrator"
+)
 
 
 def _fmt(value, spec: str) -> str:
@@ -72,10 +74,26 @@ def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
             if key not in design_names:
                 design_names.append(key)
     shown, is_peak = _shown_key(rows)
-    optimum = [["formulation", "backend", "solver", "nodes", "status", "cost"] + design_names
-               + ["re-sim peak" if is_peak else f"re-sim {shown}", "worst re-sim violation", "verified"]]
-    effort = [["formulation", "backend", "solver", "nodes", "success", "iterations", "time (s)", "variables",
-               "equality", "inequality", "jac nnz"]]
+    optimum = [
+        ["formulation", "backend", "solver", "nodes", "status", "cost"]
+        + design_names
+        + ["re-sim peak" if is_peak else f"re-sim {shown}", "worst re-sim violation", "verified"]
+    ]
+    effort = [
+        [
+            "formulation",
+            "backend",
+            "solver",
+            "nodes",
+            "success",
+            "iterations",
+            "time (s)",
+            "variables",
+            "equality",
+            "inequality",
+            "jac nnz",
+        ]
+    ]
     for row in rows:
         check = row.get("verification") or {}
         worst = worst_violation(row, limits)
@@ -85,22 +103,49 @@ def format_table(rows: Sequence[Mapping], limits: Mapping | None = None) -> str:
             name, amount, fraction = worst
             worst_text = f"{name} {amount:.3g}" + (f" ({100 * fraction:.2f} %)" if fraction is not None else "")
         design = row.get("design") or {}
-        optimum.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]), row["status"],
-                        _fmt(row.get("cost"), ".5f")] + [_fmt(design.get(k), ".6g") for k in design_names]
-                       + [_fmt(check.get(shown), ".5f" if is_peak else ".3g"), worst_text,
-                          _fmt(row.get("verified"), "")])
-        effort.append([row["formulation"], row["backend"], row["solver"], str(row["nodes"]),
-                       _fmt(row.get("success"), ""), _fmt(row.get("iterations"), "d"),
-                       _fmt(row.get("wall_time_s"), ".2f"), _fmt(row.get("n_variables"), "d"),
-                       _fmt(row.get("n_equality"), "d"), _fmt(row.get("n_inequality"), "d"),
-                       _fmt(row.get("jac_nnz"), "d")])
+        optimum.append(
+            [
+                row["formulation"],
+                row["backend"],
+                row["solver"],
+                str(row["nodes"]),
+                row["status"],
+                _fmt(row.get("cost"), ".5f"),
+            ]
+            + [_fmt(design.get(k), ".6g") for k in design_names]
+            + [_fmt(check.get(shown), ".5f" if is_peak else ".3g"), worst_text, _fmt(row.get("verified"), "")]
+        )
+        effort.append(
+            [
+                row["formulation"],
+                row["backend"],
+                row["solver"],
+                str(row["nodes"]),
+                _fmt(row.get("success"), ""),
+                _fmt(row.get("iterations"), "d"),
+                _fmt(row.get("wall_time_s"), ".2f"),
+                _fmt(row.get("n_variables"), "d"),
+                _fmt(row.get("n_equality"), "d"),
+                _fmt(row.get("n_inequality"), "d"),
+                _fmt(row.get("jac_nnz"), "d"),
+            ]
+        )
     examples = {example_of(row.get("problem")) for row in rows}
     example = examples.pop() if len(examples) == 1 else None
     note = example.table_note if example is not None and example.table_note else DEFAULT_NOTE
-    unverified = [f"{row['formulation']} on {row['backend']}: {row.get('verification_reason')}"
-                  for row in rows if row.get("verified") is False]
-    return (_align(optimum, 5) + "\n\n" + _align(effort, 4) + "\n\n" + note
-            + "".join("\nnot verified: " + line for line in unverified))
+    unverified = [
+        f"{row['formulation']} on {row['backend']}: {row.get('verification_reason')}"
+        for row in rows
+        if row.get("verified") is False
+    ]
+    return (
+        _align(optimum, 5)
+        + "\n\n"
+        + _align(effort, 4)
+        + "\n\n"
+        + note
+        + "".join("\nnot verified: " + line for line in unverified)
+    )
 
 
 def format_diagnostics(row: Mapping) -> str:
@@ -120,8 +165,10 @@ def _align(table: list[list[str]], first_numeric: int) -> str:
     widths = [max(len(str(r[i])) for r in table) for i in range(len(table[0]))]
 
     def line(cells):
-        return "  ".join(str(c).rjust(w) if i >= first_numeric else str(c).ljust(w)
-                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+        return "  ".join(
+            str(c).rjust(w) if i >= first_numeric else str(c).ljust(w) for i, (c, w) in enumerate(zip(cells, widths))
+        ).rstrip()
+
     rule = "  ".join("-" * w for w in widths)
     return "\n".join([line(table[0]), rule] + [line(r) for r in table[1:]])
 
@@ -140,6 +187,7 @@ def flatten_row(row: Mapping) -> dict:
             out[prefix] = json.dumps(value)
         else:
             out[prefix] = value
+
     nested = [key for key, value in row.items() if isinstance(value, (Mapping, list, tuple))]
     for key, value in row.items():
         if key not in nested:
@@ -170,6 +218,7 @@ def write_json(rows, path) -> Path:
     """Write rows (a list, or one row) as JSON by :func:`dynopt_lite.io.save_table` (bit for bit;
     readable back with :func:`dynopt_lite.io.load_table`)."""
     from .io import save_table
+
     return save_table(rows, path)
 
 
@@ -183,11 +232,18 @@ def reference_row(rows: Sequence[Mapping]) -> Mapping | None:
         check = row.get("verification") or {}
         value = next((v for k, v in check.items() if k != "max_violation"), None)
         return value if value is not None else math.inf
+
     return min(good, key=peak)
 
 
-def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_nodes: int = 11,
-                 limits: Mapping | None = None, solutions: Sequence | None = None) -> list[Path]:
+def write_report(
+    rows: Sequence[Mapping],
+    directory,
+    problem=None,
+    sparsity_nodes: int = 11,
+    limits: Mapping | None = None,
+    solutions: Sequence | None = None,
+) -> list[Path]:
     """Write ``table.csv``, ``table.json``, ``table.txt``, the solutions and the figures to ``directory``.
 
     ``solutions`` (optional, e.g. the list filled by :func:`dynopt_lite.compare.compare`) are stored one
@@ -212,6 +268,7 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     written.append(text)
     if solutions:
         from .io import save_solution
+
         for solution in (s for s in solutions if s is not None):
             name = f"solution_{solution.formulation}_{solution.backend}.npz"
             written.append(save_solution(solution, directory / name))
@@ -227,17 +284,19 @@ def write_report(rows: Sequence[Mapping], directory, problem=None, sparsity_node
     best = reference_row(rows)
     designs = {"starting design": problem.design_start()}
     if best is not None:
-        designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = \
-            [best["design"][k] for k in problem.design_names]
-    if problem.design_names:        # the arm and the gait have no design to re-simulate
+        designs[f"optimum ({best['formulation']}, {best['backend']}, {best['nodes']} nodes)"] = [
+            best["design"][k] for k in problem.design_names
+        ]
+    if problem.design_names:  # the arm and the gait have no design to re-simulate
         fig = plotting.plot_responses(problem, designs)
         written.append(_save(fig, directory / "responses.png"))
         plt.close(fig)
     for formulation in dict.fromkeys(r["formulation"] for r in rows):
         nodes = min(sparsity_nodes, max(r["nodes"] for r in rows if r["formulation"] == formulation))
         pattern, blocks = jacobian_structure(problem, formulation, nodes)
-        fig = plotting.plot_sparsity(pattern, blocks, title=f"{formulation}: constraint Jacobian at {nodes} "
-                                     f"grid points ({pattern.nnz} nonzeros)")
+        fig = plotting.plot_sparsity(
+            pattern, blocks, title=f"{formulation}: constraint Jacobian at {nodes} grid points ({pattern.nnz} nonzeros)"
+        )
         written.append(_save(fig, directory / f"sparsity_{formulation}.png"))
         plt.close(fig)
     return written

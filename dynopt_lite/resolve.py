@@ -5,6 +5,7 @@ Model parameters named in ``parameters`` (e.g. a bump height or a speed) are NLP
 constraint and variable bounds (e.g. a limit) are numeric data of every call, so a new value costs only
 an IPOPT solve, warm-started from the previous optimum with its multipliers.
 """
+
 from __future__ import annotations
 
 import time
@@ -39,8 +40,16 @@ class Resolver:
         CasADi solver options.
     """
 
-    def __init__(self, problem: Problem, formulation: str = "tr", nodes: int = 101, parameters=(),
-                 solver: str = "ipopt", formulation_options: dict | None = None, **options):
+    def __init__(
+        self,
+        problem: Problem,
+        formulation: str = "tr",
+        nodes: int = 101,
+        parameters=(),
+        solver: str = "ipopt",
+        formulation_options: dict | None = None,
+        **options,
+    ):
         check_choice("solver", solver, ("ipopt", "sqpmethod"))
         start = time.perf_counter()
         self.formulation, self.nodes, self.solver = formulation, nodes, solver
@@ -79,8 +88,17 @@ class Resolver:
             nlpsol = self._warm_nlpsol()
         start = time.perf_counter()
         raw = casadi_backend.run(nlpsol, nlp, y0, multipliers)
-        solution = _solution(transcription.problem, transcription, nlp, raw, "casadi", self.solver, build_time,
-                             time.perf_counter() - start, self.formulation_options)
+        solution = _solution(
+            transcription.problem,
+            transcription,
+            nlp,
+            raw,
+            "casadi",
+            self.solver,
+            build_time,
+            time.perf_counter() - start,
+            self.formulation_options,
+        )
         if solution.success:
             self.last, self._multipliers = solution, raw.multipliers
         return solution
@@ -88,7 +106,13 @@ class Resolver:
     def _warm_nlpsol(self):
         if not hasattr(self, "_warm"):
             options = dict(self.options)
-            options.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": WARM_START_MU_INIT,
-                            "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
+            options.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": WARM_START_MU_INIT,
+                    "ipopt.warm_start_bound_push": 1e-6,
+                    "ipopt.warm_start_mult_bound_push": 1e-6,
+                }
+            )
             self._warm = casadi_backend.build(self.nlp, self.solver, options)
         return self._warm

@@ -1,4 +1,5 @@
 """Solution: what a solve returns, and its a-posteriori verification by re-simulation."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -103,6 +104,7 @@ class Solution:
         """The most violated constraint groups at the grid points: (name, amount, time), largest first;
         amounts at round-off level (:data:`dynopt_lite.feasibility.NEGLIGIBLE_VIOLATION`) left out."""
         from .feasibility import significant_violations
+
         items = sorted(significant_violations(self.violations).items(), key=lambda kv: -kv[1])
         return [(k, v, self.violation_times.get(k)) for k, v in items[:count]]
 
@@ -116,8 +118,9 @@ class Solution:
 
         ``samples_per_interval`` : int >= 1, check times per grid interval; ``rtol``, ``atol`` :
         finite positive tolerances of the integrator."""
-        samples_per_interval = check_int("samples_per_interval (check times per grid interval)",
-                                         samples_per_interval, 1)
+        samples_per_interval = check_int(
+            "samples_per_interval (check times per grid interval)", samples_per_interval, 1
+        )
         rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
         atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
         key = (samples_per_interval, rtol, atol)
@@ -125,27 +128,39 @@ class Solution:
             problem = self.problem
             force = (lambda t: self.interpolant(t)[3]) if problem.model.nu else None
             state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
-            bound = self.z[self.stats["peak_index"]] if self.z is not None and self.stats.get("peak_index") is not None \
+            bound = (
+                self.z[self.stats["peak_index"]]
+                if self.z is not None and self.stats.get("peak_index") is not None
                 else self.cost
-            self._verifications[key] = check_design(problem, self.design_vector, force=force, initial_state=state,
-                                                    peak_bound=float(bound),
-                                                    samples=(self.nodes - 1) * samples_per_interval + 1,
-                                                    rtol=rtol, atol=atol)
+            )
+            self._verifications[key] = check_design(
+                problem,
+                self.design_vector,
+                force=force,
+                initial_state=state,
+                peak_bound=float(bound),
+                samples=(self.nodes - 1) * samples_per_interval + 1,
+                rtol=rtol,
+                atol=atol,
+            )
         return self._verifications[key]
 
     def summary(self) -> str:
         """One-paragraph human summary."""
         design = ", ".join(f"{k} = {v:.6g}" for k, v in self.design.items())
-        text = (f"{self.formulation}/{self.backend}/{self.solver} with {self.nodes} nodes: {self.status} "
-                f"(cost {self.cost:.6g}; {self.stats.get('iterations')} iterations, "
-                f"{self.stats.get('wall_time_s', float('nan')):.3g} s)")
+        text = (
+            f"{self.formulation}/{self.backend}/{self.solver} with {self.nodes} nodes: {self.status} "
+            f"(cost {self.cost:.6g}; {self.stats.get('iterations')} iterations, "
+            f"{self.stats.get('wall_time_s', float('nan')):.3g} s)"
+        )
         if design:
             text += f"\n  design: {design}"
         worst = [w for w in self.worst_violations() if not self.success or w[1] > 1e-6]
         if worst:
             text += "\n  worst violations at the grid points: " + "; ".join(
                 f"{name} by {amount:.3g}" + (f" at t = {time:.4g} s" if time is not None else "")
-                for name, amount, time in worst)
+                for name, amount, time in worst
+            )
         return text
 
 
@@ -154,8 +169,16 @@ def _excess(values, lower, upper):
     return np.maximum(np.maximum(np.asarray(lower) - values, values - np.asarray(upper)), 0.0)
 
 
-def check_design(problem, design=None, force=None, initial_state=None, peak_bound: float | None = None,
-                 samples: int = 2001, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
+def check_design(
+    problem,
+    design=None,
+    force=None,
+    initial_state=None,
+    peak_bound: float | None = None,
+    samples: int = 2001,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> Verification:
     """Simulate a design with a tight-tolerance integrator and check every constraint group.
 
     Parameters
@@ -183,14 +206,20 @@ def check_design(problem, design=None, force=None, initial_state=None, peak_boun
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
-    design = (problem.design_start() if design is None
-              else check_array("design (values of the design variables)", design, (len(problem.design_names),)))
+    design = (
+        problem.design_start()
+        if design is None
+        else check_array("design (values of the design variables)", design, (len(problem.design_names),))
+    )
     if force is not None and not callable(force):
         raise TypeError(f"force must be a callable t -> (nu, K) forces or None; got {type(force).__name__}")
-    if peak_bound is not None and (isinstance(peak_bound, bool)
-                                   or not isinstance(peak_bound, (int, float, np.integer, np.floating))):
-        raise TypeError(f"peak_bound (the peak variable beta) must be a real number or None; got "
-                        f"{type(peak_bound).__name__} {peak_bound!r}")
+    if peak_bound is not None and (
+        isinstance(peak_bound, bool) or not isinstance(peak_bound, (int, float, np.integer, np.floating))
+    ):
+        raise TypeError(
+            f"peak_bound (the peak variable beta) must be a real number or None; got "
+            f"{type(peak_bound).__name__} {peak_bound!r}"
+        )
     samples = check_int("samples (check times on [0, T])", samples, 2)
     rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
     atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
@@ -202,8 +231,9 @@ def check_design(problem, design=None, force=None, initial_state=None, peak_boun
     violation, worst_time = {}, {}
     for pc in problem.path_constraints:
         values = np.atleast_2d(np.real(pc.fn(response)))
-        excess = _excess(values, np.broadcast_to(pc.lower, (pc.size,))[:, None],
-                         np.broadcast_to(pc.upper, (pc.size,))[:, None]).max(axis=0)
+        excess = _excess(
+            values, np.broadcast_to(pc.lower, (pc.size,))[:, None], np.broadcast_to(pc.upper, (pc.size,))[:, None]
+        ).max(axis=0)
         violation[pc.name] = float(excess.max())
         worst_time[pc.name] = float(times[int(np.argmax(excess))])
     for dc in problem.design_constraints:

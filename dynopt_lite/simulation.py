@@ -4,6 +4,7 @@ This is the a-posteriori check of every optimum (re-simulate the optimal design 
 default source of initial guesses (simulate the starting design). It uses only NumPy/SciPy and the
 model residual, through :meth:`Model.forward_dynamics`.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -34,8 +35,16 @@ def constant_force(values):
     return lambda t: np.repeat(values[:, None], np.size(t), axis=1)
 
 
-def simulate(problem, design=None, force=None, initial_state=None, t_end=None,
-             rtol: float = 1e-10, atol: float = 1e-12, max_step: float | None = None) -> Trajectory:
+def simulate(
+    problem,
+    design=None,
+    force=None,
+    initial_state=None,
+    t_end=None,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    max_step: float | None = None,
+) -> Trajectory:
     """Integrate the equations of motion of ``problem.model`` over [0, T].
 
     Parameters
@@ -73,8 +82,16 @@ def simulate(problem, design=None, force=None, initial_state=None, t_end=None,
         qdd = accelerations(tt, x[:n, None], x[n:, None], u)
         return np.concatenate([x[n:], np.ravel(qdd)])
 
-    ode = solve_ivp(rhs, (0.0, T), x0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
-                    max_step=max_step if max_step is not None else T / 200)
+    ode = solve_ivp(
+        rhs,
+        (0.0, T),
+        x0,
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
+        max_step=max_step if max_step is not None else T / 200,
+    )
     if not ode.success:
         raise RuntimeError(f"simulate: the integrator failed: {ode.message}")
     return Trajectory(problem, params, force, ode)

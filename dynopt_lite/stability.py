@@ -19,6 +19,7 @@ with Newmark's method (average acceleration by default), so its limit is Newmark
 Nothing here writes a formulation's relations: the map is read off the formulation's own solution of
 the square system, so that a change of a formulation changes its measured stability too.
 """
+
 from __future__ import annotations
 
 import math
@@ -61,12 +62,17 @@ def two_step_map(formulation: str, omega_h: float, **formulation_options) -> np.
     omega_h = check_finite_scalar("omega_h (natural frequency times step)", omega_h, positive=True)
     columns = []
     for state in ((1.0, 0.0), (0.0, 1.0)):
-        free = Problem(Oscillator(damping=0.0, force_amplitude=0.0, stiffness=omega_h**2), float(_NODES - 1),
-                       initial_state=([state[0]], [state[1]]), name="free_vibration")
+        free = Problem(
+            Oscillator(damping=0.0, force_amplitude=0.0, stiffness=omega_h**2),
+            float(_NODES - 1),
+            initial_state=([state[0]], [state[1]]),
+            name="free_vibration",
+        )
         result = simulate_formulation(free, formulation, _NODES, **formulation_options)
         if not result.success:
-            raise ValueError(f"two_step_map: the {formulation} simulation at omega h = {omega_h} failed: "
-                             f"{result.message}")
+            raise ValueError(
+                f"two_step_map: the {formulation} simulation at omega h = {omega_h} failed: {result.message}"
+            )
         columns.append([result.q[0, -1], result.qd[0, -1]])
     return np.array(columns).T
 
@@ -81,6 +87,7 @@ def amplification(formulation: str, omega_h: float, **formulation_options) -> fl
 
 #: Amplification above 1 + this is unstable (round-off of the two-step simulation stays far below it).
 UNSTABLE_ABOVE = 1e-9
+
 
 def is_stable(formulation: str, omega_h: float, **options) -> bool:
     """``amplification(...) <= 1 + UNSTABLE_ABOVE``."""
@@ -101,7 +108,7 @@ def step_limit(formulation: str, samples=SAMPLES, tolerance: float = 1e-6, **opt
     limit (Hermite's, for one) do not count: every mode of a model must be stable at once. The
     conventional formulation has the limit of its Newmark integrator.
     """
-    if formulation not in SIMULTANEOUS:          # the nested formulation integrates by Newmark's method
+    if formulation not in SIMULTANEOUS:  # the nested formulation integrates by Newmark's method
         formulation = "newmark"
     samples = np.asarray(samples, dtype=float)
     if samples.ndim != 1 or samples.size == 0 or np.any(samples <= 0) or np.any(np.diff(samples) <= 0):

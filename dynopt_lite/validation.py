@@ -1,4 +1,5 @@
 """Input checks with messages that name the offending field and the allowed values."""
+
 from __future__ import annotations
 
 import difflib
@@ -54,8 +55,9 @@ def check_bounds(field: str, lower, upper, shape: tuple[int, ...]) -> tuple[np.n
     bad = np.flatnonzero(np.ravel(lower) > np.ravel(upper))
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{field}: lower bound {np.ravel(lower)[i]} is above upper bound "
-                         f"{np.ravel(upper)[i]} (entry {i})")
+        raise ValueError(
+            f"{field}: lower bound {np.ravel(lower)[i]} is above upper bound {np.ravel(upper)[i]} (entry {i})"
+        )
     return lower, upper
 
 
@@ -91,7 +93,8 @@ def check_keys(what: str, keys: Iterable, allowed: Iterable[str], where: str = "
 class MissingFieldError(KeyError, ValueError):
     """A required field is missing from input data (a data file's dict).
 
-    A ValueError, as every bad input gets (README, "Bad input and failures"), and a KeyError, as a missing mapping key is.
+    A ValueError, as every bad input gets (README, "Bad input and failures"), and a KeyError, as a missing
+    mapping key is.
     Its ``str`` is the plain message (a KeyError's would be quoted).
     """
 

@@ -14,6 +14,7 @@ Conventions
   CasADi's native order and NumPy's ``order="F"``. This keeps the Jacobians banded.
 * Constant NumPy data combined with symbols must pass through :func:`constant` first.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -58,10 +59,8 @@ def constant(values, like):
 def stack(rows, like=None):
     """Stack rows (each ``(K,)`` in NumPy, ``(1, K)`` in CasADi) into a ``(len(rows), K)`` block."""
     if any(is_symbolic(r) for r in rows) or is_symbolic(like):
-        return ca.vertcat(*[r if isinstance(r, _SYMBOLIC + (ca.DM,)) else ca.DM(np.atleast_1d(r)).T
-                            for r in rows])
-    return np.stack([np.broadcast_to(r, np.shape(rows[0]) if np.ndim(rows[0]) else np.shape(r))
-                     for r in rows])
+        return ca.vertcat(*[r if isinstance(r, _SYMBOLIC + (ca.DM,)) else ca.DM(np.atleast_1d(r)).T for r in rows])
+    return np.stack([np.broadcast_to(r, np.shape(rows[0]) if np.ndim(rows[0]) else np.shape(r)) for r in rows])
 
 
 def vstack(blocks):
@@ -170,8 +169,7 @@ def solve_points(matrices, rhs):
         K = rhs.shape[1]
         cols = []
         for k in range(K):
-            Mk = ca.vertcat(*[ca.horzcat(*[_entry(matrices[i][j], k) for j in range(n)])
-                              for i in range(n)])
+            Mk = ca.vertcat(*[ca.horzcat(*[_entry(matrices[i][j], k) for j in range(n)]) for i in range(n)])
             cols.append(ca.solve(Mk, rhs[:, k]))
         return ca.horzcat(*cols)
     K = rhs.shape[1]

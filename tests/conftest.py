@@ -5,6 +5,7 @@ pyplot: the tests draw figures (the widget panels, the comparison report) but ne
 machine without a display must run them. Lesson notebooks run in their own kernels and take the backend
 from ``MPLBACKEND`` instead (``.ci/run`` sets it).
 """
+
 import matplotlib
 
 matplotlib.use("Agg")

@@ -1,4 +1,5 @@
 """The 9-DOF arm: data file, kinematics by hand, mass matrix, dynamics identities, energy, backends."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -6,11 +7,20 @@ from scipy.integrate import solve_ivp
 
 from dynopt_lite.datafiles import load_data
 from dynopt_lite.models import Model
-from dynopt_lite.models.arm import (Arm, bias_forces, forward_dynamics, grip_position, inverse_dynamics,
-                                    joint_positions, kinetic_energy, mass_matrix, potential_energy)
+from dynopt_lite.models.arm import (
+    Arm,
+    bias_forces,
+    forward_dynamics,
+    grip_position,
+    inverse_dynamics,
+    joint_positions,
+    kinetic_energy,
+    mass_matrix,
+    potential_energy,
+)
 
 RNG = np.random.default_rng(11)
-L_UA, L_FA, D_GRIP = 0.2817, 0.2689, 0.79 * 0.0862     # upper arm, forearm, wrist to grip (m)
+L_UA, L_FA, D_GRIP = 0.2817, 0.2689, 0.79 * 0.0862  # upper arm, forearm, wrist to grip (m)
 L_ARM = L_UA + L_FA + D_GRIP
 G = 9.81
 
@@ -60,8 +70,7 @@ def test_model_interface(arm):
     heavy = arm.with_parameters(load_mass=5.0)
     q, qd, qdd = random_states(3)
     u = np.zeros((9, 3))
-    assert np.allclose(heavy.residual(None, q, qd, qdd, u, heavy.parameters),
-                       inverse_dynamics(q, qd, qdd, 5.0))
+    assert np.allclose(heavy.residual(None, q, qd, qdd, u, heavy.parameters), inverse_dynamics(q, qd, qdd, 5.0))
     with pytest.raises(ValueError, match="load_mass"):
         arm.with_parameters(load_mass=-1.0)
     with pytest.raises(ValueError, match=r"\(9,\) or \(9, K\)"):
@@ -80,28 +89,38 @@ def test_shapes():
 
 
 # -- kinematics by hand --------------------------------------------------------------------------
-@pytest.mark.parametrize("angles, expected", [
-    ({}, (0, -0.17, -L_ARM)),
-    ({"shoulder_flexion": np.pi / 2}, (L_ARM, -0.17, 0)),                   # arm forward along +x
-    ({"shoulder_abduction": np.pi / 2}, (0, -0.17 - L_ARM, 0)),             # arm out to the right (-y)
-    ({"elbow_flexion": np.pi / 2}, (L_FA + D_GRIP, -0.17, -L_UA)),          # forearm forward
-    ({"elbow_flexion": np.pi / 2, "humeral_rotation": np.pi / 2},           # internal rotation: across
-     (0, -0.17 + L_FA + D_GRIP, -L_UA)),                                    # the body (+y)
-    ({"wrist_flexion": np.pi / 2}, (0, -0.17 + D_GRIP, -L_UA - L_FA)),      # toward the palm (medial)
-    ({"wrist_radial_deviation": np.pi / 2}, (D_GRIP, -0.17, -L_UA - L_FA)),  # toward the thumb (forward)
-    ({"wrist_flexion": np.pi / 2, "forearm_rotation": np.pi / 2},           # pronated: palm backward
-     (-D_GRIP, -0.17, -L_UA - L_FA)),
-    ({"clavicle_elevation": 0.5},
-     (0, -0.17 * np.cos(0.5) - L_ARM * np.sin(0.5), 0.17 * np.sin(0.5) - L_ARM * np.cos(0.5))),
-])
+@pytest.mark.parametrize(
+    "angles, expected",
+    [
+        ({}, (0, -0.17, -L_ARM)),
+        ({"shoulder_flexion": np.pi / 2}, (L_ARM, -0.17, 0)),  # arm forward along +x
+        ({"shoulder_abduction": np.pi / 2}, (0, -0.17 - L_ARM, 0)),  # arm out to the right (-y)
+        ({"elbow_flexion": np.pi / 2}, (L_FA + D_GRIP, -0.17, -L_UA)),  # forearm forward
+        (
+            {"elbow_flexion": np.pi / 2, "humeral_rotation": np.pi / 2},  # internal rotation: across
+            (0, -0.17 + L_FA + D_GRIP, -L_UA),
+        ),  # the body (+y)
+        ({"wrist_flexion": np.pi / 2}, (0, -0.17 + D_GRIP, -L_UA - L_FA)),  # toward the palm (medial)
+        ({"wrist_radial_deviation": np.pi / 2}, (D_GRIP, -0.17, -L_UA - L_FA)),  # toward the thumb (forward)
+        (
+            {"wrist_flexion": np.pi / 2, "forearm_rotation": np.pi / 2},  # pronated: palm backward
+            (-D_GRIP, -0.17, -L_UA - L_FA),
+        ),
+        (
+            {"clavicle_elevation": 0.5},
+            (0, -0.17 * np.cos(0.5) - L_ARM * np.sin(0.5), 0.17 * np.sin(0.5) - L_ARM * np.cos(0.5)),
+        ),
+    ],
+)
 def test_grip_position_by_hand(angles, expected):
     assert grip_position(pose(**angles)) == pytest.approx(expected, abs=1e-14)
 
 
 def test_joint_positions_by_hand():
     P = joint_positions(np.zeros(9))
-    assert P == pytest.approx(np.array([[0, 0, 0], [0, -0.17, 0], [0, -0.17, -L_UA],
-                                        [0, -0.17, -L_UA - L_FA], [0, -0.17, -L_ARM]]), abs=1e-15)
+    assert P == pytest.approx(
+        np.array([[0, 0, 0], [0, -0.17, 0], [0, -0.17, -L_UA], [0, -0.17, -L_UA - L_FA], [0, -0.17, -L_ARM]]), abs=1e-15
+    )
     shoulder = lambda **a: joint_positions(pose(**a))[1]
     assert shoulder(clavicle_elevation=0.4) == pytest.approx([0, -0.17 * np.cos(0.4), 0.17 * np.sin(0.4)])
     assert shoulder(clavicle_protraction=0.3) == pytest.approx([0.17 * np.sin(0.3), -0.17 * np.cos(0.3), 0])
@@ -117,21 +136,20 @@ def test_mass_matrix_symmetric_positive_definite():
         Mk = M[:, :, k]
         assert np.allclose(Mk, Mk.T, rtol=0, atol=1e-14)
         assert np.linalg.eigvalsh(Mk).min() > 0
-        assert np.array_equal(Mk, mass_matrix(q[:, k]))                   # vectorized = pointwise
+        assert np.array_equal(Mk, mass_matrix(q[:, k]))  # vectorized = pointwise
 
 
 def test_inverse_dynamics_is_mass_matrix_plus_bias():
     q, qd, qdd = random_states(10)
     M, h = mass_matrix(q, 1.5), bias_forces(q, qd, 1.5)
-    assert np.allclose(inverse_dynamics(q, qd, qdd, 1.5), np.einsum("ijk,jk->ik", M, qdd) + h,
-                       rtol=1e-12, atol=1e-12)
+    assert np.allclose(inverse_dynamics(q, qd, qdd, 1.5), np.einsum("ijk,jk->ik", M, qdd) + h, rtol=1e-12, atol=1e-12)
 
 
 def test_forward_dynamics_inverts_inverse_dynamics(arm):
     q, qd, tau = random_states(6, scale=3.0)
     qdd = forward_dynamics(q, qd, tau)
     assert np.allclose(inverse_dynamics(q, qd, qdd), tau, rtol=0, atol=1e-10)
-    t, p = np.zeros(6), arm.parameters                                     # same as the base class
+    t, p = np.zeros(6), arm.parameters  # same as the base class
     assert np.allclose(arm.forward_dynamics(t, q, qd, tau, p), Model.forward_dynamics(arm, t, q, qd, tau, p))
 
 
@@ -146,19 +164,23 @@ def test_gravity_torques_are_gradient_of_potential_energy():
     zero = np.zeros_like(q)
     tau_g = inverse_dynamics(q, zero, zero, 2.0)
     h = 1e-6
-    grad = np.array([(potential_energy(q + h * e[:, None], 2.0) - potential_energy(q - h * e[:, None], 2.0)) / (2 * h)
-                     for e in np.eye(9)])
+    grad = np.array(
+        [
+            (potential_energy(q + h * e[:, None], 2.0) - potential_energy(q - h * e[:, None], 2.0)) / (2 * h)
+            for e in np.eye(9)
+        ]
+    )
     assert np.allclose(tau_g, grad, rtol=1e-6, atol=1e-7)
 
 
 def test_gravity_torques_by_hand():
     tau = inverse_dynamics(np.zeros(9), np.zeros(9), np.zeros(9), 2.0)
-    arm_mass = 2.0325 + 1.2150 + 0.4575 + 2.0                              # hangs 0.17 m out from the SC
+    arm_mass = 2.0325 + 1.2150 + 0.4575 + 2.0  # hangs 0.17 m out from the SC
     assert tau[0] == pytest.approx(G * (0.5 * 0.085 + arm_mass * 0.17), rel=1e-12)
-    assert tau[1:] == pytest.approx(np.zeros(8), abs=1e-12)                # everything else hangs plumb
+    assert tau[1:] == pytest.approx(np.zeros(8), abs=1e-12)  # everything else hangs plumb
     tau = inverse_dynamics(pose(shoulder_flexion=np.pi / 2), np.zeros(9), np.zeros(9), 2.0)
     moment = 2.0325 * 0.5772 * L_UA + 1.2150 * (L_UA + 0.4574 * L_FA) + (0.4575 + 2.0) * L_ARM
-    assert tau[2] == pytest.approx(G * moment, rel=1e-12)                  # horizontal arm, held up
+    assert tau[2] == pytest.approx(G * moment, rel=1e-12)  # horizontal arm, held up
 
 
 def test_energy_conserved_unforced(arm):
@@ -176,7 +198,7 @@ def test_energy_conserved_unforced(arm):
     sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q0, qd0]), method="DOP853", rtol=1e-10, atol=1e-10)
     assert sol.success
     Q, QD = sol.y[:9], sol.y[9:]
-    assert np.ptp(Q, axis=1).min() > 0.5                                  # every joint moves
+    assert np.ptp(Q, axis=1).min() > 0.5  # every joint moves
     E = kinetic_energy(Q, QD, 2.0) + potential_energy(Q, 2.0)
     assert np.max(np.abs(E - E[0])) / abs(E[0]) < 1e-6
     # the NumPy forward dynamics gives the same accelerations along the way (M is ill-conditioned
@@ -199,8 +221,9 @@ def test_residual_on_casadi_symbols_matches_numpy(arm):
         Q, QD, QDD = random_states(K)
         U = RNG.standard_normal((9, K))
         r_num, grip = f(Q, QD, QDD, U, 1.7)
-        assert np.allclose(np.asarray(r_num), arm.residual(None, Q, QD, QDD, U, {"load_mass": 1.7}),
-                           rtol=1e-12, atol=1e-12)
+        assert np.allclose(
+            np.asarray(r_num), arm.residual(None, Q, QD, QDD, U, {"load_mass": 1.7}), rtol=1e-12, atol=1e-12
+        )
         assert np.allclose(np.asarray(grip), grip_position(Q), rtol=0, atol=1e-14)
     q1 = ca.SX.sym("q1", 9)
     Mf = ca.Function("M", [q1], [mass_matrix(q1, 2.0)])

@@ -18,21 +18,29 @@ of the optimal torques over the whole second, as Solution.verify() does, amplifi
 e^20 and lands decimetres from the target whatever the formulation or grid. The grip check below
 re-simulates in 0.1 s windows started from the grid states (amplification about e^2.5).
 """
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from dynopt_lite import api
-from dynopt_lite.examples.arm import (TARGET, initial_guess, lifting_problem, minimum_jerk,
-                                      open_loop_growth_rates, resimulate_windows, target_grip,
-                                      target_posture)
+from dynopt_lite.examples.arm import (
+    TARGET,
+    initial_guess,
+    lifting_problem,
+    minimum_jerk,
+    open_loop_growth_rates,
+    resimulate_windows,
+    target_grip,
+    target_posture,
+)
 from dynopt_lite.models.arm import grip_position, inverse_dynamics
 
 NODES = 21
-EFFORT_LIMIT = 0.037013         # J* by Richardson extrapolation (see the module docstring), s
-EFFORT_RTOL_21 = 0.02           # second-order formulations at 21 nodes: measured <= 1.04 %
-EFFORT_RTOL_FOURTH_21 = 5e-4    # HS and Hermite at 21 nodes: measured 0.007 % and 0.006 %
-GRIP_TOLERANCE = 0.01           # m, the task's 1 cm
+EFFORT_LIMIT = 0.037013  # J* by Richardson extrapolation (see the module docstring), s
+EFFORT_RTOL_21 = 0.02  # second-order formulations at 21 nodes: measured <= 1.04 %
+EFFORT_RTOL_FOURTH_21 = 5e-4  # HS and Hermite at 21 nodes: measured 0.007 % and 0.006 %
+GRIP_TOLERANCE = 0.01  # m, the task's 1 cm
 VARIABLES = {"accelerations": "variables"}
 
 
@@ -50,8 +58,10 @@ def guess(problem):
 def solutions(problem, guess):
     """IPOPT at 21 nodes for every formulation (TR and HS with accelerations as variables)."""
     cases = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES, "hermite": None}
-    return {name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options)
-            for name, options in cases.items()}
+    return {
+        name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options)
+        for name, options in cases.items()
+    }
 
 
 # -- the builder -------------------------------------------------------------------------------
@@ -66,8 +76,7 @@ def test_problem_layout(problem):
     (joint_range,) = problem.path_constraints
     assert joint_range.name == "joint_range" and joint_range.size == 9
     np.testing.assert_allclose(target_grip(problem), TARGET, atol=1e-15)
-    np.testing.assert_allclose(target_grip(lifting_problem(target=(0.3, -0.1, 0.2))), (0.3, -0.1, 0.2),
-                               atol=1e-15)
+    np.testing.assert_allclose(target_grip(lifting_problem(target=(0.3, -0.1, 0.2))), (0.3, -0.1, 0.2), atol=1e-15)
 
 
 def test_bad_arguments():
@@ -106,7 +115,7 @@ def test_minimum_jerk_guess_is_consistent(problem, guess):
     np.testing.assert_allclose(u, inverse_dynamics(q, qd, qdd), atol=1e-12)
     path = minimum_jerk(np.zeros(9), np.ones(9), 2.0, 0.0)
     _, qd_mid, qdd_mid, _ = path(np.array([1.0]))
-    np.testing.assert_allclose(qd_mid, 15 / 8 / 2.0, rtol=1e-14)      # peak speed of the quintic
+    np.testing.assert_allclose(qd_mid, 15 / 8 / 2.0, rtol=1e-14)  # peak speed of the quintic
     np.testing.assert_allclose(qdd_mid, 0.0, atol=1e-14)
 
 
@@ -122,10 +131,17 @@ def test_solves_and_satisfies_constraints_at_grid(solutions, name):
     np.testing.assert_allclose(solution.qd[:, -1], 0.0, atol=1e-6)
 
 
-@pytest.mark.parametrize("name, rtol", [("tr", EFFORT_RTOL_21), ("newmark", EFFORT_RTOL_21),
-                                        ("cd", EFFORT_RTOL_21), ("spline", EFFORT_RTOL_21),
-                                        ("hs", EFFORT_RTOL_FOURTH_21),
-                                        ("hermite", EFFORT_RTOL_FOURTH_21)])
+@pytest.mark.parametrize(
+    "name, rtol",
+    [
+        ("tr", EFFORT_RTOL_21),
+        ("newmark", EFFORT_RTOL_21),
+        ("cd", EFFORT_RTOL_21),
+        ("spline", EFFORT_RTOL_21),
+        ("hs", EFFORT_RTOL_FOURTH_21),
+        ("hermite", EFFORT_RTOL_FOURTH_21),
+    ],
+)
 @pytest.mark.slow
 def test_effort_agrees_across_formulations(solutions, name, rtol):
     assert solutions[name].cost == pytest.approx(EFFORT_LIMIT, rel=rtol)

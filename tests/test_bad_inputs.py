@@ -7,6 +7,7 @@ left out; the pieces must appear in that order). The test reads the table from t
 each row, so the table and the tests cannot drift apart: a row without a case, or a case without a
 row, fails :func:`test_table_and_cases_agree`.
 """
+
 import builtins
 import contextlib
 import copy
@@ -23,9 +24,9 @@ from dynopt_lite import validation
 from dynopt_lite.cli import main
 from dynopt_lite.compare import compare
 from dynopt_lite.datafiles import load_data
-from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
 from dynopt_lite.examples.suspension import suspension_problem
+from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.models import Oscillator
 from dynopt_lite.models.suspension import Suspension
 from dynopt_lite.solvers import RawResult
@@ -64,8 +65,9 @@ def _write_data(folder: Path, data=None, text=None, raw=None) -> Path:
 
 
 def _oscillator_constraint(size):
-    return isolator_problem().replace(path_constraints=[dl.PathConstraint("d", lambda r: r.q[0, :], -1.0, 1.0,
-                                                                          size=size)])
+    return isolator_problem().replace(
+        path_constraints=[dl.PathConstraint("d", lambda r: r.q[0, :], -1.0, 1.0, size=size)]
+    )
 
 
 CASES = {
@@ -74,37 +76,45 @@ CASES = {
     "unknown-backend": lambda tmp: dl.solve(isolator_problem(), "tr", backend="matlab"),
     "unknown-solver": lambda tmp: dl.solve(isolator_problem(), "tr", backend="scipy", solver="ipopt"),
     "unknown-design-variable": lambda tmp: isolator_problem().replace(
-        design=[dl.DesignVariable("spring", 1.0, 2.0, 1.5)]),
+        design=[dl.DesignVariable("spring", 1.0, 2.0, 1.5)]
+    ),
     "unknown-model-parameter": lambda tmp: Oscillator().with_parameters(mass=2.0),
     "unknown-override": lambda tmp: suspension_problem(speed=12.0),
     "unknown-initial-guess": lambda tmp: dl.solve(isolator_problem(), "tr", initial_guess="random"),
-    "unknown-formulation-option": lambda tmp: dl.solve(isolator_problem(), "tr",
-                                                       formulation_options={"accelerations": "implicit"}),
+    "unknown-formulation-option": lambda tmp: dl.solve(
+        isolator_problem(), "tr", formulation_options={"accelerations": "implicit"}
+    ),
     "unknown-solver-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "casadi", no_such_option=1),
     "unknown-ipopt-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, **{"ipopt.max_itr": 5}),
     "unknown-sqpmethod-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, solver="sqpmethod", max_itr=5),
     "unknown-scipy-option": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "scipy", max_iter=5),
     "unknown-scipy-option-slsqp": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "scipy", "slsqp", tol=1e-9),
-    "unknown-formulation-option-key": lambda tmp: dl.solve(isolator_problem(), "newmark", 21,
-                                                           formulation_options={"alpha": 0.1}),
-    "misspelt-formulation-option-key": lambda tmp: dl.solve(isolator_problem(), "tr", 21,
-                                                            formulation_options={"acceleration": "variables"}),
-    "solver-option-as-formulation-option": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
-                                                                formulation_options={"maxiter": 3}),
+    "unknown-formulation-option-key": lambda tmp: dl.solve(
+        isolator_problem(), "newmark", 21, formulation_options={"alpha": 0.1}
+    ),
+    "misspelt-formulation-option-key": lambda tmp: dl.solve(
+        isolator_problem(), "tr", 21, formulation_options={"acceleration": "variables"}
+    ),
+    "solver-option-as-formulation-option": lambda tmp: dl.solve(
+        isolator_problem(), "conventional", 11, formulation_options={"maxiter": 3}
+    ),
     "unknown-simulation-option": lambda tmp: dl.simulate_formulation(simulation_problem(), "newmark", 21, alpha=0.1),
-    "formulation-options-not-a-mapping": lambda tmp: dl.solve(isolator_problem(), "tr",
-                                                              formulation_options="variables"),
+    "formulation-options-not-a-mapping": lambda tmp: dl.solve(
+        isolator_problem(), "tr", formulation_options="variables"
+    ),
     # masses and other physical parameters
     "zero-mass": lambda tmp: Oscillator(mass=0.0),
     "negative-mass": lambda tmp: Oscillator(mass=-1.0),
-    "negative-mass-in-data": lambda tmp: suspension_problem(data=_suspension_data(["parameters", "m2", "value"],
-                                                                                  -10.0)),
+    "negative-mass-in-data": lambda tmp: suspension_problem(
+        data=_suspension_data(["parameters", "m2", "value"], -10.0)
+    ),
     "zero-inertia": lambda tmp: Suspension().with_parameters(I=0.0),
     "negative-damping": lambda tmp: Oscillator(damping=-0.1),
     # bounds
     "design-lower-above-upper": lambda tmp: dl.DesignVariable("k", 5.0, 1.0, 2.0),
     "constraint-lower-above-upper": lambda tmp: isolator_problem().replace(
-        path_constraints=[dl.PathConstraint("displacement", lambda r: r.q[0, :], 1.0, -1.0)]),
+        path_constraints=[dl.PathConstraint("displacement", lambda r: r.q[0, :], 1.0, -1.0)]
+    ),
     "force-lower-above-upper": lambda tmp: dl.Problem(Oscillator(actuated=True), 1.0, force_bounds=(1.0, -1.0)),
     "start-outside-bounds": lambda tmp: dl.DesignVariable("k", 1.0, 2.0, 3.0),
     # horizon and grid
@@ -116,18 +126,21 @@ CASES = {
     "grid-exceeds-memory": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=100_000_000),
     "grid-exceeds-memory-transcribe": lambda tmp: dl.transcribe(suspension_problem(), "hs", nodes=100_000_000),
     "grid-too-coarse-for-fastest-mode": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=3),
-    "trajectory-guess-conventional": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
-                                                          initial_guess="interpolation"),
-    "non-number-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
-                                                                           tolerance="x"),
-    "negative-tolerance-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
-                                                                         tolerance=-1e-12),
-    "negative-max-iterations-simulation": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21,
-                                                                              max_iterations=-1),
+    "trajectory-guess-conventional": lambda tmp: dl.solve(
+        isolator_problem(), "conventional", 11, initial_guess="interpolation"
+    ),
+    "non-number-tolerance-simulation": lambda tmp: dl.simulate_formulation(
+        simulation_problem(), "tr", 21, tolerance="x"
+    ),
+    "negative-tolerance-simulation": lambda tmp: dl.simulate_formulation(
+        simulation_problem(), "tr", 21, tolerance=-1e-12
+    ),
+    "negative-max-iterations-simulation": lambda tmp: dl.simulate_formulation(
+        simulation_problem(), "tr", 21, max_iterations=-1
+    ),
     # checks of a solution or a design by re-simulation
     "zero-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=0),
-    "non-integer-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(
-        samples_per_interval=2.5),
+    "non-integer-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=2.5),
     "negative-rtol-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(rtol=-1e-10),
     "one-sample-check-design": lambda tmp: dl.check_design(isolator_problem(), samples=1),
     "wrong-shape-design-check-design": lambda tmp: dl.check_design(isolator_problem(), design=[4.0, 0.4, 1.0]),
@@ -139,7 +152,8 @@ CASES = {
     "nan-bound": lambda tmp: dl.DesignVariable("k", math.nan, 2.0, 1.5),
     "infinite-limit": lambda tmp: suspension_problem(seat_travel=math.inf),
     "nan-in-data-file": lambda tmp: suspension_problem(
-        directory=_write_data(tmp, _suspension_data(["parameters", "k4", "value"], math.nan))),
+        directory=_write_data(tmp, _suspension_data(["parameters", "k4", "value"], math.nan))
+    ),
     # data files
     "malformed-data-file": lambda tmp: suspension_problem(directory=_write_data(tmp, text='{"parameters": {')),
     "empty-data-file": lambda tmp: load_data("suspension_5dof", _write_data(tmp, text="")),
@@ -147,9 +161,11 @@ CASES = {
     "missing-data-file": lambda tmp: load_data("suspension_5dof", tmp),
     "misspelt-data-file": lambda tmp: load_data("suspension"),
     "data-file-missing-field": lambda tmp: suspension_problem(
-        directory=_write_data(tmp, {k: v for k, v in load_data("suspension_5dof").items() if k != "road"})),
+        directory=_write_data(tmp, {k: v for k, v in load_data("suspension_5dof").items() if k != "road"})
+    ),
     "data-file-wrong-type": lambda tmp: suspension_problem(
-        data=_suspension_data(["parameters", "k4", "value"], "stiff")),
+        data=_suspension_data(["parameters", "k4", "value"], "stiff")
+    ),
     # shapes and types of the problem's parts
     "not-a-problem": lambda tmp: dl.solve("suspension"),
     "wrong-shape-initial-state": lambda tmp: dl.Problem(Oscillator(), 1.0, initial_state=([0.0, 1.0], [0.0])),
@@ -160,23 +176,24 @@ CASES = {
     "actuated-not-a-bool": lambda tmp: Oscillator(actuated="yes"),
     # failed solves: a Solution whose status says why and whose message names the worst groups
     "infeasible-constraints": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "conventional", 51),
-    "infeasible-constraints-simultaneous": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "hs",
-                                                                51),
+    "infeasible-constraints-simultaneous": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "hs", 51),
     "iteration-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_iter": 2}),
-    "iteration-limit-sqpmethod": lambda tmp: dl.solve(isolator_problem(), "tr", 21, solver="sqpmethod",
-                                                      max_iter=1),
+    "iteration-limit-sqpmethod": lambda tmp: dl.solve(isolator_problem(), "tr", 21, solver="sqpmethod", max_iter=1),
     "iteration-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", maxiter=3),
     "wall-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_wall_time": 1e-6}),
     "cpu-time-limit-ipopt": lambda tmp: dl.solve(isolator_problem(), "tr", 51, **{"ipopt.max_cpu_time": 1e-6}),
     "wall-time-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", max_wall_time=1e-9),
-    "wall-time-limit-conventional-scipy": lambda tmp: dl.solve(isolator_problem(), "conventional", 11, "scipy",
-                                                               max_wall_time=1e-9),
+    "wall-time-limit-conventional-scipy": lambda tmp: dl.solve(
+        isolator_problem(), "conventional", 11, "scipy", max_wall_time=1e-9
+    ),
     "bad-wall-time-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", max_wall_time=-1),
     # stopped by a limit with every group met: the message says so (the cost may not be optimal)
-    "iteration-limit-conventional": lambda tmp: dl.solve(isolator_problem(), "conventional", 11,
-                                                         **{"ipopt.max_iter": 1}),
-    "iteration-limit-conventional-scipy": lambda tmp: dl.solve(isolator_problem(), "conventional", 11, "scipy",
-                                                               maxiter=1),
+    "iteration-limit-conventional": lambda tmp: dl.solve(
+        isolator_problem(), "conventional", 11, **{"ipopt.max_iter": 1}
+    ),
+    "iteration-limit-conventional-scipy": lambda tmp: dl.solve(
+        isolator_problem(), "conventional", 11, "scipy", maxiter=1
+    ),
 }
 
 
@@ -188,13 +205,15 @@ def _cli(*argv):
     return code, out.getvalue() + err.getvalue()
 
 
-CASES.update({
-    # the comparison harness and the command line
-    "repeated-formulation-compare": lambda tmp: compare(isolator_problem(), formulations="tr,tr"),
-    "cli-repeated-formulation": lambda tmp: _cli("compare", "suspension", "--formulations", "tr,tr"),
-    "cli-repeated-backend": lambda tmp: _cli("compare", "suspension", "--backends", "casadi,casadi"),
-    "cli-unverified-coarse-grid": lambda tmp: _cli("solve", "suspension", "--formulation", "tr", "--nodes", "3"),
-})
+CASES.update(
+    {
+        # the comparison harness and the command line
+        "repeated-formulation-compare": lambda tmp: compare(isolator_problem(), formulations="tr,tr"),
+        "cli-repeated-formulation": lambda tmp: _cli("compare", "suspension", "--formulations", "tr,tr"),
+        "cli-repeated-backend": lambda tmp: _cli("compare", "suspension", "--backends", "casadi,casadi"),
+        "cli-unverified-coarse-grid": lambda tmp: _cli("solve", "suspension", "--formulation", "tr", "--nodes", "3"),
+    }
+)
 
 
 # -- the checks ---------------------------------------------------------------------------------
@@ -220,8 +239,9 @@ def documented_in(message: str, documented: str) -> bool:
 def test_table_and_cases_agree():
     ids = [row["id"] for row in documented_rows()]
     assert len(ids) == len(set(ids)), "a case id repeats in the table"
-    assert set(ids) == set(CASES), (f"rows without a case: {sorted(set(ids) - set(CASES))}; "
-                                    f"cases without a row: {sorted(set(CASES) - set(ids))}")
+    assert set(ids) == set(CASES), (
+        f"rows without a case: {sorted(set(ids) - set(CASES))}; cases without a row: {sorted(set(CASES) - set(ids))}"
+    )
 
 
 @pytest.mark.parametrize("row", documented_rows(), ids=lambda row: row["id"])
@@ -246,7 +266,7 @@ def test_bad_input(row, tmp_path):
             return
         assert worst, "a failed solve names its worst-violated constraint groups"
         horizon = solution.problem.horizon
-        for name, amount, time in worst:
+        for _name, amount, time in worst:
             assert amount > 0 and math.isfinite(amount)
             assert time is None or 0.0 <= time <= horizon
         for name in re.findall(r"(\w+) by", row["message"]):
@@ -283,8 +303,10 @@ def test_failure_message_leaves_out_round_off():
     assert message == "Maximum_Iterations_Exceeded; worst violated groups: defect_qd by 0.25 at t = 0.5 s"
     # round-off only, met at the grid: the limit is named instead
     _, _, message = verdict(raw, {"initial_state": 4.45e-30}, {"initial_state": None}, True)
-    assert message == ("Maximum_Iterations_Exceeded: iteration limit reached; no constraint group violated at "
-                       "the grid (the cost may not be optimal)")
+    assert message == (
+        "Maximum_Iterations_Exceeded: iteration limit reached; no constraint group violated at "
+        "the grid (the cost may not be optimal)"
+    )
     # the grid check failed on small SI amounts alone (rows with large scales): they are still named
     raw = RawResult(None, True, "Solve_Succeeded", "Solve_Succeeded", 3)
     success, status, message = verdict(raw, {"defect_qd": 5e-10}, {"defect_qd": 0.5}, False)

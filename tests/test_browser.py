@@ -16,6 +16,7 @@ A missing browser or Playwright fails the test (it does not skip). The server ru
 group, which the fixture's finalizer stops, with the kernel it started; the test then checks that no
 process it started is left.
 """
+
 from __future__ import annotations
 
 import json
@@ -40,16 +41,19 @@ ROOT = Path(__file__).resolve().parent.parent
 LESSON = ROOT / "lessons" / "09_suspension_design.ipynb"
 METHOD_LESSON = ROOT / "lessons" / "07_second_order_formulations_ii.ipynb"
 CHROMIUM = Path(os.environ.get("DYNOPT_LITE_CHROMIUM", "/usr/bin/chromium"))
-SERVER_START_TIMEOUT = 60.0      # s
-RUN_ALL_TIMEOUT = 150.0          # s, the lesson in fast mode and the panel's first solve
-RESOLVE_TIMEOUT = 60.0           # s, one re-solve after the slider moved
+SERVER_START_TIMEOUT = 60.0  # s
+RUN_ALL_TIMEOUT = 150.0  # s, the lesson in fast mode and the panel's first solve
+RESOLVE_TIMEOUT = 60.0  # s, one re-solve after the slider moved
 PEAK = re.compile(r"peak seat acceleration\s*([-+0-9.eE]+)")
 
 # JupyterLab user settings for the test: every cell attached to the page, no news or update checks
 LAB_SETTINGS = {
     "@jupyterlab/notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none"},
     "@jupyterlab/apputils-extension/notification.jupyterlab-settings": {
-        "fetchNews": "false", "checkForUpdates": False, "doNotDisturbMode": True},
+        "fetchNews": "false",
+        "checkForUpdates": False,
+        "doNotDisturbMode": True,
+    },
 }
 
 
@@ -119,24 +123,48 @@ def lab(tmp_path):
     method_notebook = lesson_copy(work, METHOD_LESSON, "stability_panel(")
     port, token = _free_port(), secrets.token_hex(16)
     env = {key: value for key, value in os.environ.items() if key != "MPLBACKEND"}
-    env.update({"DYNOPT_LITE_FAST": "1", "OPENBLAS_NUM_THREADS": "1",
-                "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
-                "JUPYTERLAB_SETTINGS_DIR": str(settings), "JUPYTERLAB_WORKSPACES_DIR": str(tmp_path / "workspaces"),
-                "JUPYTER_RUNTIME_DIR": str(runtime), "JUPYTER_CONFIG_DIR": str(tmp_path / "config")})
-    command = [sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root", "--ip=127.0.0.1",
-               f"--port={port}", "--ServerApp.port_retries=0", f"--IdentityProvider.token={token}",
-               f"--ServerApp.root_dir={work}", "--LabApp.news_url=",
-               "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"]
+    env.update(
+        {
+            "DYNOPT_LITE_FAST": "1",
+            "OPENBLAS_NUM_THREADS": "1",
+            "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+            "JUPYTERLAB_SETTINGS_DIR": str(settings),
+            "JUPYTERLAB_WORKSPACES_DIR": str(tmp_path / "workspaces"),
+            "JUPYTER_RUNTIME_DIR": str(runtime),
+            "JUPYTER_CONFIG_DIR": str(tmp_path / "config"),
+        }
+    )
+    command = [
+        sys.executable,
+        "-m",
+        "jupyterlab",
+        "--no-browser",
+        "--allow-root",
+        "--ip=127.0.0.1",
+        f"--port={port}",
+        "--ServerApp.port_retries=0",
+        f"--IdentityProvider.token={token}",
+        f"--ServerApp.root_dir={work}",
+        "--LabApp.news_url=",
+        "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+    ]
     log_path = tmp_path / "jupyterlab.log"
     log = log_path.open("w")
     before = _children_of(os.getpid())
-    server = subprocess.Popen(command, cwd=work, env=env, stdout=log, stderr=subprocess.STDOUT,
-                              stdin=subprocess.DEVNULL, start_new_session=True)
+    server = subprocess.Popen(
+        command,
+        cwd=work,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     base = f"http://127.0.0.1:{port}"
 
     def stop():
         try:
-            _request(f"{base}/api/shutdown", "POST", token)     # shuts its kernels down, then itself
+            _request(f"{base}/api/shutdown", "POST", token)  # shuts its kernels down, then itself
             server.wait(timeout=20)
         except (OSError, urllib.error.URLError, subprocess.TimeoutExpired):
             pass
@@ -161,7 +189,7 @@ def lab(tmp_path):
         assert not _processes_mentioning(f"{tmp_path}{os.sep}"), "processes of the JupyterLab server are left running"
         assert not leftovers, f"the server's shutdown left processes {leftovers} (killed)"
         while _children_of(os.getpid()) - before and time.monotonic() < deadline:
-            time.sleep(0.2)       # Playwright's driver may take a moment to exit after the browser closed
+            time.sleep(0.2)  # Playwright's driver may take a moment to exit after the browser closed
         assert not (_children_of(os.getpid()) - before), "the test left child processes running"
 
     try:
@@ -175,16 +203,20 @@ def lab(tmp_path):
                 pass
             assert time.monotonic() < deadline, f"JupyterLab did not start:\n{log_path.read_text()[-3000:]}"
             time.sleep(0.25)
-        yield {"base": base, "token": token, "notebook": notebook.name, "method_notebook": method_notebook.name,
-               "log": log_path}
+        yield {
+            "base": base,
+            "token": token,
+            "notebook": notebook.name,
+            "method_notebook": method_notebook.name,
+            "log": log_path,
+        }
     finally:
         stop()
 
 
 def _kernel_ready(lab) -> bool:
     """True when the server has a kernel that is idle with the page connected to it."""
-    request = urllib.request.Request(f"{lab['base']}/api/kernels",
-                                     headers={"Authorization": f"token {lab['token']}"})
+    request = urllib.request.Request(f"{lab['base']}/api/kernels", headers={"Authorization": f"token {lab['token']}"})
     with urllib.request.urlopen(request, timeout=5) as response:
         kernels = json.load(response)
     return any(k.get("execution_state") == "idle" and k.get("connections", 0) >= 1 for k in kernels)
@@ -208,11 +240,14 @@ def run_all_until(page, lab, done, timeout: float = RUN_ALL_TIMEOUT) -> int:
     while not done():
         now = time.monotonic()
         if now > deadline:
-            raise AssertionError(f"the panel did not appear within {timeout} s of Run All ({attempts} "
-                                 f"clicks); prompts {_prompts(page)}; outputs:\n{_outputs_text(page)[-4000:]}\n"
-                                 f"server log:\n{lab['log'].read_text()[-3000:]}")
-        stalled = clicked is None or (now - clicked > 15 and any(p in ("[ ]:", "") for p in _prompts(page))
-                                      and "[*]:" not in _prompts(page))
+            raise AssertionError(
+                f"the panel did not appear within {timeout} s of Run All ({attempts} "
+                f"clicks); prompts {_prompts(page)}; outputs:\n{_outputs_text(page)[-4000:]}\n"
+                f"server log:\n{lab['log'].read_text()[-3000:]}"
+            )
+        stalled = clicked is None or (
+            now - clicked > 15 and any(p in ("[ ]:", "") for p in _prompts(page)) and "[*]:" not in _prompts(page)
+        )
         if stalled and attempts < 3 and _kernel_ready(lab):
             page.locator("li.lm-MenuBar-item").filter(has_text=re.compile(r"^\s*Run\s*$")).click()
             page.locator('li.lm-Menu-item[data-command="runmenu:run-all"]').click()
@@ -235,25 +270,27 @@ def _outputs_text(page) -> str:
 
 
 def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
-    assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
-                               "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
+    assert CHROMIUM.exists(), (
+        f"no browser at {CHROMIUM}: install Debian's package (apt-get install chromium) or set DYNOPT_LITE_CHROMIUM"
+    )
     from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
 
-    marker = f"--dynopt-browser-test={secrets.token_hex(8)}"     # Chromium ignores it; it marks our processes
+    marker = f"--dynopt-browser-test={secrets.token_hex(8)}"  # Chromium ignores it; it marks our processes
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True,
-                                             args=["--no-sandbox", "--disable-gpu", marker])
+        browser = playwright.chromium.launch(
+            executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox", "--disable-gpu", marker]
+        )
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
             page.set_default_timeout(60_000)
             page.goto(f"{lab['base']}/lab/tree/{lab['notebook']}?token={lab['token']}")
             page.locator(".jp-Notebook").first.wait_for()
-            panel_cell = page.locator(".jp-CodeCell").filter(
-                has=page.locator(".widget-slider").filter(has_text="bump h")).first
+            panel_cell = (
+                page.locator(".jp-CodeCell").filter(has=page.locator(".widget-slider").filter(has_text="bump h")).first
+            )
             slider = panel_cell.locator(".widget-slider").filter(has_text="bump h")
             status = panel_cell.locator(".widget-html").filter(has_text="peak seat acceleration")
-            clicks = run_all_until(page, lab,
-                                   lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
+            clicks = run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
             outputs = _outputs_text(page)
             assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
             print(f"Run All clicked {clicks} time(s)")
@@ -266,7 +303,7 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
 
             handle = slider.locator(".noUi-handle")
             handle.focus()
-            page.keyboard.press("ArrowRight")                # one step: h 0.050 -> 0.055 m
+            page.keyboard.press("ArrowRight")  # one step: h 0.050 -> 0.055 m
             expect(readout).not_to_have_text(value_before, timeout=10_000)
             after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
             assert float(readout.inner_text()) > float(value_before)
@@ -282,21 +319,24 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
 
 
 def test_method_lesson_slider_recomputes_in_a_real_browser(lab):
-    assert CHROMIUM.exists(), (f"no browser at {CHROMIUM}: install Debian's package "
-                               "(apt-get install chromium) or set DYNOPT_LITE_CHROMIUM")
+    assert CHROMIUM.exists(), (
+        f"no browser at {CHROMIUM}: install Debian's package (apt-get install chromium) or set DYNOPT_LITE_CHROMIUM"
+    )
     from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
 
     marker = f"--dynopt-browser-test={secrets.token_hex(8)}"
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True,
-                                             args=["--no-sandbox", "--disable-gpu", marker])
+        browser = playwright.chromium.launch(
+            executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox", "--disable-gpu", marker]
+        )
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
             page.set_default_timeout(60_000)
             page.goto(f"{lab['base']}/lab/tree/{lab['method_notebook']}?token={lab['token']}")
             page.locator(".jp-Notebook").first.wait_for()
-            panel_cell = page.locator(".jp-CodeCell").filter(
-                has=page.locator(".widget-slider").filter(has_text="ω h")).first
+            panel_cell = (
+                page.locator(".jp-CodeCell").filter(has=page.locator(".widget-slider").filter(has_text="ω h")).first
+            )
             slider = panel_cell.locator(".widget-slider").filter(has_text="ω h")
             status = panel_cell.locator(".widget-html").filter(has_text="ω h =")
             run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
@@ -308,12 +348,12 @@ def test_method_lesson_slider_recomputes_in_a_real_browser(lab):
             readout = slider.locator(".widget-readout")
             handle = slider.locator(".noUi-handle")
             handle.focus()
-            page.keyboard.press("ArrowRight")                # one step: omega h 1.00 -> 1.05
+            page.keyboard.press("ArrowRight")  # one step: omega h 1.00 -> 1.05
             expect(readout).to_have_text("1.05", timeout=10_000)
             after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
             assert "ω h = 1.05" in after and "every formulation is stable" in after, after
 
-            readout.click()                                   # type a value into the readout, as a user may
+            readout.click()  # type a value into the readout, as a user may
             page.keyboard.press("Control+A")
             page.keyboard.type("2.1")
             page.keyboard.press("Enter")

@@ -7,6 +7,7 @@ nodes CD's worst re-simulated violation is about 2 % of its limit (front stroke)
 tolerance; at 3 nodes TR "succeeds" with cost 0 while its re-simulation exceeds the rear tyre limit
 by about 190 %.
 """
+
 import json
 import os
 import subprocess
@@ -17,8 +18,8 @@ import pytest
 
 from dynopt_lite.cli import main
 from dynopt_lite.compare import ROW_KEYS, get_problem
-from dynopt_lite.io import load_solution
 from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS, group_limits
+from dynopt_lite.io import load_solution
 
 ROOT = Path(__file__).resolve().parent.parent
 #: a small grid where CD and Spline solve the suspension in well under a second
@@ -41,17 +42,18 @@ def check_row(row):
 
 # -- the JSON document and the tables ---------------------------------------------------------------
 def test_solve_json(capsys):
-    code, out, err = run(capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi",
-                         "--nodes", NODES, "--json")
+    code, out, err = run(
+        capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi", "--nodes", NODES, "--json"
+    )
     assert code == 0, err
-    row = json.loads(out)                       # exactly one JSON document
+    row = json.loads(out)  # exactly one JSON document
     check_row(row)
     assert (row["formulation"], row["backend"], row["solver"], row["nodes"]) == ("cd", "casadi", "ipopt", 101)
     assert row["success"] is True and row["status"] == "Solve_Succeeded"
     assert row["n_variables"] > 0 and row["jac_nnz"] > 0 and row["iterations"] > 0
     assert row["problem"] == "suspension" and row["parameters"] == {}
     assert row["verified"] is True and "tolerance 5 %" in row["verification_reason"]
-    assert "cd on casadi" in err                 # progress on stderr
+    assert "cd on casadi" in err  # progress on stderr
 
 
 def test_solve_table(capsys):
@@ -73,7 +75,7 @@ def test_unverified_row_exits_3(capsys):
     assert row["success"] is True and row["verified"] is False
     assert "rear_tyre" in row["verification_reason"] and "tolerance 5 %" in row["verification_reason"]
     limits = group_limits(get_problem("suspension"))
-    assert row["verification"]["max_violation"]["rear_tyre"] > limits["rear_tyre"]      # measured 190 %
+    assert row["verification"]["max_violation"]["rear_tyre"] > limits["rear_tyre"]  # measured 190 %
     code, out, _ = run(capsys, "solve", "suspension", "-f", "tr", "--nodes", "3")
     assert code == 3
     header, rule, cells = out.splitlines()[:3]
@@ -90,25 +92,28 @@ def test_failed_solve_exits_1(capsys):
 
 
 # -- usage errors --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("argv, fragment", [
-    (["solve", "suspension", "-f", "euler"], "formulation must be one of"),
-    (["solve", "suspension", "--formulation", "rk4"], "formulation must be one of"),
-    (["solve", "suspension", "--formulation", "tr", "--nodes", "1"], "nodes must be >= 3"),
-    (["solve", "nothing", "--formulation", "tr"], "problem must be one of 'suspension'"),
-    (["solve", "suspension", "-f", "cd", "-b", "matlab"], "backend must be one of"),
-    (["solve", "suspension", "-f", "cd", "-b", "scipy", "-s", "ipopt"], "solver for backend 'scipy'"),
-    (["solve", "suspension", "-f", "cd", "--nodes", "two"], "--nodes must be an integer"),
-    (["solve", "suspension", "-f", "cd", "--nodes", "2"], "nodes must be >= 3"),
-    (["solve", "rocket", "-f", "cd"], "problem must be one of 'suspension'"),
-    (["solve", "suspension"], "--formulation"),
-    (["compare", "suspension", "--formulations", "tr,rk4"], "formulation must be one of"),
-    (["compare", "suspension", "--backends", ""], "backends: give at least one"),
-    (["compare", "suspension", "--formulations", "tr,tr"], "formulations: 'tr' is given more than once"),
-    (["compare", "suspension", "--formulations", "cd, tr,cd"], "formulations: 'cd' is given more than once"),
-    (["compare", "suspension", "--backends", "casadi,casadi"], "backends: 'casadi' is given more than once"),
-    (["simulate"], "invalid choice"),
-    ([], "required"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["solve", "suspension", "-f", "euler"], "formulation must be one of"),
+        (["solve", "suspension", "--formulation", "rk4"], "formulation must be one of"),
+        (["solve", "suspension", "--formulation", "tr", "--nodes", "1"], "nodes must be >= 3"),
+        (["solve", "nothing", "--formulation", "tr"], "problem must be one of 'suspension'"),
+        (["solve", "suspension", "-f", "cd", "-b", "matlab"], "backend must be one of"),
+        (["solve", "suspension", "-f", "cd", "-b", "scipy", "-s", "ipopt"], "solver for backend 'scipy'"),
+        (["solve", "suspension", "-f", "cd", "--nodes", "two"], "--nodes must be an integer"),
+        (["solve", "suspension", "-f", "cd", "--nodes", "2"], "nodes must be >= 3"),
+        (["solve", "rocket", "-f", "cd"], "problem must be one of 'suspension'"),
+        (["solve", "suspension"], "--formulation"),
+        (["compare", "suspension", "--formulations", "tr,rk4"], "formulation must be one of"),
+        (["compare", "suspension", "--backends", ""], "backends: give at least one"),
+        (["compare", "suspension", "--formulations", "tr,tr"], "formulations: 'tr' is given more than once"),
+        (["compare", "suspension", "--formulations", "cd, tr,cd"], "formulations: 'cd' is given more than once"),
+        (["compare", "suspension", "--backends", "casadi,casadi"], "backends: 'casadi' is given more than once"),
+        (["simulate"], "invalid choice"),
+        ([], "required"),
+    ],
+)
 def test_usage_errors_exit_2_with_one_line(capsys, argv, fragment):
     code, out, err = run(capsys, *argv)
     assert code == 2
@@ -128,42 +133,87 @@ def test_help_and_list(capsys):
 @pytest.mark.slow
 def test_compare_json_and_out(capsys, tmp_path):
     out_dir = tmp_path / "report"
-    code, out, err = run(capsys, "compare", "suspension", "--nodes", NODES, "--formulations", "cd,spline",
-                         "--backends", "casadi", "--json", "--out", str(out_dir))
+    code, out, err = run(
+        capsys,
+        "compare",
+        "suspension",
+        "--nodes",
+        NODES,
+        "--formulations",
+        "cd,spline",
+        "--backends",
+        "casadi",
+        "--json",
+        "--out",
+        str(out_dir),
+    )
     assert code == 0, err
     rows = json.loads(out)
     assert [row["formulation"] for row in rows] == ["cd", "spline"]
     for row in rows:
         check_row(row)
-    for name in ("table.csv", "table.json", "table.txt", "responses.png", "sparsity_cd.png",
-                 "sparsity_spline.png"):
+    for name in ("table.csv", "table.json", "table.txt", "responses.png", "sparsity_cd.png", "sparsity_spline.png"):
         assert (out_dir / name).stat().st_size > 0, name
     assert json.loads((out_dir / "table.json").read_text()) == rows
     header = (out_dir / "table.csv").read_text().splitlines()[0].split(",")
-    assert {"formulation", "cost", "design.k1", "verification.peak_seat_acceleration",
-            "verification.max_violation.rear_tyre"} <= set(header)
-    assert err.count("[1/2]") == 2 and err.count("[2/2]") == 2      # before and after each solve
+    assert {
+        "formulation",
+        "cost",
+        "design.k1",
+        "verification.peak_seat_acceleration",
+        "verification.max_violation.rear_tyre",
+    } <= set(header)
+    assert err.count("[1/2]") == 2 and err.count("[2/2]") == 2  # before and after each solve
     problem = get_problem("suspension")
-    for row in rows:                                                  # the solutions, stored by dynopt_lite.io
+    for row in rows:  # the solutions, stored by dynopt_lite.io
         solution = load_solution(out_dir / f"solution_{row['formulation']}_casadi.npz", problem)
-        assert solution.cost == row["cost"] and solution.nodes == row["nodes"]   # bit for bit
+        assert solution.cost == row["cost"] and solution.nodes == row["nodes"]  # bit for bit
         assert solution.verify().peak == pytest.approx(row["verification"]["peak_seat_acceleration"], rel=1e-6)
 
 
 @pytest.mark.slow
 def test_python_dash_m(tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-           "MPLBACKEND": "Agg"}
-    done = subprocess.run([sys.executable, "-m", "dynopt_lite", "solve", "suspension", "--formulation", "cd",
-                           "--backend", "casadi", "--nodes", NODES, "--json"],
-                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), "MPLBACKEND": "Agg"}
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dynopt_lite",
+            "solve",
+            "suspension",
+            "--formulation",
+            "cd",
+            "--backend",
+            "casadi",
+            "--nodes",
+            NODES,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr
     check_row(json.loads(done.stdout))
-    bad = subprocess.run([sys.executable, "-m", "dynopt_lite", "solve", "suspension", "-f", "nope"],
-                         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    bad = subprocess.run(
+        [sys.executable, "-m", "dynopt_lite", "solve", "suspension", "-f", "nope"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=600,
+    )
     assert bad.returncode == 2 and bad.stdout == ""
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
-    listed = subprocess.run([sys.executable, "-m", "dynopt_lite", "list"], capture_output=True, text=True, env=env,
-                            cwd=tmp_path, timeout=120)
+    listed = subprocess.run(
+        [sys.executable, "-m", "dynopt_lite", "list"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert listed.returncode == 0, listed.stderr
     assert "suspension" in listed.stdout and "hermite" in listed.stdout

@@ -14,6 +14,7 @@ Grids and what the assertions rest on (IPOPT from the examples' initial guesses,
   motion are the worst-violated group.
 Each solve takes a few seconds with its verification (the arm's open-loop replay is the slowest part).
 """
+
 import contextlib
 import io
 import json
@@ -29,9 +30,9 @@ from dynopt_lite.examples.gait import STEP_LENGTH
 
 ARM_NODES = "11"
 GAIT_NODES = "21"
-EFFORT_LIMIT = 0.037013        # s, J* of the arm (tests/test_arm_task.py)
-EFFORT_RTOL_TR_11 = 0.08       # TR at 11 nodes: measured +3.9 %
-GRIP_TOLERANCE = 0.01          # m, the task's 1 cm (windowed re-simulation measured 1.6 mm)
+EFFORT_LIMIT = 0.037013  # s, J* of the arm (tests/test_arm_task.py)
+EFFORT_RTOL_TR_11 = 0.08  # TR at 11 nodes: measured +3.9 %
+GRIP_TOLERANCE = 0.01  # m, the task's 1 cm (windowed re-simulation measured 1.6 mm)
 
 
 def run(capsys, *argv):
@@ -61,8 +62,13 @@ def arm_row():
 def test_solve_arm_json(arm_row):
     row = arm_row
     assert set(ROW_KEYS) <= set(row) and "final_grip_position" in row and "diagnostics" in row
-    assert (row["problem"], row["formulation"], row["backend"], row["solver"], row["nodes"]) == \
-        ("arm", "tr", "casadi", "ipopt", 11)
+    assert (row["problem"], row["formulation"], row["backend"], row["solver"], row["nodes"]) == (
+        "arm",
+        "tr",
+        "casadi",
+        "ipopt",
+        11,
+    )
     assert row["success"] and row["design"] == {} and row["diagnostics"] == []
     assert row["cost"] == pytest.approx(EFFORT_LIMIT, rel=EFFORT_RTOL_TR_11)
     grip = row["final_grip_position"]
@@ -94,7 +100,7 @@ def test_load_changes_the_effort_and_table(capsys, arm_row):
     cells = lines[2].split()
     assert cells[:5] == ["tr", "casadi", "ipopt", "11", "Solve_Succeeded"]
     heavy_cost, heavy_grip_error = float(cells[5]), float(cells[6])
-    assert heavy_cost > 2 * arm_row["cost"]                      # measured 0.0960 against 0.0385
+    assert heavy_cost > 2 * arm_row["cost"]  # measured 0.0960 against 0.0385
     assert heavy_grip_error < GRIP_TOLERANCE
 
 
@@ -106,31 +112,41 @@ def test_solve_gait_json_and_speed(capsys):
         assert set(ROW_KEYS) <= set(row)
         assert row["problem"] == "gait" and row["success"] and row["design"] == {}
         check = row["verification"]
-        assert {"landing_error_m", "final_foot_position", "periodicity_residual_q_rad",
-                "periodicity_residual_qd_rad_s", "admissible", "max_violation"} <= set(check)
+        assert {
+            "landing_error_m",
+            "final_foot_position",
+            "periodicity_residual_q_rad",
+            "periodicity_residual_qd_rad_s",
+            "admissible",
+            "max_violation",
+        } <= set(check)
         assert check["landing_error_m"] == pytest.approx(
-            math.hypot(check["final_foot_position"][0] - STEP_LENGTH, check["final_foot_position"][1]), rel=1e-9)
+            math.hypot(check["final_foot_position"][0] - STEP_LENGTH, check["final_foot_position"][1]), rel=1e-9
+        )
         assert check["grid_periodicity_residual"] < 1e-6
         assert {"periodicity", "landing", "foot_clearance", "knee_flexion"} <= set(check["max_violation"])
     assert slow["cost"] == pytest.approx(1206.86, rel=1e-3)
-    assert fast["cost"] == pytest.approx(2040.56, rel=1e-3)       # a shorter, faster step costs more
+    assert fast["cost"] == pytest.approx(2040.56, rel=1e-3)  # a shorter, faster step costs more
 
 
-@pytest.mark.parametrize("argv, fragments", [
-    (["solve", "gait", "-f", "hs", "--load", "3"], ["--load", "'arm'", "'gait'"]),
-    (["solve", "suspension", "-f", "cd", "--speed", "1.0"], ["--speed", "'gait'", "'suspension'"]),
-    (["solve", "arm", "-f", "tr", "--speed", "1.0"], ["--speed", "'gait'", "'arm'"]),
-    (["compare", "gait", "--load", "3"], ["--load", "'arm'"]),
-    (["solve", "arm", "-f", "tr", "--load", "-1"], ["--load", "from 0 to 10 kg", "'-1'"]),
-    (["solve", "arm", "-f", "tr", "--load", "10.5"], ["--load", "from 0 to 10 kg", "'10.5'"]),
-    (["solve", "arm", "-f", "tr", "--load", "nan"], ["--load", "finite"]),
-    (["solve", "arm", "-f", "tr", "--load", "heavy"], ["--load", "number", "kg"]),
-    (["solve", "gait", "-f", "tr", "--speed", "inf"], ["--speed", "finite", "m/s"]),
-    (["solve", "gait", "-f", "tr", "--speed", "-1.2"], ["--speed", "from 0.5 to 2 m/s"]),
-    (["solve", "gait", "-f", "tr", "--speed", "2.5"], ["--speed", "from 0.5 to 2 m/s", "'2.5'"]),
-    (["solve", "arm", "-f", "conventional"], ["conventional", "design variables", "'arm'"]),
-    (["compare", "gait", "--formulations", "tr,conventional"], ["conventional", "'gait'"]),
-])
+@pytest.mark.parametrize(
+    "argv, fragments",
+    [
+        (["solve", "gait", "-f", "hs", "--load", "3"], ["--load", "'arm'", "'gait'"]),
+        (["solve", "suspension", "-f", "cd", "--speed", "1.0"], ["--speed", "'gait'", "'suspension'"]),
+        (["solve", "arm", "-f", "tr", "--speed", "1.0"], ["--speed", "'gait'", "'arm'"]),
+        (["compare", "gait", "--load", "3"], ["--load", "'arm'"]),
+        (["solve", "arm", "-f", "tr", "--load", "-1"], ["--load", "from 0 to 10 kg", "'-1'"]),
+        (["solve", "arm", "-f", "tr", "--load", "10.5"], ["--load", "from 0 to 10 kg", "'10.5'"]),
+        (["solve", "arm", "-f", "tr", "--load", "nan"], ["--load", "finite"]),
+        (["solve", "arm", "-f", "tr", "--load", "heavy"], ["--load", "number", "kg"]),
+        (["solve", "gait", "-f", "tr", "--speed", "inf"], ["--speed", "finite", "m/s"]),
+        (["solve", "gait", "-f", "tr", "--speed", "-1.2"], ["--speed", "from 0.5 to 2 m/s"]),
+        (["solve", "gait", "-f", "tr", "--speed", "2.5"], ["--speed", "from 0.5 to 2 m/s", "'2.5'"]),
+        (["solve", "arm", "-f", "conventional"], ["conventional", "design variables", "'arm'"]),
+        (["compare", "gait", "--formulations", "tr,conventional"], ["conventional", "'gait'"]),
+    ],
+)
 def test_usage_errors(capsys, argv, fragments):
     code, out, err = run(capsys, *argv)
     assert code == 2
@@ -162,7 +178,7 @@ def test_failed_suspension_solve_prints_diagnostics(capsys):
     assert tail, out
     header = tail.splitlines()[1].split()
     assert header[0] == "group" and "violation" in header and "t" in header
-    assert tail.splitlines()[3].split()[0] == "eom"               # measured: 383 N at t = 0.45 s
+    assert tail.splitlines()[3].split()[0] == "eom"  # measured: 383 N at t = 0.45 s
     code, out, _ = run(capsys, "solve", "suspension", "-f", "cd", "--nodes", "101", "--max-iter", "3", "--json")
     row = json.loads(out)
     assert code == 1 and not row["success"]
@@ -176,5 +192,5 @@ def test_failed_gait_solve_diagnostics(capsys):
     assert code == 1 and row["status"] == "Maximum_Iterations_Exceeded"
     _check_diagnostics(row["diagnostics"], 0.5)
     groups = [e["group"] for e in row["diagnostics"]]
-    assert groups[0] == "eom" and "periodicity" in groups      # measured: eom, eom_mid, periodicity, ...
-    assert row["verification"] is not None                      # the re-simulation still reports
+    assert groups[0] == "eom" and "periodicity" in groups  # measured: eom, eom_mid, periodicity, ...
+    assert row["verification"] is not None  # the re-simulation still reports

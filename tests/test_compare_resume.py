@@ -1,6 +1,7 @@
 """Nothing lost on interruption: ``compare ... --out DIR`` (and ``compare(checkpoint=...)``) stores each
 finished row as it completes, and a rerun with the same arguments resumes without solving those
 rows again; a rerun with other arguments does not take them."""
+
 import json
 import os
 import signal
@@ -28,6 +29,7 @@ def counting_solve_row(monkeypatch, interrupt_at=None):
         if len(calls) == interrupt_at:
             raise KeyboardInterrupt
         return real(problem, formulation, *args, **kwargs)
+
     monkeypatch.setattr(harness, "solve_row", solve_row)
     return calls
 
@@ -42,21 +44,21 @@ def test_interrupted_command_keeps_its_rows_and_resumes(tmp_path, capsys, monkey
     assert [path.name.split("_")[1] for path in kept] == ["tr"]
     first = json.loads(kept[0].read_text())["row"]
     assert first["formulation"] == "tr" and first["success"]
-    assert not list((tmp_path / "rows").glob(".partial-*"))          # no half-written file left
+    assert not list((tmp_path / "rows").glob(".partial-*"))  # no half-written file left
 
     calls = counting_solve_row(monkeypatch)
     assert main(argv) == 0
     out, err = capsys.readouterr()
-    assert calls == ["cd"]                                            # the finished row is not solved again
+    assert calls == ["cd"]  # the finished row is not solved again
     assert "reused 1 finished row(s)" in err and kept[0].name in err
     assert "[1/2] tr on casadi: Solve_Succeeded, reused the finished row" in err
     rows = json.loads(out)
     assert [row["formulation"] for row in rows] == ["tr", "cd"]
-    assert rows[0] == first                                           # the stored row, bit for bit
+    assert rows[0] == first  # the stored row, bit for bit
     assert json.loads((tmp_path / "table.json").read_text()) == rows
-    assert (tmp_path / "solution_tr_casadi.npz").is_file()           # its Solution came back too
+    assert (tmp_path / "solution_tr_casadi.npz").is_file()  # its Solution came back too
 
-    calls = counting_solve_row(monkeypatch)                           # other arguments: nothing reused
+    calls = counting_solve_row(monkeypatch)  # other arguments: nothing reused
     assert main([*argv[:2], "--nodes", "31", *argv[4:]]) == 0
     out, err = capsys.readouterr()
     assert calls == ["tr", "cd"] and "reused" not in err
@@ -67,17 +69,31 @@ def test_interrupted_command_keeps_its_rows_and_resumes(tmp_path, capsys, monkey
 def test_checkpoint_of_the_library(tmp_path, monkeypatch):
     """compare(checkpoint=...) interrupted from its progress callback after the first row, then resumed;
     the key tells problems of other parameters and options apart."""
+
     def stop_after_first_row(message):
         if message.startswith("[1/2] tr on casadi:"):
             raise KeyboardInterrupt
 
     problem = isolator_problem()
     with pytest.raises(KeyboardInterrupt):
-        harness.compare(problem, nodes=21, formulations="tr,cd", backends="casadi", checkpoint=tmp_path,
-                        progress=stop_after_first_row)
+        harness.compare(
+            problem,
+            nodes=21,
+            formulations="tr,cd",
+            backends="casadi",
+            checkpoint=tmp_path,
+            progress=stop_after_first_row,
+        )
     calls, reused, solutions = counting_solve_row(monkeypatch), [], []
-    rows = harness.compare(problem, nodes=21, formulations="tr,cd", backends="casadi", checkpoint=tmp_path,
-                           reused=reused, solutions=solutions)
+    rows = harness.compare(
+        problem,
+        nodes=21,
+        formulations="tr,cd",
+        backends="casadi",
+        checkpoint=tmp_path,
+        reused=reused,
+        solutions=solutions,
+    )
     assert calls == ["cd"] and [path.name.split("_")[1] for path in reused] == ["tr"]
     assert solutions[0].cost == rows[0]["cost"] and solutions[0].verify().peak is not None
     for changed in ({"parameters": {"displacement_limit": 0.4}}, {"options": {"ipopt": {"ipopt.tol": 1e-9}}}):
@@ -89,12 +105,25 @@ def test_checkpoint_of_the_library(tmp_path, monkeypatch):
 def test_killed_process_keeps_its_finished_rows(tmp_path):
     """A comparison killed (SIGKILL, no clean-up) after its first row is written: every stored row is
     complete, and the rerun reuses them all."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-           "MPLBACKEND": "Agg"}
-    argv = ["compare", "suspension", "--nodes", "101", "--formulations", "cd,spline,hs", "--out", str(tmp_path),
-            "--quiet"]
-    process = subprocess.Popen([sys.executable, "-m", "dynopt_lite", *argv], env=env, cwd=tmp_path,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), "MPLBACKEND": "Agg"}
+    argv = [
+        "compare",
+        "suspension",
+        "--nodes",
+        "101",
+        "--formulations",
+        "cd,spline,hs",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+    ]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "dynopt_lite", *argv],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     rows = tmp_path / "rows"
     deadline = time.monotonic() + 600
     while not list(rows.glob("row_*.json")) and process.poll() is None and time.monotonic() < deadline:
@@ -105,8 +134,14 @@ def test_killed_process_keeps_its_finished_rows(tmp_path):
     assert 1 <= len(kept) < 3, kept
     for name in kept:
         assert json.loads((rows / name).read_text())["row"]["success"]
-    done = subprocess.run([sys.executable, "-m", "dynopt_lite", *argv[:-1], "--json"], env=env, cwd=tmp_path,
-                          capture_output=True, text=True, timeout=900)
+    done = subprocess.run(
+        [sys.executable, "-m", "dynopt_lite", *argv[:-1], "--json"],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert done.returncode == 0, done.stderr
     assert f"reused {len(kept)} finished row(s)" in done.stderr
     assert all(name in done.stderr for name in kept)

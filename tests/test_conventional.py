@@ -1,4 +1,5 @@
 """Conventional formulation: Newmark response, design sensitivity analysis, and the nested optimum."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -8,8 +9,7 @@ from dynopt_lite import xp
 from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
 from dynopt_lite.formulations.conventional import Conventional, design_gradients, newmark_response
 from dynopt_lite.models import Model, oscillator_exact
-from dynopt_lite.problem import (BoundaryCondition, Cost, DesignConstraint, DesignVariable,
-                                 PathConstraint, Problem)
+from dynopt_lite.problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem
 
 
 def relative_error(J, reference):
@@ -33,29 +33,53 @@ class CoupledNonlinear(Model):
 
     def residual(self, t, q, qd, qdd, u, p):
         forcing = xp.sin(3.0 * xp.constant(t, q))
-        r1 = (p["m1"] * qdd[0, :] + p["c"] * qd[0, :] + p["k1"] * q[0, :] + p["k3"] * q[0, :] ** 3
-              + p["k2"] * (q[0, :] - q[1, :]) + p["G"] * qd[1, :] - forcing - u[0, :])
-        r2 = (p["m2"] * qdd[1, :] + 0.3 * xp.sin(q[0, :]) * qdd[0, :] + p["c"] * qd[1, :]
-              + p["k2"] * (q[1, :] - q[0, :]) - p["G"] * qd[0, :])
+        r1 = (
+            p["m1"] * qdd[0, :]
+            + p["c"] * qd[0, :]
+            + p["k1"] * q[0, :]
+            + p["k3"] * q[0, :] ** 3
+            + p["k2"] * (q[0, :] - q[1, :])
+            + p["G"] * qd[1, :]
+            - forcing
+            - u[0, :]
+        )
+        r2 = (
+            p["m2"] * qdd[1, :]
+            + 0.3 * xp.sin(q[0, :]) * qdd[0, :]
+            + p["c"] * qd[1, :]
+            + p["k2"] * (q[1, :] - q[0, :])
+            - p["G"] * qd[0, :]
+        )
         return xp.stack([r1, r2], like=q)
 
 
 def coupled_problem():
     """Integral, terminal and peak cost; path, design and final-state constraints; a fixed force."""
     return Problem(
-        CoupledNonlinear(), 3.0,
-        design=[DesignVariable("k2", 0.5, 5.0, 2.0), DesignVariable("c", 0.05, 1.0, 0.3),
-                DesignVariable("m2", 0.2, 2.0, 0.5)],
-        initial_state=([0.3, -0.1], [0.0, 0.5]), force_start=[0.2],
+        CoupledNonlinear(),
+        3.0,
+        design=[
+            DesignVariable("k2", 0.5, 5.0, 2.0),
+            DesignVariable("c", 0.05, 1.0, 0.3),
+            DesignVariable("m2", 0.2, 2.0, 0.5),
+        ],
+        initial_state=([0.3, -0.1], [0.0, 0.5]),
+        force_start=[0.2],
         # (returned through xp.concat: a plain list [qT[1]] is lost when the base class traces it)
-        boundary_conditions=[BoundaryCondition("final_q2", lambda q0, v0, qT, vT, p: xp.concat([qT[1]]), 1,
-                                               -1.0, 1.0)],
+        boundary_conditions=[BoundaryCondition("final_q2", lambda q0, v0, qT, vT, p: xp.concat([qT[1]]), 1, -1.0, 1.0)],
         design_constraints=[DesignConstraint("stiffness_over_mass", lambda p: [p["k2"] / p["m2"]], 0.0, 20.0)],
-        path_constraints=[PathConstraint("relative_displacement", lambda r: r.q[0, :] - r.q[1, :], -1.0, 1.0),
-                          PathConstraint("accelerations", lambda r: r.qdd, -20.0, 20.0, size=2)],
-        cost=Cost(integral=lambda r: r.qd[0, :] ** 2 + r.p["c"] * r.qd[1, :] ** 2,
-                  terminal=lambda qT, vT, p: qT[0] ** 2, peak=lambda r: r.q[1, :], peak_name="peak_q2"),
-        name="coupled")
+        path_constraints=[
+            PathConstraint("relative_displacement", lambda r: r.q[0, :] - r.q[1, :], -1.0, 1.0),
+            PathConstraint("accelerations", lambda r: r.qdd, -20.0, 20.0, size=2),
+        ],
+        cost=Cost(
+            integral=lambda r: r.qd[0, :] ** 2 + r.p["c"] * r.qd[1, :] ** 2,
+            terminal=lambda qT, vT, p: qT[0] ** 2,
+            peak=lambda r: r.q[1, :],
+            peak_name="peak_q2",
+        ),
+        name="coupled",
+    )
 
 
 # -- the simulation ------------------------------------------------------------------------------
@@ -74,11 +98,10 @@ def test_newmark_average_acceleration_is_second_order():
 def test_newmark_satisfies_the_equations_of_motion_at_every_node():
     problem = coupled_problem()
     response = newmark_response(problem, nodes=61)
-    residual = problem.model.residual(response.t, response.q, response.qd, response.qdd, response.u,
-                                      response.p)
+    residual = problem.model.residual(response.t, response.q, response.qd, response.qdd, response.u, response.p)
     assert np.max(np.abs(residual)) < 1e-10
-    assert np.all(response.newton_iterations[1:] >= 2)       # nonlinear: Newton iterates
-    np.testing.assert_allclose(response.u, 0.2)              # forces fixed at force_start
+    assert np.all(response.newton_iterations[1:] >= 2)  # nonlinear: Newton iterates
+    np.testing.assert_allclose(response.u, 0.2)  # forces fixed at force_start
 
 
 # -- design sensitivity analysis ------------------------------------------------------------------
@@ -100,7 +123,7 @@ def test_symbolic_recursion_matches_the_numeric_one():
     conv = Conventional(problem, 41)
     z = conv.start()
     steps = conv.newton_steps()
-    assert steps > 1                                         # nonlinear model: more than one step
+    assert steps > 1  # nonlinear model: more than one step
     z_sym = ca.SX.sym("z", conv.nz)
     f_sym, g_sym = conv.symbolic(z_sym, steps)
     evaluate = ca.Function("fg", [z_sym], [f_sym, g_sym, ca.jacobian(ca.vertcat(f_sym, g_sym), z_sym)])
@@ -109,12 +132,12 @@ def test_symbolic_recursion_matches_the_numeric_one():
     assert abs(f.item() - cost) < 1e-10
     np.testing.assert_allclose(np.ravel(g), constraints, atol=1e-10)
     assert relative_error(J, np.vstack([cost_gradient, jacobian])) < 1e-9
-    assert Conventional(isolator_problem(), 21).newton_steps() == 1   # linear model: one step exact
+    assert Conventional(isolator_problem(), 21).newton_steps() == 1  # linear model: one step exact
 
 
 def test_gradient_method_choice_and_bad_input():
     conv = Conventional(isolator_problem(), 21)
-    assert conv.choose_method("auto") == "direct"            # 2 design variables, 1 + 63 functions
+    assert conv.choose_method("auto") == "direct"  # 2 design variables, 1 + 63 functions
     with pytest.raises(ValueError, match="gradient"):
         conv.choose_method("reverse")
     with pytest.raises(ValueError, match="initial_state"):
@@ -136,17 +159,14 @@ def tr_optimum():
 def test_tr_trajectory_is_the_newmark_response_of_its_design(tr_optimum):
     """TR (5.1) on its optimal design reproduces Newmark average acceleration (N1)-(N3) exactly."""
     response = newmark_response(isolator_problem(), tr_optimum.design_vector, nodes=101)
-    for mine, theirs in ((response.q, tr_optimum.q), (response.qd, tr_optimum.qd),
-                         (response.qdd, tr_optimum.qdd)):
+    for mine, theirs in ((response.q, tr_optimum.q), (response.qd, tr_optimum.qd), (response.qdd, tr_optimum.qdd)):
         np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-11)
 
 
-@pytest.mark.parametrize("backend, solver",
-                         [("scipy", "slsqp"), ("casadi", "ipopt"), ("casadi", "sqpmethod")])
+@pytest.mark.parametrize("backend, solver", [("scipy", "slsqp"), ("casadi", "ipopt"), ("casadi", "sqpmethod")])
 def test_conventional_reaches_the_tr_optimum(tr_optimum, backend, solver):
     """TR with accelerations as variables is Newmark average acceleration: same discrete optimum."""
-    solution = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend=backend,
-                                 solver=solver)
+    solution = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend=backend, solver=solver)
     assert solution.success, solution.message
     np.testing.assert_allclose(solution.design_vector, tr_optimum.design_vector, rtol=1e-6)
     assert abs(solution.cost - tr_optimum.cost) <= 1e-6 * tr_optimum.cost
@@ -158,10 +178,15 @@ def test_conventional_reaches_the_tr_optimum(tr_optimum, backend, solver):
 
 
 def test_trust_constr_agrees_with_slsqp_on_a_coarse_grid():
-    slsqp = dynopt_lite.solve(isolator_problem(), "conventional", nodes=41, backend="scipy",
-                              solver="slsqp")
-    trust = dynopt_lite.solve(isolator_problem(), "conventional", nodes=41, backend="scipy",
-                              solver="trust-constr", formulation_options={"gradient": "adjoint"})
+    slsqp = dynopt_lite.solve(isolator_problem(), "conventional", nodes=41, backend="scipy", solver="slsqp")
+    trust = dynopt_lite.solve(
+        isolator_problem(),
+        "conventional",
+        nodes=41,
+        backend="scipy",
+        solver="trust-constr",
+        formulation_options={"gradient": "adjoint"},
+    )
     assert slsqp.success and trust.success, trust.message
     assert trust.cost == pytest.approx(slsqp.cost, rel=1e-5)
     np.testing.assert_allclose(trust.design_vector, slsqp.design_vector, rtol=1e-4)
@@ -169,8 +194,9 @@ def test_trust_constr_agrees_with_slsqp_on_a_coarse_grid():
 
 def test_failed_solve_names_the_violated_groups():
     """|q| <= 1 cm cannot hold for any design in the bounds: the message names the group."""
-    solution = dynopt_lite.solve(isolator_problem(displacement_limit=0.01), "conventional", nodes=41,
-                                 backend="scipy", solver="slsqp")
+    solution = dynopt_lite.solve(
+        isolator_problem(displacement_limit=0.01), "conventional", nodes=41, backend="scipy", solver="slsqp"
+    )
     assert not solution.success
     assert "displacement by" in solution.message
     assert solution.worst_violations()[0][0] == "displacement"
@@ -179,10 +205,9 @@ def test_failed_solve_names_the_violated_groups():
 # -- the one seam: the same options, scaling rule and default solver as every formulation -------------
 def test_initial_guess_and_scaling_reach_the_conventional_formulation(tr_optimum):
     cold = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy")
-    warm = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy",
-                             initial_guess=tr_optimum)
+    warm = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy", initial_guess=tr_optimum)
     unscaled = dynopt_lite.solve(isolator_problem(), "conventional", nodes=101, backend="scipy", scaling=False)
-    assert cold.solver == "slsqp"                       # the default rule: no exact Hessian, SLSQP
+    assert cold.solver == "slsqp"  # the default rule: no exact Hessian, SLSQP
     assert cold.success and warm.success and unscaled.success
     assert warm.stats["iterations"] < cold.stats["iterations"]
     assert warm.cost == pytest.approx(cold.cost, rel=1e-6)
@@ -195,13 +220,14 @@ def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
     """Design by its bound magnitude, the peak bound by its start: the same rule for both NLPs."""
     from dynopt_lite.api import _trajectory_source
     from dynopt_lite.formulations import formulation_entry
+
     problem = isolator_problem()
     conv = formulation_entry("conventional")(problem, 41)
     nested = conv.make_nlp(conv.start())
     tr = formulation_entry("tr")(problem, 41)
     simultaneous = tr.make_nlp(tr.initial_guess(*_trajectory_source(problem, "simulation")))
     design, peak = tr.layout.blocks["design"], tr.layout.blocks["peak"]
-    np.testing.assert_array_equal(nested.s_z[:conv.nb], simultaneous.s_z[design.slice])
-    np.testing.assert_array_equal(nested.s_z[:conv.nb], np.maximum(np.abs(design.lower), np.abs(design.upper)))
+    np.testing.assert_array_equal(nested.s_z[: conv.nb], simultaneous.s_z[design.slice])
+    np.testing.assert_array_equal(nested.s_z[: conv.nb], np.maximum(np.abs(design.lower), np.abs(design.upper)))
     assert nested.s_z[conv.nb] == nested.z0[conv.nb] > 0
     assert simultaneous.s_z[peak.slice][0] == simultaneous.z0[peak.slice][0]

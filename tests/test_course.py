@@ -3,6 +3,7 @@
 The exercises used here have cheap references (counts and a static computation); the solution
 notebooks check every exercise's worked answer against its reference when nbval runs them.
 """
+
 from __future__ import annotations
 
 import json
@@ -53,13 +54,13 @@ def test_a_wrong_answer_is_wrong_with_a_hint_and_no_answer(name):
 
 
 def test_tolerances_decide():
-    reference = course.reference_answer("09.2")                  # rtol 1e-4
+    reference = course.reference_answer("09.2")  # rtol 1e-4
     assert course.check("09.2", reference * (1 + 5e-5))
     assert not course.check("09.2", reference * (1 + 5e-4))
 
 
 def test_an_answer_of_the_wrong_shape_is_wrong_and_says_what_is_asked():
-    result = course.check("09.1", 0.01)                          # three sags asked, one given
+    result = course.check("09.1", 0.01)  # three sags asked, one given
     assert not result.correct
     assert course.EXERCISES["09.1"].asks in result.message
 
@@ -106,7 +107,10 @@ def test_every_registered_exercise_is_checked_in_its_lesson_and_its_solution():
         solution = next((ROOT / "lessons" / "solutions").glob(f"{name[:2]}_*_solutions.ipynb"))
         pattern = re.compile(rf"check\(\s*\"{re.escape(name)}\"")
         assert any(pattern.search(source) for source, kind in _sources(lesson) if kind == "code"), (name, lesson.name)
-        assert any(pattern.search(source) for source, kind in _sources(solution) if kind == "code"), (name, solution.name)
+        assert any(pattern.search(source) for source, kind in _sources(solution) if kind == "code"), (
+            name,
+            solution.name,
+        )
 
 
 def test_the_suspension_animation_shows_both_designs_with_a_labelled_factor():
@@ -114,14 +118,16 @@ def test_the_suspension_animation_shows_both_designs_with_a_labelled_factor():
 
     from dynopt_lite.examples.suspension import starting_design, suspension_problem
     from dynopt_lite.plotting import animate_suspension
+
     problem = suspension_problem(horizon=0.5)
     design = np.array([starting_design(problem)[name] for name in problem.design_names])
-    animation = animate_suspension(problem, {"start": design, "stiffer": 1.2 * design}, frames=3, exaggeration=4.0,
-                                   dpi=30)
+    animation = animate_suspension(
+        problem, {"start": design, "stiffer": 1.2 * design}, frames=3, exaggeration=4.0, dpi=30
+    )
     assert isinstance(animation, FuncAnimation)
     figure = animation._fig
     assert "exaggerated 4 times" in figure._suptitle.get_text()
-    assert len(figure.axes) == 3                               # two scenes and the acceleration plot
+    assert len(figure.axes) == 3  # two scenes and the acceleration plot
     assert "<script" in animation.to_jshtml()
     with pytest.raises(ValueError, match="exaggeration"):
         animate_suspension(problem, {"start": design}, exaggeration=0.0)

@@ -1,6 +1,7 @@
 """The SciPy path's derivatives: the complex-step engine against CasADi's AD, the compiled engine (the
 SciPy solve's default) against the complex-step engine, and the augmented-system factorization of
 trust-constr against SciPy's own."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -63,7 +64,7 @@ def test_compiled_engine_matches_complex_step_engine_on_the_suspension(formulati
     assert abs(stacked_c - stacked_r).max() <= 1e-12 * abs(stacked_r).max()
     for weight in (0.0, 1.3):
         H_c, H_r = compiled.lagrangian_hessian(y0, weight, lam), reference.lagrangian_hessian(y0, weight, lam)
-        assert (H_c - H_c.T).count_nonzero() == 0          # exactly symmetric
+        assert (H_c - H_c.T).count_nonzero() == 0  # exactly symmetric
         # the differenced Hessian agrees to a few parts in a million (its step is taken in SI units,
         # against stiffnesses of order 1e4 N/m); the compiled one is CasADi's AD (first test)
         assert abs(H_c - H_r).max() <= 1e-5 * abs(H_c).max(), weight
@@ -93,10 +94,13 @@ def test_derivative_engine_is_validated():
 
 def test_both_engines_and_both_factorizations_reach_the_same_optimum():
     problem = isolator_problem()
-    runs = {"compiled": dl.solve(problem, "tr", 31, "scipy", "trust-constr"),
-            "complex-step": dl.solve(problem, "tr", 31, "scipy", "trust-constr", derivatives="complex-step"),
-            "scipy factorization": dl.solve(problem, "tr", 31, "scipy", "trust-constr",
-                                            factorization_method="AugmentedSystem")}
+    runs = {
+        "compiled": dl.solve(problem, "tr", 31, "scipy", "trust-constr"),
+        "complex-step": dl.solve(problem, "tr", 31, "scipy", "trust-constr", derivatives="complex-step"),
+        "scipy factorization": dl.solve(
+            problem, "tr", 31, "scipy", "trust-constr", factorization_method="AugmentedSystem"
+        ),
+    }
     reference = dl.solve(problem, "tr", 31, "casadi", "ipopt")
     for label, solution in runs.items():
         assert solution.success, (label, solution.message)
@@ -110,8 +114,8 @@ def test_both_engines_and_both_factorizations_reach_the_same_optimum():
 def _jacobian_with_dense_columns(m, n, dense, seed):
     rng = np.random.default_rng(seed)
     A = sp.random(m, n, density=3.0 / n, random_state=seed, format="lil")
-    A[np.arange(m), np.arange(m)] = 1.0 + rng.random(m)           # full row rank
-    A[:, n - dense:] = rng.standard_normal((m, dense))             # design-like columns touching every row
+    A[np.arange(m), np.arange(m)] = 1.0 + rng.random(m)  # full row rank
+    A[:, n - dense :] = rng.standard_normal((m, dense))  # design-like columns touching every row
     return sp.csc_matrix(A)
 
 

@@ -6,6 +6,7 @@ the maximum over the grid points of a smooth peak, an O(h^2) sampling error shar
 So the formulations agree within 0.5 %, the backends on one formulation within 0.1 %, and the design
 variables within 2 %.
 """
+
 import numpy as np
 import pytest
 
@@ -75,6 +76,7 @@ def test_scaling_makes_the_scaled_jacobian_rows_unit_and_can_be_switched_off():
     from dynopt_lite.api import _trajectory_source
     from dynopt_lite.formulations import get_formulation
     from dynopt_lite.nlp import NLP
+
     problem = isolator_problem()
     tr = get_formulation("tr")(problem, 51)
     source, design = _trajectory_source(problem, "simulation")

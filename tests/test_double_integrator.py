@@ -1,5 +1,6 @@
 """The rest-to-rest double integrator: every simultaneous formulation converges to the exact optimum
 J* = 12 / T^3 at its order, and its multipliers to the costate."""
+
 import numpy as np
 import pytest
 

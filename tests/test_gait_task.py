@@ -20,21 +20,28 @@ order or a wrong quadrature weight breaks them), and all formulations must agree
 (the largest measured gap, CD, is 0.57 %). The Hermite row was re-measured after its cost moved from
 the trapezoidal rule at the nodes to Gauss quadrature (before: +4.8e-3 and +1.4e-3 at 41 and 81 nodes).
 """
+
 import casadi as ca
 import numpy as np
 import pytest
 
 import dynopt_lite as dl
-from dynopt_lite.examples.gait import (ADMISSIBILITY_CHECKS, MAX_KNEE_FLEXION, admissibility,
-                                       double_support, guess_trajectory, initial_guess,
-                                       resimulation_check, step_problem)
+from dynopt_lite.examples.gait import (
+    ADMISSIBILITY_CHECKS,
+    MAX_KNEE_FLEXION,
+    admissibility,
+    double_support,
+    guess_trajectory,
+    initial_guess,
+    resimulation_check,
+    step_problem,
+)
 
 NODES = 81
-REFERENCE_COST = 1210.835          # N^2 m^2 s, HS at 161 and 321 nodes
+REFERENCE_COST = 1210.835  # N^2 m^2 s, HS at 161 and 321 nodes
 #: |J_N - J*| / J* bounds at 81 nodes (about 3x the measured error; see the module docstring)
-COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 3e-5,
-                  "spline": 6e-3}
-AGREEMENT = 0.01                   # every formulation within 1 % of HS at 81 nodes
+COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 3e-5, "spline": 6e-3}
+AGREEMENT = 0.01  # every formulation within 1 % of HS at 81 nodes
 FORMULATION_OPTIONS = {"hs": {"accelerations": "variables"}, "tr": {"accelerations": "variables"}}
 
 
@@ -50,9 +57,10 @@ def guess(problem):
 
 @pytest.fixture(scope="module")
 def solutions(problem, guess):
-    return {name: dl.solve(problem, name, NODES, initial_guess=guess,
-                           formulation_options=FORMULATION_OPTIONS.get(name))
-            for name in COST_TOLERANCE}
+    return {
+        name: dl.solve(problem, name, NODES, initial_guess=guess, formulation_options=FORMULATION_OPTIONS.get(name))
+        for name in COST_TOLERANCE
+    }
 
 
 def _bc(problem, name):
@@ -78,10 +86,15 @@ def test_horizon_bounds_and_groups(problem):
     assert {"impulse_friction", "impulse_up", "foot_arrival", "trailing_takeoff", "stance_force"} <= names
 
 
-@pytest.mark.parametrize("kwargs, error", [({"step_length": -0.6}, ValueError),
-                                           ({"speed": 0.0}, ValueError),
-                                           ({"speed": float("nan")}, ValueError),
-                                           ({"step_length": "0.6"}, TypeError)])
+@pytest.mark.parametrize(
+    "kwargs, error",
+    [
+        ({"step_length": -0.6}, ValueError),
+        ({"speed": 0.0}, ValueError),
+        ({"speed": float("nan")}, ValueError),
+        ({"step_length": "0.6"}, TypeError),
+    ],
+)
 def test_bad_input_names_the_field(kwargs, error):
     with pytest.raises(error, match=next(iter(kwargs))):
         step_problem(**kwargs)
@@ -92,8 +105,7 @@ def test_relabelling_mirrors_the_swing_foot(problem):
     trailing foot at (-S, 0) at t = 0, so constraining it too would be a dependent constraint."""
     model = problem.model
     q = np.random.default_rng(1).uniform(-1.0, 1.0, (5, 7))
-    np.testing.assert_allclose(model.swing_foot_position(model.relabel(q)),
-                               -model.swing_foot_position(q), atol=1e-15)
+    np.testing.assert_allclose(model.swing_foot_position(model.relabel(q)), -model.swing_foot_position(q), atol=1e-15)
 
 
 def test_periodicity_condition_is_the_heel_strike_map(problem):
@@ -116,23 +128,25 @@ def test_boundary_conditions_trace_in_casadi():
     for bc in bcs:
         symbolic = ca.Function("bc", [x], [bc.fn(q0, qd0, qT, qdT, model.parameters)])
         numeric = bc.fn(values[0:5], values[5:10], values[10:15], values[15:20], model.parameters)
-        np.testing.assert_allclose(symbolic(values).full().ravel(), np.ravel(numeric), rtol=1e-10, atol=1e-10,
-                                   err_msg=bc.name)
+        np.testing.assert_allclose(
+            symbolic(values).full().ravel(), np.ravel(numeric), rtol=1e-10, atol=1e-10, err_msg=bc.name
+        )
 
 
 def test_double_support_and_guess(problem):
     model = problem.model
     qT = double_support(model, 0.6)
     np.testing.assert_allclose(model.swing_foot_position(qT[:, None])[:, 0], [0.6, 0.0], atol=1e-12)
-    np.testing.assert_allclose(_bc(problem, "landing").fn(qT[::-1], 0 * qT, qT, 0 * qT, model.parameters),
-                               0.0, atol=1e-12)
+    np.testing.assert_allclose(
+        _bc(problem, "landing").fn(qT[::-1], 0 * qT, qT, 0 * qT, model.parameters), 0.0, atol=1e-12
+    )
     with pytest.raises(ValueError, match="step_length"):
         double_support(model, 2.0)
     t = np.linspace(0.0, problem.horizon, 101)
     q, qd, qdd, u = guess_trajectory(problem)(t)
     foot_height = model.swing_foot_position(q)[1]
     assert abs(foot_height[0]) < 1e-12 and abs(foot_height[-1]) < 1e-12
-    assert foot_height.max() > 0.09 and foot_height.min() > -0.02   # dips 1.6 cm late in the step
+    assert foot_height.max() > 0.09 and foot_height.min() > -0.02  # dips 1.6 cm late in the step
     knees = model.joint_angles(q)[[1, 4]]
     assert knees.min() >= -1e-12 and knees.max() <= MAX_KNEE_FLEXION
     assert np.all(np.abs(u) <= problem.force_bounds[1][:, None] + 1e-9)
@@ -177,7 +191,7 @@ def test_resimulated_step_lands_within_2_cm(solutions, name):
     and the re-simulated end state maps back to the initial angles within 0.05 rad."""
     check = resimulation_check(solutions[name])
     assert check["landing_distance"] < 0.02, check
-    assert check["periodicity_residual_q"] < 0.05, check        # measured 0.028 rad (hs), 0.013 rad
+    assert check["periodicity_residual_q"] < 0.05, check  # measured 0.028 rad (hs), 0.013 rad
 
 
 @pytest.mark.slow
@@ -200,8 +214,13 @@ def test_admissibility_constraints_repair_a_coarse_optimum(guess):
     free = dl.solve(step_problem(), "tr", 21, initial_guess=guess, formulation_options={"accelerations": "variables"})
     assert not admissibility(free)["checks"]["foot_arrival_downward"]
     constrained_problem = step_problem(admissibility_constraints=True)
-    constrained = dl.solve(constrained_problem, "tr", 21, initial_guess=initial_guess(constrained_problem),
-                           formulation_options={"accelerations": "variables"})
+    constrained = dl.solve(
+        constrained_problem,
+        "tr",
+        21,
+        initial_guess=initial_guess(constrained_problem),
+        formulation_options={"accelerations": "variables"},
+    )
     assert constrained.success, constrained.message
     report = admissibility(constrained)
     assert report["admissible"], report["checks"]

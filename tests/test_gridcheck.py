@@ -1,5 +1,6 @@
 """Grid checks before a build: the fastest mode of a linearized model, the resolution warning and the
 memory estimate."""
+
 import warnings
 
 import numpy as np
@@ -39,8 +40,11 @@ def test_grid_size_is_the_size_of_the_build():
     for name in FORMULATIONS:
         entry = formulation_entry(name)
         built = entry(problem, 41)
-        size = (built.functions.layout.size + built.n_g if name == "conventional"
-                else built.layout.size + built.n_constraints)
+        size = (
+            built.functions.layout.size + built.n_g
+            if name == "conventional"
+            else built.layout.size + built.n_constraints
+        )
         assert entry.grid_size(problem, 41) == pytest.approx(size), name
 
 

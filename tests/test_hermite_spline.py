@@ -1,6 +1,7 @@
 """Hermite (Section 6.3) and Spline (Section 6.4): observed orders against the oscillator's closed form,
 the isolator design across backends and formulations, basis identities, and evaluation of the defects
 on CasADi symbols and complex numbers (the two paths share one source)."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -35,7 +36,7 @@ def nodal_errors(formulation):
 @pytest.mark.parametrize("formulation", ["hermite", "spline"])
 def test_observed_order_of_nodal_displacement(formulation):
     errors = nodal_errors(formulation)
-    orders = np.log2(errors[:-1] / errors[1:])        # grids halve h
+    orders = np.log2(errors[:-1] / errors[1:])  # grids halve h
     expected = EXPECTED_ORDER[formulation]
     assert np.all(np.abs(orders - expected) < 0.3), (formulation, errors, orders)
 
@@ -43,10 +44,12 @@ def test_observed_order_of_nodal_displacement(formulation):
 def test_hermite_is_far_more_accurate_than_second_order_formulations():
     problem = examples.simulation_problem()
     exact, _, _ = oscillator_exact(np.linspace(0, problem.horizon, 101), 0.1, -0.2, **problem.model.parameters)
-    error = {f: np.max(np.abs(dynopt_lite.simulate_formulation(problem, f, 101).q[0] - exact))
-             for f in ("hermite", "spline", "cd")}
+    error = {
+        f: np.max(np.abs(dynopt_lite.simulate_formulation(problem, f, 101).q[0] - exact))
+        for f in ("hermite", "spline", "cd")
+    }
     assert error["hermite"] < 1e-3 * error["cd"]
-    assert error["spline"] < error["cd"]           # measured 3.8e-3 vs 4.3e-3 m
+    assert error["spline"] < error["cd"]  # measured 3.8e-3 vs 4.3e-3 m
 
 
 def test_hermite_interpolant_satisfies_the_equations_at_the_gauss_points():
@@ -60,8 +63,16 @@ def test_hermite_interpolant_satisfies_the_equations_at_the_gauss_points():
     # at the nodes the interpolant matches the variables; node qdd is the forward dynamics
     q_n, qd_n, _, _ = solution(solution.t)
     assert np.allclose(q_n, solution.q, atol=1e-14) and np.allclose(qd_n, solution.qd, atol=1e-14)
-    assert np.max(np.abs(problem.model.residual(solution.t, solution.q, solution.qd, solution.qdd, None,
-                                                problem.model.parameters))) < 1e-12
+    assert (
+        np.max(
+            np.abs(
+                problem.model.residual(
+                    solution.t, solution.q, solution.qd, solution.qdd, None, problem.model.parameters
+                )
+            )
+        )
+        < 1e-12
+    )
 
 
 def test_spline_basis_matrices_match_scipy_bspline():
@@ -95,9 +106,12 @@ def test_spline_trajectory_fit_and_interpolant_reproduce_the_nodes():
 @pytest.fixture(scope="module")
 def isolator_solutions():
     problem = examples.isolator_problem()
-    return {(f, b): dynopt_lite.solve(problem, f, nodes=101, backend=b)
-            for f in ("hermite", "spline", "tr", "cd") for b in ("casadi", "scipy")
-            if b == "casadi" or f in ("hermite", "spline")}
+    return {
+        (f, b): dynopt_lite.solve(problem, f, nodes=101, backend=b)
+        for f in ("hermite", "spline", "tr", "cd")
+        for b in ("casadi", "scipy")
+        if b == "casadi" or f in ("hermite", "spline")
+    }
 
 
 @pytest.mark.slow
@@ -136,8 +150,9 @@ def test_hermite_isolator_is_converged_at_101_nodes(isolator_solutions):
 
 # -- one source for both paths: defects on CasADi symbols and on complex numbers -----------------
 def actuated_problem():
-    return Problem(Oscillator(actuated=True), 2.0, initial_state=([0.1], [0.0]),
-                   design=[DesignVariable("k", 0.1, 10.0, 4.0)])
+    return Problem(
+        Oscillator(actuated=True), 2.0, initial_state=([0.1], [0.0]), design=[DesignVariable("k", 0.1, 10.0, 4.0)]
+    )
 
 
 @pytest.mark.parametrize("cls", [Hermite, Spline])
@@ -160,15 +175,16 @@ def test_defects_on_casadi_symbols_and_complex_numbers(cls):
     step = 1e-30
     jac_complex = np.column_stack([np.imag(defects(z0 + 1j * step * e)) / step for e in np.eye(size)])
     assert np.allclose(jac_complex, jac_casadi, atol=1e-10)
-    assert np.count_nonzero(jac_casadi) < 0.5 * jac_casadi.size          # banded, not dense
+    assert np.count_nonzero(jac_casadi) < 0.5 * jac_casadi.size  # banded, not dense
 
 
 def test_layouts_are_square_in_simulation_mode():
     problem = examples.simulation_problem()
     for cls, unknowns in ((Hermite, lambda N, n: 2 * n * (N + 1)), (Spline, lambda N, n: n * (N + 3))):
         transcription = cls(problem, 11)
-        defects = sum(np.size(vec) for _, vec, _ in transcription.defects(
-            transcription.layout.pack({}), problem.model.parameters))
+        defects = sum(
+            np.size(vec) for _, vec, _ in transcription.defects(transcription.layout.pack({}), problem.model.parameters)
+        )
         assert defects + 2 * transcription.n == unknowns(transcription.N, transcription.n)
         assert transcription.layout.blocks["design"].size + defects + 2 == transcription.layout.size
 
@@ -207,6 +223,7 @@ def test_conditional_stability(formulation, stable, unstable):
 
 def test_spline_equals_the_newmark_formulation_on_a_multi_dof_model():
     from dynopt_lite.models.suspension import Suspension
+
     model = Suspension()
     problem = Problem(model, 2.0, initial_state=(np.zeros(model.n), np.zeros(model.n)))
     spline = dynopt_lite.simulate_formulation(problem, "spline", 101)

@@ -1,4 +1,5 @@
 """Saved solutions and tables load back unchanged (bit for bit)."""
+
 import numpy as np
 import pytest
 
@@ -69,6 +70,6 @@ def test_check_design_and_transcription_helpers():
 def test_verify_is_cached_per_argument_set():
     solution = dl.solve(isolator_problem(), "tr", 21)
     coarse = solution.verify(samples_per_interval=2)
-    assert solution.verify(samples_per_interval=2) is coarse          # cached
+    assert solution.verify(samples_per_interval=2) is coarse  # cached
     fine = solution.verify(samples_per_interval=40)
-    assert fine is not coarse and fine.times.size > coarse.times.size          # new arguments, new check
+    assert fine is not coarse and fine.times.size > coarse.times.size  # new arguments, new check

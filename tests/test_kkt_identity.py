@@ -37,14 +37,15 @@ unscaled, the adjoint works on the unscaled functions). The remaining stationari
 G_b + sum_k R_b,k^T lambda_k + nu_b = 0, is the conventional formulation's reduced gradient of the
 Lagrangian vanishing: checked too.
 """
+
 import numpy as np
 import pytest
+from dynopt_lite.sensitivity import adjoint_variables, residual_partials
 
 import dynopt_lite as dl
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.formulations.conventional import Conventional
 from dynopt_lite.nlp import NLP
-from dynopt_lite.sensitivity import adjoint_variables, residual_partials
 
 NODES = 101
 TIGHT = {"ipopt.tol": 1e-12}
@@ -57,8 +58,9 @@ def _relative(a, b):
 @pytest.mark.parametrize("beta, gamma", [(0.25, 0.5), (0.3025, 0.6)])
 def test_newmark_multipliers_are_the_conventional_adjoint_variables(beta, gamma):
     problem = isolator_problem()
-    solution = dl.solve(problem, "newmark", NODES, "casadi", formulation_options={"beta": beta, "gamma": gamma},
-                        **TIGHT)
+    solution = dl.solve(
+        problem, "newmark", NODES, "casadi", formulation_options={"beta": beta, "gamma": gamma}, **TIGHT
+    )
     assert solution.success, solution.message
     mu = solution.multipliers
     K, n = NODES, problem.model.n
@@ -67,8 +69,15 @@ def test_newmark_multipliers_are_the_conventional_adjoint_variables(beta, gamma)
     conv = Conventional(problem, NODES, beta, gamma)
     functions = conv.functions
     layout = functions.layout
-    w = layout.pack({"q": solution.q, "qd": solution.qd, "qdd": solution.qdd, "design": solution.design_vector,
-                     "peak": [solution.z[solution.stats["peak_index"]]]})
+    w = layout.pack(
+        {
+            "q": solution.q,
+            "qd": solution.qd,
+            "qdd": solution.qdd,
+            "design": solution.design_vector,
+            "peak": [solution.z[solution.stats["peak_index"]]],
+        }
+    )
     nlp = NLP(functions, w, scaling=False)
     jacobian = nlp.numeric().jacobian_unscaled(w).tocsr()
     weights = np.concatenate([np.ones(nlp.n_f)] + [mu[group.name] for group in functions.groups])

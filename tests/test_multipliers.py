@@ -6,6 +6,7 @@ A multiplier mu_i of a row at an active bound is -dJ*/d(bound_i) (the convention
 outward together, sum |mu_i| over the rows equals |dJ*/d limit|: checked against central differences
 of re-solved optima at the limit times (1 +- 1e-3).
 """
+
 import numpy as np
 import pytest
 
@@ -41,9 +42,10 @@ def test_displacement_multipliers_are_the_price_of_rattle_space(isolator):
     _, solve, solution = isolator
     mu = solution.multipliers["displacement"]
     assert mu.shape == (101,)
-    price = _central_difference(lambda limit: isolator_problem(displacement_limit=limit),
-                                ISOLATOR_DISPLACEMENT_LIMIT, solve)
-    assert price < 0                                # more rattle space, less transmitted force
+    price = _central_difference(
+        lambda limit: isolator_problem(displacement_limit=limit), ISOLATOR_DISPLACEMENT_LIMIT, solve
+    )
+    assert price < 0  # more rattle space, less transmitted force
     assert multiplier_sum(solution, "displacement") == pytest.approx(abs(price), rel=0.02)
 
 
@@ -62,8 +64,8 @@ def test_complementarity_to_the_barrier_parameter(isolator):
         mu = solution.multipliers[group.name]
         assert np.max(np.abs(mu) * slack) <= 2 * barrier, group.name
         assert np.all(mu[g >= group.upper - 1e-9] >= -1e-9) and np.all(mu[g <= group.lower + 1e-9] <= 1e-9)
-        assert np.min(slack) < 1e-4                  # both groups touch their bounds somewhere
-        assert slack[np.argmax(np.abs(mu))] < 1e-4   # where their largest multiplier sits
+        assert np.min(slack) < 1e-4  # both groups touch their bounds somewhere
+        assert slack[np.argmax(np.abs(mu))] < 1e-4  # where their largest multiplier sits
 
 
 def test_the_peak_bound_multipliers_sum_to_one(isolator):
@@ -103,8 +105,13 @@ def test_multipliers_in_problem_units_do_not_depend_on_scaling():
 # -- the suspension: every active limit ---------------------------------------------------------------
 SUSPENSION = {"horizon": 0.6}
 #: the limits one override moves (suspension_stroke moves the front and rear stroke bounds together)
-LIMIT_GROUPS = {"seat_sag": ("seat_sag",), "front_sag": ("front_sag",), "rear_sag": ("rear_sag",),
-                "seat_travel": ("seat_travel",), "suspension_stroke": ("front_stroke", "rear_stroke")}
+LIMIT_GROUPS = {
+    "seat_sag": ("seat_sag",),
+    "front_sag": ("front_sag",),
+    "rear_sag": ("rear_sag",),
+    "seat_travel": ("seat_travel",),
+    "suspension_stroke": ("front_stroke", "rear_stroke"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -141,8 +148,9 @@ def test_the_suspension_has_active_and_slack_limits(suspension):
 
 
 # -- histories -----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("backend, solver", [("casadi", "ipopt"), ("casadi", "sqpmethod"),
-                                             ("scipy", "trust-constr"), ("scipy", "slsqp")])
+@pytest.mark.parametrize(
+    "backend, solver", [("casadi", "ipopt"), ("casadi", "sqpmethod"), ("scipy", "trust-constr"), ("scipy", "slsqp")]
+)
 def test_history_has_the_start_and_one_entry_per_iteration(backend, solver):
     solution = dl.solve(isolator_problem(), "hs", 31, backend, solver=solver)
     history = solution.history
@@ -150,7 +158,7 @@ def test_history_has_the_start_and_one_entry_per_iteration(backend, solver):
     assert [entry["iteration"] for entry in history] == list(range(len(history)))
     assert history[-1]["objective"] == pytest.approx(solution.cost, rel=1e-6, abs=1e-9)
     assert history[-1]["primal_infeasibility"] < 1e-6 < history[0]["primal_infeasibility"] + 1
-    assert history[0]["objective"] > history[-1]["objective"]     # the start's peak force is higher
+    assert history[0]["objective"] > history[-1]["objective"]  # the start's peak force is higher
     if solver in ("ipopt", "trust-constr"):
         assert history[-1]["barrier_parameter"] < history[0]["barrier_parameter"]
     if solver != "slsqp":
@@ -159,14 +167,16 @@ def test_history_has_the_start_and_one_entry_per_iteration(backend, solver):
 
 def test_plot_history_draws_every_reported_quantity():
     import matplotlib
+
     matplotlib.use("Agg")
     from dynopt_lite.plotting import plot_history
+
     ipopt = dl.solve(isolator_problem(), "hs", 31, "casadi")
     sqp = dl.solve(isolator_problem(), "hs", 31, "casadi", solver="sqpmethod")
     figure = plot_history([ipopt, sqp])
     objective, primal, dual, barrier = figure.axes[:4]
     assert len(objective.lines) == len(primal.lines) == len(dual.lines) == 2
-    assert len(barrier.lines) == 1                    # only IPOPT has a barrier parameter
+    assert len(barrier.lines) == 1  # only IPOPT has a barrier parameter
     assert len(objective.lines[0].get_xdata()) == ipopt.stats["iterations"] + 1
     with pytest.raises(TypeError, match="Solution"):
         plot_history([])

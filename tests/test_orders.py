@@ -1,4 +1,5 @@
 """Observed orders of accuracy in simulation mode against the oscillator's closed form."""
+
 import numpy as np
 import pytest
 

@@ -11,6 +11,7 @@ theta from hanging down); a horizontal force F on the cart swings the pole up:
     minimize integral_0^T F^2 dt  from rest hanging at x = 0 to rest upright at x = d,
     |F| <= 20 N, |x(t_j)| <= 2 m.
 """
+
 import json
 
 import numpy as np
@@ -24,7 +25,7 @@ from dynopt_lite.models import Model
 from dynopt_lite.problem import Cost, PathConstraint, Problem
 
 NODES = "21"
-CART_LIMIT = 2.0        # m
+CART_LIMIT = 2.0  # m
 
 
 class CartPole(Model):
@@ -36,8 +37,7 @@ class CartPole(Model):
     force_names = ("F",)
     parameter_units = {"mc": "kg", "mp": "kg", "l": "m", "g": "m/s^2"}
 
-    def __init__(self, cart_mass: float = 1.0, pole_mass: float = 0.3, pole_length: float = 0.5,
-                 gravity: float = 9.81):
+    def __init__(self, cart_mass: float = 1.0, pole_mass: float = 0.3, pole_length: float = 0.5, gravity: float = 9.81):
         self.parameters = {"mc": cart_mass, "mp": pole_mass, "l": pole_length, "g": gravity}
         self.validate()
 
@@ -51,10 +51,16 @@ class CartPole(Model):
 
 def swing_up_problem(pole_length: float = 0.5, horizon: float = 2.0, distance: float = 1.0) -> Problem:
     """Rest hanging at x = 0 to rest upright at x = distance (m) in ``horizon`` s, least integral of F^2."""
-    return Problem(CartPole(pole_length=pole_length), horizon, force_bounds=([-20.0], [20.0]),
-                   initial_state=([0.0, 0.0], [0.0, 0.0]), final_state=([distance, np.pi], [0.0, 0.0]),
-                   path_constraints=[PathConstraint("cart_position", lambda r: r.q[0, :], -CART_LIMIT, CART_LIMIT)],
-                   cost=Cost(integral=lambda r: r.u[0, :] ** 2), name="cartpole_swing_up")
+    return Problem(
+        CartPole(pole_length=pole_length),
+        horizon,
+        force_bounds=([-20.0], [20.0]),
+        initial_state=([0.0, 0.0], [0.0, 0.0]),
+        final_state=([distance, np.pi], [0.0, 0.0]),
+        path_constraints=[PathConstraint("cart_position", lambda r: r.q[0, :], -CART_LIMIT, CART_LIMIT)],
+        cost=Cost(integral=lambda r: r.u[0, :] ** 2),
+        name="cartpole_swing_up",
+    )
 
 
 def swing_up_guess(problem: Problem):
@@ -66,21 +72,27 @@ def swing_up_guess(problem: Problem):
         q = end[:, None] * (t / horizon)[None, :]
         qd = np.repeat(end[:, None] / horizon, t.size, axis=1)
         return q, qd, np.zeros_like(q), np.zeros((1, t.size))
+
     return at
 
 
 CARTPOLE = Example(
-    name="cartpole", build=swing_up_problem, problem_name="cartpole_swing_up", default_nodes=21,
-    description="cart-pole swing-up (the registration test's example)", initial_guess=swing_up_guess,
+    name="cartpole",
+    build=swing_up_problem,
+    problem_name="cartpole_swing_up",
+    default_nodes=21,
+    description="cart-pole swing-up (the registration test's example)",
+    initial_guess=swing_up_guess,
     formulation_options={"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}},
     group_limits=lambda problem: {"cart_position": CART_LIMIT},
     table_note="cost in N^2 s; re-sim: the optimal force re-simulated open loop",
-    parameters=(Parameter("pole_length", "--pole-length", "m", 0.5, 0.2, 1.0, "the pole length"),))
+    parameters=(Parameter("pole_length", "--pole-length", "m", 0.5, 0.2, 1.0, "the pole length"),),
+)
 
 
 @pytest.fixture
 def cartpole():
-    register(CARTPOLE)            # the one registry line of a new example
+    register(CARTPOLE)  # the one registry line of a new example
     yield CARTPOLE
     unregister("cartpole")
 
@@ -96,9 +108,11 @@ def test_the_model_is_one_residual_for_numpy_and_casadi():
     model = CartPole()
     q = np.array([[0.3], [np.pi]])
     zero = np.zeros((2, 1))
-    np.testing.assert_allclose(model.residual(np.zeros(1), q, zero, zero, np.zeros((1, 1)), model.parameters), 0.0,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        model.residual(np.zeros(1), q, zero, zero, np.zeros((1, 1)), model.parameters), 0.0, atol=1e-12
+    )
     import casadi as ca
+
     symbols = [ca.SX.sym(name, 2, 1) for name in ("q", "qd", "qdd")] + [ca.SX.sym("u", 1, 1)]
     symbolic = model.residual(np.zeros(1), *symbols, model.parameters)
     evaluate = ca.Function("r", symbols, [symbolic])
@@ -114,16 +128,21 @@ def test_solve_the_registered_example(cartpole, capsys):
     assert (row["problem"], row["formulation"], row["nodes"]) == ("cartpole", "hs", 21)
     assert row["success"], row["message"]
     assert row["parameters"] == {"pole_length": 0.5}
-    assert row["formulation_options"] == {"accelerations": "variables"}          # from the record
-    check = row["verification"]                                                  # re-simulated
+    assert row["formulation_options"] == {"accelerations": "variables"}  # from the record
+    check = row["verification"]  # re-simulated
     assert {"cart_position", "final_state"} <= set(check["max_violation"])
     assert all(np.isfinite(v) for v in check["max_violation"].values())
-    assert row["verified"] is True, row["verification_reason"]          # judged on the record's limits
+    assert row["verified"] is True, row["verification_reason"]  # judged on the record's limits
     code, out, err = run(capsys, "solve", "cartpole", "-f", "hs", "--nodes", NODES, "--pole-length", "0.8")
     assert code == 0, err
     assert "cartpole (pole_length = 0.8 m)" in err
-    assert "cost in N^2 s" in out and out.splitlines()[2].split()[:5] == ["hs", "casadi", "ipopt", "21",
-                                                                          "Solve_Succeeded"]
+    assert "cost in N^2 s" in out and out.splitlines()[2].split()[:5] == [
+        "hs",
+        "casadi",
+        "ipopt",
+        "21",
+        "Solve_Succeeded",
+    ]
 
 
 def test_compare_the_registered_example(cartpole, capsys):
@@ -133,8 +152,8 @@ def test_compare_the_registered_example(cartpole, capsys):
     assert [row["formulation"] for row in rows] == ["tr", "cd"]
     assert all(row["success"] for row in rows), [row["message"] for row in rows]
     costs = [row["cost"] for row in rows]
-    assert max(costs) / min(costs) - 1 < 0.2, costs             # one swing-up, two transcriptions
-    for row in rows:                                             # each optimum re-simulated and judged
+    assert max(costs) / min(costs) - 1 < 0.2, costs  # one swing-up, two transcriptions
+    for row in rows:  # each optimum re-simulated and judged
         assert row["verified"] is True, row["verification_reason"]
         assert row["verification"]["max_violation"]["cart_position"] <= 0.05 * CART_LIMIT
 
@@ -143,15 +162,17 @@ def test_solve_row_takes_the_records_guess_and_options(cartpole):
     row, solution = solve_row(swing_up_problem(), "tr", nodes=11, verify=False)
     assert row["problem"] == "cartpole" and solution.success, row["message"]
     assert solution.formulation_options == {"accelerations": "variables"}
-    np.testing.assert_allclose(solution.q[:, -1], [1.0, np.pi], atol=1e-8)       # swung up at x = 1 m
+    np.testing.assert_allclose(solution.q[:, -1], [1.0, np.pi], atol=1e-8)  # swung up at x = 1 m
 
 
 def test_the_example_is_listed_and_its_options_checked(cartpole, capsys):
     code, out, _ = run(capsys, "list")
     assert code == 0 and "cartpole" in out and "--pole-length M" in out
-    for argv, fragment in [(["solve", "cartpole", "-f", "hs", "--pole-length", "3"], "from 0.2 to 1 m"),
-                           (["solve", "suspension", "-f", "cd", "--pole-length", "0.5"], "only to problem 'cartpole'"),
-                           (["solve", "cartpole", "-f", "conventional"], "does not apply")]:
+    for argv, fragment in [
+        (["solve", "cartpole", "-f", "hs", "--pole-length", "3"], "from 0.2 to 1 m"),
+        (["solve", "suspension", "-f", "cd", "--pole-length", "0.5"], "only to problem 'cartpole'"),
+        (["solve", "cartpole", "-f", "conventional"], "does not apply"),
+    ]:
         code, out, err = run(capsys, *argv)
         assert code == 2 and out == "" and fragment in err, err
 
@@ -165,6 +186,7 @@ def test_a_problem_built_directly_is_recognised(cartpole):
 def test_the_builtin_examples_are_recognised_by_their_problem_names():
     from dynopt_lite.examples.gait import step_problem
     from dynopt_lite.examples.oscillator import isolator_problem
+
     assert list(EXAMPLES)[:4] == ["suspension", "arm", "gait", "isolator"]
     assert registered_name(step_problem(speed=1.5)) == "gait"
     assert registered_name(isolator_problem(displacement_limit=0.4)) == "isolator"

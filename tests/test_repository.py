@@ -1,5 +1,6 @@
 """Repository conventions: the README's commands, CI script, notebooks stored clean, a self-contained
 repository (no reference to a path outside it, a LICENSE) and the package layout of pyproject.toml."""
+
 import json
 import os
 import re
@@ -20,9 +21,15 @@ def repository_files() -> list[Path]:
     if (ROOT / ".git").exists():
         listing = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
         return [ROOT / name for name in listing.decode().split("\0") if name]
-    return [Path(folder) / name for folder, _, names in os.walk(ROOT) for name in names
-            if not any(part in UNTRACKED_PARTS or part.startswith(".venv") or part.endswith(".egg-info")
-                       for part in Path(folder).relative_to(ROOT).parts)]
+    return [
+        Path(folder) / name
+        for folder, _, names in os.walk(ROOT)
+        for name in names
+        if not any(
+            part in UNTRACKED_PARTS or part.startswith(".venv") or part.endswith(".egg-info")
+            for part in Path(folder).relative_to(ROOT).parts
+        )
+    ]
 
 
 def quickstart_commands():

@@ -1,4 +1,5 @@
 """Re-solving with a built NLP: new parameter values and bounds give the same optimum as a fresh solve."""
+
 import dynopt_lite as dl
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.models import Oscillator
@@ -23,5 +24,6 @@ def test_new_bounds_and_parameters_match_a_fresh_solve():
 
 def test_parameters_must_be_model_parameters_not_design_variables():
     import pytest
+
     with pytest.raises(ValueError, match="NLP parameter 'k' must be a model parameter that is not a design"):
         Resolver(isolator_problem(), "tr", 21, parameters=["k"])

@@ -1,5 +1,6 @@
 """The library's own sparse SQP (``solver="sqp"``, :mod:`dynopt_lite.solvers.sqp`): convergence to
 IPOPT's optimum, its iteration history and multipliers, and the statuses of a solve that stops."""
+
 import numpy as np
 import pytest
 
@@ -38,8 +39,16 @@ def test_sqp_history_and_multipliers():
     assert raw.success and raw.status == "converged"
     assert len(raw.history) == raw.iterations + 1
     first, last = raw.history[0], raw.history[-1]
-    for key in ("objective", "primal_infeasibility", "dual_infeasibility", "step_length", "merit",
-                "active_set_changes", "regularization", "time_qp_s"):
+    for key in (
+        "objective",
+        "primal_infeasibility",
+        "dual_infeasibility",
+        "step_length",
+        "merit",
+        "active_set_changes",
+        "regularization",
+        "time_qp_s",
+    ):
         assert key in first, key
     assert last["primal_infeasibility"] <= DEFAULTS["constr_viol_tol"]
     assert last["dual_infeasibility"] < first["dual_infeasibility"]

@@ -1,4 +1,5 @@
 """dynopt_lite.stability: the one-step amplification and the step limits of the formulations."""
+
 from __future__ import annotations
 
 import math

@@ -12,6 +12,7 @@ What the numbers rest on (IPOPT, measured; see dynopt_lite/compare.py):
   every formulation (trust-constr, the SciPy default, needs hundreds of iterations of about a second
   each on this problem: too slow for a test).
 """
+
 import json
 
 import numpy as np
@@ -20,8 +21,14 @@ import pytest
 import dynopt_lite as dl
 from dynopt_lite.compare import ROW_KEYS, compare, format_table, solve_row
 from dynopt_lite.datafiles import load_data
-from dynopt_lite.examples.suspension import (CONSTRAINT_GROUPS, DEFAULT_NODES, DESIGN_GROUPS, PATH_GROUPS,
-                                             group_limits, suspension_problem)
+from dynopt_lite.examples.suspension import (
+    CONSTRAINT_GROUPS,
+    DEFAULT_NODES,
+    DESIGN_GROUPS,
+    PATH_GROUPS,
+    group_limits,
+    suspension_problem,
+)
 from dynopt_lite.results import check_design
 
 FORMULATIONS = ("conventional", "tr", "hs", "cd", "newmark", "hermite", "spline")
@@ -73,30 +80,42 @@ def test_limits_come_from_the_data_file(problem, limits):
     p = model.parameters
     W_f = p["g"] * (p["m2"] * p["b"] + p["m1"] * (p["b"] + p["d"])) / (p["a"] + p["b"])
     W_r = p["g"] * (p["m2"] * p["a"] + p["m1"] * (p["a"] - p["d"])) / (p["a"] + p["b"])
-    assert limits == pytest.approx({"seat_travel": 0.01, "front_stroke": 0.05, "rear_stroke": 0.05,
-                                    "front_tyre": (W_f + p["m4"] * p["g"]) / p["k4"],
-                                    "rear_tyre": (W_r + p["m5"] * p["g"]) / p["k5"],
-                                    "seat_sag": 0.05, "front_sag": 0.12, "rear_sag": 0.12}, rel=1e-12)
-    for pc in problem.path_constraints:        # symmetric: |delta_i| <= limit
+    assert limits == pytest.approx(
+        {
+            "seat_travel": 0.01,
+            "front_stroke": 0.05,
+            "rear_stroke": 0.05,
+            "front_tyre": (W_f + p["m4"] * p["g"]) / p["k4"],
+            "rear_tyre": (W_r + p["m5"] * p["g"]) / p["k5"],
+            "seat_sag": 0.05,
+            "front_sag": 0.12,
+            "rear_sag": 0.12,
+        },
+        rel=1e-12,
+    )
+    for pc in problem.path_constraints:  # symmetric: |delta_i| <= limit
         assert float(pc.lower) == -float(pc.upper)
     sags = {dc.name: dc.fn(problem.parameters(problem.design_start()))[0] for dc in problem.design_constraints}
-    assert sags == pytest.approx({"seat_sag": p["m1"] * p["g"] / 2e4, "front_sag": W_f / 3e4,
-                                  "rear_sag": W_r / 3e4})
+    assert sags == pytest.approx({"seat_sag": p["m1"] * p["g"] / 2e4, "front_sag": W_f / 3e4, "rear_sag": W_r / 3e4})
 
 
 def test_overrides_for_widgets():
     varied = suspension_problem(h=0.03, v=15.0, seat_travel=0.02, suspension_stroke=0.08, rear_sag=0.1, k1=3e4)
     assert varied.model.parameters["h"] == 0.03 and varied.model.parameters["v"] == 15.0
     limits = group_limits(varied)
-    assert (limits["seat_travel"], limits["front_stroke"], limits["rear_stroke"], limits["rear_sag"]) == \
-        (0.02, 0.08, 0.08, 0.1)
+    assert (limits["seat_travel"], limits["front_stroke"], limits["rear_stroke"], limits["rear_sag"]) == (
+        0.02,
+        0.08,
+        0.08,
+        0.1,
+    )
     assert varied.design_start()[0] == 3e4
     with pytest.raises(ValueError, match="allowed: h, v"):
         suspension_problem(bump_height=0.1)
     with pytest.raises(ValueError, match="seat_travel"):
         suspension_problem(seat_travel=-0.01)
     with pytest.raises(ValueError, match="k1"):
-        suspension_problem(k1=1.0)          # below the lower bound
+        suspension_problem(k1=1.0)  # below the lower bound
     with pytest.raises(ValueError, match="speed"):
         suspension_problem(v=0.0)
 
@@ -110,7 +129,7 @@ def test_starting_design_is_infeasible(problem, limits):
 # -- the default grid: all seven formulations ----------------------------------------------------------
 def test_default_grid_is_fine_enough():
     assert DEFAULT_NODES >= 201
-    assert suspension_problem().horizon / (DEFAULT_NODES - 1) <= 0.015      # the benchmark's h bound
+    assert suspension_problem().horizon / (DEFAULT_NODES - 1) <= 0.015  # the benchmark's h bound
 
 
 @pytest.mark.slow
@@ -122,7 +141,7 @@ def test_every_formulation_succeeds_on_the_default_grid(default_grid):
         assert set(ROW_KEYS) <= set(row)
         assert set(row["design"]) == {"k1", "c1", "k2", "c2", "k3", "c3"}
         assert set(row["verification"]["max_violation"]) == set(CONSTRAINT_GROUPS)
-    json.dumps(rows, allow_nan=False)          # JSON types only
+    json.dumps(rows, allow_nan=False)  # JSON types only
     assert "hermite" in format_table(rows)
 
 
@@ -165,14 +184,16 @@ def test_the_optimum_repairs_the_starting_design(default_grid, problem, limits):
 def test_coarse_grid_underresolves_the_wheel_hop(default_grid, limits):
     """TR's own response of the fine-grid optimum, at N = 100 and at N = 400, against the truth."""
     rows, solutions = default_grid
-    optimum = suspension_problem().with_design(solutions[1].design_vector)       # TR's optimum
+    optimum = suspension_problem().with_design(solutions[1].design_vector)  # TR's optimum
     errors = {}
     for nodes in (101, 401):
         grid = dl.simulate_formulation(optimum, "tr", nodes)
         q, qd, qdd, u = solutions[1].verify().trajectory(grid.t)
         truth = dl.Response(grid.t, q, qd, qdd, u, grid.response().p)
-        errors[nodes] = {pc.name: float(np.max(np.abs(pc.fn(grid.response()) - pc.fn(truth)))) / limits[pc.name]
-                         for pc in optimum.path_constraints}
+        errors[nodes] = {
+            pc.name: float(np.max(np.abs(pc.fn(grid.response()) - pc.fn(truth)))) / limits[pc.name]
+            for pc in optimum.path_constraints
+        }
     assert errors[101]["front_tyre"] > 0.3 and errors[101]["rear_tyre"] > 0.3
     assert max(errors[401].values()) < 0.05
 
@@ -182,8 +203,7 @@ def test_coarse_grid_gives_a_wrong_design(default_grid):
     """At N = 100 TR's optimization returns a design whose re-simulated peak is far above the optimum
     (IPOPT finds no feasible point of TR's grid problem; the iteration limit keeps the test short)."""
     fine = min(row["verification"]["peak_seat_acceleration"] for row in default_grid[0])
-    row, solution = solve_row(suspension_problem(), "tr", "casadi", nodes=101,
-                              options={"ipopt.max_iter": 100})
+    row, solution = solve_row(suspension_problem(), "tr", "casadi", nodes=101, options={"ipopt.max_iter": 100})
     assert not row["success"]
     assert row["verification"]["peak_seat_acceleration"] > 1.5 * fine, row
 

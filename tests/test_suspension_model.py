@@ -1,4 +1,5 @@
 """The 5-DOF suspension model: matrices, residual on every backend, road, statics, starting design."""
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -37,7 +38,13 @@ def test_data_file_is_a_documented_substitute():
     for entry in data["parameters"].values():
         assert {"value", "unit", "provenance"} <= set(entry)
     assert set(data["constraint_groups"]["pointwise"]) == {
-        "seat_travel", "front_stroke", "rear_stroke", "front_tyre", "rear_tyre", "peak_acceleration"}
+        "seat_travel",
+        "front_stroke",
+        "rear_stroke",
+        "front_tyre",
+        "rear_tyre",
+        "peak_acceleration",
+    }
 
 
 def test_starting_design_is_the_default(model):
@@ -63,9 +70,21 @@ def test_stiffness_is_the_hessian_of_the_potential_energy(model):
     def V(q):
         return model.potential_energy(t, q)[0]
 
-    H = np.array([[(V(q0 + E[:, [i]] + E[:, [j]]) - V(q0 + E[:, [i]] - E[:, [j]])
-                    - V(q0 - E[:, [i]] + E[:, [j]]) + V(q0 - E[:, [i]] - E[:, [j]])) / (4 * step**2)
-                   for j in range(5)] for i in range(5)])
+    H = np.array(
+        [
+            [
+                (
+                    V(q0 + E[:, [i]] + E[:, [j]])
+                    - V(q0 + E[:, [i]] - E[:, [j]])
+                    - V(q0 - E[:, [i]] + E[:, [j]])
+                    + V(q0 - E[:, [i]] - E[:, [j]])
+                )
+                / (4 * step**2)
+                for j in range(5)
+            ]
+            for i in range(5)
+        ]
+    )
     K = model.stiffness_matrix()
     np.testing.assert_allclose(H, K, rtol=1e-6, atol=1e-6 * np.abs(K).max())
 
@@ -118,8 +137,7 @@ def test_casadi_symbols_match_numpy(damped_tyres):
     Q, Qd, Qdd = (ca.SX.sym(name, 5, t.size) for name in ("q", "qd", "qdd"))
     design = ca.SX.sym("design", len(DESIGN_VARIABLES))
     p = dict(m.parameters, **{k: design[i] for i, k in enumerate(DESIGN_VARIABLES)})
-    outputs = [m.residual(t, Q, Qd, Qdd, None, p), m.relative_displacements(t, Q, p),
-               ca.vertcat(*m.static_sag(p))]
+    outputs = [m.residual(t, Q, Qd, Qdd, None, p), m.relative_displacements(t, Q, p), ca.vertcat(*m.static_sag(p))]
     f = ca.Function("suspension", [Q, Qd, Qdd, design], outputs)
     values = np.array([m.parameters[k] for k in DESIGN_VARIABLES]) * 1.3
     numeric = dict(m.parameters, **dict(zip(DESIGN_VARIABLES, values)))
@@ -193,16 +211,18 @@ def test_starting_design_is_infeasible(model):
     peaks = np.abs(model.relative_displacements(t, q)).max(axis=1)
     limits = load_data("suspension_5dof")["limits"]
     front_tyre, rear_tyre = model.tyre_deflection_limits()
-    assert peaks[0] > limits["seat_travel"]["value"]          # seat travel ~0.0147 m > 0.01 m
-    assert peaks[4] > rear_tyre                                 # rear tyre ~0.0200 m > 0.0150 m
+    assert peaks[0] > limits["seat_travel"]["value"]  # seat travel ~0.0147 m > 0.01 m
+    assert peaks[4] > rear_tyre  # rear tyre ~0.0200 m > 0.0150 m
     assert peaks[1] < limits["suspension_stroke"]["value"] and peaks[2] < limits["suspension_stroke"]["value"]
     assert peaks[3] < front_tyre
     assert np.abs(qdd[0]).max() == pytest.approx(5.415, rel=1e-3)  # peak |zdd1| in m/s^2
     assert all(s <= limit for s, limit in zip(model.static_sag(), (0.05, 0.12, 0.12)))
 
 
-@pytest.mark.parametrize("name, value", [("m1", 0.0), ("I", -1.0), ("a", 0.0), ("b", -1.47),
-                                         ("k4", 0.0), ("k5", -2e5), ("Lb", 0.0), ("c2", -1.0)])
+@pytest.mark.parametrize(
+    "name, value",
+    [("m1", 0.0), ("I", -1.0), ("a", 0.0), ("b", -1.47), ("k4", 0.0), ("k5", -2e5), ("Lb", 0.0), ("c2", -1.0)],
+)
 def test_bad_parameters_raise(model, name, value):
     with pytest.raises(ValueError, match=f"parameter {name} "):
         model.with_parameters(**{name: value})

@@ -1,4 +1,5 @@
 """Bad input gets a clear error naming the field and the allowed values; failed solves say why."""
+
 import math
 
 import numpy as np

@@ -5,6 +5,7 @@ installed into a fresh virtual environment that sees the test interpreter's depe
 checkout, and run from a directory outside the checkout: it must carry every module and data file and
 reproduce the checkout's solve of the suspension benchmark.
 """
+
 import json
 import math
 import os
@@ -19,8 +20,18 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SOLVE = ["solve", "suspension", "--formulation", "cd", "--nodes", "201", "--json"]
-COPY_IGNORE = shutil.ignore_patterns(".git", ".venv*", "build", "dist", "*.egg-info", "__pycache__",
-                                     ".pytest_cache", ".ipynb_checkpoints", "out", ".ruff_cache")
+COPY_IGNORE = shutil.ignore_patterns(
+    ".git",
+    ".venv*",
+    "build",
+    "dist",
+    "*.egg-info",
+    "__pycache__",
+    ".pytest_cache",
+    ".ipynb_checkpoints",
+    "out",
+    ".ruff_cache",
+)
 
 pytestmark = pytest.mark.slow
 
@@ -44,8 +55,12 @@ def _dependency_directories() -> list[str]:
     found = []
     for entry in [*sysconfig.get_paths().values(), *sys.path]:
         path = Path(entry)
-        if path.name in ("site-packages", "dist-packages") and path.is_dir() and entry not in found \
-                and not path.resolve().is_relative_to(ROOT):
+        if (
+            path.name in ("site-packages", "dist-packages")
+            and path.is_dir()
+            and entry not in found
+            and not path.resolve().is_relative_to(ROOT)
+        ):
             found.append(entry)
     return found
 
@@ -55,8 +70,22 @@ def wheel(tmp_path_factory) -> Path:
     source = tmp_path_factory.mktemp("source") / "dynopt_lite"
     shutil.copytree(ROOT, source, ignore=COPY_IGNORE)
     out = tmp_path_factory.mktemp("wheelhouse")
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index",
-          "--quiet", "-w", str(out), str(source)], env=_environment_without_checkout())
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "--quiet",
+            "-w",
+            str(out),
+            str(source),
+        ],
+        env=_environment_without_checkout(),
+    )
     wheels = sorted(out.glob("dynopt_lite-*.whl"))
     assert len(wheels) == 1, f"expected one wheel, found {wheels}"
     return wheels[0]
@@ -76,12 +105,31 @@ def environment(tmp_path_factory, wheel) -> dict:
     (site / "zz_test_dependencies.pth").write_text("".join(f"{path}\n" for path in _dependency_directories()))
     # --ignore-installed: the dependency directories may hold an install of the checkout, which pip must
     # neither uninstall nor mistake for this one
-    _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index",
-          "--ignore-installed", "--quiet", str(wheel)], env=_environment_without_checkout())
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(python),
+            "install",
+            "--no-deps",
+            "--no-index",
+            "--ignore-installed",
+            "--quiet",
+            str(wheel),
+        ],
+        env=_environment_without_checkout(),
+    )
     outside = base / "elsewhere"
     outside.mkdir()
-    return {"python": python, "script": bin_dir / "dynopt-lite", "base": base, "cwd": outside,
-            "env": _environment_without_checkout()}
+    return {
+        "python": python,
+        "script": bin_dir / "dynopt-lite",
+        "base": base,
+        "cwd": outside,
+        "env": _environment_without_checkout(),
+    }
 
 
 def test_wheel_carries_every_module_data_file_and_the_license(wheel):
@@ -94,9 +142,11 @@ def test_wheel_carries_every_module_data_file_and_the_license(wheel):
 
 
 def test_installed_package_is_the_wheel_and_reads_its_own_data(environment):
-    probe = ("import json, dynopt_lite, dynopt_lite.datafiles as d; "
-             "print(json.dumps([dynopt_lite.__file__, str(d.data_directory()), "
-             "sorted(d.load_data('suspension_5dof'))]))")
+    probe = (
+        "import json, dynopt_lite, dynopt_lite.datafiles as d; "
+        "print(json.dumps([dynopt_lite.__file__, str(d.data_directory()), "
+        "sorted(d.load_data('suspension_5dof'))]))"
+    )
     result = _run([str(environment["python"]), "-c", probe], cwd=environment["cwd"], env=environment["env"])
     package_file, data_directory, keys = json.loads(result.stdout)
     base = environment["base"].resolve()
@@ -107,8 +157,9 @@ def test_installed_package_is_the_wheel_and_reads_its_own_data(environment):
 
 
 def test_installed_command_reproduces_the_checkout_solve(environment):
-    installed = json.loads(_run([str(environment["script"]), *SOLVE], cwd=environment["cwd"],
-                                env=environment["env"]).stdout)
+    installed = json.loads(
+        _run([str(environment["script"]), *SOLVE], cwd=environment["cwd"], env=environment["env"]).stdout
+    )
     checkout_env = dict(os.environ, PYTHONPATH=str(ROOT))
     checkout = json.loads(_run([sys.executable, "-m", "dynopt_lite", *SOLVE], cwd=ROOT, env=checkout_env).stdout)
     assert installed["success"] is True and installed["status"] == checkout["status"]

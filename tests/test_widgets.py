@@ -1,4 +1,5 @@
 """Widget wiring without a browser: setting a widget's value runs the panel's callback."""
+
 import dataclasses
 import importlib
 
@@ -53,7 +54,7 @@ def test_isolator_resolver_resolves_with_warm_start_when_the_limit_changes():
     assert panel.verification is second.verify()
     assert panel.verification.max_violation["displacement"] < 1e-2 * 0.4
     tradeoff = panel.tradeoff[("tr", 51)]
-    assert tradeoff == {ISOLATOR_DISPLACEMENT_LIMIT: first.cost, 0.4: second.cost}   # the curve collects
+    assert tradeoff == {ISOLATOR_DISPLACEMENT_LIMIT: first.cost, 0.4: second.cost}  # the curve collects
     assert len(panel.figure.axes) == 3
 
 
@@ -81,6 +82,7 @@ def test_progress_bar_follows_a_comparison():
     """compare()'s progress lines drive the bar: [i/n] ... starts item i, the next [i/n] line ends it."""
     from dynopt_lite.compare import compare
     from dynopt_lite.examples.oscillator import isolator_problem
+
     bar = base.progress_bar("comparison", display=False)
     seen = []
 
@@ -99,14 +101,15 @@ def test_progress_bar_follows_a_comparison():
 def test_warm_start_falls_back_to_the_cold_guess_and_keeps_successes_only():
     from dynopt_lite.examples.oscillator import isolator_problem
     from dynopt_lite.guesses import time_scaled_guess
+
     sequence = base.WarmStart("tr", 21)
     first, warm = sequence.solve(isolator_problem(), "simulation")
-    assert first.success and not warm and sequence.last_success is first        # nothing to start from yet
+    assert first.success and not warm and sequence.last_success is first  # nothing to start from yet
     longer, warm = sequence.solve(isolator_problem(horizon=5.0), "simulation")
-    assert longer.success and warm and sequence.last_success is longer          # from the stretched optimum
+    assert longer.success and warm and sequence.last_success is longer  # from the stretched optimum
     failed = dataclasses.replace(longer, success=False)
     sequence.remember(failed)
-    assert sequence.last_success is longer                                        # a failure is not a start
+    assert sequence.last_success is longer  # a failure is not a start
     guess = time_scaled_guess(longer, isolator_problem(horizon=2.5))
     q, qd, _, _ = guess([1.25])
     q_long, qd_long, _, _ = longer.interpolant([2.5])

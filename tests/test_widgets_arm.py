@@ -1,4 +1,5 @@
 """The lifting-arm panel without a browser: setting a slider's value re-solves the lift."""
+
 import pytest
 
 import dynopt_lite as dl
@@ -37,7 +38,7 @@ def test_heavier_load_resolves_with_warm_start(start):
     assert panel.error is None, panel.error
     assert heavier is not first and heavier.success and panel.warm_started
     assert heavier.problem.model.parameters["load_mass"] == 4.0
-    assert heavier.cost > 1.5 * first.cost                 # measured 0.0750 against 0.0385
+    assert heavier.cost > 1.5 * first.cost  # measured 0.0750 against 0.0385
     assert panel.resimulation["grip_distance"] < 0.01
     assert "warm start" in panel.status.value
 

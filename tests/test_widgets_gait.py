@@ -1,4 +1,5 @@
 """The walking-step panel without a browser: setting a slider's value re-solves the step."""
+
 import numpy as np
 import pytest
 
@@ -21,7 +22,7 @@ def start():
 
 
 def test_time_scaled_guess_is_the_same_motion_at_another_pace(start):
-    faster = step_problem(0.6, 1.5)                       # T = 0.4 s instead of 0.5 s
+    faster = step_problem(0.6, 1.5)  # T = 0.4 s instead of 0.5 s
     guess = time_scaled_guess(start, faster)
     t = np.linspace(0.0, faster.horizon, 9)
     q, qd, qdd, u = guess(t)
@@ -52,14 +53,14 @@ def test_moving_a_slider_resolves_with_warm_start(start):
     assert panel.error is None, panel.error
     assert faster is not first and faster.success and panel.warm_started
     assert faster.problem.horizon == pytest.approx(0.6 / 1.4)
-    assert faster.cost > 1.2 * first.cost                 # walking faster costs more torque
+    assert faster.cost > 1.2 * first.cost  # walking faster costs more torque
     assert panel.resimulation["landing_distance"] < 0.05  # measured 4 mm (8.7 cm at 1.2 m/s on this grid)
     assert "warm start" in panel.status.value
     panel.step_length.value = 0.5
     shorter = panel.result
     assert shorter is not faster and shorter.success and panel.warm_started
     assert widgets_gait.step_of(shorter) == (0.5, 1.4)
-    assert shorter.cost < faster.cost                     # shorter steps at the same speed: less torque
+    assert shorter.cost < faster.cost  # shorter steps at the same speed: less torque
 
 
 def test_panel_rejects_bad_input(start):

@@ -4,6 +4,7 @@ Each example module defines its record ``EXAMPLE`` (:class:`~dynopt_lite.example
 the lines below register them, in the order the command line lists them. A new example is one
 module and one line here.
 """
+
 from . import arm, gait, oscillator, suspension
 from .registry import EXAMPLES, Example, Parameter, example_of, get_example, register, unregister
 

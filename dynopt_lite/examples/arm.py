@@ -23,7 +23,8 @@ posture that reaches the target, a minimum-jerk (quintic) path in joint space jo
 and the torques are the inverse dynamics of that path. The guess is a callable t -> (q, qd, qdd, u),
 which ``solve`` accepts as ``initial_guess=`` (IPOPT then starts from its default barrier parameter,
 as from any guess that is not a successful Solution). The guess matters: from "simulation", IPOPT
-needs 366 (TR) and 297 (CD) iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937 instead of 0.03740).
+needs 366 (TR) and 297 (CD) iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937
+instead of 0.03740).
 
 Verification
 ------------
@@ -38,6 +39,7 @@ re-simulated grip lands decimetres from the target for every formulation and gri
 amplification about e^2.5), which measures the transcription's own defects; at 21 nodes the grip ends
 0.5 mm (TR), 1.2 mm (CD), 2e-3 mm (HS) from the target.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -73,8 +75,9 @@ EFFORT_REFERENCE = 0.037013
 EFFORT_REFERENCE_SPREAD = 6e-7
 
 
-def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET,
-                    acceleration_weight: float = 1e-4) -> Problem:
+def lifting_problem(
+    load_mass: float = 2.0, duration: float = 1.0, target=TARGET, acceleration_weight: float = 1e-4
+) -> Problem:
     """The spec's lifting task as a Problem (no design variables: an optimal-control problem).
 
     Parameters
@@ -111,11 +114,16 @@ def lifting_problem(load_mass: float = 2.0, duration: float = 1.0, target=TARGET
         return total
 
     return Problem(
-        arm, duration, force_bounds=(-limits, limits),
-        initial_state=(q0, rest), final_state=(None, rest),
+        arm,
+        duration,
+        force_bounds=(-limits, limits),
+        initial_state=(q0, rest),
+        final_state=(None, rest),
         boundary_conditions=[BoundaryCondition("final_grip_position", final_grip_position, 3)],
         path_constraints=[PathConstraint("joint_range", lambda r: r.q, arm.lower, arm.upper, arm.n)],
-        cost=Cost(integral=effort), name="arm_lifting")
+        cost=Cost(integral=effort),
+        name="arm_lifting",
+    )
 
 
 def target_grip(problem: Problem) -> np.ndarray:
@@ -140,7 +148,7 @@ def target_posture(problem: Problem, margin: float = 0.05, regularization: float
         return np.concatenate([grip_position(q, model=arm) - target, regularization * (q - q0)])
 
     start = np.clip(q0, lower, upper)
-    start[2] = np.clip(1.0, lower[2], upper[2])     # shoulder flexed forward: the target is in front
+    start[2] = np.clip(1.0, lower[2], upper[2])  # shoulder flexed forward: the target is in front
     return least_squares(residual, start, bounds=(lower, upper), xtol=1e-12, ftol=1e-12).x
 
 
@@ -156,6 +164,7 @@ def minimum_jerk(q_start, q_end, duration: float, load_mass: float, model=None):
         qd = delta * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
         qdd = delta * (60 * s - 180 * s**2 + 120 * s**3) / duration**2
         return q, qd, qdd, inverse_dynamics(q, qd, qdd, load_mass, model=model)
+
     return at
 
 
@@ -164,13 +173,13 @@ def initial_guess(problem: Problem, q_final=None):
     :func:`dynopt_lite.solve`: a callable t -> (q, qd, qdd, u), torques clipped to the force bounds."""
     arm = problem.model
     q_final = target_posture(problem) if q_final is None else np.asarray(q_final, dtype=float)
-    path = minimum_jerk(problem.initial_state[0], q_final, problem.horizon,
-                        arm.parameters["load_mass"], model=arm)
+    path = minimum_jerk(problem.initial_state[0], q_final, problem.horizon, arm.parameters["load_mass"], model=arm)
     lower, upper = problem.force_bounds
 
     def trajectory(t):
         q, qd, qdd, u = path(t)
         return q, qd, qdd, np.clip(u, lower[:, None], upper[:, None])
+
     return trajectory
 
 
@@ -189,10 +198,12 @@ def grip_error(solution: Solution) -> dict:
     verification = solution.verify()
     q_end = verification.trajectory(np.array([solution.problem.horizon]))[0][:, 0]
     simulated = grip_position(q_end, model=arm)
-    return {"grid": float(np.linalg.norm(grip_position(solution.q[:, -1], model=arm) - target)),
-            "simulated": float(np.linalg.norm(simulated - target)),
-            "simulated_component": float(verification.max_violation["final_grip_position"]),
-            "simulated_position": np.asarray(simulated, dtype=float)}
+    return {
+        "grid": float(np.linalg.norm(grip_position(solution.q[:, -1], model=arm) - target)),
+        "simulated": float(np.linalg.norm(simulated - target)),
+        "simulated_component": float(verification.max_violation["final_grip_position"]),
+        "simulated_position": np.asarray(simulated, dtype=float),
+    }
 
 
 # -- re-simulation in windows (the arm is open-loop unstable: see the module docstring) ---------
@@ -229,8 +240,7 @@ def _forward_dynamics_function(data: ArmData) -> ca.Function:
     about a hundred times faster than the NumPy path for one time point)."""
     q, qd, tau = (ca.SX.sym(name, N_JOINTS) for name in ("q", "qd", "tau"))
     load = ca.SX.sym("load_mass")
-    return ca.Function("arm_forward_dynamics", [q, qd, tau, load],
-                       [forward_dynamics(q, qd, tau, load, model=data)])
+    return ca.Function("arm_forward_dynamics", [q, qd, tau, load], [forward_dynamics(q, qd, tau, load, model=data)])
 
 
 def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
@@ -274,10 +284,13 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         segments.append((ode.t, ode.y[:N_JOINTS]))
         defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
     grip = grip_position(x_end[:N_JOINTS], model=arm)
-    return {"state_defect": defect,
-            "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
-            "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
-            "grip_position": np.asarray(grip, dtype=float), "segments": segments}
+    return {
+        "state_defect": defect,
+        "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
+        "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
+        "grip_position": np.asarray(grip, dtype=float),
+        "segments": segments,
+    }
 
 
 # -- the verification entry of the command line and dynopt_lite.compare ---------------------------
@@ -325,14 +338,18 @@ def verification_report(solution: Solution, window: float = WINDOW_S) -> dict:
         "final_grip_error_m": windowed["grip_distance"],
         "state_defect_rad": windowed["state_defect"],
         "final_speed_rad_s": windowed["final_speed"],
-        "windows": int(windows), "window_s": float(problem.horizon / windows),
-        "max_violation": {"final_grip_position": float(np.max(np.abs(grip - target))),
-                          "final_state": windowed["final_speed"]},
+        "windows": int(windows),
+        "window_s": float(problem.horizon / windows),
+        "max_violation": {
+            "final_grip_position": float(np.max(np.abs(grip - target))),
+            "final_state": windowed["final_speed"],
+        },
         "grid_final_grip_error_m": open_loop["grid"],
         "open_loop_final_grip_position": [float(v) for v in open_loop["simulated_position"]],
         "open_loop_final_grip_error_m": open_loop["simulated"],
-        "open_loop_max_violation": {name: float(value) for name, value in check.max_violation.items()
-                                    if name != "initial_state"},
+        "open_loop_max_violation": {
+            name: float(value) for name, value in check.max_violation.items() if name != "initial_state"
+        },
         "open_loop_min_growth_rate_1_s": float(np.min(open_loop_growth_rates(solution))),
     }
     return {"final_grip_position": [float(v) for v in grip], "verification": verification}
@@ -340,13 +357,19 @@ def verification_report(solution: Solution, window: float = WINDOW_S) -> dict:
 
 #: The lifting task's record for the harness, the report and the command line (:mod:`.registry`).
 EXAMPLE = Example(
-    name="arm", build=lifting_problem, problem_name="arm_lifting", default_nodes=DEFAULT_NODES,
+    name="arm",
+    build=lifting_problem,
+    problem_name="arm_lifting",
+    default_nodes=DEFAULT_NODES,
     description="the 9-DOF arm lifting a load to a shelf target (predictive dynamics, least effort)",
-    initial_guess=initial_guess, formulation_options=FORMULATION_OPTIONS, verification=verification_report,
-    table_key="final_grip_error_m", extra_row_keys=("final_grip_position",),
+    initial_guess=initial_guess,
+    formulation_options=FORMULATION_OPTIONS,
+    verification=verification_report,
+    table_key="final_grip_error_m",
+    extra_row_keys=("final_grip_position",),
     table_note="cost: the effort (s); re-sim: the optimal torques re-simulated in windows of about 0.1 s "
-               "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
-               "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "
-               "violations in m, rad/s",
-    parameters=(Parameter("load_mass", "--load", "kg", 2.0, 0.0, 10.0,
-                          "the load mass carried at the grip point"),))
+    "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
+    "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "
+    "violations in m, rad/s",
+    parameters=(Parameter("load_mass", "--load", "kg", 2.0, 0.0, 10.0, "the load mass carried at the grip point"),),
+)

@@ -21,6 +21,7 @@ defect integrated over an interval (TR, HS), whose multiplier approximates p_v a
 Shared by the lessons and the tests, which measure every simultaneous formulation's observed order
 on it.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -40,8 +41,14 @@ def control_effort(response):
 def double_integrator_problem(horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> Problem:
     """Rest-to-rest transfer of a unit mass over 1 m in ``horizon`` seconds with least integral of u^2."""
     model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
-    return Problem(model, horizon, initial_state=([0.0], [0.0]), final_state=([1.0], [0.0]),
-                   cost=Cost(integral=control_effort), name="double_integrator")
+    return Problem(
+        model,
+        horizon,
+        initial_state=([0.0], [0.0]),
+        final_state=([1.0], [0.0]),
+        cost=Cost(integral=control_effort),
+        name="double_integrator",
+    )
 
 
 def exact_solution(t, horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> dict:
@@ -58,8 +65,14 @@ def exact_solution(t, horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> dict:
     t = np.asarray(t, dtype=float)
     s = t / T
     u = 6.0 / T**2 - 12.0 * t / T**3
-    return {"x": 3 * s**2 - 2 * s**3, "xd": (6 * s - 6 * s**2) / T, "u": u, "p_v": 2.0 * u,
-            "p_x": np.full_like(t, 24.0 / T**3), "J": 12.0 / T**3}
+    return {
+        "x": 3 * s**2 - 2 * s**3,
+        "xd": (6 * s - 6 * s**2) / T,
+        "u": u,
+        "p_v": 2.0 * u,
+        "p_x": np.full_like(t, 24.0 / T**3),
+        "J": 12.0 / T**3,
+    }
 
 
 def optimal_cost(horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> float:

@@ -47,6 +47,7 @@ re-simulation grows about 25-fold per 0.1 s late in the step), so the landing er
 accuracy of the torque interpolant far more than the cost does: within 2 cm only for the
 fourth-order trajectories (HS from 81 nodes, Hermite from 41) and for TR/Newmark from 321 nodes.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -89,8 +90,14 @@ MAX_KNEE_FLEXION = np.pi
 #: tolerance, so that a condition imposed as a constraint and active at the optimum passes.
 ADMISSIBILITY_TOLERANCE = 1e-6
 #: Names of the admissibility checks (keys of :func:`admissibility`'s ``checks``).
-ADMISSIBILITY_CHECKS = ("stance_vertical_force", "stance_friction", "impulse_up", "impulse_friction",
-                        "foot_arrival_downward", "trailing_foot_takeoff")
+ADMISSIBILITY_CHECKS = (
+    "stance_vertical_force",
+    "stance_friction",
+    "impulse_up",
+    "impulse_friction",
+    "foot_arrival_downward",
+    "trailing_foot_takeoff",
+)
 
 
 def _column(v):
@@ -108,6 +115,7 @@ def _periodicity(model: Gait):
     def fn(q0, qd0, qT, qdT, p):
         q_plus, qd_plus, _ = model.heel_strike(_column(qT), _column(qdT), p)
         return xp.concat([_column(q0) - q_plus, _column(qd0) - qd_plus])
+
     fn.__doc__ = "(q(0), qd(0)) - heel_strike(q(T), qd(T)), rad and rad/s (10 rows)."
     return fn
 
@@ -116,6 +124,7 @@ def _landing(model: Gait, step_length: float):
     def fn(q0, qd0, qT, qdT, p):
         foot = model.swing_foot_position(_column(qT), p)
         return xp.concat([foot[0, 0] - step_length, foot[1, 0]])
+
     fn.__doc__ = "Swing foot at T minus (S, 0), m (2 rows)."
     return fn
 
@@ -123,6 +132,7 @@ def _landing(model: Gait, step_length: float):
 def _foot_height(model: Gait):
     def fn(response):
         return model.swing_foot_position(response.q, response.p)[1, :]
+
     fn.__doc__ = "Swing-foot height y, m."
     return fn
 
@@ -131,6 +141,7 @@ def _knee_flexion(model: Gait):
     def fn(response):
         phi = model.joint_angles(response.q)
         return xp.stack([phi[KNEE_ROWS[0], :], phi[KNEE_ROWS[1], :]], like=response.q)
+
     fn.__doc__ = "Stance and swing knee flexion, rad (>= 0: not hyperextended)."
     return fn
 
@@ -139,12 +150,14 @@ def _stance_force_cone(model: Gait, mu: float):
     def fn(response):
         F = model.stance_ground_force(response.q, response.qd, response.qdd, response.p)
         return xp.stack([F[1, :], mu * F[1, :] - F[0, :], mu * F[1, :] + F[0, :]], like=response.q)
+
     fn.__doc__ = "Fy, mu Fy - Fx, mu Fy + Fx, N (all >= 0: unilateral, inside the friction cone)."
     return fn
 
 
 def _impact_conditions(model: Gait, mu: float):
     """Boundary-condition functions on the impact at T (all >= 0 when admissible)."""
+
     def impulse_friction(q0, qd0, qT, qdT, p):
         _, _, impulse = model.impact_velocities(_column(qT), _column(qdT), p)
         return xp.concat([mu * impulse[1, 0] - impulse[0, 0], mu * impulse[1, 0] + impulse[0, 0]])
@@ -159,11 +172,17 @@ def _impact_conditions(model: Gait, mu: float):
     def trailing_takeoff(q0, qd0, qT, qdT, p):
         _, trailing, _ = model.impact_velocities(_column(qT), _column(qdT), p)
         return xp.concat([trailing[1, 0]])
+
     return impulse_friction, impulse_up, foot_arrival, trailing_takeoff
 
 
-def step_problem(step_length: float = STEP_LENGTH, speed: float = SPEED, *,
-                 admissibility_constraints: bool = False, model: Gait | None = None) -> Problem:
+def step_problem(
+    step_length: float = STEP_LENGTH,
+    speed: float = SPEED,
+    *,
+    admissibility_constraints: bool = False,
+    model: Gait | None = None,
+) -> Problem:
     """The periodic step of the benchmark: T = step_length / speed.
 
     Parameters
@@ -186,20 +205,32 @@ def step_problem(step_length: float = STEP_LENGTH, speed: float = SPEED, *,
     step_length, horizon = float(step_length), float(step_length) / float(speed)
     limits = model.torque_limits
     mu = float(model.task["friction_coefficient"])
-    bcs = [BoundaryCondition("periodicity", _periodicity(model), 10),
-           BoundaryCondition("landing", _landing(model, step_length), 2)]
-    path = [PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf),
-            PathConstraint("knee_flexion", _knee_flexion(model), 0.0, MAX_KNEE_FLEXION, size=2)]
+    bcs = [
+        BoundaryCondition("periodicity", _periodicity(model), 10),
+        BoundaryCondition("landing", _landing(model, step_length), 2),
+    ]
+    path = [
+        PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf),
+        PathConstraint("knee_flexion", _knee_flexion(model), 0.0, MAX_KNEE_FLEXION, size=2),
+    ]
     if admissibility_constraints:
         friction, up, arrival, takeoff = _impact_conditions(model, mu)
-        bcs += [BoundaryCondition("impulse_friction", friction, 2, 0.0, np.inf),
-                BoundaryCondition("impulse_up", up, 1, 0.0, np.inf),
-                BoundaryCondition("foot_arrival", arrival, 1, 0.0, np.inf),
-                BoundaryCondition("trailing_takeoff", takeoff, 1, 0.0, np.inf)]
+        bcs += [
+            BoundaryCondition("impulse_friction", friction, 2, 0.0, np.inf),
+            BoundaryCondition("impulse_up", up, 1, 0.0, np.inf),
+            BoundaryCondition("foot_arrival", arrival, 1, 0.0, np.inf),
+            BoundaryCondition("trailing_takeoff", takeoff, 1, 0.0, np.inf),
+        ]
         path.append(PathConstraint("stance_force", _stance_force_cone(model, mu), 0.0, np.inf, size=3))
-    return Problem(model, horizon, force_bounds=(-limits, limits), boundary_conditions=bcs,
-                   path_constraints=path, cost=Cost(integral=torque_effort),
-                   name="gait_step")
+    return Problem(
+        model,
+        horizon,
+        force_bounds=(-limits, limits),
+        boundary_conditions=bcs,
+        path_constraints=path,
+        cost=Cost(integral=torque_effort),
+        name="gait_step",
+    )
 
 
 # -- initial guess ------------------------------------------------------------------------------
@@ -210,8 +241,9 @@ def double_support(model: Gait, step_length: float) -> np.ndarray:
     p = model.parameters
     length = p["l_leg"] + p["l_thigh"]
     if not 0 < step_length < 2 * length:
-        raise ValueError(f"double_support: step_length must lie in (0, {2 * length:.4g}) m (two leg "
-                         f"lengths); got {step_length!r}")
+        raise ValueError(
+            f"double_support: step_length must lie in (0, {2 * length:.4g}) m (two leg lengths); got {step_length!r}"
+        )
     alpha = np.arcsin(step_length / (2 * length))
     return np.array([-alpha, -alpha, 0.0, alpha, alpha])
 
@@ -238,12 +270,13 @@ def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
         sd, sdd = w * np.sin(w * t) / 2, w**2 * np.cos(w * t) / 2
         b, bd, bdd = np.sin(w * t) ** 2, w * np.sin(2 * w * t), 2 * w**2 * np.cos(2 * w * t)
         knee = np.zeros((5, 1))
-        knee[4] = -clearance_knee                      # swing leg rotates back: knee flexion
+        knee[4] = -clearance_knee  # swing leg rotates back: knee flexion
         q = q0[:, None] + (qT - q0)[:, None] * s + knee * b
         qd = (qT - q0)[:, None] * sd + knee * bd
         qdd = (qT - q0)[:, None] * sdd + knee * bdd
         u = np.clip(model.inverse_dynamics(q, qd, qdd), lower[:, None], upper[:, None])
         return q, qd, qdd, u
+
     return at
 
 
@@ -293,16 +326,25 @@ def admissibility(solution: Solution, samples_per_interval: int = 10) -> dict:
     impulse_ratio = abs(impulse[0]) / impulse[1] if impulse[1] > 0 else np.inf
     max_ratio = float(np.nanmax(ratio)) if np.all(fy > 0) else np.inf
     tol = ADMISSIBILITY_TOLERANCE
-    checks = {"stance_vertical_force": bool(fy.min() >= -tol),
-              "stance_friction": bool(max_ratio <= mu + tol),
-              "impulse_up": bool(impulse[1] > 0),
-              "impulse_friction": bool(impulse_ratio <= mu + tol),
-              "foot_arrival_downward": bool(arrival[1] <= tol),
-              "trailing_foot_takeoff": bool(trailing[1] >= -tol)}
-    return {"admissible": all(checks.values()), "checks": checks,
-            "min_stance_vertical_force": float(fy.min()), "max_stance_friction_ratio": max_ratio,
-            "impulse": impulse, "impulse_friction_ratio": float(impulse_ratio),
-            "arrival_velocity": arrival, "trailing_foot_velocity": trailing, "friction_coefficient": mu}
+    checks = {
+        "stance_vertical_force": bool(fy.min() >= -tol),
+        "stance_friction": bool(max_ratio <= mu + tol),
+        "impulse_up": bool(impulse[1] > 0),
+        "impulse_friction": bool(impulse_ratio <= mu + tol),
+        "foot_arrival_downward": bool(arrival[1] <= tol),
+        "trailing_foot_takeoff": bool(trailing[1] >= -tol),
+    }
+    return {
+        "admissible": all(checks.values()),
+        "checks": checks,
+        "min_stance_vertical_force": float(fy.min()),
+        "max_stance_friction_ratio": max_ratio,
+        "impulse": impulse,
+        "impulse_friction_ratio": float(impulse_ratio),
+        "arrival_velocity": arrival,
+        "trailing_foot_velocity": trailing,
+        "friction_coefficient": mu,
+    }
 
 
 def resimulation_check(solution: Solution) -> dict:
@@ -325,12 +367,19 @@ def resimulation_check(solution: Solution) -> dict:
     foot = np.asarray(model.swing_foot_position(q))[:, 0]
     error = foot - [_step_length_of(problem), 0.0]
     q_plus, qd_plus, _ = (np.asarray(v) for v in model.heel_strike(q, qd))
-    grid = np.ravel(_periodicity(model)(solution.q[:, 0], solution.qd[:, 0], solution.q[:, -1],
-                                         solution.qd[:, -1], model.parameters))
-    return {"foot": foot, "landing_error": error, "landing_distance": float(np.hypot(*error)),
-            "periodicity_residual_q": float(np.max(np.abs(q_plus[:, 0] - solution.q[:, 0]))),
-            "periodicity_residual_qd": float(np.max(np.abs(qd_plus[:, 0] - solution.qd[:, 0]))),
-            "grid_periodicity_residual": float(np.max(np.abs(grid)))}
+    grid = np.ravel(
+        _periodicity(model)(
+            solution.q[:, 0], solution.qd[:, 0], solution.q[:, -1], solution.qd[:, -1], model.parameters
+        )
+    )
+    return {
+        "foot": foot,
+        "landing_error": error,
+        "landing_distance": float(np.hypot(*error)),
+        "periodicity_residual_q": float(np.max(np.abs(q_plus[:, 0] - solution.q[:, 0]))),
+        "periodicity_residual_qd": float(np.max(np.abs(qd_plus[:, 0] - solution.qd[:, 0]))),
+        "grid_periodicity_residual": float(np.max(np.abs(grid))),
+    }
 
 
 def verification_report(solution: Solution) -> dict:
@@ -347,30 +396,53 @@ def verification_report(solution: Solution) -> dict:
     check = resimulation_check(solution)
     report = admissibility(solution)
     violations = solution.verify().max_violation
-    return {"verification": {
-        "landing_error_m": check["landing_distance"],
-        "final_foot_position": [float(v) for v in check["foot"]],
-        "periodicity_residual_q_rad": check["periodicity_residual_q"],
-        "periodicity_residual_qd_rad_s": check["periodicity_residual_qd"],
-        "grid_periodicity_residual": check["grid_periodicity_residual"],
-        "admissible": bool(report["admissible"]),
-        "admissibility": {name: bool(value) for name, value in report["checks"].items()},
-        "max_violation": {name: float(value) for name, value in violations.items() if name != "initial_state"},
-    }}
+    return {
+        "verification": {
+            "landing_error_m": check["landing_distance"],
+            "final_foot_position": [float(v) for v in check["foot"]],
+            "periodicity_residual_q_rad": check["periodicity_residual_q"],
+            "periodicity_residual_qd_rad_s": check["periodicity_residual_qd"],
+            "grid_periodicity_residual": check["grid_periodicity_residual"],
+            "admissible": bool(report["admissible"]),
+            "admissibility": {name: bool(value) for name, value in report["checks"].items()},
+            "max_violation": {name: float(value) for name, value in violations.items() if name != "initial_state"},
+        }
+    }
 
 
 #: The periodic step's record for the harness, the report and the command line (:mod:`.registry`).
 EXAMPLE = Example(
-    name="gait", build=step_problem, problem_name="gait_step", default_nodes=DEFAULT_NODES,
+    name="gait",
+    build=step_problem,
+    problem_name="gait_step",
+    default_nodes=DEFAULT_NODES,
     description="one periodic step of the planar five-link walker (least squared torques)",
-    initial_guess=initial_guess, formulation_options=FORMULATION_OPTIONS, solver_options=SOLVER_OPTIONS,
-    verification=verification_report, table_key="landing_error_m",
+    initial_guess=initial_guess,
+    formulation_options=FORMULATION_OPTIONS,
+    solver_options=SOLVER_OPTIONS,
+    verification=verification_report,
+    table_key="landing_error_m",
     table_note="cost in N^2 m^2 s; re-sim: the optimal torques re-simulated open loop from the solution's "
-               "initial state (landing error in m; violations in SI)",
-    parameters=(Parameter("speed", "--speed", "m/s", SPEED, 0.5, 2.0,
-                          f"the walking speed (step time {STEP_LENGTH:g} m / V)"),))
+    "initial state (landing error in m; violations in SI)",
+    parameters=(
+        Parameter("speed", "--speed", "m/s", SPEED, 0.5, 2.0, f"the walking speed (step time {STEP_LENGTH:g} m / V)"),
+    ),
+)
 
-__all__ = ["EXAMPLE", "STEP_LENGTH", "SPEED", "DEFAULT_NODES", "FORMULATION_OPTIONS", "SOLVER_OPTIONS",
-           "verification_report",
-           "ADMISSIBILITY_CHECKS", "step_problem", "torque_effort", "admissibility",
-           "initial_guess", "guess_trajectory", "double_support", "resimulation_check"]
+__all__ = [
+    "EXAMPLE",
+    "STEP_LENGTH",
+    "SPEED",
+    "DEFAULT_NODES",
+    "FORMULATION_OPTIONS",
+    "SOLVER_OPTIONS",
+    "verification_report",
+    "ADMISSIBILITY_CHECKS",
+    "step_problem",
+    "torque_effort",
+    "admissibility",
+    "initial_guess",
+    "guess_trajectory",
+    "double_support",
+    "resimulation_check",
+]

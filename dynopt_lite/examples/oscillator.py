@@ -9,6 +9,7 @@
   The bounds are chosen so that the stiff corner (k, c at their upper bounds, a second local
   minimum of this nonconvex problem for wider bounds) is excluded.
 """
+
 from __future__ import annotations
 
 from ..models.oscillator import Oscillator
@@ -30,17 +31,19 @@ def transmitted_force(response):
     return p["k"] * response.q[0, :] + p["c"] * response.qd[0, :]
 
 
-def isolator_problem(horizon: float = ISOLATOR_HORIZON, displacement_limit: float = ISOLATOR_DISPLACEMENT_LIMIT,
-                     start=(2.0, 0.5)) -> Problem:
+def isolator_problem(
+    horizon: float = ISOLATOR_HORIZON, displacement_limit: float = ISOLATOR_DISPLACEMENT_LIMIT, start=(2.0, 0.5)
+) -> Problem:
     """Design k (N/m) and c (N s/m) for the least peak transmitted force under |q| <= limit."""
     return Problem(
-        Oscillator(), horizon,
+        Oscillator(),
+        horizon,
         design=[DesignVariable("k", 0.1, 10.0, start[0]), DesignVariable("c", 0.05, 2.0, start[1])],
         initial_state=([0.0], [0.0]),
-        path_constraints=[PathConstraint("displacement", lambda r: r.q[0, :],
-                                         -displacement_limit, displacement_limit)],
+        path_constraints=[PathConstraint("displacement", lambda r: r.q[0, :], -displacement_limit, displacement_limit)],
         cost=Cost(peak=transmitted_force, peak_name="peak_force"),
-        name="oscillator_isolator")
+        name="oscillator_isolator",
+    )
 
 
 def isolator_limits(problem: Problem) -> dict:
@@ -51,8 +54,13 @@ def isolator_limits(problem: Problem) -> dict:
 
 #: The isolator's record for the harness, the report and the command line (:mod:`.registry`).
 EXAMPLE = Example(
-    name="isolator", build=isolator_problem, problem_name="oscillator_isolator", default_nodes=101,
+    name="isolator",
+    build=isolator_problem,
+    problem_name="oscillator_isolator",
+    default_nodes=101,
     description="the single-DOF shock isolator (k, c for the least peak transmitted force)",
-    peak_key="peak_transmitted_force", group_limits=isolator_limits,
+    peak_key="peak_transmitted_force",
+    group_limits=isolator_limits,
     table_note="cost and re-sim peak: the transmitted force, N; design k in N/m, c in N s/m; re-sim: the "
-               "optimal design re-simulated with a tight-tolerance integrator")
+    "optimal design re-simulated with a tight-tolerance integrator",
+)

@@ -16,6 +16,7 @@ table of its own:
 Adding an example is one module that defines its record and one :func:`register` line (see
 ``dynopt_lite/examples/__init__.py``).
 """
+
 from __future__ import annotations
 
 import math
@@ -58,8 +59,10 @@ class Parameter:
         if not self.flag.startswith("--"):
             raise ValueError(f"parameter {self.keyword}: flag must start with '--'; got {self.flag!r}")
         if not (math.isfinite(self.lower) and math.isfinite(self.upper) and self.lower <= self.default <= self.upper):
-            raise ValueError(f"parameter {self.keyword}: need finite lower <= default <= upper; got "
-                             f"{self.lower!r}, {self.default!r}, {self.upper!r}")
+            raise ValueError(
+                f"parameter {self.keyword}: need finite lower <= default <= upper; got "
+                f"{self.lower!r}, {self.default!r}, {self.upper!r}"
+            )
 
     @property
     def allowed(self) -> str:
@@ -152,8 +155,10 @@ class Example:
         known = {p.keyword: p for p in self.parameters}
         unknown = sorted(set(given) - set(known))
         if unknown:
-            raise ValueError(f"example {self.name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
-                             f"allowed: {', '.join(known) or 'none'}")
+            raise ValueError(
+                f"example {self.name}: unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                f"allowed: {', '.join(known) or 'none'}"
+            )
         return {key: p.check(given[key]) if key in given else float(p.default) for key, p in known.items()}
 
 

@@ -24,6 +24,7 @@ and the design it returns re-simulates at three to four times the optimal peak.
 :data:`DEFAULT_NODES` is the project's default grid, chosen so that the a-posteriori re-simulation
 confirms the optimum of every formulation (see the constant's comment for the measurements).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -48,7 +49,7 @@ LIMIT_NAMES = ("seat_travel", "suspension_stroke", "seat_sag", "front_sag", "rea
 #: Model parameters accepted as overrides, besides the design variables (whose value sets the start).
 ROAD_OVERRIDES = ("h", "v", "Lb", "x0")
 
-PATH_GROUPS = RELATIVE_DISPLACEMENT_NAMES          # seat_travel, front_stroke, rear_stroke, front_tyre, rear_tyre
+PATH_GROUPS = RELATIVE_DISPLACEMENT_NAMES  # seat_travel, front_stroke, rear_stroke, front_tyre, rear_tyre
 DESIGN_GROUPS = ("seat_sag", "front_sag", "rear_sag")
 PEAK_GROUP = "peak_acceleration"
 #: Every constraint-group name of the benchmark (the keys of a verification's max_violation).
@@ -63,6 +64,7 @@ def seat_acceleration(response):
 def _relative_displacement(model: Suspension, row: int):
     def fn(response):
         return model.relative_displacements(response.t, response.q, response.p)[row, :]
+
     fn.__name__ = RELATIVE_DISPLACEMENT_NAMES[row]
     fn.__doc__ = f"{RELATIVE_DISPLACEMENT_NAMES[row]} relative displacement (row {row} of D q - y), m."
     return fn
@@ -71,19 +73,27 @@ def _relative_displacement(model: Suspension, row: int):
 def _static_sag(model: Suspension, index: int):
     def fn(p):
         return [model.static_sag(p)[index]]
+
     fn.__name__ = DESIGN_GROUPS[index]
     return fn
 
 
 def suspension_limits(model: Suspension) -> dict:
     """Limits of every constraint group (m), read from the data file (tyre limits derived)."""
-    limits = {name: float(field(model.data, "limits", name, "value", source="suspension_5dof data"))
-              for name in LIMIT_NAMES}
+    limits = {
+        name: float(field(model.data, "limits", name, "value", source="suspension_5dof data")) for name in LIMIT_NAMES
+    }
     front_tyre, rear_tyre = model.tyre_deflection_limits()
-    return {"seat_travel": limits["seat_travel"], "front_stroke": limits["suspension_stroke"],
-            "rear_stroke": limits["suspension_stroke"], "front_tyre": float(front_tyre),
-            "rear_tyre": float(rear_tyre), "seat_sag": limits["seat_sag"], "front_sag": limits["front_sag"],
-            "rear_sag": limits["rear_sag"]}
+    return {
+        "seat_travel": limits["seat_travel"],
+        "front_stroke": limits["suspension_stroke"],
+        "rear_stroke": limits["suspension_stroke"],
+        "front_tyre": float(front_tyre),
+        "rear_tyre": float(rear_tyre),
+        "seat_sag": limits["seat_sag"],
+        "front_sag": limits["front_sag"],
+        "rear_sag": limits["rear_sag"],
+    }
 
 
 def suspension_problem(*, data: dict | None = None, directory=None, **overrides) -> Problem:
@@ -117,8 +127,9 @@ def suspension_problem(*, data: dict | None = None, directory=None, **overrides)
     allowed = ROAD_OVERRIDES + LIMIT_NAMES + DESIGN_VARIABLES + ("horizon",)
     unknown = sorted(set(overrides) - set(allowed))
     if unknown:
-        raise ValueError(f"suspension_problem: unknown override(s) {', '.join(map(repr, unknown))}; "
-                         f"allowed: {', '.join(allowed)}")
+        raise ValueError(
+            f"suspension_problem: unknown override(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(allowed)}"
+        )
     model = Suspension(data=data, directory=directory)
     road = {k: overrides[k] for k in ROAD_OVERRIDES if k in overrides}
     if road:
@@ -131,29 +142,44 @@ def suspension_problem(*, data: dict | None = None, directory=None, **overrides)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
                 raise TypeError(f"suspension_problem: limit {name} must be a real number (m); got {value!r}")
             if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"suspension_problem: limit {name} must be a finite number > 0 (m); "
-                                 f"got {value!r}")
+                raise ValueError(f"suspension_problem: limit {name} must be a finite number > 0 (m); got {value!r}")
             if name == "suspension_stroke":
                 limits["front_stroke"] = limits["rear_stroke"] = float(value)
             else:
                 limits[name] = float(value)
 
     entries = field(model.data, "design_variables", source=source)
-    design = [DesignVariable(name, field(entries, name, "lower", source=source),
-                             field(entries, name, "upper", source=source),
-                             overrides.get(name, field(entries, name, "start", source=source)))
-              for name in field(entries, "names", source=source)]
+    design = [
+        DesignVariable(
+            name,
+            field(entries, name, "lower", source=source),
+            field(entries, name, "upper", source=source),
+            overrides.get(name, field(entries, name, "start", source=source)),
+        )
+        for name in field(entries, "names", source=source)
+    ]
     horizon = overrides.get("horizon", field(model.data, "horizon", "T", "value", source=source))
     q0 = field(model.data, "initial_conditions", "q0", "value", source=source)
     qd0 = field(model.data, "initial_conditions", "qd0", "value", source=source)
 
-    path = [PathConstraint(name, _relative_displacement(model, row), -limits[name], limits[name])
-            for row, name in enumerate(PATH_GROUPS)]
-    static = [DesignConstraint(name, _static_sag(model, index), -np.inf, limits[name])
-              for index, name in enumerate(DESIGN_GROUPS)]
-    return Problem(model, horizon, design=design, initial_state=(q0, qd0), design_constraints=static,
-                   path_constraints=path, cost=Cost(peak=seat_acceleration, peak_name=PEAK_GROUP),
-                   name="suspension")
+    path = [
+        PathConstraint(name, _relative_displacement(model, row), -limits[name], limits[name])
+        for row, name in enumerate(PATH_GROUPS)
+    ]
+    static = [
+        DesignConstraint(name, _static_sag(model, index), -np.inf, limits[name])
+        for index, name in enumerate(DESIGN_GROUPS)
+    ]
+    return Problem(
+        model,
+        horizon,
+        design=design,
+        initial_state=(q0, qd0),
+        design_constraints=static,
+        path_constraints=path,
+        cost=Cost(peak=seat_acceleration, peak_name=PEAK_GROUP),
+        name="suspension",
+    )
 
 
 def group_limits(problem: Problem) -> dict:
@@ -171,11 +197,26 @@ def starting_design(problem: Problem) -> Mapping:
 
 #: The example's record for the harness, the report and the command line (:mod:`.registry`).
 EXAMPLE = Example(
-    name="suspension", build=suspension_problem, problem_name="suspension", default_nodes=DEFAULT_NODES,
+    name="suspension",
+    build=suspension_problem,
+    problem_name="suspension",
+    default_nodes=DEFAULT_NODES,
     description="the 5-DOF vehicle suspension design of the report's Section 8 (min-max seat acceleration)",
-    peak_key="peak_seat_acceleration", group_limits=group_limits,
+    peak_key="peak_seat_acceleration",
+    group_limits=group_limits,
     table_note="cost and re-sim peak in m/s^2; design in SI (N/m, N s/m); re-sim: the optimal design "
-               "re-simulated with a tight-tolerance integrator")
+    "re-simulated with a tight-tolerance integrator",
+)
 
-__all__ = ["EXAMPLE", "DEFAULT_NODES", "suspension_problem", "seat_acceleration", "suspension_limits", "group_limits",
-           "CONSTRAINT_GROUPS", "PATH_GROUPS", "DESIGN_GROUPS", "PEAK_GROUP"]
+__all__ = [
+    "EXAMPLE",
+    "DEFAULT_NODES",
+    "suspension_problem",
+    "seat_acceleration",
+    "suspension_limits",
+    "group_limits",
+    "CONSTRAINT_GROUPS",
+    "PATH_GROUPS",
+    "DESIGN_GROUPS",
+    "PEAK_GROUP",
+]

@@ -32,6 +32,7 @@ for the nested one. Every entry offers
   ``groups``, ``numeric_node_values(z)``, ``interpolant(z)``, ``solution_stats()``, and
   ``jacobian_structure()``.
 """
+
 from __future__ import annotations
 
 import inspect
@@ -40,8 +41,15 @@ from importlib import import_module
 from ..validation import check_choice
 
 FORMULATIONS = ("conventional", "tr", "hs", "cd", "newmark", "hermite", "spline")
-_CLASSES = {"conventional": "Conventional", "tr": "TR", "hs": "HS", "cd": "CD", "newmark": "Newmark",
-            "hermite": "Hermite", "spline": "Spline"}
+_CLASSES = {
+    "conventional": "Conventional",
+    "tr": "TR",
+    "hs": "HS",
+    "cd": "CD",
+    "newmark": "Newmark",
+    "hermite": "Hermite",
+    "spline": "Spline",
+}
 SIMULTANEOUS = tuple(name for name in FORMULATIONS if name != "conventional")
 #: constructor parameters of an entry that are not its options
 _NOT_OPTIONS = {"self", "problem", "nodes"}
@@ -63,8 +71,11 @@ def option_names(name: str) -> tuple[str, ...]:
     """The options formulation ``name`` takes (``formulation_options`` keys): its entry's constructor
     keyword arguments."""
     kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    return tuple(p.name for p in inspect.signature(formulation_entry(name).__init__).parameters.values()
-                 if p.kind in kinds and p.name not in _NOT_OPTIONS)
+    return tuple(
+        p.name
+        for p in inspect.signature(formulation_entry(name).__init__).parameters.values()
+        if p.kind in kinds and p.name not in _NOT_OPTIONS
+    )
 
 
 def applicable_formulations(problem) -> list[str]:
@@ -81,6 +92,7 @@ def default_solver(formulation: str, backend: str) -> str:
     variables and no exact Hessian, where trust-constr would need a quasi-Newton update).
     """
     from ..solvers import DEFAULT_SOLVER, SOLVERS
+
     entry = formulation_entry(formulation)
     check_choice("backend", backend, SOLVERS)
     if backend == "scipy" and not entry.exact_hessian:

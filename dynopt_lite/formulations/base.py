@@ -17,6 +17,7 @@ Decision vector z (blocks in this order; each block flattened column by column):
 Constraint vector g: the formulation's defects | boundary conditions | design constraints |
     point-wise constraints (row-major in time) | peak bounds.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -74,10 +75,16 @@ class Layout:
         self.size = 0
 
     def add(self, name: str, rows: int, cols: int, lower=-np.inf, upper=np.inf) -> Block:
-        lower = np.broadcast_to(np.asarray(lower, dtype=float).reshape(-1, 1) if np.ndim(lower) else lower,
-                                (rows, cols)).ravel(order="F").copy()
-        upper = np.broadcast_to(np.asarray(upper, dtype=float).reshape(-1, 1) if np.ndim(upper) else upper,
-                                (rows, cols)).ravel(order="F").copy()
+        lower = (
+            np.broadcast_to(np.asarray(lower, dtype=float).reshape(-1, 1) if np.ndim(lower) else lower, (rows, cols))
+            .ravel(order="F")
+            .copy()
+        )
+        upper = (
+            np.broadcast_to(np.asarray(upper, dtype=float).reshape(-1, 1) if np.ndim(upper) else upper, (rows, cols))
+            .ravel(order="F")
+            .copy()
+        )
         block = Block(name, rows, cols, self.size, lower, upper)
         self.blocks[name] = block
         self.size += block.size
@@ -86,7 +93,7 @@ class Layout:
     def view(self, z, name: str):
         """Block ``name`` of z as a (rows, cols) array (NumPy or CasADi)."""
         b = self.blocks[name]
-        return xp.reshape(z[b.start:b.start + b.size], b.rows, b.cols)
+        return xp.reshape(z[b.start : b.start + b.size], b.rows, b.cols)
 
     def pack(self, values: dict) -> np.ndarray:
         """Flat numeric vector from a dict of blocks (missing blocks: zeros)."""
@@ -100,8 +107,9 @@ class Layout:
         return z
 
     def unpack(self, z) -> dict:
-        return {name: np.reshape(np.asarray(z)[b.slice], (b.rows, b.cols), order="F")
-                for name, b in self.blocks.items()}
+        return {
+            name: np.reshape(np.asarray(z)[b.slice], (b.rows, b.cols), order="F") for name, b in self.blocks.items()
+        }
 
     def lower(self) -> np.ndarray:
         return np.concatenate([b.lower for b in self.blocks.values()]) if self.blocks else np.zeros(0)
@@ -188,6 +196,7 @@ class Transcription:
     def make_nlp(self, z0, scaling: bool = True):
         """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve."""
         from ..nlp import NLP
+
         return NLP(self, z0, scaling=scaling)
 
     def solution_stats(self) -> dict:
@@ -198,6 +207,7 @@ class Transcription:
         """``(pattern, (row_groups, column_blocks))``: the NLP's constraint Jacobian pattern at the
         starting design and :meth:`jacobian_blocks`."""
         from ..nlp import NLP
+
         nlp = NLP(self, self.layout.pack({"design": self.problem.design_start()}), scaling=False)
         return nlp.constraint_jacobian_pattern(), self.jacobian_blocks()
 
@@ -304,8 +314,17 @@ class Transcription:
 
         def add(name, size, lower, upper, times, kind):
             nonlocal start
-            groups.append(ConstraintGroup(name, start, size, np.broadcast_to(lower, (size,)).astype(float),
-                                          np.broadcast_to(upper, (size,)).astype(float), times, kind))
+            groups.append(
+                ConstraintGroup(
+                    name,
+                    start,
+                    size,
+                    np.broadcast_to(lower, (size,)).astype(float),
+                    np.broadcast_to(upper, (size,)).astype(float),
+                    times,
+                    kind,
+                )
+            )
             start += size
 
         for name, vec, times in self.defects(z, p):
@@ -326,8 +345,10 @@ class Transcription:
         return groups
 
     def constraint_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.concatenate([g.lower for g in self.groups] + [np.zeros(0)]),
-                np.concatenate([g.upper for g in self.groups] + [np.zeros(0)]))
+        return (
+            np.concatenate([g.lower for g in self.groups] + [np.zeros(0)]),
+            np.concatenate([g.upper for g in self.groups] + [np.zeros(0)]),
+        )
 
     def initial_guess(self, trajectory, design) -> np.ndarray:
         """Decision vector representing ``trajectory`` with design ``design``."""
@@ -366,8 +387,9 @@ class Transcription:
     def jacobian(self, z):
         """Sparse constraint Jacobian dg/dz at a numeric z (exact, by coloured complex steps)."""
         from ..nlp import NLP
+
         nlp = NLP(self, z, scaling=False)
-        return nlp.numeric().jacobian_unscaled(np.asarray(z, dtype=float))[nlp.n_f:]
+        return nlp.numeric().jacobian_unscaled(np.asarray(z, dtype=float))[nlp.n_f :]
 
 
 def _as_block(values):

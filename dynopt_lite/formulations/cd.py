@@ -14,6 +14,7 @@ Decision vector (blocks): q (n, N+3) at t_{-1}, t_0, ..., t_N, t_{N+1} | u (nu, 
 Constraints: eom (n (N+1))
 Interpolant: cubic Hermite through (q_j, qd_j); qdd and u piecewise linear.
 """
+
 from __future__ import annotations
 
 import numpy as np

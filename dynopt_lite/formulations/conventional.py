@@ -39,6 +39,7 @@ entry and :class:`ConventionalNLP` the NLP-like object the backends solve, scale
   trajectories and values are always those of the converged numeric Newmark response.
   ``sqpmethod`` uses the QP solver ipqp here (:data:`SQP_QP_DEFAULTS`, a solver default of the entry).
 """
+
 from __future__ import annotations
 
 import time
@@ -56,14 +57,23 @@ from ..problem import Problem
 from ..validation import check_choice, check_finite_scalar, check_nodes
 from .base import Layout, Transcription
 from .interpolation import cubic_hermite
-from .sensitivity import (NewmarkConvergenceError, NewmarkResponse, adjoint_gradients, direct_sensitivities,
-                          integrate_newmark, newmark_update, residual_partials)
+from .sensitivity import (
+    NewmarkConvergenceError,
+    NewmarkResponse,
+    adjoint_gradients,
+    direct_sensitivities,
+    integrate_newmark,
+    newmark_update,
+    residual_partials,
+)
 
 GRADIENT_METHODS = ("auto", "direct", "adjoint")
 #: sqpmethod's QP solver here: the QP is dense (nz variables, every grid-point row), which CasADi's
 #: interior-point ipqp handles far faster than qrqp's active set (benchmarks/README.md)
-SQP_QP_DEFAULTS = {"qpsol": "ipqp", "qpsol_options": {"print_iter": False, "print_header": False,
-                                                      "print_info": False, "error_on_fail": False}}
+SQP_QP_DEFAULTS = {
+    "qpsol": "ipqp",
+    "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+}
 #: SLSQP defaults: the few variables allow a tight tolerance
 SLSQP_DEFAULTS = {"maxiter": 500, "ftol": 1e-12}
 FD_STEP = 1e-6
@@ -90,8 +100,7 @@ class NodalFunctions(Transcription):
     def node_values(self, w, p):
         u = self.fixed_forces()
         q = self.layout.view(w, "q")
-        return (q, self.layout.view(w, "qd"), self.layout.view(w, "qdd"),
-                xp.constant(u, q) if u is not None else None)
+        return (q, self.layout.view(w, "qd"), self.layout.view(w, "qdd"), xp.constant(u, q) if u is not None else None)
 
     def defects(self, w, p):
         return []
@@ -130,20 +139,32 @@ class Conventional:
     #: builds the recursion step by step as SX functions (measured: see :mod:`dynopt_lite.gridcheck`)
     memory_per_grid_scalar: ClassVar[dict[str, float]] = {"casadi": 70000.0, "scipy": 450.0}
 
-    def __init__(self, problem: Problem, nodes: int, gradient: str = "auto", beta: float = 0.25,
-                 gamma: float = 0.5, newton_tol: float = 1e-12, newton_max_iter: int = 25,
-                 newton_steps="auto"):
+    def __init__(
+        self,
+        problem: Problem,
+        nodes: int,
+        gradient: str = "auto",
+        beta: float = 0.25,
+        gamma: float = 0.5,
+        newton_tol: float = 1e-12,
+        newton_max_iter: int = 25,
+        newton_steps="auto",
+    ):
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
         if problem.initial_state is None:
-            raise ValueError(f"the conventional formulation integrates from problem.initial_state, but "
-                             f"problem {problem.name!r} has none; give initial_state=(q0, qd0)")
+            raise ValueError(
+                f"the conventional formulation integrates from problem.initial_state, but "
+                f"problem {problem.name!r} has none; give initial_state=(q0, qd0)"
+            )
         self.gradient = check_choice("gradient", gradient, GRADIENT_METHODS)
         self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
         self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
         if self.beta > 0.5 or self.gamma > 1.0:
-            raise ValueError(f"Newmark parameters must satisfy 0 <= beta <= 1/2 and 0 <= gamma <= 1; "
-                             f"got beta = {beta}, gamma = {gamma}")
+            raise ValueError(
+                f"Newmark parameters must satisfy 0 <= beta <= 1/2 and 0 <= gamma <= 1; "
+                f"got beta = {beta}, gamma = {gamma}"
+            )
         self.newton_tol = check_finite_scalar("newton_tol", newton_tol, positive=True)
         self.newton_max_iter = int(check_finite_scalar("newton_max_iter", newton_max_iter, positive=True))
         if newton_steps != "auto":
@@ -205,8 +226,10 @@ class Conventional:
     def make_nlp(self, z0, scaling: bool = True) -> ConventionalNLP:
         """The NLP-like object the backends solve (needs at least one design variable)."""
         if not self.nb:
-            raise ValueError(f"the conventional formulation optimizes design variables only, and problem "
-                             f"{self.problem.name!r} has none; use newmark_response to simulate it")
+            raise ValueError(
+                f"the conventional formulation optimizes design variables only, and problem "
+                f"{self.problem.name!r} has none; use newmark_response to simulate it"
+            )
         return ConventionalNLP(self, z0, scaling)
 
     def numeric_node_values(self, z):
@@ -221,8 +244,12 @@ class Conventional:
     def solution_stats(self) -> dict:
         """Simulations and gradient evaluations so far, the Newmark parameters, and the path's
         setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi path)."""
-        return {"simulations": self.counts["simulations"], "gradient_evaluations": self.counts["gradients"],
-                "newmark": {"beta": self.beta, "gamma": self.gamma}, **self.path_stats}
+        return {
+            "simulations": self.counts["simulations"],
+            "gradient_evaluations": self.counts["gradients"],
+            "newmark": {"beta": self.beta, "gamma": self.gamma},
+            **self.path_stats,
+        }
 
     def jacobian_structure(self):
         """The dense pattern of dg/dz and its labelled row groups and column blocks."""
@@ -235,15 +262,24 @@ class Conventional:
         """Newmark response (N1)-(N3) at the design (array nb)."""
         self.counts["simulations"] += 1
         q0, qd0 = self.problem.initial_state
-        return integrate_newmark(self.problem.model, self.t, q0, qd0, self.functions.fixed_forces(),
-                                 self.problem.parameters(np.asarray(design, dtype=float)),
-                                 self.beta, self.gamma, self.newton_tol, self.newton_max_iter)
+        return integrate_newmark(
+            self.problem.model,
+            self.t,
+            q0,
+            qd0,
+            self.functions.fixed_forces(),
+            self.problem.parameters(np.asarray(design, dtype=float)),
+            self.beta,
+            self.gamma,
+            self.newton_tol,
+            self.newton_max_iter,
+        )
 
     def _w(self, response, z):
         layout = self.functions.layout
-        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": z[:self.nb]}
+        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": z[: self.nb]}
         if self.has_peak:
-            values["peak"] = z[self.nb:]
+            values["peak"] = z[self.nb :]
         return layout.pack(values)
 
     def _evaluated(self, z):
@@ -251,13 +287,17 @@ class Conventional:
         z = np.asarray(z, dtype=float)
         key = z.tobytes()
         if key not in self._cache:
-            response = self.response(z[:self.nb])
+            response = self.response(z[: self.nb])
             w = self._w(response, z)
             cost_terms, g = self.functions.evaluate(w)
             if len(self._cache) > 8:
                 self._cache.clear()
-            self._cache[key] = {"response": response, "w": w, "cost": float(np.sum(cost_terms)),
-                                "g": np.asarray(g, dtype=float)}
+            self._cache[key] = {
+                "response": response,
+                "w": w,
+                "cost": float(np.sum(cost_terms)),
+                "g": np.asarray(g, dtype=float),
+            }
         return self._cache[key]
 
     def values(self, z):
@@ -269,11 +309,13 @@ class Conventional:
         """z at a design (default the problem's start, clipped to the bounds); beta = max_j |r(t_j)|."""
         design = self.problem.design_start() if design is None else np.asarray(design, dtype=float)
         if design.shape != (self.nb,):
-            raise ValueError(f"the starting design must have {self.nb} entries "
-                             f"({', '.join(self.problem.design_names)}); got shape {design.shape}")
-        z = np.concatenate([np.clip(design, self.lbz[:self.nb], self.ubz[:self.nb]), [0.0] * self.has_peak])
+            raise ValueError(
+                f"the starting design must have {self.nb} entries "
+                f"({', '.join(self.problem.design_names)}); got shape {design.shape}"
+            )
+        z = np.concatenate([np.clip(design, self.lbz[: self.nb], self.ubz[: self.nb]), [0.0] * self.has_peak])
         if self.has_peak:
-            r = self.response(z[:self.nb])
+            r = self.response(z[: self.nb])
             z[self.nb] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
         return z
 
@@ -285,17 +327,19 @@ class Conventional:
             cost_terms, g = self.functions.evaluate(w_sym)
             self._n_cost_terms = cost_terms.numel()
             rows, cols = ca.jacobian(ca.vertcat(cost_terms, g), w_sym).sparsity().get_triplet()
-            pattern = sp.csc_matrix((np.ones(len(rows), dtype=bool), (rows, cols)),
-                                    shape=(self._n_cost_terms + self.n_g, w_sym.numel()))
+            pattern = sp.csc_matrix(
+                (np.ones(len(rows), dtype=bool), (rows, cols)), shape=(self._n_cost_terms + self.n_g, w_sym.numel())
+            )
             self._w_jacobian = ComplexStepJacobian(
-                lambda w: np.concatenate([np.ravel(v) for v in self.functions.evaluate(w)]), pattern)
+                lambda w: np.concatenate([np.ravel(v) for v in self.functions.evaluate(w)]), pattern
+            )
 
     def _function_jacobian(self, w):
         """Sparse d[cost; g]/dw (m = 1 + n_g rows) by coloured complex steps."""
         self.trace_functions()
         J = self._w_jacobian(w).tocsr()
         # the functions psi: the cost (sum of its terms) and each constraint row
-        return sp.vstack([sp.csr_matrix(J[:self._n_cost_terms].sum(axis=0)), J[self._n_cost_terms:]]).tocsr()
+        return sp.vstack([sp.csr_matrix(J[: self._n_cost_terms].sum(axis=0)), J[self._n_cost_terms :]]).tocsr()
 
     def choose_method(self, method: str) -> str:
         check_choice("gradient", method, GRADIENT_METHODS)
@@ -314,18 +358,21 @@ class Conventional:
     def _gradients(self, entry, method):
         self.counts["gradients"] += 1
         layout, K, n = self.functions.layout, self.nodes, self.n
-        G = self._function_jacobian(entry["w"])                     # (m, size of w), m = 1 + n_g
+        G = self._function_jacobian(entry["w"])  # (m, size of w), m = 1 + n_g
         columns = {name: G[:, b.slice] for name, b in layout.blocks.items()}
         partials = residual_partials(self.problem.model, entry["response"], self.problem.design_names)
         if method == "direct":
             dq, dqd, dqdd = direct_sensitivities(partials, self.h, self.beta, self.gamma)
-            implicit = sum(np.asarray(columns[name] @ d.reshape(K * n, self.nb))
-                           for name, d in (("q", dq), ("qd", dqd), ("qdd", dqdd)))
+            implicit = sum(
+                np.asarray(columns[name] @ d.reshape(K * n, self.nb))
+                for name, d in (("q", dq), ("qd", dqd), ("qdd", dqdd))
+            )
         else:
             per_node = [columns[name].T.toarray().reshape(K, n, -1) for name in ("q", "qd", "qdd")]
             implicit = adjoint_gradients(partials, *per_node, self.h, self.beta, self.gamma)
-        dz = np.hstack([columns["design"].toarray() + implicit] +
-                       ([columns["peak"].toarray()] if self.has_peak else []))
+        dz = np.hstack(
+            [columns["design"].toarray() + implicit] + ([columns["peak"].toarray()] if self.has_peak else [])
+        )
         return dz[0], dz[1:]
 
     def finite_differences(self, z, step: float = FD_STEP):
@@ -378,14 +425,14 @@ class Conventional:
         z_local = ca.SX.sym("z", self.nz)
         p = self.problem.parameters([z_local[i] for i in range(self.nb)])
         q0, qd0 = (ca.SX(ca.DM(np.asarray(v, dtype=float))) for v in self.problem.initial_state)
-        u_at = (lambda k: xp.constant(u[:, k:k + 1], q0)) if u is not None else (lambda k: None)  # noqa: E731
+        u_at = (lambda k: xp.constant(u[:, k : k + 1], q0)) if u is not None else (lambda k: None)  # noqa: E731
         a0 = ca.Function("qdd0", [z_local], [model.forward_dynamics(t[:1], q0, qd0, u_at(0), p)])
         qs, qds, qdds = [q0], [qd0], [a0(z)]
         q_k, qd_k, qdd_k, a = (ca.SX.sym(s, n) for s in ("q_k", "qd_k", "qdd_k", "a"))
         for k in range(self.nodes - 1):
             # one step of (N3) in local symbols, wrapped as a Function and inlined on the history
             q1, qd1 = newmark_update(q_k, qd_k, qdd_k, a, h, self.beta, self.gamma)
-            r = model.residual(t[k + 1:k + 2], q1, qd1, a, u_at(k + 1), p)
+            r = model.residual(t[k + 1 : k + 2], q1, qd1, a, u_at(k + 1), p)
             newton = ca.Function("newton", [a, q_k, qd_k, qdd_k, z_local], [r, ca.jacobian(r, a)])
             guess = qdd_k
             for _ in range(newton_steps):
@@ -403,8 +450,9 @@ class Conventional:
 
 
 # -- public helpers for lessons ----------------------------------------------------------------
-def newmark_response(problem: Problem, design=None, nodes: int = 101, beta: float = 0.25,
-                     gamma: float = 0.5) -> NewmarkResponse:
+def newmark_response(
+    problem: Problem, design=None, nodes: int = 101, beta: float = 0.25, gamma: float = 0.5
+) -> NewmarkResponse:
     """Nodal response of Newmark's method (N1)-(N3) for a design (default: the problem's start).
 
     Returns a :class:`~dynopt_lite.formulations.sensitivity.NewmarkResponse` (t, q, qd, qdd, u, p,
@@ -416,8 +464,10 @@ def newmark_response(problem: Problem, design=None, nodes: int = 101, beta: floa
     t = np.linspace(0.0, problem.horizon, nodes)
     design = problem.design_start() if design is None else np.asarray(design, dtype=float)
     if design.shape != (len(problem.design),):
-        raise ValueError(f"design must have {len(problem.design)} entries "
-                         f"({', '.join(problem.design_names)}); got shape {design.shape}")
+        raise ValueError(
+            f"design must have {len(problem.design)} entries "
+            f"({', '.join(problem.design_names)}); got shape {design.shape}"
+        )
     u = np.tile(problem.force_start[:, None], (1, nodes)) if problem.model.nu else None
     q0, qd0 = problem.initial_state
     return integrate_newmark(problem.model, t, q0, qd0, u, problem.parameters(design), beta, gamma)
@@ -455,9 +505,16 @@ class DesignGradients:
     groups: list
 
 
-def design_gradients(problem: Problem, design=None, nodes: int = 101, method: str = "direct",
-                     peak_bound: float | None = None, beta: float = 0.25, gamma: float = 0.5,
-                     fd_step: float = FD_STEP) -> DesignGradients:
+def design_gradients(
+    problem: Problem,
+    design=None,
+    nodes: int = 101,
+    method: str = "direct",
+    peak_bound: float | None = None,
+    beta: float = 0.25,
+    gamma: float = 0.5,
+    fd_step: float = FD_STEP,
+) -> DesignGradients:
     """Cost, constraints and their gradients with respect to z = (b, beta) by ``method``.
 
     Parameters
@@ -477,7 +534,7 @@ def design_gradients(problem: Problem, design=None, nodes: int = 101, method: st
     z = conv.start(design)
     if peak_bound is not None and conv.has_peak:
         z[conv.nb] = check_finite_scalar("peak_bound", peak_bound)
-    conv.trace_functions()                       # one-off set-up, left out of the timing
+    conv.trace_functions()  # one-off set-up, left out of the timing
     conv.counts["simulations"] = 0
     start = time.perf_counter()
     if method == "fd":
@@ -521,8 +578,9 @@ class ConventionalNLP:
         self.scaling = bool(scaling)
         self.s_z, self.s_g, self.s_f = np.ones(self.n_z), np.ones(self.n_g), 1.0
         if self.scaling:
-            self.s_z, self.s_g, self.s_f = choose_scaling(self.layout.blocks.values(), self.z0,
-                                                          lambda z: conv.gradients(z, self.method)[2:])
+            self.s_z, self.s_g, self.s_f = choose_scaling(
+                self.layout.blocks.values(), self.z0, lambda z: conv.gradients(z, self.method)[2:]
+            )
 
     @property
     def jacobian_nonzeros(self) -> int:
@@ -573,9 +631,11 @@ class ConventionalNLP:
         sensitivity analysis (formulation option ``gradient``), so the SciPy path's ``derivatives``
         engines of the simultaneous formulations do not apply: naming one is an error."""
         if derivatives is not None:
-            raise ValueError(f"solver option derivatives={derivatives!r} does not apply to the conventional "
-                             "formulation: its gradients come from design sensitivity analysis; choose it with "
-                             "formulation_options={'gradient': 'direct' | 'adjoint' | 'auto'}")
+            raise ValueError(
+                f"solver option derivatives={derivatives!r} does not apply to the conventional "
+                "formulation: its gradients come from design sensitivity analysis; choose it with "
+                "formulation_options={'gradient': 'direct' | 'adjoint' | 'auto'}"
+            )
         self.transcription.path_stats = {"gradient": self.method}
         return self
 

@@ -45,6 +45,7 @@ step as omega h -> infinity). So h must resolve the model's highest natural freq
 (:mod:`dynopt_lite.gridcheck` warns above it; with two Gauss points per interval, 3 also leaves more
 than two collocation points per period of the fastest mode).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -15,6 +15,7 @@ Decision vector (blocks): q, qd (n, N+1) | q_mid, qd_mid (n, N) | [qdd (n, N+1),
 Constraints: midpoint_q, midpoint_qd, simpson_q, simpson_qd (n N each) | [eom (n(N+1)), eom_mid (n N)]
 Interpolant: q, qd cubic on each interval (the Hermite-Simpson polynomial), qdd and u quadratic.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -72,7 +73,11 @@ class HS(Transcription):
         times = np.repeat(self.t[1:], self.n)
         out = [
             ("midpoint_q", xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - h / 8 * (qd[:, :-1] - qd[:, 1:])), times),
-            ("midpoint_qd", xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - h / 8 * (qdd[:, :-1] - qdd[:, 1:])), times),
+            (
+                "midpoint_qd",
+                xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - h / 8 * (qdd[:, :-1] - qdd[:, 1:])),
+                times,
+            ),
             ("simpson_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 6 * (qd[:, :-1] + 4 * qd_m + qd[:, 1:])), times),
             ("simpson_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 6 * (qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:])), times),
         ]
@@ -89,8 +94,9 @@ class HS(Transcription):
         at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p))
         w_nodes = np.full(self.nodes, self.h / 3)
         w_nodes[[0, -1]] = self.h / 6
-        return xp.concat([xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)),
-                          xp.flatten(at_mids * (4 * self.h / 6))])
+        return xp.concat(
+            [xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)), xp.flatten(at_mids * (4 * self.h / 6))]
+        )
 
     def trajectory_variables(self, trajectory):
         """The node blocks (see the base class) and the midpoint blocks ``*_mid``."""

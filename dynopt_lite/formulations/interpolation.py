@@ -3,6 +3,7 @@
 Every interpolant is a callable ``t -> (q, qd, qdd, u)`` returning blocks (n, K) (u: (nu, K) or None)
 for an array of times t in [0, T].
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,6 +23,7 @@ def linear(t_nodes, values):
         t, k, tau, h = _interval(t_nodes, t)
         s = tau / h
         return values[:, k] * (1 - s) + values[:, k + 1] * s
+
     return at
 
 
@@ -41,6 +43,7 @@ def piecewise_polynomial_from_nodes(t_nodes, q, qd, qdd, u):
         vel = qd[:, k] + a0 * tau + slope * tau**2 / 2
         pos = q[:, k] + qd[:, k] * tau + a0 * tau**2 / 2 + slope * tau**3 / 6
         return pos, vel, acc, (force(t) if force is not None else None)
+
     return at
 
 
@@ -70,7 +73,7 @@ def cubic_hermite(t_nodes, q, qd, qdd_nodes, u):
 
     def at(t):
         t, k, tau, h = _interval(t_nodes, t)
-        basis = hermite_basis(tau / h)                      # (derivative, point, coefficient)
+        basis = hermite_basis(tau / h)  # (derivative, point, coefficient)
         coefficients = (q[:, k], h * qd[:, k], q[:, k + 1], h * qd[:, k + 1])
 
         def derivative(d):
@@ -79,6 +82,7 @@ def cubic_hermite(t_nodes, q, qd, qdd_nodes, u):
 
         acc = acc_linear(t) if acc_linear is not None else derivative(2)
         return derivative(0), derivative(1), acc, (force(t) if force is not None else None)
+
     return at
 
 
@@ -100,8 +104,12 @@ def hermite_simpson(t_nodes, node, mid):
 
     def state(x, f, f_m, k, tau, h):
         f0, fm, f1 = f[:, k], f_m[:, k], f[:, k + 1]
-        return (x[:, k] + f0 * tau + (-3 * f0 + 4 * fm - f1) * tau**2 / (2 * h)
-                + (2 * f0 - 4 * fm + 2 * f1) * tau**3 / (3 * h**2))
+        return (
+            x[:, k]
+            + f0 * tau
+            + (-3 * f0 + 4 * fm - f1) * tau**2 / (2 * h)
+            + (2 * f0 - 4 * fm + 2 * f1) * tau**3 / (3 * h**2)
+        )
 
     def at(t):
         t, k, tau, h = _interval(t_nodes, t)
@@ -111,4 +119,5 @@ def hermite_simpson(t_nodes, node, mid):
         acc = _quadratic(qdd, qdd_m, k, s)
         force = _quadratic(u, u_m, k, s) if u is not None else None
         return pos, vel, acc, force
+
     return at

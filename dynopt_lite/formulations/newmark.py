@@ -14,6 +14,7 @@ Decision vector (blocks): q (n, N+1) | qd (n, N+1) | qdd (n, N+1) | u (nu, N+1)
 Constraints: eom (n (N+1)) | newmark_q (n N) | newmark_qd (n N)
 Interpolant: qdd and u piecewise linear, qd quadratic, q cubic (exact for average acceleration).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,8 +47,10 @@ class Newmark(Transcription):
         self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
         self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
         if self.beta > 0.5 or self.gamma > 1.0:
-            raise ValueError(f"Newmark parameters must satisfy 0 <= beta <= 1/2 and 0 <= gamma <= 1; "
-                             f"got beta = {beta}, gamma = {gamma}")
+            raise ValueError(
+                f"Newmark parameters must satisfy 0 <= beta <= 1/2 and 0 <= gamma <= 1; "
+                f"got beta = {beta}, gamma = {gamma}"
+            )
         super().__init__(problem, nodes)
 
     def declare(self):
@@ -63,9 +66,11 @@ class Newmark(Transcription):
         q, qd, qdd, u = self.node_values(z, p)
         r_q, r_qd = newmark_relations(q, qd, qdd, self.h, self.beta, self.gamma)
         steps = np.repeat(self.t[1:], self.n)
-        return [self.equations_of_motion(self.t, q, qd, qdd, u, p),
-                ("newmark_q", xp.flatten(r_q), steps),
-                ("newmark_qd", xp.flatten(r_qd), steps)]
+        return [
+            self.equations_of_motion(self.t, q, qd, qdd, u, p),
+            ("newmark_q", xp.flatten(r_q), steps),
+            ("newmark_qd", xp.flatten(r_qd), steps),
+        ]
 
     def interpolant(self, z):
         return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))

@@ -40,6 +40,7 @@ The direct method costs a recursion per design variable, the adjoint method one 
 reuse the same factorizable matrices S_k. Array shapes: K = N + 1 nodes, n coordinates, nb design
 variables, m functions; per-node partials are stacked as (K, n, n), (K, n, nb), (K, n, m).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -68,8 +69,9 @@ def newmark_update(q, qd, qdd, qdd_next, h: float, beta: float, gamma: float):
     on q_{k+1} and qd_{k+1}, so q_{k+1} = -r_q evaluated with q_{k+1} = 0 (likewise qd_{k+1}).
     """
     zero = 0 * q
-    r_q, r_qd = newmark_relations(xp.hstack([q, zero]), xp.hstack([qd, zero]),
-                                  xp.hstack([qdd, qdd_next]), h, beta, gamma)
+    r_q, r_qd = newmark_relations(
+        xp.hstack([q, zero]), xp.hstack([qd, zero]), xp.hstack([qdd, qdd_next]), h, beta, gamma
+    )
     return -r_q, -r_qd
 
 
@@ -106,8 +108,9 @@ class NewmarkResponse(Response):
     newton_iterations: np.ndarray = None
 
 
-def integrate_newmark(model, t, q0, qd0, u, p, beta: float = 0.25, gamma: float = 0.5,
-                      tol: float = 1e-12, max_iter: int = 25) -> NewmarkResponse:
+def integrate_newmark(
+    model, t, q0, qd0, u, p, beta: float = 0.25, gamma: float = 0.5, tol: float = 1e-12, max_iter: int = 25
+) -> NewmarkResponse:
     """Integrate the model's equations of motion by Newmark's method (N1)-(N3) on the grid ``t``.
 
     Parameters
@@ -142,20 +145,21 @@ def integrate_newmark(model, t, q0, qd0, u, p, beta: float = 0.25, gamma: float 
     qdd[:, 0] = np.real(model.forward_dynamics(t[:1], q[:, :1], qd[:, :1], u0, p))[:, 0]
     iterations = np.zeros(K, dtype=int)
     for k in range(K - 1):
-        q_pred, qd_pred = P @ np.array([q[:, k], qd[:, k], qdd[:, k]])          # predictors of (N1)-(N2)
+        q_pred, qd_pred = P @ np.array([q[:, k], qd[:, k], qdd[:, k]])  # predictors of (N1)-(N2)
 
         def residual(a, k=k, q_pred=q_pred, qd_pred=qd_pred):
             """R of (N3) at trial accelerations a, block (n, J): one trial per column."""
             J = a.shape[1]
-            uk = np.repeat(u[:, k + 1:k + 2], J, axis=1) if u is not None else None
-            return model.residual(np.full(J, t[k + 1]), q_pred[:, None] + c_q * a,
-                                  qd_pred[:, None] + c_qd * a, a, uk, p)
+            uk = np.repeat(u[:, k + 1 : k + 2], J, axis=1) if u is not None else None
+            return model.residual(
+                np.full(J, t[k + 1]), q_pred[:, None] + c_q * a, qd_pred[:, None] + c_qd * a, a, uk, p
+            )
 
         # Newton from the previous acceleration; one block of n + 1 trial columns gives R (column 0)
         # and S_{k+1} of (N4) (complex steps along e_1..e_n in the other columns)
         a = qdd[:, k].copy()
         directions = np.hstack([np.zeros((n, 1)), 1j * COMPLEX_STEP * np.eye(n)])
-        for iteration in range(1, max_iter + 1):
+        for iteration in range(1, max_iter + 1):  # noqa: B007 (the count is read after the loop)
             block = residual(a[:, None] + directions)
             r, S = np.real(block[:, 0]), np.imag(block[:, 1:]) / COMPLEX_STEP
             correction = np.linalg.solve(S, r)
@@ -166,7 +170,8 @@ def integrate_newmark(model, t, q0, qd0, u, p, beta: float = 0.25, gamma: float 
             raise NewmarkConvergenceError(
                 f"Newmark: Newton did not converge at t = {t[k + 1]:.6g} s after {max_iter} iterations "
                 f"(last correction {np.linalg.norm(correction):.3g}); reduce the time step or raise "
-                f"newton_max_iter")
+                f"newton_max_iter"
+            )
         qdd[:, k + 1] = np.real(a)
         q[:, k + 1], qd[:, k + 1] = q_pred + c_q * qdd[:, k + 1], qd_pred + c_qd * qdd[:, k + 1]
         iterations[k + 1] = iteration
@@ -198,7 +203,7 @@ def residual_partials(model, response: Response, design_names) -> ResidualPartia
 
     def derivative(dq=0.0, dqd=0.0, dqdd=0.0, params=p):
         r = model.residual(t, q + dq, qd + dqd, qdd + dqdd, u, params)
-        return (np.imag(r) / COMPLEX_STEP).T                  # (K, n)
+        return (np.imag(r) / COMPLEX_STEP).T  # (K, n)
 
     blocks = {}
     for kind in ("q", "qd", "qdd"):
@@ -223,17 +228,18 @@ def direct_sensitivities(partials: ResidualPartials, h: float, beta: float = 0.2
     S = partials.step_matrices(h, beta, gamma)
     (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
     dq, dqd, dqdd = (np.zeros((K, n, nb)) for _ in range(3))
-    dqdd[0] = -np.linalg.solve(S[0], partials.b[0])            # q_0, qd_0 do not depend on b
+    dqdd[0] = -np.linalg.solve(S[0], partials.b[0])  # q_0, qd_0 do not depend on b
     for k in range(K - 1):
-        dq_pred, dqd_pred = np.tensordot(P, np.array([dq[k], dqd[k], dqdd[k]]), axes=1)   # (D2)
+        dq_pred, dqd_pred = np.tensordot(P, np.array([dq[k], dqd[k], dqdd[k]]), axes=1)  # (D2)
         load = partials.b[k + 1] + partials.q[k + 1] @ dq_pred + partials.qd[k + 1] @ dqd_pred
-        dqdd[k + 1] = -np.linalg.solve(S[k + 1], load)                                  # (D1)
+        dqdd[k + 1] = -np.linalg.solve(S[k + 1], load)  # (D1)
         dq[k + 1], dqd[k + 1] = dq_pred + c_q * dqdd[k + 1], dqd_pred + c_qd * dqdd[k + 1]
     return dq, dqd, dqdd
 
 
-def adjoint_gradients(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25,
-                      gamma: float = 0.5) -> np.ndarray:
+def adjoint_gradients(
+    partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25, gamma: float = 0.5
+) -> np.ndarray:
     """Adjoint method (A1)-(A2): the implicit part sum_k (dpsi/dy_k)(dy_k/db) of m functions, (m, nb).
 
     Parameters
@@ -246,8 +252,7 @@ def adjoint_gradients(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, be
     return -np.einsum("knb,knm->mb", partials.b, lam)
 
 
-def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25,
-                      gamma: float = 0.5):
+def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, beta: float = 0.25, gamma: float = 0.5):
     """The adjoint variables of the recursion (A1)-(A2), each (K, n, m) for m functions.
 
     Returns
@@ -264,11 +269,11 @@ def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, be
     q_bar, qd_bar, qdd_bar = (np.array(G, dtype=float, copy=True) for G in (G_q, G_qd, G_qdd))
     lam, q_pred_bar, qd_pred_bar = (np.zeros_like(q_bar) for _ in range(3))
     for k in range(q_bar.shape[0] - 1, -1, -1):
-        load = qdd_bar[k] + (c_q * q_bar[k] + c_qd * qd_bar[k] if k else 0.0)     # S_0 = R_qdd,0
-        lam[k] = np.linalg.solve(S[k].T, load)                                   # (A1)
+        load = qdd_bar[k] + (c_q * q_bar[k] + c_qd * qd_bar[k] if k else 0.0)  # S_0 = R_qdd,0
+        lam[k] = np.linalg.solve(S[k].T, load)  # (A1)
         q_pred_bar[k] = q_bar[k] - partials.q[k].T @ lam[k]
         qd_pred_bar[k] = qd_bar[k] - partials.qd[k].T @ lam[k]
         if k:
-            for j, target in enumerate((q_bar, qd_bar, qdd_bar)):                 # (A2)
+            for j, target in enumerate((q_bar, qd_bar, qdd_bar)):  # (A2)
                 target[k - 1] += P[0, j] * q_pred_bar[k] + P[1, j] * qd_pred_bar[k]
     return lam, q_pred_bar, qd_pred_bar

@@ -30,6 +30,7 @@ formulation *is* Newmark's linear-acceleration method (beta = 1/6, gamma = 1/2),
 ``resolution_limit`` is the base class's pi / 2 (four grid points per period), inside that limit.
 tests/test_orders.py observes the order; benchmarks/README.md has the errors.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -48,8 +49,10 @@ KNOT_STENCILS = (np.array([1.0, 4.0, 1.0]) / 6.0, np.array([-0.5, 0.0, 0.5]), np
 def basis_matrices(intervals: int, h: float) -> list[sp.csr_matrix]:
     """Sparse (N+3, N+1) matrices B_q, B_qd, B_qdd with ``q = c @ B_q`` etc. at the grid points."""
     N = intervals
-    return [sp.csr_matrix(sp.diags(list(stencil / h**d), [0, -1, -2], shape=(N + 3, N + 1)))
-            for d, stencil in enumerate(KNOT_STENCILS)]
+    return [
+        sp.csr_matrix(sp.diags(list(stencil / h**d), [0, -1, -2], shape=(N + 3, N + 1)))
+        for d, stencil in enumerate(KNOT_STENCILS)
+    ]
 
 
 class Spline(Transcription):
@@ -100,6 +103,6 @@ class Spline(Transcription):
 
         def at(t):
             t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.T)
-            return (spline(t).T, velocity(t).T, acceleration(t).T,
-                    force(t) if force is not None else None)
+            return (spline(t).T, velocity(t).T, acceleration(t).T, force(t) if force is not None else None)
+
         return at

@@ -15,6 +15,7 @@ Constraints: defect_q (n N) | defect_qd (n N) | [eom (n (N+1))]
 Interpolant: qdd and u piecewise linear, qd piecewise quadratic, q piecewise cubic (each the
 integral of the one below, matching the nodes exactly).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -54,8 +55,10 @@ class TR(Transcription):
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
         h, times = self.h, np.repeat(self.t[1:], self.n)
-        out = [("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 2 * (qd[:, :-1] + qd[:, 1:])), times),
-               ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times)]
+        out = [
+            ("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 2 * (qd[:, :-1] + qd[:, 1:])), times),
+            ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times),
+        ]
         if self.accelerations == "variables":
             out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
         return out

@@ -34,6 +34,7 @@ complex NumPy or CasADi (9, K) blocks; angles in rad, torques in N m, load_mass 
 ``model`` is an :class:`Arm` (or an :class:`ArmData`) whose segment data are used; None means the
 data file's.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -85,7 +86,7 @@ class ArmData:
     gravity: tuple
 
     @classmethod
-    def from_json(cls, raw: dict, source: str = "arm_9dof.json") -> "ArmData":
+    def from_json(cls, raw: dict, source: str = "arm_9dof.json") -> ArmData:
         """Build the chain from the data file's dict; inertias I = m (r L)^2 from radii of gyration."""
         joints = field(raw, "joints", source=source)
         if len(joints) != N_JOINTS:
@@ -112,12 +113,18 @@ class ArmData:
             out = [field(j, key, "value", source=source) for j in joints]
             return tuple(float(v if index is None else v[index]) for v in out)
 
-        return cls(joint_names=tuple(j["name"] for j in joints),
-                   origins=tuple(tuple(float(v) for v in j["origin"]["value"]) for j in joints),
-                   axes=tuple(axes), lower=values("range", 0), upper=values("range", 1),
-                   torque_limits=values("torque_limit"), masses=tuple(masses), coms=tuple(coms),
-                   inertias=tuple(inertias),
-                   gravity=tuple(float(g) for g in field(raw, "gravity", "value", source=source)))
+        return cls(
+            joint_names=tuple(j["name"] for j in joints),
+            origins=tuple(tuple(float(v) for v in j["origin"]["value"]) for j in joints),
+            axes=tuple(axes),
+            lower=values("range", 0),
+            upper=values("range", 1),
+            torque_limits=values("torque_limit"),
+            masses=tuple(masses),
+            coms=tuple(coms),
+            inertias=tuple(inertias),
+            gravity=tuple(float(g) for g in field(raw, "gravity", "value", source=source)),
+        )
 
 
 @lru_cache(maxsize=1)
@@ -195,9 +202,11 @@ def _scale(s, a):
 def _cross(a, b):
     if _is_zero(a) or _is_zero(b):
         return [0.0, 0.0, 0.0]
-    return [_minus(_mul(a[1], b[2]), _mul(a[2], b[1])),
-            _minus(_mul(a[2], b[0]), _mul(a[0], b[2])),
-            _minus(_mul(a[0], b[1]), _mul(a[1], b[0]))]
+    return [
+        _minus(_mul(a[1], b[2]), _mul(a[2], b[1])),
+        _minus(_mul(a[2], b[0]), _mul(a[0], b[2])),
+        _minus(_mul(a[0], b[1]), _mul(a[1], b[0])),
+    ]
 
 
 def _matvec(R, v):
@@ -220,16 +229,18 @@ def _rotation(axis, angle):
     v = 1.0 - c
     x, y, z = axis
     skew = ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
-    return [[_plus(_plus(_mul(float(i == j), c), _mul(skew[i][j], s)), _mul(axis[i] * axis[j], v))
-             for j in range(3)] for i in range(3)]
+    return [
+        [_plus(_plus(_mul(float(i == j), c), _mul(skew[i][j], s)), _mul(axis[i] * axis[j], v)) for j in range(3)]
+        for i in range(3)
+    ]
 
 
 # -- the chain ---------------------------------------------------------------------------------
 class _Frame(NamedTuple):
-    R: list   # rotation link frame -> world
-    o: list   # joint origin (world, m)
-    z: list   # joint axis (world)
-    c: list   # link centre of mass (world, m)
+    R: list  # rotation link frame -> world
+    o: list  # joint origin (world, m)
+    z: list  # joint axis (world)
+    c: list  # link centre of mass (world, m)
 
 
 def _kinematics(arm: ArmData, q) -> list[_Frame]:
@@ -261,7 +272,7 @@ def _rnea(arm: ArmData, frames, qd, qdd, masses, gravity) -> list:
     forces, moments = [], []
     o_prev = [0.0] * 3
     for i, fr in enumerate(frames):
-        r = _sub(fr.o, o_prev)                      # fixed in the parent link
+        r = _sub(fr.o, o_prev)  # fixed in the parent link
         acc = _add(acc, _add(_cross(alpha, r), _cross(w, _cross(w, r))))
         spin = _scale(qd[i], fr.z)
         alpha = _add(alpha, _add(_scale(qdd[i], fr.z), _cross(w, spin)))
@@ -273,11 +284,11 @@ def _rnea(arm: ArmData, frames, qd, qdd, masses, gravity) -> list:
             continue
         d = _sub(fr.c, fr.o)
         a_c = _add(acc, _add(_cross(alpha, d), _cross(w, _cross(w, d))))
-        F = _scale(masses[i], a_c)                  # Newton
+        F = _scale(masses[i], a_c)  # Newton
         I = arm.inertias[i]
         w_l, alpha_l = _tmatvec(fr.R, w), _tmatvec(fr.R, alpha)
         Iw_l = [_mul(Ik, wk) for Ik, wk in zip(I, w_l)]
-        N_l = _add([_mul(Ik, ak) for Ik, ak in zip(I, alpha_l)], _cross(w_l, Iw_l))   # Euler
+        N_l = _add([_mul(Ik, ak) for Ik, ak in zip(I, alpha_l)], _cross(w_l, Iw_l))  # Euler
         forces.append(F)
         moments.append(_add(_matvec(fr.R, N_l), _cross(d, F)))
     tau = [0.0] * N_JOINTS
@@ -301,8 +312,9 @@ def _mass_rows(arm: ArmData, frames, masses, like, symbolic):
     if not symbolic:
         units = np.eye(N_JOINTS).reshape((N_JOINTS, N_JOINTS) + (1,) * (like.ndim - 1))
         return _stack(_rnea(arm, frames, zeros, list(units), masses, no_gravity), like, False)
-    columns = [_rnea(arm, frames, zeros, [float(i == j) for i in range(N_JOINTS)], masses, no_gravity)
-               for j in range(N_JOINTS)]
+    columns = [
+        _rnea(arm, frames, zeros, [float(i == j) for i in range(N_JOINTS)], masses, no_gravity) for j in range(N_JOINTS)
+    ]
     return [[columns[j][i] for j in range(N_JOINTS)] for i in range(N_JOINTS)]
 
 
@@ -441,7 +453,7 @@ def kinetic_energy(q, qd, load_mass=2.0, model=None):
     frames = _kinematics(arm, _rows(q))
     w, v, o_prev, T = [0.0] * 3, [0.0] * 3, [0.0] * 3, 0.0
     for m, I, fr, rate in zip(_masses(arm, load_mass), arm.inertias, frames, _rows(qd)):
-        v = _add(v, _cross(w, _sub(fr.o, o_prev)))          # joint origin, moved by the parent
+        v = _add(v, _cross(w, _sub(fr.o, o_prev)))  # joint origin, moved by the parent
         w = _add(w, _scale(rate, fr.z))
         o_prev = fr.o
         if _is(m, 0):
@@ -480,9 +492,12 @@ class Arm(Model):
         raw = load_data("arm_9dof")
         self.data = ArmData.from_json(raw)
         task = field(raw, "task")
-        self.task = {key: np.array(task[key]["value"], dtype=float) if isinstance(task[key]["value"], list)
-                     else float(task[key]["value"])
-                     for key in ("duration", "q_initial", "qd_initial", "qd_final", "load_mass", "grip_target")}
+        self.task = {
+            key: np.array(task[key]["value"], dtype=float)
+            if isinstance(task[key]["value"], list)
+            else float(task[key]["value"])
+            for key in ("duration", "q_initial", "qd_initial", "qd_final", "load_mass", "grip_target")
+        }
         self.task["torque_weight"] = float(field(task, "cost", "torque_weight", "value"))
         self.task["acceleration_weight"] = float(field(task, "cost", "acceleration_weight", "value"))
         self.coordinate_names = self.data.joint_names

@@ -12,6 +12,7 @@ The residual is evaluated on trajectory blocks of shape (n, K) (one column per t
 array namespace :mod:`dynopt_lite.xp`, so the same code runs on NumPy arrays (complex input included)
 and on CasADi symbols.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -46,15 +47,16 @@ class Model:
         """Number of discretized forces."""
         return len(self.force_names)
 
-    def with_parameters(self, **values) -> "Model":
+    def with_parameters(self, **values) -> Model:
         """A copy of the model with some parameter values replaced (names checked, values finite)."""
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.parameters = dict(self.parameters)
         for key, value in values.items():
             if key not in self.parameters:
-                raise ValueError(f"unknown parameter {key!r} of model {self.name!r}; "
-                                 f"allowed: {', '.join(self.parameters)}")
+                raise ValueError(
+                    f"unknown parameter {key!r} of model {self.name!r}; allowed: {', '.join(self.parameters)}"
+                )
             new.parameters[key] = check_finite_scalar(f"parameter {key}", value)
         new.validate()
         return new

@@ -36,6 +36,7 @@ direction of increasing ``phi_j`` and acts equal and opposite on the two links o
 torques between trunk and thigh; the ankle torque between ground and stance leg), so by virtual work
 ``B = A^T``. Torques in N m.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -48,11 +49,15 @@ from ..validation import check_finite_scalar
 from .base import Model
 
 #: Joint angles phi = A q (rows: stance ankle, stance knee, stance hip, swing hip, swing knee).
-JOINT_MATRIX = np.array([[-1.0, 0.0, 0.0, 0.0, 0.0],
-                         [-1.0, 1.0, 0.0, 0.0, 0.0],
-                         [0.0, 1.0, -1.0, 0.0, 0.0],
-                         [0.0, 0.0, -1.0, 1.0, 0.0],
-                         [0.0, 0.0, 0.0, 1.0, -1.0]])
+JOINT_MATRIX = np.array(
+    [
+        [-1.0, 0.0, 0.0, 0.0, 0.0],
+        [-1.0, 1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, -1.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0, -1.0],
+    ]
+)
 #: Generalized forces B tau of the joint torques (virtual work: B = A^T).
 TORQUE_MATRIX = JOINT_MATRIX.T
 
@@ -83,16 +88,30 @@ class Gait(Model):
     """
 
     name = "gait_5link"
-    coordinate_names = ("theta_stance_leg", "theta_stance_thigh", "theta_trunk",
-                        "theta_swing_thigh", "theta_swing_leg")
+    coordinate_names = ("theta_stance_leg", "theta_stance_thigh", "theta_trunk", "theta_swing_thigh", "theta_swing_leg")
     coordinate_units = ("rad",) * 5
-    force_names = ("tau_stance_ankle", "tau_stance_knee", "tau_stance_hip",
-                   "tau_swing_hip", "tau_swing_knee")
-    joint_angle_names = ("stance_ankle", "stance_knee_flexion", "stance_hip_flexion",
-                         "swing_hip_flexion", "swing_knee_flexion")
-    parameter_units = {"m_leg": "kg", "l_leg": "m", "c_leg": "m", "I_leg": "kg m^2",
-                       "m_thigh": "kg", "l_thigh": "m", "c_thigh": "m", "I_thigh": "kg m^2",
-                       "m_trunk": "kg", "c_trunk": "m", "I_trunk": "kg m^2", "g": "m/s^2"}
+    force_names = ("tau_stance_ankle", "tau_stance_knee", "tau_stance_hip", "tau_swing_hip", "tau_swing_knee")
+    joint_angle_names = (
+        "stance_ankle",
+        "stance_knee_flexion",
+        "stance_hip_flexion",
+        "swing_hip_flexion",
+        "swing_knee_flexion",
+    )
+    parameter_units = {
+        "m_leg": "kg",
+        "l_leg": "m",
+        "c_leg": "m",
+        "I_leg": "kg m^2",
+        "m_thigh": "kg",
+        "l_thigh": "m",
+        "c_thigh": "m",
+        "I_thigh": "kg m^2",
+        "m_trunk": "kg",
+        "c_trunk": "m",
+        "I_trunk": "kg m^2",
+        "g": "m/s^2",
+    }
 
     def __init__(self, data: dict | None = None):
         data = load_data("gait_5link") if data is None else data
@@ -100,8 +119,7 @@ class Gait(Model):
         params = {}
         for segment, keys in (("leg", "mlcI"), ("thigh", "mlcI"), ("trunk", "mcI")):
             for key in keys:
-                params[f"{key}_{segment}"] = field(data, "segments", segment, _SEGMENT_FIELDS[key],
-                                                   source=src)
+                params[f"{key}_{segment}"] = field(data, "segments", segment, _SEGMENT_FIELDS[key], source=src)
         params["g"] = field(data, "gravity", source=src)
         self.parameters = params
         limits = field(data, "torque_limits", source=src)
@@ -123,11 +141,13 @@ class Gait(Model):
     def _coefficients(p: Mapping):
         """Signed lengths a_ij of every centre of mass and of the swing foot: r = sum_j a_ij e_j."""
         ll, lt = p["l_leg"], p["l_thigh"]
-        com = [[ll - p["c_leg"], 0, 0, 0, 0],
-               [ll, lt - p["c_thigh"], 0, 0, 0],
-               [ll, lt, p["c_trunk"], 0, 0],
-               [ll, lt, 0, -p["c_thigh"], 0],
-               [ll, lt, 0, -lt, -p["c_leg"]]]
+        com = [
+            [ll - p["c_leg"], 0, 0, 0, 0],
+            [ll, lt - p["c_thigh"], 0, 0, 0],
+            [ll, lt, p["c_trunk"], 0, 0],
+            [ll, lt, 0, -p["c_thigh"], 0],
+            [ll, lt, 0, -lt, -p["c_leg"]],
+        ]
         foot = [ll, lt, 0, -lt, -ll]
         masses = [p["m_leg"], p["m_thigh"], p["m_trunk"], p["m_thigh"], p["m_leg"]]
         inertias = [p["I_leg"], p["I_thigh"], p["I_trunk"], p["I_thigh"], p["I_leg"]]
@@ -176,15 +196,19 @@ class Gait(Model):
         """
         p = self._p(p)
         ll, lt = p["l_leg"], p["l_thigh"]
-        chains = {"stance_foot": [0, 0, 0, 0, 0],
-                  "stance_knee": [ll, 0, 0, 0, 0],
-                  "hip": [ll, lt, 0, 0, 0],
-                  "trunk_top": [ll, lt, self.trunk_display_length, 0, 0],
-                  "swing_knee": [ll, lt, 0, -lt, 0],
-                  "swing_foot": [ll, lt, 0, -lt, -ll]}
+        chains = {
+            "stance_foot": [0, 0, 0, 0, 0],
+            "stance_knee": [ll, 0, 0, 0, 0],
+            "hip": [ll, lt, 0, 0, 0],
+            "trunk_top": [ll, lt, self.trunk_display_length, 0, 0],
+            "swing_knee": [ll, lt, 0, -lt, 0],
+            "swing_foot": [ll, lt, 0, -lt, -ll],
+        }
         zero = 0 * q[0, :]
-        return {name: xp.stack([x + zero, y + zero], like=q)
-                for name, (x, y) in ((n, self._point(a, q)) for n, a in chains.items())}
+        return {
+            name: xp.stack([x + zero, y + zero], like=q)
+            for name, (x, y) in ((n, self._point(a, q)) for n, a in chains.items())
+        }
 
     def joint_angles(self, q):
         """Joint angles phi = A q, block (5, K), rad, in the order of :attr:`joint_angle_names`.
@@ -203,15 +227,20 @@ class Gait(Model):
         """
         D, _, inertias, _ = self._lumped(self._p(p))
         zero = 0 * q[0, :]
-        return [[D[j][k] * xp.cos(q[j, :] - q[k, :]) if j != k else D[j][j] + inertias[j] + zero
-                 for k in range(5)] for j in range(5)]
+        return [
+            [D[j][k] * xp.cos(q[j, :] - q[k, :]) if j != k else D[j][j] + inertias[j] + zero for k in range(5)]
+            for j in range(5)
+        ]
 
     def bias_forces(self, q, qd, p=None):
         """Coriolis, centrifugal and gravity terms h(q, qd), block (5, K), N m."""
         D, c, _, _ = self._lumped(self._p(p))
         g = self._p(p)["g"]
-        rows = [sum(D[j][k] * xp.sin(q[j, :] - q[k, :]) * qd[k, :] ** 2 for k in range(5) if k != j)
-                - g * c[j] * xp.sin(q[j, :]) for j in range(5)]
+        rows = [
+            sum(D[j][k] * xp.sin(q[j, :] - q[k, :]) * qd[k, :] ** 2 for k in range(5) if k != j)
+            - g * c[j] * xp.sin(q[j, :])
+            for j in range(5)
+        ]
         return xp.stack(rows, like=q)
 
     @staticmethod
@@ -281,8 +310,7 @@ class Gait(Model):
         for a, m, inertia, j in zip(com, masses, inertias, range(5)):
             x, y = self._point(a, q)
             vx, vy = self._point_velocity(a, q, qd)
-            total = total + m * ((x - point[0]) * (vy + vfy) - (y - point[1]) * (vx + vfx)) \
-                + inertia * qd[j, :]
+            total = total + m * ((x - point[0]) * (vy + vfy) - (y - point[1]) * (vx + vfx)) + inertia * qd[j, :]
         return total
 
     # -- heel strike ------------------------------------------------------------------------
@@ -324,13 +352,14 @@ class Gait(Model):
         G = [[-c[j] * co[j] for j in range(5)], [-c[j] * s[j] for j in range(5)]]
         J = [[-foot[j] * co[j] for j in range(5)], [-foot[j] * s[j] for j in range(5)]]
         one, m_row = 1 + zero, mass + zero
-        top = [[m_row, zero] + G[0] + [-one, zero],
-               [zero, m_row] + G[1] + [zero, -one]]
+        top = [[m_row, zero] + G[0] + [-one, zero], [zero, m_row] + G[1] + [zero, -one]]
         middle = [[G[0][j], G[1][j]] + M[j] + [-J[0][j], -J[1][j]] for j in range(5)]
-        bottom = [[one, zero] + J[0] + [zero, zero],
-                  [zero, one] + J[1] + [zero, zero]]
-        momentum = [sum(G[r][j] * qd_minus[j, :] for j in range(5)) for r in range(2)] \
-            + self._times(M, qd_minus) + [zero, zero]
+        bottom = [[one, zero] + J[0] + [zero, zero], [zero, one] + J[1] + [zero, zero]]
+        momentum = (
+            [sum(G[r][j] * qd_minus[j, :] for j in range(5)) for r in range(2)]
+            + self._times(M, qd_minus)
+            + [zero, zero]
+        )
         sol = xp.solve_points(top + middle + bottom, xp.stack(momentum, like=q))
         return sol[2:7, :], sol[0:2, :], sol[7:9, :]
 

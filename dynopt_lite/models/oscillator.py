@@ -6,6 +6,7 @@ q in m, forces in N. The optional control force u (``actuated=True``) lets the o
 serve as a small optimal-control test. The closed form is the verification anchor of every
 formulation (observed orders of accuracy).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,13 +35,20 @@ class Oscillator(Model):
     coordinate_units = ("m",)
     parameter_units = {"m": "kg", "c": "N s/m", "k": "N/m", "F0": "N", "omega": "rad/s"}
 
-    def __init__(self, mass: float = 1.0, damping: float = 0.4, stiffness: float = 4.0,
-                 force_amplitude: float = 1.0, force_frequency: float = 3.0, actuated: bool = False):
+    def __init__(
+        self,
+        mass: float = 1.0,
+        damping: float = 0.4,
+        stiffness: float = 4.0,
+        force_amplitude: float = 1.0,
+        force_frequency: float = 3.0,
+        actuated: bool = False,
+    ):
         if not isinstance(actuated, (bool, np.bool_)):
-            raise TypeError(f"actuated must be a bool (True adds a control force u); got "
-                            f"{type(actuated).__name__} {actuated!r}")
-        self.parameters = {"m": mass, "c": damping, "k": stiffness,
-                           "F0": force_amplitude, "omega": force_frequency}
+            raise TypeError(
+                f"actuated must be a bool (True adds a control force u); got {type(actuated).__name__} {actuated!r}"
+            )
+        self.parameters = {"m": mass, "c": damping, "k": stiffness, "F0": force_amplitude, "omega": force_frequency}
         self.force_names = ("u",) if actuated else ()
         self.validate()
 

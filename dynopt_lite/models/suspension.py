@@ -41,6 +41,7 @@ static sags m1 g / k1, W_f / k2, W_r / k3 (m) and tyre deflection limits (W_f + 
 Every equation is written with :mod:`dynopt_lite.xp`, so it runs on NumPy arrays (complex input
 included) and on CasADi symbols; any parameter may be a symbolic scalar.
 """
+
 from __future__ import annotations
 
 import math
@@ -63,14 +64,23 @@ _MASSES = ("m1", "m2", "I", "m4", "m5")
 _SPRINGS = ("k1", "k2", "k3", "k4", "k5")
 _DAMPERS = ("c1", "c2", "c3", "c4", "c5")
 # (parameter, meaning, check): "positive" means > 0, "nonnegative" >= 0
-_CHECKS = ([(m, "mass or inertia", "positive") for m in _MASSES]
-           + [("a", "length", "positive"), ("b", "length", "positive"), ("Lb", "bump length", "positive"),
-              ("k4", "tyre stiffness", "positive"), ("k5", "tyre stiffness", "positive"),
-              ("k1", "spring stiffness", "positive"), ("k2", "spring stiffness", "positive"),
-              ("k3", "spring stiffness", "positive"), ("g", "gravity", "positive"),
-              ("v", "speed", "positive"),
-              ("x0", "bump start; q(0) = 0 is static equilibrium only on flat road", "nonnegative")]
-           + [(c, "damping", "nonnegative") for c in _DAMPERS])
+_CHECKS = (
+    [(m, "mass or inertia", "positive") for m in _MASSES]
+    + [
+        ("a", "length", "positive"),
+        ("b", "length", "positive"),
+        ("Lb", "bump length", "positive"),
+        ("k4", "tyre stiffness", "positive"),
+        ("k5", "tyre stiffness", "positive"),
+        ("k1", "spring stiffness", "positive"),
+        ("k2", "spring stiffness", "positive"),
+        ("k3", "spring stiffness", "positive"),
+        ("g", "gravity", "positive"),
+        ("v", "speed", "positive"),
+        ("x0", "bump start; q(0) = 0 is static equilibrium only on flat road", "nonnegative"),
+    ]
+    + [(c, "damping", "nonnegative") for c in _DAMPERS]
+)
 _REQUIRED = _MASSES + _SPRINGS + _DAMPERS + ("a", "b", "d", "g") + ROAD_PARAMETERS + DESIGN_VARIABLES
 
 
@@ -129,8 +139,12 @@ class Suspension(Model):
         """
         super().validate()
         for key, meaning, rule in _CHECKS:
-            check_finite_scalar(f"parameter {key} ({meaning}) of model {self.name}", self.parameters[key],
-                                positive=rule == "positive", nonnegative=rule == "nonnegative")
+            check_finite_scalar(
+                f"parameter {key} ({meaning}) of model {self.name}",
+                self.parameters[key],
+                positive=rule == "positive",
+                nonnegative=rule == "nonnegative",
+            )
 
     # -- kinematics of the elements ---------------------------------------------------------
     def displacement_coefficients(self, p: Mapping | None = None) -> list[list]:
@@ -141,11 +155,7 @@ class Suspension(Model):
         """
         p = self.parameter_map(p)
         a, b, d = p["a"], p["b"], p["d"]
-        return [[1, -1, -d, 0, 0],
-                [0, 1, a, -1, 0],
-                [0, 1, -b, 0, -1],
-                [0, 0, 0, 1, 0],
-                [0, 0, 0, 0, 1]]
+        return [[1, -1, -d, 0, 0], [0, 1, a, -1, 0], [0, 1, -b, 0, -1], [0, 0, 0, 1, 0], [0, 0, 0, 0, 1]]
 
     def relative_displacement_matrix(self, p: Mapping | None = None) -> np.ndarray:
         """D as a NumPy 5 x 5 array (numeric p; entries dimensionless or in m/rad)."""
@@ -184,8 +194,7 @@ class Suspension(Model):
         y_f, y_r, dy_f, dy_r = self._road_rows(t, p, like)
         delta = _minus_road(_apply(D, _rows(q)), y_f, y_r)
         delta_rate = _minus_road(_apply(D, _rows(qd)), dy_f, dy_r)
-        element_forces = [p[k] * s + p[c] * r
-                          for k, c, s, r in zip(_SPRINGS, _DAMPERS, delta, delta_rate)]
+        element_forces = [p[k] * s + p[c] * r for k, c, s, r in zip(_SPRINGS, _DAMPERS, delta, delta_rate)]
         generalized = _apply(_transpose(D), element_forces)
         rows = [p[m] * qdd[j, :] + generalized[j] for j, m in enumerate(_MASSES)]
         return xp.stack(rows, like=like)
@@ -277,7 +286,7 @@ def _bump(x, h, x0, Lb):
     """(1 - cos) bump: height y(x) in m and slope dy/dx, for NumPy (complex) or CasADi x."""
     s = (x - x0) / Lb
     if isinstance(s, (ca.SX, ca.MX, ca.DM)):
-        inside = (s >= 0) * (s <= 1)          # 0/1 expression, zero derivative
+        inside = (s >= 0) * (s <= 1)  # 0/1 expression, zero derivative
     else:
         inside = ((np.real(s) >= 0) & (np.real(s) <= 1)).astype(float)
     phase = 2 * math.pi * s

@@ -4,6 +4,7 @@
 SQP of :mod:`dynopt_lite.solvers.sqp` (exact sparse Lagrangian Hessian from CasADi, regularized by an
 inertia check of the KKT matrix, QPs by PIQP, l1 merit function), on the CasADi backend.
 """
+
 from dataclasses import dataclass
 
 import numpy as np

@@ -28,6 +28,7 @@ This module solves the same systems differently:
 duration of one solve (SciPy's function keeps the same signature and returns the same three
 operators).
 """
+
 from __future__ import annotations
 
 from contextlib import contextmanager
@@ -110,8 +111,7 @@ class QuasiDefiniteAugmentedSystem:
         data = np.where(structure.source == _IDENTITY, 1.0, -REGULARIZATION)
         data[structure.from_a] = A.data[structure.source[structure.from_a]]
         permuted = sp.csc_matrix((data, structure.indices, structure.indptr), shape=structure.shape)
-        self.lu = spla.splu(permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                            options={"SymmetricMode": True})
+        self.lu = spla.splu(permuted, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
     def _solve_regularized(self, rhs):
         x = np.empty_like(rhs)
@@ -137,7 +137,7 @@ class QuasiDefiniteAugmentedSystem:
             candidate = x + self._solve_regularized(residual)
             candidate_residual = self._residual(rhs, candidate)
             candidate_norm = np.linalg.norm(candidate_residual, np.inf)
-            if not candidate_norm < 0.9 * norm:     # no longer converging
+            if not candidate_norm < 0.9 * norm:  # no longer converging
                 break
             x, residual, norm = candidate, candidate_residual, candidate_norm
         return x
@@ -169,7 +169,7 @@ class Projections:
 
         def least_squares(x):
             # [I A^T; A 0] [aux; z] = [x; 0]: z = (A A^T)^-1 A x
-            return system.solve(np.concatenate([x, np.zeros(m)]))[n:n + m]
+            return system.solve(np.concatenate([x, np.zeros(m)]))[n : n + m]
 
         def row_space(x):
             # [I A^T; A 0] [z; aux] = [0; x]: z = A^T (A A^T)^-1 x

@@ -9,6 +9,7 @@ other option. Both are practical on small problems only. A formulation may suppl
 (the conventional one: the QP solver ipqp), merged under the caller's options by
 :func:`dynopt_lite.api.solve`.
 """
+
 from __future__ import annotations
 
 import re
@@ -18,12 +19,18 @@ import numpy as np
 
 from . import RawResult
 
-IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "ipopt.tol": 1e-8,
-                  "ipopt.max_iter": 3000}
-SQP_DEFAULTS = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
-                                                    "print_info": False, "error_on_fail": False},
-                "print_header": False, "print_iteration": False, "print_status": False, "print_time": 0,
-                "convexify_strategy": "eigen-clip", "max_iter": 500, "error_on_fail": False}
+IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "ipopt.tol": 1e-8, "ipopt.max_iter": 3000}
+SQP_DEFAULTS = {
+    "qpsol": "qrqp",
+    "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+    "print_header": False,
+    "print_iteration": False,
+    "print_status": False,
+    "print_time": 0,
+    "convexify_strategy": "eigen-clip",
+    "max_iter": 500,
+    "error_on_fail": False,
+}
 
 
 def build(nlp, solver: str, options: dict, verbose: bool = False):
@@ -31,8 +38,11 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
     y, f, g = nlp.casadi_problem()
     opts = dict(IPOPT_DEFAULTS if solver == "ipopt" else SQP_DEFAULTS)
     if verbose:
-        opts.update({"ipopt.print_level": 5, "print_time": 1} if solver == "ipopt"
-                    else {"print_iteration": True, "print_status": True})
+        opts.update(
+            {"ipopt.print_level": 5, "print_time": 1}
+            if solver == "ipopt"
+            else {"print_iteration": True, "print_status": True}
+        )
     opts.update(options)
     if solver == "ipopt":
         opts.setdefault("ipopt.mumps_scaling", 0)
@@ -49,7 +59,7 @@ def build(nlp, solver: str, options: dict, verbose: bool = False):
         nlpsol = ca.nlpsol("dynopt", solver, problem, opts)
     except RuntimeError as err:
         raise ValueError(f"CasADi rejected the options for {solver}: {_option_error(err, solver, options)}") from None
-    nlpsol.history_recorder = recorder          # kept alive with the solver, read by run()
+    nlpsol.history_recorder = recorder  # kept alive with the solver, read by run()
     return nlpsol
 
 
@@ -73,8 +83,9 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
         return RawResult(np.asarray(y0, dtype=float), False, "solver_error", _short(err), 0)
     stats = nlpsol.stats()
     status = str(stats.get("return_status", "unknown"))
-    raw = RawResult(np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status,
-                    int(stats.get("iter_count", 0)))
+    raw = RawResult(
+        np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status, int(stats.get("iter_count", 0))
+    )
     raw.multipliers = (np.ravel(np.array(out["lam_x"])), np.ravel(np.array(out["lam_g"])))
     raw.history = recorder.records if recorder is not None else _ipopt_history(stats)
     return raw
@@ -85,11 +96,20 @@ def _ipopt_history(stats) -> list[dict] | None:
     table = stats.get("iterations")
     if not table or "obj" not in table:
         return None
-    names = {"obj": "objective", "inf_pr": "primal_infeasibility", "inf_du": "dual_infeasibility",
-             "mu": "barrier_parameter", "alpha_pr": "step_length", "alpha_du": "dual_step_length",
-             "d_norm": "step_norm", "regularization_size": "regularization"}
-    return [{"iteration": k, **{new: float(table[old][k]) for old, new in names.items() if old in table}}
-            for k in range(len(table["obj"]))]
+    names = {
+        "obj": "objective",
+        "inf_pr": "primal_infeasibility",
+        "inf_du": "dual_infeasibility",
+        "mu": "barrier_parameter",
+        "alpha_pr": "step_length",
+        "alpha_du": "dual_step_length",
+        "d_norm": "step_norm",
+        "regularization_size": "regularization",
+    }
+    return [
+        {"iteration": k, **{new: float(table[old][k]) for old, new in names.items() if old in table}}
+        for k in range(len(table["obj"]))
+    ]
 
 
 class _SqpRecorder(ca.Callback):
@@ -103,8 +123,14 @@ class _SqpRecorder(ca.Callback):
         lam_g = ca.SX.sym("lam_g", g.numel())
         inputs = [y, lam_g] + ([problem["p"]] if "p" in problem else [])
         self._gradient = ca.Function("grad_lagrangian", inputs, [ca.gradient(f + ca.dot(lam_g, g), y)])
-        self._sizes = {"x": y.numel(), "lam_x": y.numel(), "g": g.numel(), "lam_g": g.numel(), "f": 1,
-                       "lam_p": problem["p"].numel() if "p" in problem else 0}
+        self._sizes = {
+            "x": y.numel(),
+            "lam_x": y.numel(),
+            "g": g.numel(),
+            "lam_g": g.numel(),
+            "f": 1,
+            "lam_p": problem["p"].numel() if "p" in problem else 0,
+        }
         self.records, self._args = [], {}
         self.construct("dynopt_sqp_history", {})
 
@@ -132,16 +158,25 @@ class _SqpRecorder(ca.Callback):
         values = {ca.nlpsol_out(i): np.ravel(np.array(a, dtype=float)) for i, a in enumerate(arg)}
         a = self._args
         y, g = values["x"], values["g"]
-        primal = max(np.max(a["lbg"] - g, initial=0.0), np.max(g - a["ubg"], initial=0.0),
-                     np.max(a["lbx"] - y, initial=0.0), np.max(y - a["ubx"], initial=0.0))
+        primal = max(
+            np.max(a["lbg"] - g, initial=0.0),
+            np.max(g - a["ubg"], initial=0.0),
+            np.max(a["lbx"] - y, initial=0.0),
+            np.max(y - a["ubx"], initial=0.0),
+        )
         inputs = [y, values["lam_g"]] + ([a["p"]] if "p" in a else [])
         gradient = np.ravel(np.array(self._gradient(*inputs))) + values["lam_x"]
         step = float(np.max(np.abs(y - self._last), initial=0.0)) if self.records else 0.0
         self._last = y
-        self.records.append({"iteration": len(self.records), "objective": float(values["f"][0]),
-                             "primal_infeasibility": float(primal),
-                             "dual_infeasibility": float(np.max(np.abs(gradient), initial=0.0)),
-                             "step_norm": step})
+        self.records.append(
+            {
+                "iteration": len(self.records),
+                "objective": float(values["f"][0]),
+                "primal_infeasibility": float(primal),
+                "dual_infeasibility": float(np.max(np.abs(gradient), initial=0.0)),
+                "step_norm": step,
+            }
+        )
         return [0]
 
 
@@ -150,6 +185,7 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     of :mod:`dynopt_lite.solvers.sqp` over the same CasADi functions)."""
     if solver == "sqp":
         from .sqp import solve as sqp_solve
+
         return sqp_solve(nlp, y0, {**options, "verbose": bool(verbose or options.get("verbose", False))})
     return run(build(nlp, solver, options, verbose), nlp, y0)
 

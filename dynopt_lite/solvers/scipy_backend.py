@@ -11,6 +11,7 @@ on its ``gtol`` test while the barrier parameter is still large unless the barri
 :data:`QUASI_NEWTON_OPTIONS`. SLSQP is dense (memory n^2, work n^3 per iteration): it warns above about a
 thousand variables.
 """
+
 from __future__ import annotations
 
 import inspect
@@ -40,8 +41,7 @@ TIME_LIMIT_OPTION = "max_wall_time"
 DERIVATIVES_OPTION = "derivatives"
 DEFAULT_DERIVATIVES = "compiled"
 #: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
-_MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints",
-                       "callback"}
+_MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints", "callback"}
 
 
 def solver_options(solver: str) -> tuple[str, ...] | None:
@@ -52,12 +52,16 @@ def solver_options(solver: str) -> tuple[str, ...] | None:
             from scipy.optimize._slsqp_py import _minimize_slsqp as method
         else:
             from scipy.optimize._trustregion_constr.minimize_trustregion_constr import (
-                _minimize_trustregion_constr as method)
+                _minimize_trustregion_constr as method,
+            )
     except ImportError:
         return None
     kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
-    return tuple(p.name for p in inspect.signature(method).parameters.values()
-                 if p.kind in kinds and p.name not in _MINIMIZE_ARGUMENTS)
+    return tuple(
+        p.name
+        for p in inspect.signature(method).parameters.values()
+        if p.kind in kinds and p.name not in _MINIMIZE_ARGUMENTS
+    )
 
 
 def check_options(solver: str, options) -> None:
@@ -66,17 +70,26 @@ def check_options(solver: str, options) -> None:
     (SciPy's, plus the library's ``max_wall_time`` and ``derivatives``)."""
     allowed = solver_options(solver)
     if allowed is not None:
-        check_keys("solver option", options, sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION],
-                   f" for SciPy's {solver}")
+        check_keys(
+            "solver option",
+            options,
+            sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION],
+            f" for SciPy's {solver}",
+        )
     if DERIVATIVES_OPTION in options:
         from ..nlp import DERIVATIVES
-        check_choice(f"solver option {DERIVATIVES_OPTION} (the SciPy path's derivative engine)",
-                     options[DERIVATIVES_OPTION], DERIVATIVES)
+
+        check_choice(
+            f"solver option {DERIVATIVES_OPTION} (the SciPy path's derivative engine)",
+            options[DERIVATIVES_OPTION],
+            DERIVATIVES,
+        )
     if TIME_LIMIT_OPTION in options:
         limit = options[TIME_LIMIT_OPTION]
         if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not math.isfinite(limit) or limit <= 0:
-            raise ValueError(f"solver option {TIME_LIMIT_OPTION} (seconds of wall time) must be a finite number "
-                             f"> 0; got {limit!r}")
+            raise ValueError(
+                f"solver option {TIME_LIMIT_OPTION} (seconds of wall time) must be a finite number > 0; got {limit!r}"
+            )
 
 
 class _Clock:
@@ -107,8 +120,13 @@ def minimize_within(options: dict, recorder=None, **arguments):
     result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
-        timeout = RawResult(result.x, False, "time_limit", f"stopped after {clock.limit:g} s of wall time "
-                            f"({TIME_LIMIT_OPTION})", int(result.nit))
+        timeout = RawResult(
+            result.x,
+            False,
+            "time_limit",
+            f"stopped after {clock.limit:g} s of wall time ({TIME_LIMIT_OPTION})",
+            int(result.nit),
+        )
     return result, timeout
 
 
@@ -126,39 +144,65 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     bounds = Bounds(lby, uby)
     if solver == "slsqp":
         if nlp.n_z > SLSQP_WARN_SIZE:
-            warnings.warn(f"SLSQP is dense: {nlp.n_z} variables means O(n^2) memory and O(n^3) work per "
-                          "iteration; use solver='trust-constr' or the casadi backend", stacklevel=3)
+            warnings.warn(
+                f"SLSQP is dense: {nlp.n_z} variables means O(n^2) memory and O(n^3) work per "
+                "iteration; use solver='trust-constr' or the casadi backend",
+                stacklevel=3,
+            )
         equality = lbg == ubg
         constraints = []
         for rows in (np.flatnonzero(equality), np.flatnonzero(~equality)):
             if rows.size:
-                constraints.append(NonlinearConstraint(
-                    lambda y, rows=rows: numeric.constraints(y)[rows], lbg[rows], ubg[rows],
-                    jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray()))
+                constraints.append(
+                    NonlinearConstraint(
+                        lambda y, rows=rows: numeric.constraints(y)[rows],
+                        lbg[rows],
+                        ubg[rows],
+                        jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray(),
+                    )
+                )
         opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose}
         opts.update(options)
         history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0)
-        result, timeout = minimize_within(opts, recorder=history, fun=numeric.cost, x0=y0,
-                                          jac=numeric.cost_gradient, bounds=bounds, constraints=constraints,
-                                          method="SLSQP")
+        result, timeout = minimize_within(
+            opts,
+            recorder=history,
+            fun=numeric.cost,
+            x0=y0,
+            jac=numeric.cost_gradient,
+            bounds=bounds,
+            constraints=constraints,
+            method="SLSQP",
+        )
         if timeout is not None:
             return timeout
-        raw = RawResult(result.x, bool(result.success), _slsqp_status(result), str(result.message),
-                        int(result.nit), history=history.records)
-        raw.multipliers = slsqp_multipliers(result, numeric.cost_gradient, numeric.constraint_jacobian,
-                                            (lby, uby, lbg, ubg))
+        raw = RawResult(
+            result.x,
+            bool(result.success),
+            _slsqp_status(result),
+            str(result.message),
+            int(result.nit),
+            history=history.records,
+        )
+        raw.multipliers = slsqp_multipliers(
+            result, numeric.cost_gradient, numeric.constraint_jacobian, (lby, uby, lbg, ubg)
+        )
         return raw
     opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
     if nlp.exact_hessian:
         zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
-        cost_hess = ((lambda y: zero) if nlp.cost_is_linear
-                     else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g))))
-        constraint_hess = lambda y, v: numeric.lagrangian_hessian(y, 0.0, v)     # noqa: E731
+        cost_hess = (
+            (lambda y: zero)
+            if nlp.cost_is_linear
+            else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g)))
+        )
+        constraint_hess = lambda y, v: numeric.lagrangian_hessian(y, 0.0, v)  # noqa: E731
     else:
         cost_hess, constraint_hess = BFGS(), BFGS()
         opts.update(QUASI_NEWTON_OPTIONS)
-    constraint = NonlinearConstraint(numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian,
-                                     hess=constraint_hess)
+    constraint = NonlinearConstraint(
+        numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian, hess=constraint_hess
+    )
     opts.update(options)
     # SciPy's own factorization of the augmented system only if asked for by name (factorization_method);
     # by default the library's AMD-ordered quasi-definite one (see augmented_system)
@@ -166,22 +210,45 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
     with warnings.catch_warnings(), projections:
         warnings.filterwarnings("ignore", message="delta_grad == 0.0")
         warnings.filterwarnings("ignore", message="Singular Jacobian")
-        history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0,
-                          start={"dual_infeasibility": float(np.max(np.abs(numeric.cost_gradient(y0)))),
-                                 "barrier_parameter": opts.get("initial_barrier_parameter", 0.1),
-                                 "trust_radius": opts.get("initial_tr_radius", 1.0)})
-        result, timeout = minimize_within(opts, recorder=history, fun=numeric.cost, x0=y0,
-                                          jac=numeric.cost_gradient, hess=cost_hess, bounds=bounds,
-                                          constraints=[constraint], method="trust-constr")
+        history = History(
+            numeric.cost,
+            numeric.constraints,
+            (lby, uby, lbg, ubg),
+            y0,
+            start={
+                "dual_infeasibility": float(np.max(np.abs(numeric.cost_gradient(y0)))),
+                "barrier_parameter": opts.get("initial_barrier_parameter", 0.1),
+                "trust_radius": opts.get("initial_tr_radius", 1.0),
+            },
+        )
+        result, timeout = minimize_within(
+            opts,
+            recorder=history,
+            fun=numeric.cost,
+            x0=y0,
+            jac=numeric.cost_gradient,
+            hess=cost_hess,
+            bounds=bounds,
+            constraints=[constraint],
+            method="trust-constr",
+        )
     if timeout is not None:
         return timeout
     success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
     status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
-        result.status, str(result.status))
+        result.status, str(result.status)
+    )
     if result.status in (1, 2) and not success:
         status = "infeasible"
-    return RawResult(result.x, success, status, str(result.message), int(result.nit),
-                     multipliers=trust_constr_multipliers(result), history=history.records)
+    return RawResult(
+        result.x,
+        success,
+        status,
+        str(result.message),
+        int(result.nit),
+        multipliers=trust_constr_multipliers(result),
+        history=history.records,
+    )
 
 
 class History:
@@ -201,15 +268,28 @@ class History:
     def add(self, y, extra):
         lby, uby, lbg, ubg = self.bounds
         g = self.constraints(y)
-        primal = max(np.max(lbg - g, initial=0.0), np.max(g - ubg, initial=0.0),
-                     np.max(lby - y, initial=0.0), np.max(y - uby, initial=0.0))
-        self.records.append({"iteration": len(self.records), "objective": float(self.cost(y)),
-                             "primal_infeasibility": float(primal), **extra})
+        primal = max(
+            np.max(lbg - g, initial=0.0),
+            np.max(g - ubg, initial=0.0),
+            np.max(lby - y, initial=0.0),
+            np.max(y - uby, initial=0.0),
+        )
+        self.records.append(
+            {
+                "iteration": len(self.records),
+                "objective": float(self.cost(y)),
+                "primal_infeasibility": float(primal),
+                **extra,
+            }
+        )
 
     def __call__(self, intermediate_result):
         extra = {}
-        for source, key in (("optimality", "dual_infeasibility"), ("barrier_parameter", "barrier_parameter"),
-                            ("tr_radius", "trust_radius")):
+        for source, key in (
+            ("optimality", "dual_infeasibility"),
+            ("barrier_parameter", "barrier_parameter"),
+            ("tr_radius", "trust_radius"),
+        ):
             if source in intermediate_result:
                 extra[key] = float(intermediate_result[source])
         self.add(np.asarray(intermediate_result.x, dtype=float), extra)
@@ -244,19 +324,28 @@ def slsqp_multipliers(result, cost_gradient, constraint_jacobian, scaled_bounds,
     if m.size != equality.size + lower.size + upper.size:
         return None
     lam_g = np.zeros(lbg.size)
-    lam_g[equality] = -m[:equality.size]
-    lam_g[lower] -= m[equality.size:equality.size + lower.size]
-    lam_g[upper] += m[equality.size + lower.size:]
+    lam_g[equality] = -m[: equality.size]
+    lam_g[lower] -= m[equality.size : equality.size + lower.size]
+    lam_g[upper] += m[equality.size + lower.size :]
     y = np.asarray(result.x, dtype=float)
     residual = cost_gradient(y) + np.asarray(constraint_jacobian(y).T @ lam_g).ravel()
-    at_bound = (y - lby <= active_tolerance * np.maximum(1.0, np.abs(lby))) | \
-               (uby - y <= active_tolerance * np.maximum(1.0, np.abs(uby)))
+    at_bound = (y - lby <= active_tolerance * np.maximum(1.0, np.abs(lby))) | (
+        uby - y <= active_tolerance * np.maximum(1.0, np.abs(uby))
+    )
     lam_y = np.where(at_bound, -residual, 0.0)
     return lam_y, lam_g
 
 
 def _slsqp_status(result) -> str:
-    return {0: "converged", 1: "function_evaluation_limit", 2: "too_many_constraints",
-            3: "iteration_limit_in_line_search", 4: "inequality_constraints_incompatible",
-            5: "singular_matrix_in_lsq", 6: "singular_matrix_c", 7: "rank_deficient_equality",
-            8: "positive_directional_derivative", 9: "iteration_limit"}.get(result.status, str(result.status))
+    return {
+        0: "converged",
+        1: "function_evaluation_limit",
+        2: "too_many_constraints",
+        3: "iteration_limit_in_line_search",
+        4: "inequality_constraints_incompatible",
+        5: "singular_matrix_in_lsq",
+        6: "singular_matrix_c",
+        7: "rank_deficient_equality",
+        8: "positive_directional_derivative",
+        9: "iteration_limit",
+    }.get(result.status, str(result.status))

@@ -51,7 +51,8 @@ It stops with success (status ``"converged"``) when the primal infeasibility (th
 violation of g and y, scaled units) is at most ``constr_viol_tol`` and the dual infeasibility
 |c + A' lam_g + lam_y|_inf is at most ``tol * s_d``, s_d = max(1, mean |lam| / 100) (IPOPT's
 scaling); otherwise with the status of what stopped it: ``"iteration_limit"``, ``"time_limit"``
-(``max_wall_time``), ``"qp_failed"`` (no QP solution even in elastic mode), ``"regularization_failed"`` (no delta up to ``delta_max`` gave the
+(``max_wall_time``), ``"qp_failed"`` (no QP solution even in elastic mode), ``"regularization_failed"`` (no
+delta up to ``delta_max`` gave the
 inertia), ``"line_search_failed"`` (no step length down to 1e-10 decreased phi) or ``"infeasible"``
 (the linearized constraints are infeasible and the elastic QP does not decrease their violation:
 a stationary point of the constraint violation).
@@ -63,6 +64,7 @@ correction, the number of active inequality rows and of rows whose active status
 last QP (the active-set changes), and the time of the iteration by part (``time_derivatives_s``,
 ``time_regularization_s``, ``time_qp_s``, ``time_line_search_s``).
 """
+
 from __future__ import annotations
 
 import time
@@ -74,23 +76,25 @@ from . import RawResult
 
 #: options of :func:`solve` and their defaults
 DEFAULTS = {
-    "max_iter": 200,            # SQP iterations
-    "max_wall_time": np.inf,    # s, wall time of the solve
-    "tol": 1e-6,                # dual infeasibility, relative to max(1, mean |lam| / 100) as in IPOPT
-    "constr_viol_tol": 1e-8,    # primal infeasibility, in scaled units
-    "qpsol": "piqp",            # a convex QP solver of casadi.conic (not "highs": it can kill the process)
-    "qpsol_options": {},        # passed to casadi.conic
-    "delta_min": 1e-8,          # smallest nonzero Hessian regularization
-    "delta_max": 1e8,           # largest; beyond it the solve stops with "regularization_failed"
+    "max_iter": 200,  # SQP iterations
+    "max_wall_time": np.inf,  # s, wall time of the solve
+    "tol": 1e-6,  # dual infeasibility, relative to max(1, mean |lam| / 100) as in IPOPT
+    "constr_viol_tol": 1e-8,  # primal infeasibility, in scaled units
+    "qpsol": "piqp",  # a convex QP solver of casadi.conic (not "highs": it can kill the process)
+    "qpsol_options": {},  # passed to casadi.conic
+    "delta_min": 1e-8,  # smallest nonzero Hessian regularization
+    "delta_max": 1e8,  # largest; beyond it the solve stops with "regularization_failed"
     "second_order_correction": True,
-    "verbose": False,           # print one line per iteration
+    "verbose": False,  # print one line per iteration
 }
 #: QP solver options by plugin (merged under the caller's ``qpsol_options``)
-QP_DEFAULTS = {"piqp": {"piqp": {"eps_abs": 1e-8, "eps_rel": 1e-9, "max_iter": 200}},
-               "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000,
-                                 "polish": True}},
-               "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
-               "proxqp": {}, "qpoases": {"sparse": True, "printLevel": "none"}}
+QP_DEFAULTS = {
+    "piqp": {"piqp": {"eps_abs": 1e-8, "eps_rel": 1e-9, "max_iter": 200}},
+    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000, "polish": True}},
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "proxqp": {},
+    "qpoases": {"sparse": True, "printLevel": "none"},
+}
 ARMIJO = 1e-4
 #: largest penalty of the elastic QP before the linearized constraints are declared infeasible
 NU_MAX = 1e8
@@ -140,8 +144,9 @@ class ScaledNLP:
         self.hessian = ca.Function("hessian", [y, p, lam, delta], [hess])
         self.hess_sparsity, self.jac_sparsity = hess.sparsity(), jac.sparsity()
         ones = ca.DM.ones
-        self.kkt_sparsity = ca.blockcat([[ones(hess.sparsity()), ones(jac.sparsity().T)],
-                                         [ones(jac.sparsity()), ca.DM.eye(self.m)]]).sparsity()
+        self.kkt_sparsity = ca.blockcat(
+            [[ones(hess.sparsity()), ones(jac.sparsity().T)], [ones(jac.sparsity()), ca.DM.eye(self.m)]]
+        ).sparsity()
         self.bounds = lby, uby, lbg, ubg
 
 
@@ -168,8 +173,7 @@ class SQP:
     def __init__(self, problem: ScaledNLP, opts: dict):
         self.p, self.opts = problem, opts
         qp_opts = {"error_on_fail": False, **QP_DEFAULTS.get(opts["qpsol"], {}), **opts["qpsol_options"]}
-        self.qp = ca.conic("sqp_qp", opts["qpsol"], {"h": problem.hess_sparsity, "a": problem.jac_sparsity},
-                           qp_opts)
+        self.qp = ca.conic("sqp_qp", opts["qpsol"], {"h": problem.hess_sparsity, "a": problem.jac_sparsity}, qp_opts)
         self.qp_options, self._elastic_qp = qp_opts, None
         self.kkt_ldl = ca.Linsol("sqp_kkt_ldl", "ldl", problem.kkt_sparsity)
         self._factorized = False
@@ -205,7 +209,7 @@ class SQP:
         """True if K has n positive and m negative eigenvalues (no zero one)."""
         start = time.perf_counter()
         if not self._factorized:
-            self.kkt_ldl.sfact(K)       # the symbolic factorization: once, the sparsity never changes
+            self.kkt_ldl.sfact(K)  # the symbolic factorization: once, the sparsity never changes
             self._factorized = True
         try:
             self.kkt_ldl.nfact(K)
@@ -234,22 +238,35 @@ class SQP:
             m = p.m
             qp = self.elastic_qp()
             eye = ca.DM.eye(m)
-            args = {"h": ca.diagcat(H, ca.DM(2 * m, 2 * m)), "a": ca.horzcat(A, eye, -eye),
-                    "g": np.concatenate([c, np.full(2 * m, nu)]), "lba": bounds["lba"], "uba": bounds["uba"],
-                    "lbx": np.concatenate([bounds["lbx"], np.zeros(2 * m)]),
-                    "ubx": np.concatenate([bounds["ubx"], np.full(2 * m, np.inf)]),
-                    "lam_a0": lam[1], "lam_x0": np.concatenate([lam[0], np.zeros(2 * m)])}
+            args = {
+                "h": ca.diagcat(H, ca.DM(2 * m, 2 * m)),
+                "a": ca.horzcat(A, eye, -eye),
+                "g": np.concatenate([c, np.full(2 * m, nu)]),
+                "lba": bounds["lba"],
+                "uba": bounds["uba"],
+                "lbx": np.concatenate([bounds["lbx"], np.zeros(2 * m)]),
+                "ubx": np.concatenate([bounds["ubx"], np.full(2 * m, np.inf)]),
+                "lam_a0": lam[1],
+                "lam_x0": np.concatenate([lam[0], np.zeros(2 * m)]),
+            }
         start = time.perf_counter()
         out = qp(**args)
         self.timing["qp"] += time.perf_counter() - start
         stats = qp.stats()
         x = np.ravel(np.array(out["x"]))
-        d, slack = x[:p.n], x[p.n:]
-        mu_y, mu_g = np.ravel(np.array(out["lam_x"]))[:p.n], np.ravel(np.array(out["lam_a"]))
+        d, slack = x[: p.n], x[p.n :]
+        mu_y, mu_g = np.ravel(np.array(out["lam_x"]))[: p.n], np.ravel(np.array(out["lam_a"]))
         ok = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
         linear_violation = float(np.sum(np.maximum(slack, 0.0)))
-        return d, mu_y, mu_g, linear_violation, ok, str(stats.get("return_status", "")), \
-            int(stats.get("iter_count", -1))
+        return (
+            d,
+            mu_y,
+            mu_g,
+            linear_violation,
+            ok,
+            str(stats.get("return_status", "")),
+            int(stats.get("iter_count", -1)),
+        )
 
     def elastic_qp(self):
         """The conic of the elastic QP (built on first use)."""
@@ -272,8 +289,11 @@ class SQP:
         lby, uby = p.bounds[:2]
         start = time.perf_counter()
         y = np.clip(y, lby, uby)
-        lam_y, lam_g = (np.zeros(p.n), np.zeros(p.m)) if multipliers is None else \
-            (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
+        lam_y, lam_g = (
+            (np.zeros(p.n), np.zeros(p.m))
+            if multipliers is None
+            else (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
+        )
         nu, delta, active = 1.0, 0.0, None
         history = []
         status, message = "iteration_limit", f"iteration limit ({o['max_iter']}) reached"
@@ -289,12 +309,23 @@ class SQP:
             lam_size = max(1.0, float(np.max(np.abs(lam_g), initial=0.0)), float(np.max(np.abs(lam_y), initial=0.0)))
             # IPOPT's scaling of the dual infeasibility: the mean multiplier size over 100, at least 1
             dual_scale = max(1.0, (float(np.sum(np.abs(lam_g))) + float(np.sum(np.abs(lam_y)))) / (p.n + p.m) / 100)
-            entry = {"iteration": iteration, "objective": f, "primal_infeasibility": primal,
-                     "dual_infeasibility": dual, "merit": f + nu * float(np.sum(viol)), "penalty": nu}
+            entry = {
+                "iteration": iteration,
+                "objective": f,
+                "primal_infeasibility": primal,
+                "dual_infeasibility": dual,
+                "merit": f + nu * float(np.sum(viol)),
+                "penalty": nu,
+            }
             history.append(entry)
             if primal <= o["constr_viol_tol"] and dual <= o["tol"] * dual_scale:
-                status, message = "converged", (f"converged in {iteration} iterations: primal infeasibility "
-                                                f"{primal:.2e}, dual infeasibility {dual:.2e}")
+                status, message = (
+                    "converged",
+                    (
+                        f"converged in {iteration} iterations: primal infeasibility "
+                        f"{primal:.2e}, dual infeasibility {dual:.2e}"
+                    ),
+                )
                 break
             if iteration >= o["max_iter"]:
                 break
@@ -315,19 +346,22 @@ class SQP:
                 if delta is None:
                     break
                 d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                    H, c, A, g, y, (lam_y, lam_g))
+                    H, c, A, g, y, (lam_y, lam_g)
+                )
                 retries = 0
-                while not ok and retries < 3:   # a QP nonconvex off the working set: larger deltas
+                while not ok and retries < 3:  # a QP nonconvex off the working set: larger deltas
                     delta_up, H_up = self.regularized_hessian(y, lam_g, A, working, max(1e-2, 100 * delta))
                     if delta_up is None:
                         break
                     delta, H, retries = delta_up, H_up, retries + 1
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                        H, c, A, g, y, (lam_y, lam_g))
+                        H, c, A, g, y, (lam_y, lam_g)
+                    )
                 elastic = not ok
-                while elastic:      # elastic mode if the QP has no solution; nu raised until it helps
+                while elastic:  # elastic mode if the QP has no solution; nu raised until it helps
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                        H, c, A, g, y, (lam_y, lam_g), nu)
+                        H, c, A, g, y, (lam_y, lam_g), nu
+                    )
                     if not ok or linear_violation < (1 - 1e-6) * float(np.sum(viol)) or nu >= NU_MAX:
                         break
                     nu *= 10
@@ -342,23 +376,35 @@ class SQP:
                 working, first = qp_working, max(o["delta_min"], 10 * delta)
             t3, qp_time_before = time.perf_counter(), self.timing["qp"]
             if delta is None:
-                status, message = "regularization_failed", ("no Hessian regularization up to delta_max gave the "
-                                                            "KKT matrix the inertia of a convex QP")
+                status, message = (
+                    "regularization_failed",
+                    ("no Hessian regularization up to delta_max gave the KKT matrix the inertia of a convex QP"),
+                )
                 break
             now_active = qp_working[p.inequality]
-            entry.update(regularization=delta, qp_status=qp_status, qp_iterations=qp_iterations, elastic=elastic,
-                         qp_solves=attempt + 1, active_constraints=int(np.sum(now_active)),
-                         active_set_changes=int(np.sum(now_active != active)) if active is not None
-                         else int(np.sum(now_active)))
+            entry.update(
+                regularization=delta,
+                qp_status=qp_status,
+                qp_iterations=qp_iterations,
+                elastic=elastic,
+                qp_solves=attempt + 1,
+                active_constraints=int(np.sum(now_active)),
+                active_set_changes=int(np.sum(now_active != active)) if active is not None else int(np.sum(now_active)),
+            )
             active = now_active
             if not ok:
                 status = "qp_failed"
                 message = f"the QP solver {o['qpsol']} found no step, even in elastic mode ({qp_status})"
                 break
             if elastic and linear_violation >= (1 - 1e-6) * float(np.sum(viol)) and primal > o["constr_viol_tol"]:
-                status, message = "infeasible", ("the linearized constraints are infeasible and the elastic QP "
-                                                 "does not decrease their violation: a local minimum of the "
-                                                 "constraint violation")
+                status, message = (
+                    "infeasible",
+                    (
+                        "the linearized constraints are infeasible and the elastic QP "
+                        "does not decrease their violation: a local minimum of the "
+                        "constraint violation"
+                    ),
+                )
                 break
             # step 4
             nu = max(nu, 1.1 * float(np.max(np.abs(mu_g), initial=0.0)))
@@ -373,8 +419,9 @@ class SQP:
                     break
                 if alpha == 1.0 and o["second_order_correction"]:
                     g_shift = g_try - np.ravel(np.array(ca.mtimes(A, ca.DM(d))))
-                    d_soc, mu_y_soc, mu_g_soc, _, ok_soc, _, _ = self.solve_qp(H, c, A, g_shift, y, (mu_y, mu_g),
-                                                                               nu if elastic else None)
+                    d_soc, mu_y_soc, mu_g_soc, _, ok_soc, _, _ = self.solve_qp(
+                        H, c, A, g_shift, y, (mu_y, mu_g), nu if elastic else None
+                    )
                     if ok_soc:
                         y_try = np.clip(y + d_soc, lby, uby)
                         if self.merit(y_try, nu)[0] <= merit + ARMIJO * slope:
@@ -383,13 +430,22 @@ class SQP:
                 alpha /= 2
             t4 = time.perf_counter()
             self.timing["line_search"] += t4 - t3 - (self.timing["qp"] - qp_time_before)
-            entry.update(step_length=alpha if y_new is not None else 0.0, second_order_correction=soc,
-                         merit=merit, penalty=nu, time_s=t4 - t0,
-                         **{f"time_{part}_s": self.timing[part] - before[part] for part in self.timing})
+            entry.update(
+                step_length=alpha if y_new is not None else 0.0,
+                second_order_correction=soc,
+                merit=merit,
+                penalty=nu,
+                time_s=t4 - t0,
+                **{f"time_{part}_s": self.timing[part] - before[part] for part in self.timing},
+            )
             if o["verbose"]:
-                print(f"{iteration:4d} f={f:.8e} pr={primal:.2e} du={dual:.2e} delta={delta:.1e} "
-                      f"alpha={alpha:.2e}{' soc' if soc else ''} nu={nu:.2e} active={entry['active_constraints']} "
-                      f"changes={entry['active_set_changes']} qp={qp_status}{' elastic' if elastic else ''} solves={attempt + 1} t={t4 - t0:.2f}", flush=True)
+                print(
+                    f"{iteration:4d} f={f:.8e} pr={primal:.2e} du={dual:.2e} delta={delta:.1e} "
+                    f"alpha={alpha:.2e}{' soc' if soc else ''} nu={nu:.2e} active={entry['active_constraints']} "
+                    f"changes={entry['active_set_changes']} qp={qp_status}{' elastic' if elastic else ''} "
+                    f"solves={attempt + 1} t={t4 - t0:.2f}",
+                    flush=True,
+                )
             if y_new is None:
                 status, message = "line_search_failed", "no step length down to 1e-10 decreased the l1 merit function"
                 break

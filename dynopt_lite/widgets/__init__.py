@@ -14,6 +14,7 @@ One module per subject; each imports :mod:`.base` and the library, never another
 
 The progress bar is used by most lessons and is importable from the package itself.
 """
+
 from .base import Panel, Progress, progress_bar, track
 
 __all__ = ["Panel", "Progress", "progress_bar", "track"]

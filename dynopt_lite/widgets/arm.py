@@ -19,6 +19,7 @@ new duration changes the grid spacing baked into every defect and the target is 
 ``final_grip_position`` condition; so each move builds the NLP afresh and only the starting point is
 reused.
 """
+
 from __future__ import annotations
 
 import ipywidgets as w
@@ -35,24 +36,45 @@ __all__ = ["ArmLiftPanel", "arm_lift_panel"]
 
 def _settings(solution: Solution) -> tuple:
     problem = solution.problem
-    return (float(problem.model.parameters["load_mass"]), float(problem.horizon),
-            tuple(float(v) for v in np.round(target_grip(problem), 9)))
+    return (
+        float(problem.model.parameters["load_mass"]),
+        float(problem.horizon),
+        tuple(float(v) for v in np.round(target_grip(problem), 9)),
+    )
 
 
 class ArmLiftPanel(Panel):
     """Re-solve the lift when the load mass, the duration or the target changes. Built by
     :func:`arm_lift_panel`."""
 
-    def __init__(self, start: Solution | None, load_mass: float, duration: float, target: tuple,
-                 formulation: str, nodes: int, formulation_options: dict | None, verify: bool,
-                 options: dict):
+    def __init__(
+        self,
+        start: Solution | None,
+        load_mass: float,
+        duration: float,
+        target: tuple,
+        formulation: str,
+        nodes: int,
+        formulation_options: dict | None,
+        verify: bool,
+        options: dict,
+    ):
         self.warm = WarmStart(formulation, nodes, formulation_options, options)
         self.verify = bool(verify)
         style = {"description_width": "initial"}
 
         def slider(value, low, high, step, description):
-            return w.FloatSlider(value=value, min=low, max=high, step=step, description=description,
-                                 readout_format=".2f", continuous_update=False, style=style)
+            return w.FloatSlider(
+                value=value,
+                min=low,
+                max=high,
+                step=step,
+                description=description,
+                readout_format=".2f",
+                continuous_update=False,
+                style=style,
+            )
+
         self.load_mass = slider(load_mass, 0.0, 6.0, 0.5, "load mass (kg)")
         self.duration = slider(duration, 0.6, 2.0, 0.1, "duration T (s)")
         self.target_x = slider(target[0], 0.30, 0.55, 0.05, "target x (m)")
@@ -60,16 +82,25 @@ class ArmLiftPanel(Panel):
         self.target_z = slider(target[2], 0.0, 0.35, 0.05, "target z (m)")
         self.status = w.HTML()
         self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.load_mass, self.duration]),
-                              w.HBox([self.target_x, self.target_y, self.target_z]), self.status, self.output])
+        self.widget = w.VBox(
+            [
+                w.HBox([self.load_mass, self.duration]),
+                w.HBox([self.target_x, self.target_y, self.target_z]),
+                self.status,
+                self.output,
+            ]
+        )
         self.resimulation: dict | None = None
         self.warm_started = False
         self._connect([self.load_mass, self.duration, self.target_x, self.target_y, self.target_z])
         if start is not None:
-            self.warm.remember(start)                   # the first warm start
-        if start is not None and np.allclose(np.hstack(_settings(start)[:2] + _settings(start)[2]),
-                                             np.hstack((load_mass, duration) + tuple(target)), atol=1e-9):
-            self._accept(start, warm_started=False)     # show the given optimum without solving again
+            self.warm.remember(start)  # the first warm start
+        if start is not None and np.allclose(
+            np.hstack(_settings(start)[:2] + _settings(start)[2]),
+            np.hstack((load_mass, duration) + tuple(target)),
+            atol=1e-9,
+        ):
+            self._accept(start, warm_started=False)  # show the given optimum without solving again
         else:
             self.update()
 
@@ -96,16 +127,28 @@ class ArmLiftPanel(Panel):
     def _draw(self, solution: Solution) -> None:
         model = solution.problem.model
         load, duration, target = _settings(solution)
-        check = ("" if self.resimulation is None else
-                 f"; re-simulated grip {1000 * self.resimulation['grip_distance']:.2g} mm from the target")
-        self.status.value = solve_status(solution, self.warm_started,
-                                         f"load {load:.2f} kg, T = {duration:.2f} s: effort "
-                                         f"<b>{solution.cost:.5g}</b> s{check}")
+        check = (
+            ""
+            if self.resimulation is None
+            else f"; re-simulated grip {1000 * self.resimulation['grip_distance']:.2g} mm from the target"
+        )
+        self.status.value = solve_status(
+            solution,
+            self.warm_started,
+            f"load {load:.2f} kg, T = {duration:.2f} s: effort <b>{solution.cost:.5g}</b> s{check}",
+        )
         fig, (ax_s, ax_u) = plt.subplots(1, 2, figsize=(10, 3.6))
         points = np.asarray(model_points(solution))
         for k in np.linspace(0, solution.nodes - 1, 6).round().astype(int):
-            ax_s.plot(points[:, 0, k], points[:, 2, k], "-o", color="C0", ms=2, lw=1.2,
-                      alpha=0.3 + 0.7 * k / (solution.nodes - 1))
+            ax_s.plot(
+                points[:, 0, k],
+                points[:, 2, k],
+                "-o",
+                color="C0",
+                ms=2,
+                lw=1.2,
+                alpha=0.3 + 0.7 * k / (solution.nodes - 1),
+            )
         grip = grip_position(solution.q, model=model)
         ax_s.plot(grip[0], grip[2], ":", color="C1", label="grip path")
         ax_s.plot(target[0], target[2], "x", color="C3", ms=8, label="target")
@@ -129,10 +172,18 @@ def model_points(solution: Solution) -> np.ndarray:
     return joint_positions(solution.q, model=solution.problem.model)
 
 
-def arm_lift_panel(start: Solution | None = None, *, load_mass: float | None = None,
-                   duration: float | None = None, target=None, formulation: str | None = None,
-                   nodes: int | None = None, formulation_options: dict | None = None, verify: bool = True,
-                   **options) -> ArmLiftPanel:
+def arm_lift_panel(
+    start: Solution | None = None,
+    *,
+    load_mass: float | None = None,
+    duration: float | None = None,
+    target=None,
+    formulation: str | None = None,
+    nodes: int | None = None,
+    formulation_options: dict | None = None,
+    verify: bool = True,
+    **options,
+) -> ArmLiftPanel:
     """The lift as a function of load mass, duration and target: each slider release re-solves
     :func:`~dynopt_lite.examples.arm.lifting_problem` with :func:`dynopt_lite.solve`.
 
@@ -170,10 +221,13 @@ def arm_lift_panel(start: Solution | None = None, *, load_mass: float | None = N
     target = tuple(start_target if target is None else (float(v) for v in target))
     if len(target) != 3:
         raise ValueError(f"arm_lift_panel: target must be 3 coordinates in m; got {target!r}")
-    for name, value, low, high in (("load_mass", load_mass, 0.0, 6.0), ("duration", duration, 0.6, 2.0),
-                                   ("target x", target[0], 0.30, 0.55), ("target y", target[1], -0.35, 0.0),
-                                   ("target z", target[2], 0.0, 0.35)):
+    for name, value, low, high in (
+        ("load_mass", load_mass, 0.0, 6.0),
+        ("duration", duration, 0.6, 2.0),
+        ("target x", target[0], 0.30, 0.55),
+        ("target y", target[1], -0.35, 0.0),
+        ("target z", target[2], 0.0, 0.35),
+    ):
         if not low <= value <= high:
             raise ValueError(f"arm_lift_panel: {name} {value!r} lies outside its slider range [{low}, {high}]")
-    return ArmLiftPanel(start, load_mass, duration, target, formulation, nodes, formulation_options,
-                        verify, options)
+    return ArmLiftPanel(start, load_mass, duration, target, formulation, nodes, formulation_options, verify, options)

@@ -22,6 +22,7 @@ own cost and constraint functions on the result. Tests drive them without a brow
 ``.value``. The example panels (one module each) import this module and the library only, never each
 other.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,6 +73,7 @@ class Panel:
         """Draw ``fig`` into the output area (and close it, so that it is not shown twice)."""
         from IPython import get_ipython
         from IPython.display import display
+
         self.figure = fig
         if get_ipython() is not None:  # outside IPython (tests) there is nowhere to draw
             with self.output:
@@ -84,17 +86,17 @@ class Panel:
         self.status.value = f"<b style='color:#b00'>{escape(self.error)}</b>"
 
 
-
-
 def solve_status(solution: Solution, warm_started: bool | None = None, details: str = "") -> str:
     """The HTML status line of a solve: its status (green on success, red otherwise), formulation,
     grid, iterations, whether it was warm started and its wall time; ``details`` (HTML) follows on a
     second line, and the solver's message on a third when the solve failed."""
     colour = "#070" if solution.success else "#b00"
     warm = ", warm start" if warm_started else ""
-    line = (f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
-            f"({solution.formulation}, {solution.nodes} nodes, {solution.stats.get('iterations')} iterations"
-            f"{warm}, {solution.stats.get('wall_time_s', float('nan')):.2g} s)")
+    line = (
+        f"<span style='color:{colour}'><b>{escape(solution.status)}</b></span> "
+        f"({solution.formulation}, {solution.nodes} nodes, {solution.stats.get('iterations')} iterations"
+        f"{warm}, {solution.stats.get('wall_time_s', float('nan')):.2g} s)"
+    )
     if details:
         line += f"<br>{details}"
     if not solution.success:
@@ -133,9 +135,16 @@ def constraint_usage(solution: Solution, verification: Verification) -> dict:
     return usage
 
 
-def solve_from_last(problem: Problem, last_success: Solution | None, formulation: str, nodes: int, cold_guess,
-                    formulation_options: dict | None = None, options: dict | None = None,
-                    warm_options: dict | None = None) -> tuple[Solution, bool]:
+def solve_from_last(
+    problem: Problem,
+    last_success: Solution | None,
+    formulation: str,
+    nodes: int,
+    cold_guess,
+    formulation_options: dict | None = None,
+    options: dict | None = None,
+    warm_options: dict | None = None,
+) -> tuple[Solution, bool]:
     """Solve ``problem`` first from ``last_success`` stretched to the problem's horizon
     (:func:`dynopt_lite.guesses.time_scaled_guess`, with ``warm_options`` added to ``options``), then,
     if there is none or that solve fails, from ``cold_guess``.
@@ -161,8 +170,14 @@ def solve_from_last(problem: Problem, last_success: Solution | None, formulation
     settings = {"formulation_options": dict(formulation_options or {})}
     options = dict(options or {})
     if last_success is not None:
-        solution = solve(problem, formulation, nodes, initial_guess=time_scaled_guess(last_success, problem),
-                         **settings, **{**(warm_options or {}), **options})
+        solution = solve(
+            problem,
+            formulation,
+            nodes,
+            initial_guess=time_scaled_guess(last_success, problem),
+            **settings,
+            **{**(warm_options or {}), **options},
+        )
         if solution.success:
             return solution, True
     return solve(problem, formulation, nodes, initial_guess=cold_guess, **settings, **options), False
@@ -176,8 +191,14 @@ class WarmStart:
     owns one; :meth:`remember` lets it seed the sequence with an optimum it was given.
     """
 
-    def __init__(self, formulation: str, nodes: int, formulation_options: dict | None = None,
-                 options: dict | None = None, warm_options: dict | None = None):
+    def __init__(
+        self,
+        formulation: str,
+        nodes: int,
+        formulation_options: dict | None = None,
+        options: dict | None = None,
+        warm_options: dict | None = None,
+    ):
         self.formulation, self.nodes = formulation, int(nodes)
         self.formulation_options = dict(formulation_options or {})
         self.options, self.warm_options = dict(options or {}), dict(warm_options or {})
@@ -190,8 +211,16 @@ class WarmStart:
 
     def solve(self, problem: Problem, cold_guess) -> tuple[Solution, bool]:
         """(solution, warm started) of ``problem``; see :func:`solve_from_last`."""
-        solution, warm = solve_from_last(problem, self.last_success, self.formulation, self.nodes, cold_guess,
-                                         self.formulation_options, self.options, self.warm_options)
+        solution, warm = solve_from_last(
+            problem,
+            self.last_success,
+            self.formulation,
+            self.nodes,
+            cold_guess,
+            self.formulation_options,
+            self.options,
+            self.warm_options,
+        )
         self.remember(solution)
         return solution, warm
 
@@ -210,6 +239,7 @@ class Progress:
         self.widget = w.HBox([self.bar, self.label])
         if display:
             from IPython.display import display as show
+
             show(self.widget)
 
     def __call__(self, done: int, total: int, label: str = "") -> None:
@@ -253,7 +283,6 @@ def track(items, description: str = "", display: bool = True):
     for i, item in enumerate(items):
         yield item
         progress(i + 1, len(items), str(item))
-
 
 
 def nice_step(lower: float, upper: float) -> float:

@@ -17,6 +17,7 @@ grid spacing baked into every collocation defect, and the step length is a numbe
 ``landing`` boundary condition, not a model parameter; so each move builds the NLP afresh and only the
 starting point is reused.
 """
+
 from __future__ import annotations
 
 import ipywidgets as w
@@ -43,19 +44,44 @@ class GaitStepPanel(Panel):
     """Re-solve the periodic step when the speed or the step length changes. Built by
     :func:`gait_step_panel`."""
 
-    def __init__(self, start: Solution | None, speed: float, step_length: float, speed_range: tuple,
-                 step_length_range: tuple, formulation: str, nodes: int, formulation_options: dict | None,
-                 verify: bool, options: dict):
-        self.warm = WarmStart(formulation, nodes, formulation_options, options,
-                              warm_options={"ipopt.mu_init": WARM_START_MU_INIT})
+    def __init__(
+        self,
+        start: Solution | None,
+        speed: float,
+        step_length: float,
+        speed_range: tuple,
+        step_length_range: tuple,
+        formulation: str,
+        nodes: int,
+        formulation_options: dict | None,
+        verify: bool,
+        options: dict,
+    ):
+        self.warm = WarmStart(
+            formulation, nodes, formulation_options, options, warm_options={"ipopt.mu_init": WARM_START_MU_INIT}
+        )
         self.verify = bool(verify)
         style = {"description_width": "initial"}
-        self.speed = w.FloatSlider(value=speed, min=speed_range[0], max=speed_range[1], step=speed_range[2],
-                                   description="speed V (m/s)", readout_format=".2f",
-                                   continuous_update=False, style=style)
-        self.step_length = w.FloatSlider(value=step_length, min=step_length_range[0], max=step_length_range[1],
-                                         step=step_length_range[2], description="step length S (m)",
-                                         readout_format=".2f", continuous_update=False, style=style)
+        self.speed = w.FloatSlider(
+            value=speed,
+            min=speed_range[0],
+            max=speed_range[1],
+            step=speed_range[2],
+            description="speed V (m/s)",
+            readout_format=".2f",
+            continuous_update=False,
+            style=style,
+        )
+        self.step_length = w.FloatSlider(
+            value=step_length,
+            min=step_length_range[0],
+            max=step_length_range[1],
+            step=step_length_range[2],
+            description="step length S (m)",
+            readout_format=".2f",
+            continuous_update=False,
+            style=style,
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([w.HBox([self.speed, self.step_length]), self.status, self.output])
@@ -64,9 +90,9 @@ class GaitStepPanel(Panel):
         self.warm_started = False
         self._connect([self.speed, self.step_length])
         if start is not None:
-            self.warm.remember(start)                     # the first warm start
+            self.warm.remember(start)  # the first warm start
         if start is not None and step_of(start) == (step_length, speed):
-            self._accept(start, warm_started=False)      # show the given optimum without solving again
+            self._accept(start, warm_started=False)  # show the given optimum without solving again
         else:
             self.update()
 
@@ -91,21 +117,36 @@ class GaitStepPanel(Panel):
         step_length, speed = step_of(solution)
         report = self.admissibility
         failed = [name for name, ok in report["checks"].items() if not ok]
-        admissible = ("<span style='color:#070'>admissible</span>" if report["admissible"] else
-                      "<span style='color:#b00'>not admissible: " + ", ".join(failed) + "</span>")
-        landing = ("" if self.resimulation is None else
-                   f"; re-simulated landing {100 * self.resimulation['landing_distance']:.2g} cm from (S, 0)")
+        admissible = (
+            "<span style='color:#070'>admissible</span>"
+            if report["admissible"]
+            else "<span style='color:#b00'>not admissible: " + ", ".join(failed) + "</span>"
+        )
+        landing = (
+            ""
+            if self.resimulation is None
+            else f"; re-simulated landing {100 * self.resimulation['landing_distance']:.2g} cm from (S, 0)"
+        )
         self.status.value = solve_status(
-            solution, self.warm_started,
+            solution,
+            self.warm_started,
             f"S = {step_length:.2f} m, V = {speed:.2f} m/s, T = {solution.problem.horizon:.3g} s: "
-            f"cost <b>{solution.cost:.5g}</b> N² m² s{landing}; {admissible}")
+            f"cost <b>{solution.cost:.5g}</b> N² m² s{landing}; {admissible}",
+        )
         fig, (ax_s, ax_j) = plt.subplots(1, 2, figsize=(10, 3.6), gridspec_kw={"width_ratios": [1.3, 1]})
         points = model.joint_positions(solution.q)
         chains = (("stance_foot", "stance_knee", "hip", "trunk_top"), ("hip", "swing_knee", "swing_foot"))
         for k in np.linspace(0, solution.nodes - 1, 7).round().astype(int):
             for chain, shade in zip(chains, ("C0", "C1")):
-                ax_s.plot([points[name][0, k] for name in chain], [points[name][1, k] for name in chain],
-                          "-o", color=shade, ms=2, lw=1.2, alpha=0.35 + 0.65 * k / (solution.nodes - 1))
+                ax_s.plot(
+                    [points[name][0, k] for name in chain],
+                    [points[name][1, k] for name in chain],
+                    "-o",
+                    color=shade,
+                    ms=2,
+                    lw=1.2,
+                    alpha=0.35 + 0.65 * k / (solution.nodes - 1),
+                )
         ax_s.plot(points["swing_foot"][0], points["swing_foot"][1], ":", color="C1", lw=1, label="swing foot")
         ax_s.axhline(0.0, color="0.4", lw=1)
         ax_s.set_aspect("equal")
@@ -122,11 +163,19 @@ class GaitStepPanel(Panel):
         self._show(fig)
 
 
-def gait_step_panel(start: Solution | None = None, *, speed: float | None = None,
-                    step_length: float | None = None, speed_range: tuple = (0.8, 1.8, 0.05),
-                    step_length_range: tuple = (0.4, 0.8, 0.05), formulation: str | None = None,
-                    nodes: int | None = None, formulation_options: dict | None = None, verify: bool = True,
-                    **options) -> GaitStepPanel:
+def gait_step_panel(
+    start: Solution | None = None,
+    *,
+    speed: float | None = None,
+    step_length: float | None = None,
+    speed_range: tuple = (0.8, 1.8, 0.05),
+    step_length_range: tuple = (0.4, 0.8, 0.05),
+    formulation: str | None = None,
+    nodes: int | None = None,
+    formulation_options: dict | None = None,
+    verify: bool = True,
+    **options,
+) -> GaitStepPanel:
     """The walking step as a function of speed and step length: each slider release re-solves
     :func:`~dynopt_lite.examples.gait.step_problem` with :func:`dynopt_lite.solve`, warm started from
     the previous optimum, and reports the re-simulated landing error and the admissibility checks.
@@ -136,7 +185,8 @@ def gait_step_panel(start: Solution | None = None, *, speed: float | None = None
     start : Solution, optional
         An optimum of ``step_problem`` to show first (no solve at construction, unless ``speed`` or
         ``step_length`` differ from its own) and to warm start from; its formulation, grid,
-        formulation options, speed and step length are the defaults of the arguments below. Without it the panel solves once at construction, from
+        formulation options, speed and step length are the defaults of the arguments below. Without it the
+        panel solves once at construction, from
         :func:`~dynopt_lite.examples.gait.initial_guess`.
     speed, step_length : float, optional
         Starting slider values, m/s and m (default: the start's, else 1.2 m/s and 0.6 m).
@@ -173,5 +223,15 @@ def gait_step_panel(start: Solution | None = None, *, speed: float | None = None
     for name, value, (low, high, _) in (("speed", speed, speed_range), ("step_length", step_length, step_length_range)):
         if not low <= value <= high:
             raise ValueError(f"gait_step_panel: {name} {value!r} lies outside its slider range [{low}, {high}]")
-    return GaitStepPanel(start, speed, step_length, speed_range, step_length_range, formulation, nodes,
-                         formulation_options, verify, options)
+    return GaitStepPanel(
+        start,
+        speed,
+        step_length,
+        speed_range,
+        step_length_range,
+        formulation,
+        nodes,
+        formulation_options,
+        verify,
+        options,
+    )

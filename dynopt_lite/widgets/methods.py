@@ -14,6 +14,7 @@ Each follows :mod:`dynopt_lite.widgets.base` (controls with ``continuous_update=
 :func:`~dynopt_lite.models.oscillator_exact` and :func:`~dynopt_lite.stability.amplification`.
 Tests drive them without a browser by setting ``.value``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,8 +35,17 @@ from ..stability import amplification
 from ..validation import check_choice
 from .base import Panel
 
-__all__ = ["FiniteDifferenceError", "FiniteDifferencePanel", "StabilityPanel", "StabilityView",
-           "TranscriptionPanel", "TranscriptionView", "fd_step_panel", "stability_panel", "transcription_panel"]
+__all__ = [
+    "FiniteDifferenceError",
+    "FiniteDifferencePanel",
+    "StabilityPanel",
+    "StabilityView",
+    "TranscriptionPanel",
+    "TranscriptionView",
+    "fd_step_panel",
+    "stability_panel",
+    "transcription_panel",
+]
 
 _STYLE = {"description_width": "initial"}
 #: relative steps of central differences that :func:`fd_step_panel` evaluates at construction
@@ -77,9 +87,17 @@ class FiniteDifferencePanel(Panel):
         self.curve: dict[float, float] = {}
         for value in sweep:
             self.curve[float(value)] = self._evaluate(float(value)).error
-        self.step = w.FloatLogSlider(value=step, base=10, min=step_range[0], max=step_range[1], step=0.25,
-                                     description="relative step δ", readout_format=".1e",
-                                     continuous_update=False, style=_STYLE)
+        self.step = w.FloatLogSlider(
+            value=step,
+            base=10,
+            min=step_range[0],
+            max=step_range[1],
+            step=0.25,
+            description="relative step δ",
+            readout_format=".1e",
+            continuous_update=False,
+            style=_STYLE,
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([self.step, self.status, self.output])
@@ -102,12 +120,18 @@ class FiniteDifferencePanel(Panel):
         self.result, self.error = result, None
         self.curve[result.step] = result.error
         best = min(self.curve, key=self.curve.get)
-        regime = ("round-off dominates: a larger step helps" if result.step < best else
-                  "truncation dominates: a smaller step helps" if result.step > best else
-                  "the best step found so far")
-        self.status.value = (f"δ = {result.step:.1e}: relative error of the {_stacked(self.reference).shape[0]} "
-                             f"gradients <b>{result.error:.2e}</b> ({result.simulations} simulations, against 1 "
-                             f"for the direct method); {regime}")
+        regime = (
+            "round-off dominates: a larger step helps"
+            if result.step < best
+            else "truncation dominates: a smaller step helps"
+            if result.step > best
+            else "the best step found so far"
+        )
+        self.status.value = (
+            f"δ = {result.step:.1e}: relative error of the {_stacked(self.reference).shape[0]} "
+            f"gradients <b>{result.error:.2e}</b> ({result.simulations} simulations, against 1 "
+            f"for the direct method); {regime}"
+        )
         steps = np.array(sorted(self.curve))
         errors = np.array([self.curve[s] for s in steps])
         fig, ax = plt.subplots(figsize=(7, 3.8))
@@ -123,8 +147,14 @@ class FiniteDifferencePanel(Panel):
         self._show(fig)
 
 
-def fd_step_panel(problem: Problem | None = None, design=None, nodes: int = 101, step: float = 1e-6,
-                  step_range: tuple = (-13, -1), sweep=FD_SWEEP) -> FiniteDifferencePanel:
+def fd_step_panel(
+    problem: Problem | None = None,
+    design=None,
+    nodes: int = 101,
+    step: float = 1e-6,
+    step_range: tuple = (-13, -1),
+    sweep=FD_SWEEP,
+) -> FiniteDifferencePanel:
     """The error of central-difference design gradients against their relative step.
 
     Each release differences all gradients of the conventional formulation at the slider's step
@@ -152,8 +182,9 @@ def fd_step_panel(problem: Problem | None = None, design=None, nodes: int = 101,
     FiniteDifferencePanel
         ``result`` is a :class:`FiniteDifferenceError`; ``curve`` maps every step tried to its error.
     """
-    return FiniteDifferencePanel(isolator_problem() if problem is None else problem, design, nodes, step,
-                                 step_range, sweep)
+    return FiniteDifferencePanel(
+        isolator_problem() if problem is None else problem, design, nodes, step, step_range, sweep
+    )
 
 
 # -- lessons 04 and 06: what a formulation builds, and how accurate it is -------------------------
@@ -195,10 +226,18 @@ class TranscriptionPanel(Panel):
         self.problem = problem
         state = problem.initial_state
         self._initial = (float(state[0][0]), float(state[1][0]))
-        self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation",
-                                      style=_STYLE)
-        self.nodes = w.IntSlider(value=nodes, min=nodes_range[0], max=nodes_range[1], step=nodes_range[2],
-                                 description="nodes N + 1", continuous_update=False, style=_STYLE)
+        self.formulation = w.Dropdown(
+            options=list(formulations), value=formulation, description="formulation", style=_STYLE
+        )
+        self.nodes = w.IntSlider(
+            value=nodes,
+            min=nodes_range[0],
+            max=nodes_range[1],
+            step=nodes_range[2],
+            description="nodes N + 1",
+            continuous_update=False,
+            style=_STYLE,
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([w.HBox([self.formulation, self.nodes]), self.status, self.output])
@@ -225,9 +264,11 @@ class TranscriptionPanel(Panel):
         self.result, self.error = result, None
         self.history.setdefault(result.formulation, {})[result.nodes] = result.max_error
         rows, cols = result.pattern.shape
-        self.status.value = (f"{result.formulation}, {result.nodes} nodes: Jacobian {rows} x {cols} with "
-                             f"<b>{result.nonzeros}</b> nonzeros (density {result.nonzeros / (rows * cols):.1%}); "
-                             f"max |q - q_exact| at the nodes <b>{result.max_error:.2e}</b> m")
+        self.status.value = (
+            f"{result.formulation}, {result.nodes} nodes: Jacobian {rows} x {cols} with "
+            f"<b>{result.nonzeros}</b> nonzeros (density {result.nonzeros / (rows * cols):.1%}); "
+            f"max |q - q_exact| at the nodes <b>{result.max_error:.2e}</b> m"
+        )
         fig = plt.figure(figsize=(13, 4.4), constrained_layout=True)
         ax_j, ax_e, ax_h = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.2, 1, 1]})
         plot_sparsity(result.pattern, result.blocks, ax=ax_j, title=f"{result.formulation}: {result.nonzeros} nonzeros")
@@ -251,8 +292,13 @@ class TranscriptionPanel(Panel):
         self._show(fig)
 
 
-def transcription_panel(formulations=("tr", "hs"), formulation: str | None = None, nodes: int = 11,
-                        nodes_range: tuple = (5, 61, 2), problem: Problem | None = None) -> TranscriptionPanel:
+def transcription_panel(
+    formulations=("tr", "hs"),
+    formulation: str | None = None,
+    nodes: int = 11,
+    nodes_range: tuple = (5, 61, 2),
+    problem: Problem | None = None,
+) -> TranscriptionPanel:
     """What a simultaneous formulation builds and how accurate it is, as the grid changes.
 
     Each change draws the labelled constraint Jacobian of the formulation on that grid
@@ -285,8 +331,10 @@ def transcription_panel(formulations=("tr", "hs"), formulation: str | None = Non
     check_choice("formulation", formulation, formulations)
     problem = simulation_problem() if problem is None else problem
     if not isinstance(problem.model, Oscillator) or problem.design:
-        raise ValueError("transcription_panel: problem must be an oscillator response without design variables "
-                         "(its closed form is the reference), e.g. examples.oscillator.simulation_problem()")
+        raise ValueError(
+            "transcription_panel: problem must be an oscillator response without design variables "
+            "(its closed form is the reference), e.g. examples.oscillator.simulation_problem()"
+        )
     return TranscriptionPanel(problem, formulations, formulation, int(nodes), nodes_range)
 
 
@@ -321,9 +369,16 @@ class StabilityPanel(Panel):
 
     def __init__(self, formulations, omega_h: float, omega_h_range: tuple, periods: float):
         self.formulations, self.periods = list(formulations), float(periods)
-        self.omega_h = w.FloatSlider(value=omega_h, min=omega_h_range[0], max=omega_h_range[1],
-                                     step=omega_h_range[2], description="ω h", readout_format=".2f",
-                                     continuous_update=False, style=_STYLE)
+        self.omega_h = w.FloatSlider(
+            value=omega_h,
+            min=omega_h_range[0],
+            max=omega_h_range[1],
+            step=omega_h_range[2],
+            description="ω h",
+            readout_format=".2f",
+            continuous_update=False,
+            style=_STYLE,
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([self.omega_h, self.status, self.output])
@@ -334,8 +389,12 @@ class StabilityPanel(Panel):
     def _evaluate(self, omega_h: float) -> StabilityView:
         rho = {name: amplification(name, omega_h) for name in self.formulations}
         steps = int(np.ceil(self.periods * 2 * np.pi / omega_h))
-        free = Problem(Oscillator(damping=0.0, force_amplitude=0.0, stiffness=1.0), steps * omega_h,
-                       initial_state=([1.0], [0.0]), name="free_vibration")
+        free = Problem(
+            Oscillator(damping=0.0, force_amplitude=0.0, stiffness=1.0),
+            steps * omega_h,
+            initial_state=([1.0], [0.0]),
+            name="free_vibration",
+        )
         responses = {name: simulate_formulation(free, name, steps + 1) for name in self.formulations}
         return StabilityView(omega_h, rho, responses)
 
@@ -350,9 +409,13 @@ class StabilityPanel(Panel):
         for name, rho in result.amplification.items():
             self.history[name][result.omega_h] = rho
         unstable = result.unstable
-        verdict = ("<span style='color:#070'>every formulation is stable</span>" if not unstable else
-                   "<span style='color:#b00'>unstable: " + ", ".join(
-                       f"{name} (ρ = {result.amplification[name]:.3g})" for name in unstable) + "</span>")
+        verdict = (
+            "<span style='color:#070'>every formulation is stable</span>"
+            if not unstable
+            else "<span style='color:#b00'>unstable: "
+            + ", ".join(f"{name} (ρ = {result.amplification[name]:.3g})" for name in unstable)
+            + "</span>"
+        )
         self.status.value = f"ω h = {result.omega_h:.2f}: {verdict}"
         fig, (ax_r, ax_q, ax_h) = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [0.8, 1.3, 1]})
         names = list(result.amplification)
@@ -384,8 +447,9 @@ class StabilityPanel(Panel):
         self._show(fig)
 
 
-def stability_panel(formulations=SIMULTANEOUS, omega_h: float = 1.0, omega_h_range: tuple = (0.1, 4.0, 0.05),
-                    periods: float = 3.0) -> StabilityPanel:
+def stability_panel(
+    formulations=SIMULTANEOUS, omega_h: float = 1.0, omega_h_range: tuple = (0.1, 4.0, 0.05), periods: float = 3.0
+) -> StabilityPanel:
     """Every formulation's stability against the step: an omega h slider.
 
     Each release measures the amplification per step of each formulation's one-step map on the

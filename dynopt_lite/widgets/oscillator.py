@@ -8,6 +8,7 @@ Both follow :mod:`dynopt_lite.widgets.base`: they call :func:`dynopt_lite.simula
 :func:`dynopt_lite.solve` and :meth:`Solution.verify`, and evaluate the problem's own cost and
 constraint functions on the result. Tests drive them without a browser by setting ``.value``.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -73,9 +74,16 @@ class OscillatorExplorer(Panel):
         units = problem.model.parameter_units
         self.sliders = {}
         for d in problem.design:
-            slider = w.FloatSlider(value=d.start, min=d.lower, max=d.upper, step=nice_step(d.lower, d.upper),
-                                   description=f"{d.name} ({units.get(d.name, '-')})", readout_format=".3g",
-                                   continuous_update=False, style={"description_width": "initial"})
+            slider = w.FloatSlider(
+                value=d.start,
+                min=d.lower,
+                max=d.upper,
+                step=nice_step(d.lower, d.upper),
+                description=f"{d.name} ({units.get(d.name, '-')})",
+                readout_format=".3g",
+                continuous_update=False,
+                style={"description_width": "initial"},
+            )
             self.sliders[d.name] = slider
             setattr(self, d.name, slider)  # panel.k, panel.c
         self.status = w.HTML()
@@ -112,8 +120,14 @@ class OscillatorExplorer(Panel):
             violations[pc.name] = float(np.max(np.maximum(np.maximum(lower - values, values - upper), 0.0)))
             if pc.name == "displacement":
                 limit = float(np.max(upper))
-        return HandDesign(dict(zip(problem.design_names, map(float, design))), response, peak,
-                          float(np.max(np.abs(q))), limit, violations)
+        return HandDesign(
+            dict(zip(problem.design_names, map(float, design))),
+            response,
+            peak,
+            float(np.max(np.abs(q))),
+            limit,
+            violations,
+        )
 
     def _draw(self, result: HandDesign) -> None:
         r = result.response
@@ -121,8 +135,7 @@ class OscillatorExplorer(Panel):
         ax_q.plot(r.t, r.q[0], label="q(t)")
         if result.displacement_limit is not None:
             for sign in (1, -1):
-                ax_q.axhline(sign * result.displacement_limit, color="C3", ls="--",
-                             label="limit" if sign > 0 else None)
+                ax_q.axhline(sign * result.displacement_limit, color="C3", ls="--", label="limit" if sign > 0 else None)
         ax_q.set_ylabel("q (m)")
         ax_q.legend(loc="upper right")
         ax_a.plot(r.t, r.qdd[0], color="C1")
@@ -131,12 +144,16 @@ class OscillatorExplorer(Panel):
         design = ", ".join(f"{k} = {v:.3g}" for k, v in result.design.items())
         ax_q.set_title(design)
         fig.tight_layout()
-        verdict = ("<span style='color:#070'>feasible</span>" if result.feasible else
-                   "<span style='color:#b00'>violates " + ", ".join(
-                       f"{k} by {v:.3g}" for k, v in result.violations.items() if v > 0) + "</span>")
+        verdict = (
+            "<span style='color:#070'>feasible</span>"
+            if result.feasible
+            else "<span style='color:#b00'>violates "
+            + ", ".join(f"{k} by {v:.3g}" for k, v in result.violations.items() if v > 0)
+            + "</span>"
+        )
         peak = "" if result.peak is None else f"max |{self.problem.cost.peak_name}| = <b>{result.peak:.4g}</b>; "
         limit = "" if result.displacement_limit is None else f" (limit {result.displacement_limit:.3g} m)"
-        self.status.value = (f"{peak}max |q| = {result.peak_displacement:.4g} m{limit}: {verdict}")
+        self.status.value = f"{peak}max |q| = {result.peak_displacement:.4g} m{limit}: {verdict}"
         self._show(fig)
 
 
@@ -165,18 +182,42 @@ class IsolatorResolver(Panel):
     """Re-solve a design problem when its displacement limit, formulation or grid changes, warm
     started from the previous optimum. Built by :func:`isolator_resolver`."""
 
-    def __init__(self, problem_factory: Callable[..., Problem], limit: float, limit_range: tuple,
-                 formulation: str, formulations, nodes: int, nodes_range: tuple, backend: str,
-                 solver: str | None):
+    def __init__(
+        self,
+        problem_factory: Callable[..., Problem],
+        limit: float,
+        limit_range: tuple,
+        formulation: str,
+        formulations,
+        nodes: int,
+        nodes_range: tuple,
+        backend: str,
+        solver: str | None,
+    ):
         self.problem_factory, self.backend, self.solver = problem_factory, backend, solver
         style = {"description_width": "initial"}
-        self.limit = w.FloatSlider(value=limit, min=limit_range[0], max=limit_range[1], step=0.01,
-                                   description="displacement limit (m)", readout_format=".2f",
-                                   continuous_update=False, style=style)
-        self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation",
-                                      style=style)
-        self.nodes = w.IntSlider(value=nodes, min=nodes_range[0], max=nodes_range[1], step=nodes_range[2],
-                                 description="nodes", continuous_update=False, style=style)
+        self.limit = w.FloatSlider(
+            value=limit,
+            min=limit_range[0],
+            max=limit_range[1],
+            step=0.01,
+            description="displacement limit (m)",
+            readout_format=".2f",
+            continuous_update=False,
+            style=style,
+        )
+        self.formulation = w.Dropdown(
+            options=list(formulations), value=formulation, description="formulation", style=style
+        )
+        self.nodes = w.IntSlider(
+            value=nodes,
+            min=nodes_range[0],
+            max=nodes_range[1],
+            step=nodes_range[2],
+            description="nodes",
+            continuous_update=False,
+            style=style,
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([w.HBox([self.limit, self.formulation, self.nodes]), self.status, self.output])
@@ -193,8 +234,9 @@ class IsolatorResolver(Panel):
         guess = self._last_success if self._last_success is not None else "simulation"
         try:
             problem = self.problem_factory(displacement_limit=self.limit.value)
-            solution = solve(problem, self.formulation.value, self.nodes.value, self.backend, self.solver,
-                             initial_guess=guess)
+            solution = solve(
+                problem, self.formulation.value, self.nodes.value, self.backend, self.solver, initial_guess=guess
+            )
             check = solution.verify()
         except Exception as exc:
             self._fail(exc)
@@ -203,18 +245,24 @@ class IsolatorResolver(Panel):
         self.warm_started = isinstance(guess, Solution)
         if solution.success:
             self._last_success = solution
-            self.tradeoff.setdefault((solution.formulation, solution.nodes), {})[float(self.limit.value)] = \
-                float(solution.cost)
+            self.tradeoff.setdefault((solution.formulation, solution.nodes), {})[float(self.limit.value)] = float(
+                solution.cost
+            )
         self._draw(solution, check)
 
     def _draw(self, solution: Solution, check: Verification) -> None:
         problem = solution.problem
         design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
         worst = ", ".join(f"{name} {amount:.2g}" for name, amount in check.max_violation.items())
-        self.status.value = solve_status(solution, self.warm_started, (
-            f"design: <b>{design}</b>; cost {solution.cost:.5g}<br>"
-            f"verify(): true peak {check.peak if check.peak is None else format(check.peak, '.5g')}, "
-            f"worst violations between grid points: {worst}"))
+        self.status.value = solve_status(
+            solution,
+            self.warm_started,
+            (
+                f"design: <b>{design}</b>; cost {solution.cost:.5g}<br>"
+                f"verify(): true peak {check.peak if check.peak is None else format(check.peak, '.5g')}, "
+                f"worst violations between grid points: {worst}"
+            ),
+        )
         fig = plt.figure(figsize=(12, 4.5))
         grid = fig.add_gridspec(2, 2, width_ratios=[1.5, 1])
         ax_q = fig.add_subplot(grid[0, 0])
@@ -250,11 +298,17 @@ class IsolatorResolver(Panel):
         self._show(fig)
 
 
-def isolator_resolver(problem_factory: Callable[..., Problem] = isolator_problem,
-                      limit: float = ISOLATOR_DISPLACEMENT_LIMIT, limit_range: tuple = (0.2, 1.0),
-                      formulation: str = "tr", formulations=FORMULATIONS, nodes: int = 101,
-                      nodes_range: tuple = (21, 401, 10), backend: str = "casadi",
-                      solver: str | None = None) -> IsolatorResolver:
+def isolator_resolver(
+    problem_factory: Callable[..., Problem] = isolator_problem,
+    limit: float = ISOLATOR_DISPLACEMENT_LIMIT,
+    limit_range: tuple = (0.2, 1.0),
+    formulation: str = "tr",
+    formulations=FORMULATIONS,
+    nodes: int = 101,
+    nodes_range: tuple = (21, 401, 10),
+    backend: str = "casadi",
+    solver: str | None = None,
+) -> IsolatorResolver:
     """The optimum as a function of the displacement limit: a slider for the limit, a dropdown for the
     formulation and a slider for the number of nodes; each change re-solves with
     :func:`dynopt_lite.solve`, warm started from the previous optimum, and checks it with ``verify()``.
@@ -278,5 +332,6 @@ def isolator_resolver(problem_factory: Callable[..., Problem] = isolator_problem
         ``result`` is the last Solution and ``verification`` its Verification; ``tradeoff`` maps
         (formulation, nodes) to {displacement limit (m): optimal cost} of every successful solve.
     """
-    return IsolatorResolver(problem_factory, limit, limit_range, formulation, formulations, nodes,
-                            nodes_range, backend, solver)
+    return IsolatorResolver(
+        problem_factory, limit, limit_range, formulation, formulations, nodes, nodes_range, backend, solver
+    )

@@ -8,6 +8,7 @@
 Both follow :mod:`dynopt_lite.widgets.base` and compute through :func:`dynopt_lite.solve` and
 :meth:`Solution.verify` only. Tests drive them without a browser by setting ``.value``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,8 +38,17 @@ class ScalingPanel(Panel):
     """A solver dropdown and a scaling toggle over one NLP; every run is kept and compared. Built by
     :func:`scaling_panel`."""
 
-    def __init__(self, problem: Problem, formulation: str, nodes: int, solvers, solver: str, scaling: bool,
-                 initial_guess, options: dict):
+    def __init__(
+        self,
+        problem: Problem,
+        formulation: str,
+        nodes: int,
+        solvers,
+        solver: str,
+        scaling: bool,
+        initial_guess,
+        options: dict,
+    ):
         self.problem, self.formulation_name, self.nodes = problem, formulation, int(nodes)
         self.initial_guess, self.options = initial_guess, dict(options)
         self.solver = w.Dropdown(options=list(solvers), value=solver, description="solver", style=_STYLE)
@@ -55,8 +65,16 @@ class ScalingPanel(Panel):
         key = (self.solver.value, bool(self.scaling.value))
         try:
             if key not in self.runs:
-                self.runs[key] = solve(self.problem, self.formulation_name, self.nodes, _BACKEND_OF[key[0]], key[0],
-                                       scaling=key[1], initial_guess=self.initial_guess, **self.options)
+                self.runs[key] = solve(
+                    self.problem,
+                    self.formulation_name,
+                    self.nodes,
+                    _BACKEND_OF[key[0]],
+                    key[0],
+                    scaling=key[1],
+                    initial_guess=self.initial_guess,
+                    **self.options,
+                )
         except Exception as exc:  # show the message in the panel rather than in a log
             self._fail(exc)
             return
@@ -67,8 +85,9 @@ class ScalingPanel(Panel):
         if others and solution.success:
             spread = max(abs(s.cost / solution.cost - 1) for s in others)
             agreement = f"; largest relative difference from the other successful runs' costs {spread:.1e}"
-        self.status.value = solve_status(solution, details=f"{'scaled' if key[1] else 'unscaled'}: cost "
-                                                           f"<b>{solution.cost:.6g}</b>{agreement}")
+        self.status.value = solve_status(
+            solution, details=f"{'scaled' if key[1] else 'unscaled'}: cost <b>{solution.cost:.6g}</b>{agreement}"
+        )
         labels = [f"{solver}\n{'scaled' if scaled else 'unscaled'}" for solver, scaled in self.runs]
         iterations = [s.stats.get("iterations") or 0 for s in self.runs.values()]
         colours = ["C0" if scaled else "C1" for _, scaled in self.runs]
@@ -76,8 +95,11 @@ class ScalingPanel(Panel):
         ax_i.bar(labels, iterations, color=colours)
         ax_i.set_ylabel("iterations")
         ax_i.set_title("runs so far (blue: scaled, orange: unscaled)", fontsize=9)
-        reference = min(s.cost for s in self.runs.values() if s.success) if any(
-            s.success for s in self.runs.values()) else np.nan
+        reference = (
+            min(s.cost for s in self.runs.values() if s.success)
+            if any(s.success for s in self.runs.values())
+            else np.nan
+        )
         ax_c.bar(labels, [abs(s.cost / reference - 1) + 1e-16 for s in self.runs.values()], color=colours)
         ax_c.set_yscale("log")
         ax_c.set_ylabel("cost / lowest cost - 1")
@@ -87,9 +109,16 @@ class ScalingPanel(Panel):
         self._show(fig)
 
 
-def scaling_panel(problem: Problem | None = None, formulation: str = "cd", nodes: int = 61,
-                  solvers=("ipopt", "trust-constr"), solver: str = "ipopt",
-                  scaling: bool = True, initial_guess="simulation", **options) -> ScalingPanel:
+def scaling_panel(
+    problem: Problem | None = None,
+    formulation: str = "cd",
+    nodes: int = 61,
+    solvers=("ipopt", "trust-constr"),
+    solver: str = "ipopt",
+    scaling: bool = True,
+    initial_guess="simulation",
+    **options,
+) -> ScalingPanel:
     """One NLP, several solvers, scaling on or off: each change solves (once per solver and scaling)
     with :func:`dynopt_lite.solve` and adds the run to two bar charts, iterations and the cost's
     distance from the lowest cost found, so that what scaling changes (the iterations) and what it
@@ -151,10 +180,12 @@ class FormulationPanel(Panel):
 
     def __init__(self, problem: Problem, formulations, formulation: str, nodes: int, node_choices, options: dict):
         self.problem, self.options = problem, dict(options)
-        self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation",
-                                      style=_STYLE)
-        self.nodes = w.Dropdown(options=sorted(set(node_choices) | {int(nodes)}), value=int(nodes),
-                                description="nodes N + 1", style=_STYLE)
+        self.formulation = w.Dropdown(
+            options=list(formulations), value=formulation, description="formulation", style=_STYLE
+        )
+        self.nodes = w.Dropdown(
+            options=sorted(set(node_choices) | {int(nodes)}), value=int(nodes), description="nodes N + 1", style=_STYLE
+        )
         self.status = w.HTML()
         self.output = w.Output()
         self.widget = w.VBox([w.HBox([self.formulation, self.nodes]), self.status, self.output])
@@ -182,12 +213,19 @@ class FormulationPanel(Panel):
         self.error = None
         solution, stats = run.solution, run.solution.stats
         peak = "" if run.peak_error is None else f"; re-simulated peak off the cost by <b>{run.peak_error:.2%}</b>"
-        worst = ("; no constraint violated between the grid points" if run.worst is None else
-                 f"; worst violation between the grid points: {run.worst[0]} by {run.worst[1]:.2g}")
-        self.status.value = solve_status(solution, details=(
-            f"{stats.get('n_variables')} variables, {stats.get('n_equality')} equalities, "
-            f"{stats.get('n_inequality')} inequalities, {stats.get('jac_nnz')} Jacobian nonzeros; "
-            f"cost <b>{solution.cost:.6g}</b>{peak}{worst}"))
+        worst = (
+            "; no constraint violated between the grid points"
+            if run.worst is None
+            else f"; worst violation between the grid points: {run.worst[0]} by {run.worst[1]:.2g}"
+        )
+        self.status.value = solve_status(
+            solution,
+            details=(
+                f"{stats.get('n_variables')} variables, {stats.get('n_equality')} equalities, "
+                f"{stats.get('n_inequality')} inequalities, {stats.get('jac_nnz')} Jacobian nonzeros; "
+                f"cost <b>{solution.cost:.6g}</b>{peak}{worst}"
+            ),
+        )
         fig, (ax_w, ax_s) = plt.subplots(1, 2, figsize=(11, 3.8))
         for index, name in enumerate(self.formulation.options):
             runs = sorted(((n, r) for (f, n), r in self.runs.items() if f == name), key=lambda item: item[0])
@@ -196,8 +234,13 @@ class FormulationPanel(Panel):
             times = [r.solution.stats.get("wall_time_s", np.nan) for _, r in runs]
             errors = [max(r.peak_error or 0.0, 1e-8) for _, r in runs]
             ax_w.loglog(times, errors, "o-", color=f"C{index}", label=name)
-            ax_s.plot([n for n, _ in runs], [r.solution.stats.get("n_variables") for _, r in runs], "o-",
-                      color=f"C{index}", label=name)
+            ax_s.plot(
+                [n for n, _ in runs],
+                [r.solution.stats.get("n_variables") for _, r in runs],
+                "o-",
+                color=f"C{index}",
+                label=name,
+            )
             for (n, _), t, e in zip(runs, times, errors):
                 ax_w.annotate(str(n), (t, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
         current = (solution.stats.get("wall_time_s", np.nan), max(run.peak_error or 0.0, 1e-8))
@@ -213,8 +256,14 @@ class FormulationPanel(Panel):
         self._show(fig)
 
 
-def formulation_panel(problem: Problem | None = None, formulations=None, formulation: str = "tr",
-                      nodes: int = 51, node_choices=(26, 51, 101, 201), **options) -> FormulationPanel:
+def formulation_panel(
+    problem: Problem | None = None,
+    formulations=None,
+    formulation: str = "tr",
+    nodes: int = 51,
+    node_choices=(26, 51, 101, 201),
+    **options,
+) -> FormulationPanel:
     """Choosing a formulation: each choice of formulation and grid solves once with
     :func:`dynopt_lite.solve`, re-simulates the optimum with :meth:`Solution.verify` and adds the run to
     a work-precision picture (solve time against the re-simulated error of the peak) and to the

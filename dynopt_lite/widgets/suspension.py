@@ -11,6 +11,7 @@ The panel follows :mod:`dynopt_lite.widgets.base`: widgets as attributes (``heig
 fraction of its limit each constraint group uses in the re-simulation) and ``update()``. Tests set
 ``.value`` without a browser.
 """
+
 from __future__ import annotations
 
 import ipywidgets as w
@@ -27,27 +28,55 @@ __all__ = ["SuspensionPanel", "suspension_panel"]
 class SuspensionPanel(Panel):
     """Bump height, speed, seat-travel limit, formulation and grid -> the optimal design."""
 
-    def __init__(self, formulation: str = "cd", nodes: int = 101, node_choices=(101, 201, 401, 801),
-                 formulations=("cd", "tr", "hs", "newmark", "hermite", "spline"), **options):
+    def __init__(
+        self,
+        formulation: str = "cd",
+        nodes: int = 101,
+        node_choices=(101, 201, 401, 801),
+        formulations=("cd", "tr", "hs", "newmark", "hermite", "spline"),
+        **options,
+    ):
         self.options = {**SOLVER_OPTIONS["ipopt"], "ipopt.max_iter": 500, **options}
         self._resolvers: dict = {}
         self.verification = None
         self.usage: dict = {}
         style = {"description_width": "initial"}
-        self.height = w.FloatSlider(value=0.05, min=0.02, max=0.08, step=0.005, description="bump h (m)",
-                                    readout_format=".3f", continuous_update=False, style=style)
-        self.speed = w.FloatSlider(value=10.0, min=5.0, max=20.0, step=1.0, description="speed v (m/s)",
-                                   continuous_update=False, style=style)
-        self.seat_travel = w.FloatSlider(value=0.01, min=0.005, max=0.03, step=0.001,
-                                         description="seat travel limit (m)", readout_format=".3f",
-                                         continuous_update=False, style=style)
+        self.height = w.FloatSlider(
+            value=0.05,
+            min=0.02,
+            max=0.08,
+            step=0.005,
+            description="bump h (m)",
+            readout_format=".3f",
+            continuous_update=False,
+            style=style,
+        )
+        self.speed = w.FloatSlider(
+            value=10.0, min=5.0, max=20.0, step=1.0, description="speed v (m/s)", continuous_update=False, style=style
+        )
+        self.seat_travel = w.FloatSlider(
+            value=0.01,
+            min=0.005,
+            max=0.03,
+            step=0.001,
+            description="seat travel limit (m)",
+            readout_format=".3f",
+            continuous_update=False,
+            style=style,
+        )
         self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation")
         choices = sorted(set(node_choices) | {int(nodes)})
         self.nodes = w.Dropdown(options=choices, value=int(nodes), description="nodes N + 1")
         self.status = w.HTML()
         self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.height, self.speed, self.seat_travel]),
-                              w.HBox([self.formulation, self.nodes]), self.status, self.output])
+        self.widget = w.VBox(
+            [
+                w.HBox([self.height, self.speed, self.seat_travel]),
+                w.HBox([self.formulation, self.nodes]),
+                self.status,
+                self.output,
+            ]
+        )
         self._connect([self.height, self.speed, self.seat_travel, self.formulation, self.nodes])
         self.update()
 
@@ -76,12 +105,22 @@ class SuspensionPanel(Panel):
         limits = group_limits(problem)
         relative = {name: check.max_violation.get(name, 0.0) / limit for name, limit in limits.items()}
         worst = max(relative, key=relative.get)
-        peak = "" if check.peak is None else (f"verify(): true peak {check.peak:.4g} m/s² "
-                                              f"({100 * (check.peak / solution.cost - 1):+.1f} % of the cost); ")
+        peak = (
+            ""
+            if check.peak is None
+            else (
+                f"verify(): true peak {check.peak:.4g} m/s² "
+                f"({100 * (check.peak / solution.cost - 1):+.1f} % of the cost); "
+            )
+        )
         design = ", ".join(f"{k} = {v:.4g}" for k, v in solution.design.items())
-        self.status.value = solve_status(solution, details=(
-            f"peak seat acceleration <b>{solution.cost:.4g}</b> m/s²<br>{design}<br>{peak}worst violation "
-            f"between grid points / limit: {worst} {relative[worst]:.2%}"))
+        self.status.value = solve_status(
+            solution,
+            details=(
+                f"peak seat acceleration <b>{solution.cost:.4g}</b> m/s²<br>{design}<br>{peak}worst violation "
+                f"between grid points / limit: {worst} {relative[worst]:.2%}"
+            ),
+        )
         fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(11, 3.2), gridspec_kw={"width_ratios": [1.6, 1]})
         fine = check.times
         ax.plot(fine, check.trajectory(fine)[2][0], color="C0", lw=1, label="re-simulation")
@@ -92,8 +131,9 @@ class SuspensionPanel(Panel):
         ax.set_ylabel("seat acceleration zdd1 (m/s²)")
         ax.legend(loc="upper right", fontsize="small")
         names = list(usage)
-        ax_u.barh(names, [usage[name] for name in names],
-                  color=["C3" if usage[name] > 1 + 1e-3 else "C0" for name in names])
+        ax_u.barh(
+            names, [usage[name] for name in names], color=["C3" if usage[name] > 1 + 1e-3 else "C0" for name in names]
+        )
         ax_u.axvline(1.0, color="k", lw=0.8)
         ax_u.invert_yaxis()
         ax_u.set_xlabel("re-simulated max / limit")
