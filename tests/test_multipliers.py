@@ -180,3 +180,18 @@ def test_plot_history_draws_every_reported_quantity():
     assert len(objective.lines[0].get_xdata()) == ipopt.stats["iterations"] + 1
     with pytest.raises(TypeError, match="Solution"):
         plot_history([])
+
+
+@pytest.mark.parametrize("backend, solver", [("casadi", "ipopt"), ("scipy", "slsqp")])
+def test_conventional_multipliers_are_the_price_of_rattle_space(backend, solver):
+    """The nested formulation goes through the same Solution builder: its displacement rows (the
+    integrated response at the grid points) carry the same price, by central differences."""
+    solve = lambda problem: dl.solve(problem, "conventional", 101, backend, solver=solver)  # noqa: E731
+    solution = solve(isolator_problem())
+    assert solution.success, solution.message
+    assert len(solution.history) >= solution.stats["iterations"]
+    price = _central_difference(
+        lambda limit: isolator_problem(displacement_limit=limit), ISOLATOR_DISPLACEMENT_LIMIT, solve
+    )
+    assert multiplier_sum(solution, "displacement") == pytest.approx(abs(price), rel=0.02)
+    assert multiplier_sum(solution, "peak_force") == pytest.approx(1.0, abs=1e-4)
