@@ -438,7 +438,7 @@ def _arm_solution(load_mass: float = 2.0, duration: float = 1.0):
         return api.solve(problem, "tr", nodes, initial_guess=initial_guess(problem), formulation_options=options)
     base = _arm_solution()
     if duration != 1.0:
-        from .widgets_gait import time_scaled_guess
+        from .guesses import time_scaled_guess
 
         start = time_scaled_guess(base, problem)
     else:

@@ -20,7 +20,7 @@ map's entries; the terms with xi_{K}, eta_{K} are absent)
     G_qdd,k + R_qdd,k^T lambda_k - beta h^2 xi_k - gamma h eta_k
             - P_02 xi_{k+1} - P_12 eta_{k+1}                               = 0   (no xi_0, eta_0 term at k = 0)
 
-The conventional formulation's adjoint recursion (A1)-(A2) of :mod:`dynopt_lite.sensitivity`, run for
+The conventional formulation's adjoint recursion (A1)-(A2) of :mod:`dynopt_lite.formulations.sensitivity`, run for
 the one function psi with loads G, accumulates q_bar_k = G_q,k + P_00 pbar^q_{k+1} + P_10 pbar^qd_{k+1}
 (likewise qd_bar, qdd_bar), solves S_k^T lambda^A_k = qdd_bar_k + beta h^2 q_bar_k + gamma h qd_bar_k
 with S_k = R_qdd + gamma h R_qd + beta h^2 R_q (S_0 = R_qdd,0, load qdd_bar_0), and forms the predictor
@@ -40,11 +40,11 @@ Lagrangian vanishing: checked too.
 
 import numpy as np
 import pytest
-from dynopt_lite.sensitivity import adjoint_variables, residual_partials
 
 import dynopt_lite as dl
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.formulations.conventional import Conventional
+from dynopt_lite.formulations.sensitivity import adjoint_variables, residual_partials
 from dynopt_lite.nlp import NLP
 
 NODES = 101
@@ -66,7 +66,7 @@ def test_newmark_multipliers_are_the_conventional_adjoint_variables(beta, gamma)
     K, n = NODES, problem.model.n
 
     # psi = f + mu . P on the conventional formulation's functions of the nodal values
-    conv = Conventional(problem, NODES, beta, gamma)
+    conv = Conventional(problem, NODES, beta=beta, gamma=gamma)
     functions = conv.functions
     layout = functions.layout
     w = layout.pack(

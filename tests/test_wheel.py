@@ -50,17 +50,14 @@ def _environment_without_checkout():
 
 
 def _dependency_directories() -> list[str]:
-    """The test interpreter's site-packages directories (those added by .pth files included), never one
-    inside the checkout."""
+    """The test interpreter's site-packages directories (those added by .pth files included). One may
+    lie inside the checkout (CI's venv does): a site-packages directory holds no source of the
+    checkout, and its editable-install .pth file is not run when the directory is appended by a .pth
+    line."""
     found = []
     for entry in [*sysconfig.get_paths().values(), *sys.path]:
         path = Path(entry)
-        if (
-            path.name in ("site-packages", "dist-packages")
-            and path.is_dir()
-            and entry not in found
-            and not path.resolve().is_relative_to(ROOT)
-        ):
+        if path.name in ("site-packages", "dist-packages") and path.is_dir() and entry not in found:
             found.append(entry)
     return found
 
