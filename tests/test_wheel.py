@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from dynopt_lite.cli import EXIT_UNVERIFIED
+
 ROOT = Path(__file__).resolve().parent.parent
 SOLVE = ["solve", "suspension", "--formulation", "cd", "--nodes", "201", "--json"]
 COPY_IGNORE = shutil.ignore_patterns(
@@ -36,10 +38,10 @@ COPY_IGNORE = shutil.ignore_patterns(
 pytestmark = pytest.mark.slow
 
 
-def _run(argv, **kwargs):
-    """Run a command; a failure shows its output."""
+def _run(argv, expected=(0,), **kwargs):
+    """Run a command; an exit status outside ``expected`` fails and shows its output."""
     result = subprocess.run(argv, capture_output=True, text=True, timeout=600, **kwargs)
-    assert result.returncode == 0, f"{argv} failed ({result.returncode}):\n{result.stdout}\n{result.stderr}"
+    assert result.returncode in expected, f"{argv} failed ({result.returncode}):\n{result.stdout}\n{result.stderr}"
     return result
 
 
@@ -154,11 +156,17 @@ def test_installed_package_is_the_wheel_and_reads_its_own_data(environment):
 
 
 def test_installed_command_reproduces_the_checkout_solve(environment):
-    installed = json.loads(
-        _run([str(environment["script"]), *SOLVE], cwd=environment["cwd"], env=environment["env"]).stdout
-    )
+    """The same command from the wheel and from the checkout: the same row. At 201 points CD's
+    re-simulation exceeds a limit by more than the verification tolerance, so both may exit with the
+    documented status 3 (solved, not verified): the installed one must say the same as the checkout."""
+    solved = (0, EXIT_UNVERIFIED)
+    run = _run([str(environment["script"]), *SOLVE], solved, cwd=environment["cwd"], env=environment["env"])
+    installed = json.loads(run.stdout)
     checkout_env = dict(os.environ, PYTHONPATH=str(ROOT))
-    checkout = json.loads(_run([sys.executable, "-m", "dynopt_lite", *SOLVE], cwd=ROOT, env=checkout_env).stdout)
+    reference = _run([sys.executable, "-m", "dynopt_lite", *SOLVE], solved, cwd=ROOT, env=checkout_env)
+    checkout = json.loads(reference.stdout)
+    assert run.returncode == reference.returncode
+    assert installed["verified"] == checkout["verified"]
     assert installed["success"] is True and installed["status"] == checkout["status"]
     assert (installed["problem"], installed["formulation"], installed["nodes"]) == ("suspension", "cd", 201)
     assert math.isfinite(installed["cost"]) and installed["cost"] > 0
