@@ -19,6 +19,7 @@ process it started is left.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -269,11 +270,14 @@ def _outputs_text(page) -> str:
     return "\n".join(page.locator(".jp-OutputArea-output").all_inner_texts())
 
 
-def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
+@contextlib.contextmanager
+def _notebook_page(lab, notebook: str):
+    """A headless Chromium page on ``notebook`` in the running JupyterLab; on leaving, the browser is
+    closed and no Chromium process of this test may outlive it (stragglers are killed, then fail)."""
     assert CHROMIUM.exists(), (
         f"no browser at {CHROMIUM}: install Debian's package (apt-get install chromium) or set DYNOPT_LITE_CHROMIUM"
     )
-    from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
+    from playwright.sync_api import sync_playwright  # a missing Playwright fails here
 
     marker = f"--dynopt-browser-test={secrets.token_hex(8)}"  # Chromium ignores it; it marks our processes
     with sync_playwright() as playwright:
@@ -283,86 +287,75 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
             page.set_default_timeout(60_000)
-            page.goto(f"{lab['base']}/lab/tree/{lab['notebook']}?token={lab['token']}")
+            page.goto(f"{lab['base']}/lab/tree/{notebook}?token={lab['token']}")
             page.locator(".jp-Notebook").first.wait_for()
-            panel_cell = (
-                page.locator(".jp-CodeCell").filter(has=page.locator(".widget-slider").filter(has_text="bump h")).first
-            )
-            slider = panel_cell.locator(".widget-slider").filter(has_text="bump h")
-            status = panel_cell.locator(".widget-html").filter(has_text="peak seat acceleration")
-            clicks = run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
-            outputs = _outputs_text(page)
-            assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
-            print(f"Run All clicked {clicks} time(s)")
-
-            before = status.inner_text()
-            readout = slider.locator(".widget-readout")
-            value_before = readout.inner_text()
-            match = PEAK.search(before)
-            assert match and "Solve_Succeeded" in before, before
-
-            handle = slider.locator(".noUi-handle")
-            handle.focus()
-            page.keyboard.press("ArrowRight")  # one step: h 0.050 -> 0.055 m
-            expect(readout).not_to_have_text(value_before, timeout=10_000)
-            after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
-            assert float(readout.inner_text()) > float(value_before)
-            new_match = PEAK.search(after)
-            assert new_match and "Solve_Succeeded" in after, after
-            assert float(new_match.group(1)) != float(match.group(1)), (before, after)
+            yield page
         finally:
             browser.close()
     leftovers = _processes_mentioning(marker)
     for pid in leftovers:
         os.kill(pid, signal.SIGKILL)
     assert not leftovers, f"Chromium processes {leftovers} outlived browser.close() (killed)"
+
+
+def _run_panel(page, lab, slider_label: str, status_text: str):
+    """Run All until the cell with the slider labelled ``slider_label`` shows a status containing
+    ``status_text`` and every cell has run; no cell may have raised. Returns (slider, status, clicks)."""
+    panel_cell = (
+        page.locator(".jp-CodeCell").filter(has=page.locator(".widget-slider").filter(has_text=slider_label)).first
+    )
+    slider = panel_cell.locator(".widget-slider").filter(has_text=slider_label)
+    status = panel_cell.locator(".widget-html").filter(has_text=status_text)
+    clicks = run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
+    outputs = _outputs_text(page)
+    assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
+    return slider, status, clicks
+
+
+def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
+    from playwright.sync_api import expect
+
+    with _notebook_page(lab, lab["notebook"]) as page:
+        slider, status, clicks = _run_panel(page, lab, "bump h", "peak seat acceleration")
+        print(f"Run All clicked {clicks} time(s)")
+
+        before = status.inner_text()
+        readout = slider.locator(".widget-readout")
+        value_before = readout.inner_text()
+        match = PEAK.search(before)
+        assert match and "Solve_Succeeded" in before, before
+
+        handle = slider.locator(".noUi-handle")
+        handle.focus()
+        page.keyboard.press("ArrowRight")  # one step: h 0.050 -> 0.055 m
+        expect(readout).not_to_have_text(value_before, timeout=10_000)
+        after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
+        assert float(readout.inner_text()) > float(value_before)
+        new_match = PEAK.search(after)
+        assert new_match and "Solve_Succeeded" in after, after
+        assert float(new_match.group(1)) != float(match.group(1)), (before, after)
 
 
 def test_method_lesson_slider_recomputes_in_a_real_browser(lab):
-    assert CHROMIUM.exists(), (
-        f"no browser at {CHROMIUM}: install Debian's package (apt-get install chromium) or set DYNOPT_LITE_CHROMIUM"
-    )
-    from playwright.sync_api import expect, sync_playwright  # a missing Playwright fails here
+    from playwright.sync_api import expect
 
-    marker = f"--dynopt-browser-test={secrets.token_hex(8)}"
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(
-            executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox", "--disable-gpu", marker]
-        )
-        try:
-            page = browser.new_page(viewport={"width": 1400, "height": 1000})
-            page.set_default_timeout(60_000)
-            page.goto(f"{lab['base']}/lab/tree/{lab['method_notebook']}?token={lab['token']}")
-            page.locator(".jp-Notebook").first.wait_for()
-            panel_cell = (
-                page.locator(".jp-CodeCell").filter(has=page.locator(".widget-slider").filter(has_text="ω h")).first
-            )
-            slider = panel_cell.locator(".widget-slider").filter(has_text="ω h")
-            status = panel_cell.locator(".widget-html").filter(has_text="ω h =")
-            run_all_until(page, lab, lambda: slider.count() > 0 and status.count() > 0 and _all_executed(page))
-            outputs = _outputs_text(page)
-            assert "Traceback (most recent call last)" not in outputs, outputs[-4000:]
+    with _notebook_page(lab, lab["method_notebook"]) as page:
+        slider, status, _ = _run_panel(page, lab, "ω h", "ω h =")
 
-            before = status.inner_text()
-            assert "ω h = 1.00" in before and "every formulation is stable" in before, before
-            readout = slider.locator(".widget-readout")
-            handle = slider.locator(".noUi-handle")
-            handle.focus()
-            page.keyboard.press("ArrowRight")  # one step: omega h 1.00 -> 1.05
-            expect(readout).to_have_text("1.05", timeout=10_000)
-            after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
-            assert "ω h = 1.05" in after and "every formulation is stable" in after, after
+        before = status.inner_text()
+        assert "ω h = 1.00" in before and "every formulation is stable" in before, before
+        readout = slider.locator(".widget-readout")
+        handle = slider.locator(".noUi-handle")
+        handle.focus()
+        page.keyboard.press("ArrowRight")  # one step: omega h 1.00 -> 1.05
+        expect(readout).to_have_text("1.05", timeout=10_000)
+        after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
+        assert "ω h = 1.05" in after and "every formulation is stable" in after, after
 
-            readout.click()  # type a value into the readout, as a user may
-            page.keyboard.press("Control+A")
-            page.keyboard.type("2.1")
-            page.keyboard.press("Enter")
-            expect(readout).to_have_text("2.10", timeout=10_000)
-            beyond = _wait_for_change(page, status, after, RESOLVE_TIMEOUT)
-            assert "ω h = 2.10" in beyond and "unstable: cd" in beyond, beyond
-        finally:
-            browser.close()
-    leftovers = _processes_mentioning(marker)
-    for pid in leftovers:
-        os.kill(pid, signal.SIGKILL)
-    assert not leftovers, f"Chromium processes {leftovers} outlived browser.close() (killed)"
+        readout.click()  # type a value into the readout, as a user may
+        page.keyboard.press("Control+A")
+        page.keyboard.type("2.1")
+        page.keyboard.press("Enter")
+        expect(readout).to_have_text("2.10", timeout=10_000)
+        beyond = _wait_for_change(page, status, after, RESOLVE_TIMEOUT)
+        assert "ω h = 2.10" in beyond and "unstable: cd" in beyond, beyond
