@@ -168,14 +168,62 @@ def _ex_02_2():
     )
 
 
-# -- 03 first-order collocation --------------------------------------------------------------------
+# -- 03 optimality conditions ----------------------------------------------------------------------
+@exercise(
+    "03.1",
+    "dJ*/dd (N/m), the change of the optimal peak force per metre of initial displacement d at d = 0, HS at 101 nodes",
+    "either difference two optima re-solved at d = +-1e-3 m, or read it off one solve: the sensitivity "
+    "theorem links it to the multiplier of the initial_state group's first row (mind the sign).",
+    rtol=0.02,
+)
+def _ex_03_1():
+    return float(-_isolator_solution("hs", 101).multipliers["initial_state"][0])
+
+
+@exercise(
+    "03.2",
+    "the multiplier nu_k of the stiffness's upper bound (N per N/m) when k_max is 0.8 times the optimal k, HS at "
+    "101 nodes",
+    "narrow the bound with dataclasses.replace on problem.design; the multiplier is in "
+    "solution.multipliers['bounds:design'] and equals -dJ*/dk_max.",
+    rtol=0.02,
+)
+def _ex_03_2():
+    from dataclasses import replace
+
+    from . import api
+    from .examples.oscillator import isolator_problem
+
+    problem = isolator_problem()
+    k_max = 0.8 * _isolator_solution("hs", 101).design["k"]
+    design = [
+        replace(variable, upper=k_max, start=(variable.lower + k_max) / 2) if variable.name == "k" else variable
+        for variable in problem.design
+    ]
+    bounded = api.solve(problem.replace(design=design), "hs", 101)
+    return float(bounded.multipliers["bounds:design"][[v.name for v in design].index("k")])
+
+
+@exercise(
+    "03.3",
+    "(price of rattle space of TR, of HS, of CD), N/m, each on 101 nodes",
+    "multiplier_sum(solution, 'displacement') of each solve; the three agree to a few per cent.",
+    rtol=1e-3,
+)
+def _ex_03_3():
+    from .multipliers import multiplier_sum
+
+    return tuple(multiplier_sum(_isolator_solution(name, 101), "displacement") for name in ("tr", "hs", "cd"))
+
+
+# -- 04 first-order collocation --------------------------------------------------------------------
 @exercise(
     "04.1",
     "(order of TR's velocity error, order of HS's velocity error) between 201 and 401 nodes",
     "log2 of the ratio of the errors of qd at the grid points on two grids that halve h.",
     atol=0.15,
 )
-def _ex_03_1():
+def _ex_04_1():
     return (_order("tr", 201, 401, which=1), _order("hs", 201, 401, which=1))
 
 
@@ -185,7 +233,7 @@ def _ex_03_1():
     "fit C in e = C h^2 on TR at 101 nodes, solve C h^2 = e_HS(51) for h, nodes = T / h + 1.",
     rtol=0.05,
 )
-def _ex_03_2():
+def _ex_04_2():
     from .examples.oscillator import simulation_problem
 
     horizon = simulation_problem().horizon
@@ -198,7 +246,7 @@ def _ex_03_2():
     "the number of constraint-Jacobian nonzeros of TR with accelerations as variables at 101 nodes",
     "count the unknowns each row touches: both defects, the residual at every node, the initial conditions.",
 )
-def _ex_03_3():
+def _ex_04_3():
     from .api import transcribe
     from .examples.oscillator import simulation_problem
     from .nlp import NLP
@@ -207,7 +255,58 @@ def _ex_03_3():
     return int(NLP(transcription, transcription.layout.pack({}), scaling=False).constraint_jacobian_pattern().nnz)
 
 
-# -- 04 second-order formulations I ----------------------------------------------------------------
+# -- 05 write a transcription ----------------------------------------------------------------------
+def _double_integrator(weight: float = 0.0):
+    from .examples.double_integrator import double_integrator_problem
+    from .problem import Cost
+
+    problem = double_integrator_problem()
+    if weight == 0.0:
+        return problem
+    return problem.replace(cost=Cost(integral=lambda response: response.u[0, :] ** 2 + weight * response.q[0, :] ** 2))
+
+
+@exercise(
+    "05.1",
+    "the optimal cost J_h (N^2 s) of your CD transcription of the double integrator on 21 nodes",
+    "CD's cost is the trapezoidal rule of u^2 over the N + 1 nodes; it comes out a little below 12 / T^3.",
+    rtol=1e-6,
+)
+def _ex_05_1():
+    from .api import solve
+
+    return solve(_double_integrator(), "cd", 21).cost
+
+
+@exercise(
+    "05.2",
+    "(observed cost order of TR, of HS) between 20 and 40 intervals for the cost integral of u^2 + 400 x^2, "
+    "the reference an HS solve on 640 intervals",
+    "log2(|J_20 - J_ref| / |J_40 - J_ref|) for each formulation; only the cost lines of your functions change.",
+    atol=0.15,
+)
+def _ex_05_2():
+    from .api import solve
+
+    problem = _double_integrator(400.0)
+    reference = solve(problem, "hs", 641).cost
+    errors = {name: [abs(solve(problem, name, n + 1).cost - reference) for n in (20, 40)] for name in ("tr", "hs")}
+    return tuple(float(np.log2(coarse / fine)) for coarse, fine in errors.values())
+
+
+@exercise(
+    "05.3",
+    "the (common) value of the multipliers of TR's position defects on 20 intervals",
+    "stationarity in x_k makes them all equal; compare their value with the costate p_x = 24 / T^3.",
+    rtol=1e-4,
+)
+def _ex_05_3():
+    from .api import solve
+
+    return float(np.mean(solve(_double_integrator(), "tr", 21).multipliers["defect_q"]))
+
+
+# -- 06 second-order formulations I ----------------------------------------------------------------
 @exercise(
     "06.1",
     "(measured order of Newmark with beta = 1/6, gamma = 1/2 between 201 and 401 nodes, "
@@ -215,7 +314,7 @@ def _ex_03_3():
     "gamma decides the order; beta changes the error constant. Measure both errors against the closed form.",
     rtol=0.05,
 )
-def _ex_04_1():
+def _ex_06_1():
     linear = _nodal_error("newmark", 401, beta=1 / 6, gamma=0.5)
     return (_order("newmark", 201, 401, beta=1 / 6, gamma=0.5), linear / _nodal_error("newmark", 401))
 
@@ -227,7 +326,7 @@ def _ex_04_1():
     rtol=1e-9,
     atol=1e-12,
 )
-def _ex_04_2():
+def _ex_06_2():
     from .api import simulate_formulation
     from .examples.oscillator import simulation_problem
 
@@ -239,7 +338,7 @@ def _ex_04_2():
     "the name of the formulation (cd, newmark, tr or hs) with the fewest variables at 101 nodes",
     "count the unknowns per node of each formulation; the fictitious nodes add two.",
 )
-def _ex_04_3():
+def _ex_06_3():
     from .api import transcribe
     from .examples.oscillator import isolator_problem
 
@@ -248,14 +347,14 @@ def _ex_04_3():
     return min(sizes, key=sizes.get)
 
 
-# -- 05 second-order formulations II ---------------------------------------------------------------
+# -- 07 second-order formulations II ---------------------------------------------------------------
 @exercise(
     "07.1",
     "(order of Hermite's q, order of Hermite's qdd) at the interval midpoints, 201 -> 401 nodes",
     "evaluate the solution's interpolant at the midpoints and compare with the closed form.",
     atol=0.15,
 )
-def _ex_05_1():
+def _ex_07_1():
     from .api import simulate_formulation
     from .examples.oscillator import simulation_problem
     from .models import oscillator_exact
@@ -278,7 +377,7 @@ def _ex_05_1():
     "bisect on 'amplification <= 1' between a stable and an unstable omega h; there are three sign changes below 8.",
     atol=1e-4,
 )
-def _ex_05_2():
+def _ex_07_2():
     from .stability import is_stable
 
     boundaries, previous = [], None
@@ -300,7 +399,7 @@ def _ex_05_2():
     "the limit in omega h over the highest natural frequency, from scipy.linalg.eigh(K, M).",
     rtol=1e-3,
 )
-def _ex_05_3():
+def _ex_07_3():
     import scipy.linalg
 
     from .models.suspension import Suspension
@@ -319,18 +418,18 @@ def _ex_05_3():
     "beta = 1/6 (section 5).",
     rtol=1e-5,
 )
-def _ex_05_4():
+def _ex_07_4():
     return _isolator_solution("spline", 101).cost
 
 
-# -- 06 sparsity and solvers -----------------------------------------------------------------------
+# -- 08 sparsity and solvers -----------------------------------------------------------------------
 @exercise(
     "08.1",
     "trust-constr's cost with gtol=1e-10 relative to IPOPT's, minus one (TR, 51 nodes, the lesson's start)",
     "pass gtol through dl.solve(..., 'scipy', 'trust-constr', gtol=1e-10); the gap shrinks but stays positive.",
     rtol=0.2,
 )
-def _ex_06_1():
+def _ex_08_1():
     from . import api
     from .examples.oscillator import isolator_problem
 
@@ -358,7 +457,7 @@ def _suspension_nlp(formulation: str, nodes: int):
     "the number of Jacobian colours of the suspension's CD transcription at 41 nodes",
     "the widest row is a lower bound; greedy_colouring(nlp.jac_pattern) gives the library's count.",
 )
-def _ex_06_2():
+def _ex_08_2():
     return int(_suspension_nlp("cd", 41).numeric().jacobian_unscaled.n_colours)
 
 
@@ -368,14 +467,14 @@ def _ex_06_2():
     "(NLP.hess_pattern plus its transpose) of the suspension with CD on 11 points",
     "count the blocks of (q, qd, design) that a nonlinear term couples; a linear term adds nothing.",
 )
-def _ex_06_3():
+def _ex_08_3():
     import scipy.sparse as sp
 
     pattern = sp.csr_matrix(_suspension_nlp("cd", 11).hess_pattern, dtype=bool)
     return int((pattern + pattern.T).nnz)
 
 
-# -- 07 suspension design --------------------------------------------------------------------------
+# -- 09 suspension design --------------------------------------------------------------------------
 @cache
 def _suspension_start():
     from .examples.suspension import starting_design, suspension_problem
@@ -390,7 +489,7 @@ def _suspension_start():
     "each sag is a static load over a spring stiffness; model.static_sag(design) measures them.",
     rtol=1e-6,
 )
-def _ex_07_1():
+def _ex_09_1():
     problem, design = _suspension_start()
     return tuple(float(value) for value in problem.model.static_sag(design))
 
@@ -401,7 +500,7 @@ def _ex_07_1():
     "scipy.linalg.eigh(K, M) gives omega^2; f = omega / (2 pi).",
     rtol=1e-4,
 )
-def _ex_07_2():
+def _ex_09_2():
     import scipy.linalg
 
     problem, design = _suspension_start()
@@ -416,7 +515,7 @@ def _ex_07_2():
     "the model is linear and starts at rest: how do the responses scale with the road?",
     rtol=1e-4,
 )
-def _ex_07_3():
+def _ex_09_3():
     from .examples.suspension import suspension_problem
     from .results import check_design
 
@@ -425,7 +524,7 @@ def _ex_07_3():
     return check_design(suspension_problem(h=0.03), vector).peak / check_design(problem, vector).peak
 
 
-# -- 08 arm ----------------------------------------------------------------------------------------
+# -- 10 arm ----------------------------------------------------------------------------------------
 @cache
 def _arm_solution(load_mass: float = 2.0, duration: float = 1.0):
     from . import api
@@ -452,7 +551,7 @@ def _arm_solution(load_mass: float = 2.0, duration: float = 1.0):
     "lift's initial posture, 2 kg load",
     "which segment turns about its own long axis, with the load on it?",
 )
-def _ex_08_1():
+def _ex_10_1():
     from .examples.arm import lifting_problem
     from .models.arm import mass_matrix
 
@@ -467,7 +566,7 @@ def _ex_08_1():
     "warm start the 4 kg solve from the 2 kg optimum; the effort is quadratic in the torques.",
     rtol=0.01,
 )
-def _ex_08_2():
+def _ex_10_2():
     return _arm_solution(4.0).cost / _arm_solution().cost
 
 
@@ -476,11 +575,11 @@ def _ex_08_2():
     "True if the effort of the 1.5 s lift is below that of the 1 s lift, else False",
     "an integral over a longer time of a smaller integrand: compute both efforts.",
 )
-def _ex_08_3():
+def _ex_10_3():
     return bool(_arm_solution(2.0, 1.5).cost < _arm_solution().cost)
 
 
-# -- 09 gait ---------------------------------------------------------------------------------------
+# -- 11 gait ---------------------------------------------------------------------------------------
 @cache
 def _gait_solution(formulation: str = "hs"):
     from . import api
@@ -502,7 +601,7 @@ def _gait_solution(formulation: str = "hs"):
     "kinetic energy = total energy minus that at rest, before (old stance foot) and after (new stance foot).",
     rtol=1e-3,
 )
-def _ex_09_1():
+def _ex_11_1():
     solution = _gait_solution()
     model = solution.problem.model
     qT, qdT = solution.q[:, -1:], solution.qd[:, -1:]
@@ -520,7 +619,7 @@ def _ex_09_1():
     "examples.gait.resimulation_check(solution)['landing_distance'] is in metres.",
     rtol=0.05,
 )
-def _ex_09_2():
+def _ex_11_2():
     from .examples.gait import resimulation_check
 
     return 100 * resimulation_check(_gait_solution("tr"))["landing_distance"]
@@ -532,20 +631,20 @@ def _ex_09_2():
     "the model's parameters hold l_leg, l_thigh and g.",
     rtol=1e-3,
 )
-def _ex_09_3():
+def _ex_11_3():
     from .examples.gait import step_problem
 
     p = step_problem().model.parameters
     return 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"]))
 
 
-# -- 10 evaluation of the formulations -------------------------------------------------------------
+# -- 12 evaluation of the formulations -------------------------------------------------------------
 @exercise(
     "12.1",
     "(variables, free variables) of HS with accelerations as variables on the walker at twice the lesson's intervals",
     "predicted_sizes of the lesson, with N' = 2N: free = variables - equalities.",
 )
-def _ex_10_1():
+def _ex_12_1():
     from .api import transcribe
     from .examples.gait import step_problem
 
@@ -562,7 +661,7 @@ def _ex_10_1():
     "1e-6) on the lesson's grid, else False",
     "solve with initial_guess(problem, clearance_knee=0.0) and compare the costs; the grid matters.",
 )
-def _ex_10_2():
+def _ex_12_2():
     from . import api
     from .examples.gait import initial_guess, step_problem
 
@@ -586,7 +685,7 @@ def _ex_10_2():
     "(variables, equality rows, inequality rows) of CD on the suspension at the default grid",
     "two small grids give the affine law; extrapolate to DEFAULT_NODES.",
 )
-def _ex_10_3():
+def _ex_12_3():
     from .api import transcribe
     from .examples.suspension import DEFAULT_NODES, suspension_problem
 

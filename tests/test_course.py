@@ -16,7 +16,7 @@ import pytest
 from dynopt_lite import course
 
 ROOT = Path(__file__).resolve().parent.parent
-CHEAP = ("04.3", "06.3", "09.1", "09.2")
+CHEAP = ("03.1", "04.3", "05.1", "05.3", "06.3", "09.1", "09.2")
 
 
 def _spellings(value):
@@ -99,6 +99,23 @@ def test_every_exercise_has_a_hint_and_a_lesson():
 
 def _sources(path):
     return [("".join(cell["source"]), cell["cell_type"]) for cell in json.loads(path.read_text())["cells"]]
+
+
+def test_every_lesson_with_exercises_registers_them():
+    for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
+        if any(kind == "markdown" and "## Exercises" in source for source, kind in _sources(lesson)):
+            assert any(name.startswith(lesson.name[:3].replace("_", ".")) for name in course.exercise_names()), (
+                lesson.name
+            )
+
+
+def test_a_self_check_of_lesson_05_agrees_with_the_closed_form():
+    # 05.3: TR's position-defect multipliers approximate the constant costate p_x of the double integrator
+    from dynopt_lite.examples.double_integrator import exact_solution
+
+    p_x = exact_solution(0.0)["p_x"]
+    assert abs(course.reference_answer("05.3") / p_x - 1) < 2e-2
+    assert course.reference_answer("05.1") < exact_solution(0.0)["J"]  # CD's trapezoid cost lies below J*
 
 
 def test_every_registered_exercise_is_checked_in_its_lesson_and_its_solution():
