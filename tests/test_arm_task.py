@@ -25,6 +25,7 @@ import pytest
 
 from dynopt_lite import api
 from dynopt_lite.examples.arm import (
+    EFFORT_REFERENCE,
     TARGET,
     initial_guess,
     lifting_problem,
@@ -37,7 +38,7 @@ from dynopt_lite.examples.arm import (
 from dynopt_lite.models.arm import grip_position, inverse_dynamics
 
 NODES = 21
-EFFORT_LIMIT = 0.037013  # J* by Richardson extrapolation (see the module docstring), s
+EFFORT_LIMIT = EFFORT_REFERENCE  # J* by Richardson extrapolation (see the module docstring), s
 EFFORT_RTOL_21 = 0.02  # second-order formulations at 21 nodes: measured <= 1.04 %
 EFFORT_RTOL_FOURTH_21 = 5e-4  # HS and Hermite at 21 nodes: measured 0.007 % and 0.006 %
 GRIP_TOLERANCE = 0.01  # m, the task's 1 cm

@@ -28,6 +28,7 @@ import pytest
 import dynopt_lite as dl
 from dynopt_lite.examples.gait import (
     ADMISSIBILITY_CHECKS,
+    EFFORT_REFERENCE,
     MAX_KNEE_FLEXION,
     admissibility,
     double_support,
@@ -38,7 +39,7 @@ from dynopt_lite.examples.gait import (
 )
 
 NODES = 81
-REFERENCE_COST = 1210.835  # N^2 m^2 s, HS at 161 and 321 nodes
+REFERENCE_COST = EFFORT_REFERENCE  # N^2 m^2 s, HS at 161 and 321 nodes
 #: |J_N - J*| / J* bounds at 81 nodes (about 3x the measured error; see the module docstring)
 COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 3e-5, "spline": 6e-3}
 AGREEMENT = 0.01  # every formulation within 1 % of HS at 81 nodes
