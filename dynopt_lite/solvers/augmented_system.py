@@ -20,9 +20,20 @@ This module solves the same systems differently:
   eliminates the dense columns last;
 * SuperLU factorizes the permuted ``K_delta`` with that ordering kept and diagonal pivots
   (``permc_spec="NATURAL"``, ``diag_pivot_thresh=0``);
-* every solve is refined against the exact ``K`` until its residual stops falling (a few steps), so the
-  regularization changes the solves only by round-off when ``A`` has full row rank; when it does not,
-  the solves are those of the regularized system (no exception, as in IPOPT's ``delta_c``).
+* every solve is refined against the exact ``K`` until its backward error is at round-off, block by
+  block (see :meth:`QuasiDefiniteAugmentedSystem.backward_error`), or stops falling, so the
+  regularization changes the solves only by round-off when ``A`` is well conditioned;
+* when refinement stalls above :data:`ACCEPTED_BACKWARD_ERROR` (an ill-conditioned ``A``, whose small
+  singular values make refinement converge slowly, or diagonal pivots that grew), ``K`` is factorized
+  once more as SciPy does (SuperLU, COLAMD, partial pivoting) and that solve is refined the same way;
+  the better of the two solves is returned. When ``K`` is exactly singular (``A`` without full row
+  rank) the regularized solves stand (no exception, as in IPOPT's ``delta_c``).
+
+The second block row of ``K`` is ``A z = b_2``: a null-space projection ``z`` is orthogonal to the rows
+of ``A`` only as far as that block's residual is small relative to ``|A| |z|``. Measuring the residual
+against the whole solution instead (whose multiplier part grows like ``1 / sigma_min(A)^2`` when
+``A`` is ill-conditioned) would accept projections that are not orthogonal, and the projected CG of
+``trust-constr`` then stalls.
 
 :func:`using_projections` installs a :class:`Projections` in SciPy's private module for the
 duration of one solve (SciPy's function keeps the same signature and returns the same three
@@ -44,6 +55,10 @@ import scipy.sparse.linalg as spla
 REGULARIZATION = 1e-12
 #: at most this many refinement steps per solve (each one solve with the factors)
 MAX_REFINEMENT = 10
+#: refinement stops at this backward error (round-off of the products with K)
+ROUND_OFF = 1e-14
+#: a solve whose refinement stalls above this backward error is done again with a pivoted factorization
+ACCEPTED_BACKWARD_ERROR = 1e-10
 
 
 class AugmentedStructure:
@@ -81,8 +96,8 @@ class AugmentedStructure:
         self.shape = (size, size)
         self.n, self.m = n, m
 
-    def factorize(self, A) -> QuasiDefiniteAugmentedSystem:
-        return QuasiDefiniteAugmentedSystem(A, self)
+    def factorize(self, A, counts: dict | None = None) -> QuasiDefiniteAugmentedSystem:
+        return QuasiDefiniteAugmentedSystem(A, self, counts)
 
 
 _IDENTITY, _REGULARIZED = -1, -2
@@ -102,12 +117,17 @@ class QuasiDefiniteAugmentedSystem:
         Of A's pattern (computed when not given).
     """
 
-    def __init__(self, A, structure: AugmentedStructure | None = None):
+    def __init__(self, A, structure: AugmentedStructure | None = None, counts: dict | None = None):
         structure = AugmentedStructure(A) if structure is None else structure
         self.n, self.m, self.order = structure.n, structure.m, structure.order
         self.A, self.AT = sp.csr_matrix(A), sp.csr_matrix(A.T)
-        #: size of K's entries, for the round-off level of a residual
-        self.scale = max(1.0, float(np.max(np.abs(A.data), initial=0.0)))
+        #: |A| (infinity norm: largest absolute row sum), for the backward error of the constraint block
+        self.norm_a = float(np.max(np.asarray(abs(self.A).sum(axis=1)).ravel(), initial=0.0))
+        #: SciPy's pivoted factorization of the exact K, made when a solve needs it (False: K singular)
+        self._pivoted = None
+        #: ``"pivoted_factorizations"`` and ``"pivoted_solves"`` (solves that needed them), counted in this
+        #: dict (shared by the systems of one solve when given)
+        self.counts = {"pivoted_factorizations": 0, "pivoted_solves": 0} if counts is None else counts
         data = np.where(structure.source == _IDENTITY, 1.0, -REGULARIZATION)
         data[structure.from_a] = A.data[structure.source[structure.from_a]]
         permuted = sp.csc_matrix((data, structure.indices, structure.indptr), shape=structure.shape)
@@ -119,28 +139,71 @@ class QuasiDefiniteAugmentedSystem:
         return x
 
     def _residual(self, rhs, x):
-        """rhs - K x with the exact K = [[I, A^T], [A, 0]]."""
+        """rhs - K x with the exact K = [[I, A^T], [A, 0]], and the product A^T x_2."""
         n = self.n
-        return rhs - np.concatenate([x[:n] + self.AT @ x[n:], self.A @ x[:n]])
+        at_aux = self.AT @ x[n:]
+        return rhs - np.concatenate([x[:n] + at_aux, self.A @ x[:n]]), at_aux
+
+    def backward_error(self, rhs, x, residual=None, at_aux=None) -> float:
+        """Largest normwise backward error of the two block rows of ``K x = rhs``:
+        ``|r_1| / (|b_1| + |z| + |A^T aux|)`` and ``|r_2| / (|b_2| + |A| |z|)`` (infinity norms,
+        ``x = (z, aux)``), so that the constraint block is judged against the size of ``A z``, not
+        against the size of the multipliers."""
+        if residual is None:
+            residual, at_aux = self._residual(rhs, x)
+        n, norm = self.n, lambda v: np.linalg.norm(v, np.inf) if v.size else 0.0
+        z = norm(x[:n])
+        first = norm(residual[:n]) / max(norm(rhs[:n]) + z + norm(at_aux), _TINY)
+        second = norm(residual[n:]) / max(norm(rhs[n:]) + self.norm_a * z, _TINY)
+        return max(first, second)
+
+    def _refined(self, rhs, solve):
+        """(x, backward error): ``solve(rhs)`` refined against the exact K until its backward error is at
+        :data:`ROUND_OFF` or stops falling (at most :data:`MAX_REFINEMENT` steps)."""
+        x = solve(rhs)
+        residual, at_aux = self._residual(rhs, x)
+        error = self.backward_error(rhs, x, residual, at_aux)
+        for _ in range(MAX_REFINEMENT):
+            if not np.isfinite(error) or error <= ROUND_OFF:
+                break
+            candidate = x + solve(residual)
+            candidate_residual, candidate_at_aux = self._residual(rhs, candidate)
+            candidate_error = self.backward_error(rhs, candidate, candidate_residual, candidate_at_aux)
+            if not candidate_error < 0.9 * error:  # no longer converging
+                break
+            x, residual, error = candidate, candidate_residual, candidate_error
+        return x, error
+
+    def _pivoted_solve(self):
+        """The solve of SciPy's factorization of the exact K (COLAMD, partial pivoting), made on first
+        use; None when K is exactly singular."""
+        if self._pivoted is None:
+            n = self.n
+            K = sp.block_array([[sp.eye_array(n), self.AT], [self.A, None]], format="csc")
+            try:
+                self._pivoted = spla.splu(K).solve
+            except RuntimeError:  # exactly singular: A without full row rank
+                self._pivoted = False
+            self.counts["pivoted_factorizations"] = self.counts.get("pivoted_factorizations", 0) + 1
+        return self._pivoted or None
 
     def solve(self, rhs) -> np.ndarray:
-        """The solution of the exact (unregularized) system, by iterative refinement: until the residual
-        is at round-off (backward error of order 1e-14), or stops falling."""
+        """The solution of the exact (unregularized) system: the regularized factors' solve refined
+        (:meth:`_refined`), or, where that stalls above :data:`ACCEPTED_BACKWARD_ERROR`, the pivoted
+        factorization's refined solve if it is better."""
         rhs = np.asarray(rhs, dtype=float)
-        x = self._solve_regularized(rhs)
-        residual = self._residual(rhs, x)
-        norm = np.linalg.norm(residual, np.inf)
-        for _ in range(MAX_REFINEMENT):
-            round_off = 1e-14 * (np.linalg.norm(rhs, np.inf) + self.scale * np.linalg.norm(x, np.inf))
-            if not np.isfinite(norm) or norm <= round_off:
-                break
-            candidate = x + self._solve_regularized(residual)
-            candidate_residual = self._residual(rhs, candidate)
-            candidate_norm = np.linalg.norm(candidate_residual, np.inf)
-            if not candidate_norm < 0.9 * norm:  # no longer converging
-                break
-            x, residual, norm = candidate, candidate_residual, candidate_norm
+        x, error = self._refined(rhs, self._solve_regularized)
+        if not error <= ACCEPTED_BACKWARD_ERROR:
+            pivoted = self._pivoted_solve()
+            if pivoted is not None:
+                self.counts["pivoted_solves"] = self.counts.get("pivoted_solves", 0) + 1
+                y, pivoted_error = self._refined(rhs, pivoted)
+                if pivoted_error < error or not np.isfinite(error):
+                    x = y
         return x
+
+
+_TINY = np.finfo(float).tiny
 
 
 class Projections:
@@ -153,6 +216,8 @@ class Projections:
     def __init__(self):
         self._structure = (None, None)
         self.factorizations = 0
+        #: over the solve: pivoted factorizations made and solves that used them (see the module docstring)
+        self.counts = {"pivoted_factorizations": 0, "pivoted_solves": 0}
 
     def __call__(self, A, m, n, orth_tol, max_refin, tol):
         A = sp.csc_matrix(A, dtype=float)
@@ -160,7 +225,7 @@ class Projections:
         key = _pattern_key(A)
         if self._structure[0] != key:
             self._structure = (key, AugmentedStructure(A))
-        system = self._structure[1].factorize(A)
+        system = self._structure[1].factorize(A, self.counts)
         self.factorizations += 1
 
         def null_space(x):
