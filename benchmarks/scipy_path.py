@@ -10,9 +10,10 @@ its cost relative to IPOPT's and its time as a multiple of IPOPT's.
 Every trust-constr solve is profiled: the time spent in the derivative engine (the methods of
 :class:`dynopt_lite.nlp.NumericNLP`: values, gradient, Jacobian, Lagrangian Hessian), in the
 factorizations of the augmented system and in the solves with it
-(:mod:`dynopt_lite.solvers.augmented_system`), and the rest (SciPy's own Python: the barrier
-bookkeeping, projected CG, the trust-region logic, assembling its matrices). Methods are wrapped with
-timers for the run and restored afterwards; no library change.
+(:mod:`dynopt_lite.solvers.augmented_system`; the solves include the pivoted factorizations made for
+solves whose refinement stalled, counted in ``pivoted``), and the rest (SciPy's own Python: the
+barrier bookkeeping, projected CG, the trust-region logic, assembling its matrices). Methods are
+wrapped with timers for the run and restored afterwards; no library change.
 
 Usage (from the repository root; one BLAS thread is set below)::
 
@@ -65,6 +66,23 @@ def timed_methods(targets):
             setattr(cls, name, method)
 
 
+@contextmanager
+def recorded(cls, instances: list):
+    """Append every instance of ``cls`` made within the block to ``instances`` (``__init__`` restored
+    on exit)."""
+    original = cls.__init__
+
+    def init(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        instances.append(self)
+
+    cls.__init__ = init
+    try:
+        yield instances
+    finally:
+        cls.__init__ = original
+
+
 def _profile_targets():
     from dynopt_lite.nlp import NumericNLP
     from dynopt_lite.solvers import augmented_system
@@ -80,11 +98,15 @@ def _profile_targets():
 def measure(problem: str, formulation: str, nodes: int | None, budget: float) -> list[dict]:
     """IPOPT then trust-constr on one configuration; two rows."""
     from dynopt_lite.compare import solve_row
+    from dynopt_lite.solvers import augmented_system
 
     rows = []
     for backend in ("casadi", "scipy"):
         options = {"max_wall_time": budget} if backend == "scipy" else {}
-        with timed_methods(_profile_targets() if backend == "scipy" else []) as totals:
+        made = []
+        with timed_methods(_profile_targets() if backend == "scipy" else []) as totals, recorded(
+            augmented_system.Projections, made
+        ):
             row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
         record = {
             "problem": problem,
@@ -113,6 +135,10 @@ def measure(problem: str, formulation: str, nodes: int | None, budget: float) ->
                 record["profile_s"] = {label: spent for label, (calls, spent) in totals.items()}
                 record["profile_calls"] = {label: calls for label, (calls, spent) in totals.items()}
                 record["profile_s"]["rest (SciPy)"] = seconds - sum(record["profile_s"].values())
+                record["pivoted"] = {
+                    key: sum(p.counts[key] for p in made) for key in ("pivoted_factorizations", "pivoted_solves")
+                }
+                record["factorizations"] = sum(p.factorizations for p in made)
         rows.append(record)
     ipopt, trust = rows
     if "cost" in ipopt and "cost" in trust:
@@ -147,7 +173,11 @@ def table(rows) -> str:
 
 def profile_table(rows) -> str:
     labels = ("derivatives", "factorization", "augmented solves", "rest (SciPy)")
-    head = "| problem | formulation | points | iter | " + " | ".join(f"{label} ms/iter (%)" for label in labels) + " |"
+    head = (
+        "| problem | formulation | points | iter | "
+        + " | ".join(f"{label} ms/iter (%)" for label in labels)
+        + " | factorizations (pivoted) |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         if r["backend"] != "scipy" or "profile_s" not in r:
@@ -156,7 +186,11 @@ def profile_table(rows) -> str:
         cells = " | ".join(
             f"{1e3 * r['profile_s'][label] / per:.1f} ({r['profile_s'][label] / r['solve_s']:.0%})" for label in labels
         )
-        lines.append(f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['iterations']} | {cells} |")
+        pivoted = r.get("pivoted", {}).get("pivoted_factorizations", 0)
+        lines.append(
+            f"| {r['problem']} | {r['formulation']} | {r['nodes']} | {r['iterations']} | {cells} | "
+            f"{r.get('factorizations', '-')} ({pivoted}) |"
+        )
     return "\n".join(lines)
 
 
