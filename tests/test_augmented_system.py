@@ -64,6 +64,10 @@ def test_well_conditioned_jacobians_make_no_pivoted_factorization():
     for operator, size in ((null_space, n), (least_squares, n), (row_space, m)):
         operator(rng.standard_normal(size))
     assert projections.counts == {"pivoted_factorizations": 0, "pivoted_solves": 0}
+    # the null-space projection is refined to SciPy's orthogonality tolerance (orth_tol = 1e-12 above)
+    z = null_space(rng.standard_normal(n))
+    norm_a = np.max(np.abs(A).sum(axis=1))
+    assert np.max(np.abs(A @ z)) <= 1e-12 * norm_a * np.max(np.abs(z))
 
 
 def test_an_exactly_singular_system_keeps_the_regularized_solve():

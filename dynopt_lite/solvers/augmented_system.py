@@ -55,7 +55,8 @@ import scipy.sparse.linalg as spla
 REGULARIZATION = 1e-12
 #: at most this many refinement steps per solve (each one solve with the factors)
 MAX_REFINEMENT = 10
-#: refinement stops at this backward error (round-off of the products with K)
+#: refinement stops at this backward error unless the caller sets another target (the projections use
+#: SciPy's ``orth_tol``, the orthogonality it demands of a null-space projection)
 ROUND_OFF = 1e-14
 #: a solve whose refinement stalls above this backward error is done again with a pivoted factorization
 ACCEPTED_BACKWARD_ERROR = 1e-10
@@ -96,8 +97,8 @@ class AugmentedStructure:
         self.shape = (size, size)
         self.n, self.m = n, m
 
-    def factorize(self, A, counts: dict | None = None) -> QuasiDefiniteAugmentedSystem:
-        return QuasiDefiniteAugmentedSystem(A, self, counts)
+    def factorize(self, A, counts: dict | None = None, target: float = ROUND_OFF) -> QuasiDefiniteAugmentedSystem:
+        return QuasiDefiniteAugmentedSystem(A, self, counts, target)
 
 
 _IDENTITY, _REGULARIZED = -1, -2
@@ -117,7 +118,9 @@ class QuasiDefiniteAugmentedSystem:
         Of A's pattern (computed when not given).
     """
 
-    def __init__(self, A, structure: AugmentedStructure | None = None, counts: dict | None = None):
+    def __init__(
+        self, A, structure: AugmentedStructure | None = None, counts: dict | None = None, target: float = ROUND_OFF
+    ):
         structure = AugmentedStructure(A) if structure is None else structure
         self.n, self.m, self.order = structure.n, structure.m, structure.order
         self.A, self.AT = sp.csr_matrix(A), sp.csr_matrix(A.T)
@@ -128,6 +131,8 @@ class QuasiDefiniteAugmentedSystem:
         #: ``"pivoted_factorizations"`` and ``"pivoted_solves"`` (solves that needed them), counted in this
         #: dict (shared by the systems of one solve when given)
         self.counts = {"pivoted_factorizations": 0, "pivoted_solves": 0} if counts is None else counts
+        #: backward error at which refinement stops
+        self.target = float(target)
         data = np.where(structure.source == _IDENTITY, 1.0, -REGULARIZATION)
         data[structure.from_a] = A.data[structure.source[structure.from_a]]
         permuted = sp.csc_matrix((data, structure.indices, structure.indptr), shape=structure.shape)
@@ -159,12 +164,12 @@ class QuasiDefiniteAugmentedSystem:
 
     def _refined(self, rhs, solve):
         """(x, backward error): ``solve(rhs)`` refined against the exact K until its backward error is at
-        :data:`ROUND_OFF` or stops falling (at most :data:`MAX_REFINEMENT` steps)."""
+        ``target`` or stops falling (at most :data:`MAX_REFINEMENT` steps)."""
         x = solve(rhs)
         residual, at_aux = self._residual(rhs, x)
         error = self.backward_error(rhs, x, residual, at_aux)
         for _ in range(MAX_REFINEMENT):
-            if not np.isfinite(error) or error <= ROUND_OFF:
+            if not np.isfinite(error) or error <= self.target:
                 break
             candidate = x + solve(residual)
             candidate_residual, candidate_at_aux = self._residual(rhs, candidate)
@@ -210,8 +215,9 @@ class Projections:
     """SciPy's ``augmented_system_projections(A, m, n, orth_tol, max_refin, tol)`` (same signature, same
     three operators: null space, least squares, row space), solved by
     :class:`QuasiDefiniteAugmentedSystem`; keeps the :class:`AugmentedStructure` of the last pattern.
-    ``orth_tol``, ``max_refin`` and ``tol`` are accepted for the signature: the refinement of
-    :meth:`QuasiDefiniteAugmentedSystem.solve` replaces SciPy's."""
+    The refinement of :meth:`QuasiDefiniteAugmentedSystem.solve` replaces SciPy's: it stops at the
+    backward error ``orth_tol`` (SciPy's orthogonality demand on a null-space projection, applied to every
+    solve); ``max_refin`` and ``tol`` are accepted for the signature."""
 
     def __init__(self):
         self._structure = (None, None)
@@ -225,7 +231,10 @@ class Projections:
         key = _pattern_key(A)
         if self._structure[0] != key:
             self._structure = (key, AugmentedStructure(A))
-        system = self._structure[1].factorize(A, self.counts)
+        # refined to SciPy's orthogonality tolerance (never tighter than round-off, never looser than
+        # the backward error accepted before the pivoted fallback)
+        target = min(max(float(orth_tol), ROUND_OFF), ACCEPTED_BACKWARD_ERROR)
+        system = self._structure[1].factorize(A, self.counts, target)
         self.factorizations += 1
 
         def null_space(x):
