@@ -20,9 +20,10 @@ This module solves the same systems differently:
   eliminates the dense columns last;
 * SuperLU factorizes the permuted ``K_delta`` with that ordering kept and diagonal pivots
   (``permc_spec="NATURAL"``, ``diag_pivot_thresh=0``);
-* every solve is refined against the exact ``K`` until its backward error is at round-off, block by
-  block (see :meth:`QuasiDefiniteAugmentedSystem.backward_error`), or stops falling, so the
-  regularization changes the solves only by round-off when ``A`` is well conditioned;
+* every solve is refined against the exact ``K`` until its backward error, block by block (see
+  :meth:`QuasiDefiniteAugmentedSystem.backward_error`), is at a target (SciPy's ``orth_tol`` during a
+  solve) or stops falling, so the regularization changes the solves only that much when ``A`` is well
+  conditioned;
 * when refinement stalls above :data:`ACCEPTED_BACKWARD_ERROR` (an ill-conditioned ``A``, whose small
   singular values make refinement converge slowly, or diagonal pivots that grew), ``K`` is factorized
   once more as SciPy does (SuperLU, COLAMD, partial pivoting) and that solve is refined the same way;
@@ -116,6 +117,11 @@ class QuasiDefiniteAugmentedSystem:
     A : scipy.sparse.csc_matrix with sorted indices (m, n)
     structure : AugmentedStructure, optional
         Of A's pattern (computed when not given).
+    counts : dict, optional
+        Where the pivoted factorizations and the solves that used them are counted (keys
+        ``"pivoted_factorizations"``, ``"pivoted_solves"``); a dict of its own when not given.
+    target : float
+        Backward error at which refinement stops (default :data:`ROUND_OFF`).
     """
 
     def __init__(
