@@ -9,7 +9,7 @@ With step length S and speed V, T = S / V::
     subject   M(q) qdd + h(q, qd) = B tau                      single stance (the model)
               (q(0), qd(0)) = heel_strike(q(T), qd(T))         periodic through the impact  [periodicity]
               swing foot(T) = (S, 0)                            heel strike at S              [landing]
-              y_swing(t_j) >= 0                                 foot above ground             [foot_clearance]
+              y_swing(t_j) >= 0, 0 < t_j < T                    foot above ground             [foot_clearance]
               0 <= knee flexion(t_j) <= pi (both knees)        no hyperextension             [knee_flexion]
               |tau| <= 150 N m (stance ankle), 250 N m (knees, hips)   simple bounds on the forces
 
@@ -23,9 +23,9 @@ swing foot arriving with downward velocity, trailing foot leaving with upward ve
 ``step_problem(admissibility_constraints=True)`` imposes them as constraints (groups
 ``stance_force``, ``impulse_friction``, ``impulse_up``, ``foot_arrival``, ``trailing_takeoff``).
 
-The foot-clearance rows at t = 0 and T are implied by periodicity and landing (y(0) = -y(T) = 0), so
-they are active and dependent there; IPOPT copes with that (measured), unlike with an explicit
-initial-foot equation.
+The foot-clearance rows at t = 0 and T would be implied by periodicity and landing (y(0) = -y(T) = 0),
+active and linearly dependent on those rows (a rank-deficient constraint Jacobian): the group is
+imposed at the interior grid points only (``PathConstraint(..., ends=False)``).
 
 Initial guess and local optima
 ------------------------------
@@ -73,12 +73,15 @@ EFFORT_REFERENCE_UNCERTAINTY = 0.002
 #: Formulation options of the command line and the harness (as in the tests): TR and HS with the
 #: accelerations as variables.
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
-#: IPOPT options of the command line and the harness: none. The harness's default
-#: ``ipopt.bound_relax_factor = 0`` (:data:`dynopt_lite.compare.SOLVER_OPTIONS`, chosen on the
-#: suspension) harms this problem, whose foot-clearance rows at t = 0 and T are active and dependent
-#: (see above): measured at 81 nodes from :func:`initial_guess`, TR then ends at J = 2787 instead of
-#: 1210.3, CD and Hermite fail (J about 4400), HS needs 131 iterations instead of 41.
+#: IPOPT options of the command line and the harness: none (IPOPT's defaults). With the foot-clearance
+#: rows at t = 0 and T left out (see above), the harness's ``ipopt.bound_relax_factor = 0``
+#: (:data:`dynopt_lite.compare.SOLVER_OPTIONS`) reaches the same optimum in as many iterations; with
+#: those dependent rows it does not (benchmarks/README.md, the SciPy section, measures both).
 SOLVER_OPTIONS = {"ipopt": {}}
+#: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
+#: (module docstring); this start leads every formulation to the admissible one on the grids of the
+#: tests and lessons (21 to 81 nodes; benchmarks/README.md lists the grids and speeds checked).
+CLEARANCE_KNEE = 1.0
 #: Knee flexion rows of the joint angles (stance knee, swing knee).
 KNEE_ROWS = (1, 4)
 #: Upper bound of knee flexion, rad. Absolute angles are not wrapped: flexion above pi means the shank
@@ -210,7 +213,8 @@ def step_problem(
         BoundaryCondition("landing", _landing(model, step_length), 2),
     ]
     path = [
-        PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf),
+        # not at t = 0 and T: periodicity and landing put the feet on the ground there
+        PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf, ends=False),
         PathConstraint("knee_flexion", _knee_flexion(model), 0.0, MAX_KNEE_FLEXION, size=2),
     ]
     if admissibility_constraints:
@@ -248,14 +252,14 @@ def double_support(model: Gait, step_length: float) -> np.ndarray:
     return np.array([-alpha, -alpha, 0.0, alpha, alpha])
 
 
-def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
+def guess_trajectory(problem: Problem, clearance_knee: float = CLEARANCE_KNEE):
     """A walking-like trajectory t -> (q, qd, qdd, u) for the initial guess (not dynamically consistent).
 
     q moves from relabel(q_T) to q_T (q_T the double-support configuration of :func:`double_support`)
     along a cosine blend, with a swing-knee flexion bump ``clearance_knee sin^2(pi t / T)`` (rad) for
     foot clearance; u is the inverse dynamics of that motion, clipped to the torque bounds.
-    The swing foot rises to 10 cm but dips 1.6 cm below the ground late in the step (a bent knee on a
-    leg reaching forward lowers the foot); IPOPT repairs that in the first iterations.
+    With the default bump the swing foot rises to 25 cm but dips 2 cm below the ground late in the step
+    (a bent knee on a leg reaching forward lowers the foot); IPOPT repairs that in the first iterations.
     """
     model, T = problem.model, problem.horizon
     step_length = _step_length_of(problem)
@@ -289,7 +293,7 @@ def _step_length_of(problem: Problem) -> float:
     raise ValueError(f"problem {problem.name!r} has no 'landing' boundary condition (not a step_problem)")
 
 
-def initial_guess(problem: Problem, clearance_knee: float = 0.6):
+def initial_guess(problem: Problem, clearance_knee: float = CLEARANCE_KNEE):
     """The initial guess of a step problem for :func:`dynopt_lite.solve`: the callable of
     :func:`guess_trajectory` (pass it as ``initial_guess=``; IPOPT then starts with its default
     barrier parameter 0.1, which this rough guess needs)."""
