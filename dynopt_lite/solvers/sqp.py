@@ -67,10 +67,15 @@ last QP (the active-set changes), and the time of the iteration by part (``time_
 
 from __future__ import annotations
 
+import contextlib
+import io
+import sys
 import time
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from . import RawResult
 
@@ -85,6 +90,7 @@ DEFAULTS = {
     "delta_min": 1e-8,  # smallest nonzero Hessian regularization
     "delta_max": 1e8,  # largest; beyond it the solve stops with "regularization_failed"
     "second_order_correction": True,
+    "working_set_step": True,  # try the last QP's working set by one KKT solve before the QP solver
     "verbose": False,  # print one line per iteration
 }
 #: QP solver options by plugin (merged under the caller's ``qpsol_options``)
@@ -96,6 +102,14 @@ QP_DEFAULTS = {
     "qpoases": {"sparse": True, "printLevel": "none"},
 }
 ARMIJO = 1e-4
+#: regularization -EPS_W I of the working-set rows in the KKT solve of the working-set step (removed
+#: again by iterative refinement; it keeps the multipliers of linearly dependent rows bounded)
+EPS_W = 1e-10
+#: feasibility tolerance (scaled units) of a working-set step's inactive rows and bounds
+WS_PRIMAL_TOL = 1e-9
+#: refinement steps and active-set updates of one working-set step
+WS_REFINEMENTS = 3
+WS_UPDATES = 3
 #: largest penalty of the elastic QP before the linearized constraints are declared infeasible
 NU_MAX = 1e8
 MIN_STEP = 1e-10
@@ -111,6 +125,9 @@ def check_options(options: dict) -> dict:
         raise ValueError(f"sqp option qpsol must name a QP solver of casadi.conic; got {merged['qpsol']!r}")
     if not isinstance(merged["qpsol_options"], dict):
         raise TypeError("sqp option qpsol_options must be a dict")
+    for name in ("second_order_correction", "working_set_step", "verbose"):
+        if not isinstance(merged[name], (bool, np.bool_)):
+            raise TypeError(f"sqp option {name} must be True or False; got {merged[name]!r}")
     for name in ("max_iter",):
         if not isinstance(merged[name], (int, np.integer)) or merged[name] < 0:
             raise ValueError(f"sqp option {name} must be a non-negative integer; got {merged[name]!r}")
@@ -177,7 +194,7 @@ class SQP:
         self.qp_options, self._elastic_qp = qp_opts, None
         self.kkt_ldl = ca.Linsol("sqp_kkt_ldl", "ldl", problem.kkt_sparsity)
         self._factorized = False
-        self.timing = {"derivatives": 0.0, "regularization": 0.0, "qp": 0.0, "line_search": 0.0}
+        self.timing = {"derivatives": 0.0, "regularization": 0.0, "working_set": 0.0, "qp": 0.0, "line_search": 0.0}
 
     # -- the parts of one iteration -----------------------------------------------------------------
     def violation(self, g):
@@ -206,18 +223,130 @@ class SQP:
         return None, None
 
     def has_inertia(self, K) -> bool:
-        """True if K has n positive and m negative eigenvalues (no zero one)."""
+        """True if K has n positive and m negative eigenvalues (no zero one). CasADi's LDL' warns on
+        stderr about every zero pivot; here a zero pivot is an expected answer (a singular K fails the
+        test), so that one warning is dropped and any other output passes through."""
         start = time.perf_counter()
         if not self._factorized:
             self.kkt_ldl.sfact(K)  # the symbolic factorization: once, the sparsity never changes
             self._factorized = True
+        captured = io.StringIO()
         try:
-            self.kkt_ldl.nfact(K)
+            with contextlib.redirect_stderr(captured):
+                self.kkt_ldl.nfact(K)
             right = self.kkt_ldl.neig(K) == self.p.m and self.kkt_ldl.rank(K) == self.p.n + self.p.m
         except RuntimeError:
             right = False
+        lines = captured.getvalue().splitlines(True)
+        other = [line for line in lines if "LDL factorization has zeros in D" not in line]
+        if other:
+            sys.stderr.write("".join(other))
         self.timing["regularization"] += time.perf_counter() - start
         return right
+
+    def sides(self, mu_y, mu_g, lam_size):
+        """The working set of a QP solution: for every row and every variable -1 (at its lower bound),
+        +1 (at its upper bound) or 0 (inactive), from the signs of the multipliers larger than
+        1e-8 lam_size; equality rows and fixed variables (equal bounds) are always in it (side +1)."""
+        p = self.p
+        lby, uby = p.bounds[:2]
+        threshold = 1e-8 * lam_size
+        row = np.where(np.abs(mu_g) > threshold, np.sign(mu_g), 0.0).astype(int)
+        row[p.equality] = 1
+        var = np.where(np.abs(mu_y) > threshold, np.sign(mu_y), 0.0).astype(int)
+        var[lby == uby] = 1
+        return row, var
+
+    def working_set_step(self, H, c, A, g, y, sides, lam_size):
+        """The QP's solution if ``sides`` (rows and bounds of :meth:`sides`) is its working set, by one
+        sparse KKT solve; None if it is not.
+
+        The equality-constrained QP on the working set W (its rows held at their active bound, its
+        variables fixed at theirs) is solved by SuperLU on the KKT matrix of the free variables and
+        W's rows, [[H_FF, A_WF'], [A_WF, -EPS_W I]], with iterative refinement towards EPS_W = 0;
+        the small regularization keeps the multipliers of linearly dependent rows of W at their
+        minimum-norm values instead of an unbounded ray. If a multiplier of W has the wrong sign, or
+        an inactive row or bound is violated, W is updated (the row or bound leaves or joins it, the
+        worst one first) and the solve repeated, at most ``WS_UPDATES`` times. With H positive
+        definite on the null space of W's rows (step 2), a point that passes both checks is the QP's
+        unique solution; otherwise the QP solver takes over. Returns (d, mu_y, mu_g, sides).
+        """
+        p = self.p
+        lby, uby, lbg, ubg = p.bounds
+        start = time.perf_counter()
+        Hs, As = H.sparse().tocsc(), A.sparse().tocsr()
+        row_side, var_side = (np.array(s) for s in sides)
+        lower_g, upper_g = lbg - g, ubg - g
+        lower_y, upper_y = lby - y, uby - y
+        sign_tol = 1e-8 * lam_size
+        result = None
+        for _ in range(WS_UPDATES + 1):
+            rows = np.flatnonzero(row_side)
+            fixed = var_side != 0
+            free = np.flatnonzero(~fixed)
+            b = np.where(row_side[rows] < 0, lower_g[rows], upper_g[rows])
+            if np.any(~np.isfinite(b)):
+                break
+            d = np.zeros(p.n)
+            d[fixed] = np.where(var_side[fixed] < 0, lower_y[fixed], upper_y[fixed])
+            if np.any(~np.isfinite(d)):
+                break
+            A_W = As[rows]
+            A_WF = A_W[:, free]
+            rhs = np.concatenate([-(c + Hs @ d)[free], b - A_W @ d])
+            K0 = sp.bmat([[Hs[free][:, free], A_WF.T], [A_WF, None]], format="csc")
+            K = (K0 - sp.diags(np.concatenate([np.zeros(free.size), np.full(rows.size, EPS_W)]))).tocsc()
+            try:
+                lu = spla.splu(K, permc_spec="COLAMD")
+            except RuntimeError:  # singular
+                break
+            x = lu.solve(rhs)
+            for _ in range(WS_REFINEMENTS):
+                x = x + lu.solve(rhs - K0 @ x)
+            if not np.all(np.isfinite(x)):
+                break
+            d[free] = x[: free.size]
+            mu_g = np.zeros(p.m)
+            mu_g[rows] = x[free.size :]
+            r = c + Hs @ d + As.T @ mu_g
+            mu_y = np.zeros(p.n)
+            mu_y[fixed] = -r[fixed]
+            # accuracy of the solve: stationarity on the free variables, W's rows at their bounds
+            scale = max(1.0, float(np.max(np.abs(c), initial=0.0)))
+            Ad = As @ d
+            if np.max(np.abs(r[free]), initial=0.0) > 1e-8 * scale or np.max(
+                np.abs(Ad[rows] - b), initial=0.0
+            ) > WS_PRIMAL_TOL * max(1.0, float(np.max(np.abs(b), initial=0.0))):
+                break
+            # primal feasibility of the rows and bounds outside W, multiplier signs on W
+            viol_g = np.where(row_side == 0, np.maximum(lower_g - Ad, Ad - upper_g), -np.inf)
+            viol_y = np.where(~fixed, np.maximum(lower_y - d, d - upper_y), -np.inf)
+            inequality = np.ones(p.m, dtype=bool)
+            inequality[p.equality] = False
+            wrong_g = np.where(inequality & (row_side != 0), -row_side * mu_g, -np.inf)
+            wrong_y = np.where(fixed & (lby != uby), -var_side * mu_y, -np.inf)
+            worst = [
+                float(np.max(viol_g, initial=-np.inf)) / WS_PRIMAL_TOL,
+                float(np.max(viol_y, initial=-np.inf)) / WS_PRIMAL_TOL,
+                float(np.max(wrong_g, initial=-np.inf)) / sign_tol,
+                float(np.max(wrong_y, initial=-np.inf)) / sign_tol,
+            ]
+            which = int(np.argmax(worst))
+            if worst[which] <= 1.0:
+                result = d, mu_y, mu_g, (row_side, var_side)
+                break
+            if which == 0:  # the most violated inactive row joins W at the bound it violates
+                i = int(np.argmax(viol_g))
+                row_side[i] = -1 if lower_g[i] - Ad[i] > 0 else 1
+            elif which == 1:
+                i = int(np.argmax(viol_y))
+                var_side[i] = -1 if lower_y[i] - d[i] > 0 else 1
+            elif which == 2:  # the row whose multiplier has the wrong sign leaves W
+                row_side[int(np.argmax(wrong_g))] = 0
+            else:
+                var_side[int(np.argmax(wrong_y))] = 0
+        self.timing["working_set"] += time.perf_counter() - start
+        return result
 
     def solve_qp(self, H, c, A, g, y, lam, nu=None):
         """Step 3: the QP at y with constraint values g, warm-started from multipliers lam = (lam_y,
@@ -295,6 +424,7 @@ class SQP:
             else (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
         )
         nu, delta, active = 1.0, 0.0, None
+        qp_sides = None  # the working set of the last QP solution (rows, bounds), see SQP.sides
         history = []
         status, message = "iteration_limit", f"iteration limit ({o['max_iter']}) reached"
         iteration = 0
@@ -335,46 +465,65 @@ class SQP:
             # step 2
             t1 = time.perf_counter()
             self.timing["derivatives"] += t1 - t0
-            working = np.zeros(p.m, dtype=bool)
-            working[p.equality] = True
-            working[p.inequality] = np.abs(lam_g[p.inequality]) > 1e-8 * lam_size
+            if qp_sides is None:
+                working = np.zeros(p.m, dtype=bool)
+                working[p.equality] = True
+                working[p.inequality] = np.abs(lam_g[p.inequality]) > 1e-8 * lam_size
+            else:
+                working = qp_sides[0] != 0
             first = 0.0 if delta == 0.0 else max(o["delta_min"], delta / 3)
             # steps 2 and 3, again with a larger delta while the QP's active set makes the regularized
             # Hessian indefinite on its null space (at most three times)
+            sides_try, working_set_used = qp_sides, False
             for attempt in range(4):
                 delta, H = self.regularized_hessian(y, lam_g, A, working, first)
                 if delta is None:
                     break
-                d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                    H, c, A, g, y, (lam_y, lam_g)
-                )
-                retries = 0
-                while not ok and retries < 3:  # a QP nonconvex off the working set: larger deltas
-                    delta_up, H_up = self.regularized_hessian(y, lam_g, A, working, max(1e-2, 100 * delta))
-                    if delta_up is None:
-                        break
-                    delta, H, retries = delta_up, H_up, retries + 1
+                step = None
+                if o["working_set_step"] and sides_try is not None:
+                    step = self.working_set_step(H, c, A, g, y, sides_try, lam_size)
+                elastic, working_set_used = False, step is not None
+                if step is not None:
+                    d, mu_y, mu_g, sides = step
+                    linear_violation, ok, qp_status, qp_iterations = 0.0, True, "working_set", 0
+                else:
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                         H, c, A, g, y, (lam_y, lam_g)
                     )
-                elastic = not ok
-                while elastic:  # elastic mode if the QP has no solution; nu raised until it helps
-                    d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
-                        H, c, A, g, y, (lam_y, lam_g), nu
-                    )
-                    if not ok or linear_violation < (1 - 1e-6) * float(np.sum(viol)) or nu >= NU_MAX:
-                        break
-                    nu *= 10
-                qp_working = np.zeros(p.m, dtype=bool)
-                qp_working[p.equality] = True
-                qp_working[p.inequality] = np.abs(mu_g[p.inequality]) > 1e-8 * lam_size
+                    retries = 0
+                    while not ok and retries < 3:  # a QP nonconvex off the working set: larger deltas
+                        delta_up, H_up = self.regularized_hessian(y, lam_g, A, working, max(1e-2, 100 * delta))
+                        if delta_up is None:
+                            break
+                        delta, H, retries = delta_up, H_up, retries + 1
+                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                            H, c, A, g, y, (lam_y, lam_g)
+                        )
+                    elastic = not ok
+                    while elastic:  # elastic mode if the QP has no solution; nu raised until it helps
+                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
+                            H, c, A, g, y, (lam_y, lam_g), nu
+                        )
+                        if not ok or linear_violation < (1 - 1e-6) * float(np.sum(viol)) or nu >= NU_MAX:
+                            break
+                        nu *= 10
+                    sides = self.sides(mu_y, mu_g, lam_size)
+                    if ok and not elastic and o["working_set_step"]:
+                        # the QP solver's point, polished on its working set: the same step with the
+                        # minimum-norm multipliers of linearly dependent active rows
+                        polished = self.working_set_step(H, c, A, g, y, sides, lam_size)
+                        if polished is not None:
+                            d, mu_y, mu_g, sides = polished
+                            qp_status += ", polished"
+                sides_try = sides
+                qp_working = sides[0] != 0
                 if not ok or np.array_equal(qp_working, working) or attempt == 3:
                     break
                 lower = -ca.diag(ca.DM(np.where(qp_working, 1e-10, 1e10)))
                 if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
                     break
                 working, first = qp_working, max(o["delta_min"], 10 * delta)
-            t3, qp_time_before = time.perf_counter(), self.timing["qp"]
+            t3, qp_time_before, ws_time_before = time.perf_counter(), self.timing["qp"], self.timing["working_set"]
             if delta is None:
                 status, message = (
                     "regularization_failed",
@@ -386,6 +535,7 @@ class SQP:
                 regularization=delta,
                 qp_status=qp_status,
                 qp_iterations=qp_iterations,
+                working_set_step=working_set_used,
                 elastic=elastic,
                 qp_solves=attempt + 1,
                 active_constraints=int(np.sum(now_active)),
@@ -419,17 +569,27 @@ class SQP:
                     break
                 if alpha == 1.0 and o["second_order_correction"]:
                     g_shift = g_try - np.ravel(np.array(ca.mtimes(A, ca.DM(d))))
-                    d_soc, mu_y_soc, mu_g_soc, _, ok_soc, _, _ = self.solve_qp(
-                        H, c, A, g_shift, y, (mu_y, mu_g), nu if elastic else None
-                    )
+                    step = None
+                    if o["working_set_step"] and not elastic:
+                        step = self.working_set_step(H, c, A, g_shift, y, sides, lam_size)
+                    if step is not None:
+                        d_soc, mu_y_soc, mu_g_soc, sides_soc = step
+                        ok_soc = True
+                    else:
+                        d_soc, mu_y_soc, mu_g_soc, _, ok_soc, _, _ = self.solve_qp(
+                            H, c, A, g_shift, y, (mu_y, mu_g), nu if elastic else None
+                        )
+                        sides_soc = self.sides(mu_y_soc, mu_g_soc, lam_size)
                     if ok_soc:
                         y_try = np.clip(y + d_soc, lby, uby)
                         if self.merit(y_try, nu)[0] <= merit + ARMIJO * slope:
-                            y_new, soc, mu_y, mu_g = y_try, True, mu_y_soc, mu_g_soc
+                            y_new, soc, mu_y, mu_g, sides = y_try, True, mu_y_soc, mu_g_soc, sides_soc
                             break
                 alpha /= 2
             t4 = time.perf_counter()
-            self.timing["line_search"] += t4 - t3 - (self.timing["qp"] - qp_time_before)
+            self.timing["line_search"] += (
+                t4 - t3 - (self.timing["qp"] - qp_time_before) - (self.timing["working_set"] - ws_time_before)
+            )
             entry.update(
                 step_length=alpha if y_new is not None else 0.0,
                 second_order_correction=soc,
@@ -450,7 +610,7 @@ class SQP:
                 status, message = "line_search_failed", "no step length down to 1e-10 decreased the l1 merit function"
                 break
             # step 5
-            y = y_new
+            y, qp_sides = y_new, sides
             lam_y = lam_y + alpha * (mu_y - lam_y)
             lam_g = lam_g + alpha * (mu_g - lam_g)
             iteration += 1
