@@ -8,7 +8,8 @@
              point-wise           c_lo <= c(t, q, qd, qdd, u, b) <= c_hi   for all t (Eq. 2.2.3-2.2.8)
 
 The max term is handled with an artificial variable beta (minimize beta, -beta <= r(t_j) <= beta at
-every grid point). Point-wise constraints are imposed at the grid points in every formulation.
+every grid point). Point-wise constraints are imposed at the grid points in every formulation (at the
+interior ones only for a :class:`PathConstraint` with ``ends=False``).
 
 User functions receive a :class:`Response` (times, trajectory blocks of shape (n, K), forces, and the
 parameter mapping ``p`` with design values) and return a row (K,) or a block (m, K), written with
@@ -66,8 +67,23 @@ class DesignVariable:
 class PathConstraint:
     """Point-wise constraint ``lower <= fn(response) <= upper`` at every grid point.
 
-    ``fn`` returns a row (K,) or a block (m, K); ``lower``/``upper`` are scalars or length-m arrays
-    (use -inf/inf for one-sided constraints).
+    Parameters
+    ----------
+    name : str
+        Constraint-group name.
+    fn : callable
+        ``fn(response)`` returns a row (K,) or a block (m, K) for K time points.
+    lower, upper : float or array (m,)
+        Bounds (use -inf/inf for one-sided constraints).
+    size : int
+        m, rows per time point.
+    ends : bool
+        True (default): imposed at every grid point, t = 0 and t = T included. False: imposed at the
+        interior points only, for a constraint that the boundary conditions already fix at the two
+        ends (a foot on the ground at heel strike). Imposing it there too adds rows that are active
+        and linearly dependent on the boundary rows, so the constraint Jacobian loses rank, which
+        interior-point solvers tolerate badly. The re-simulation check (:func:`dynopt_lite.check_design`)
+        leaves out the same two times.
     """
 
     name: str
@@ -75,6 +91,23 @@ class PathConstraint:
     lower: object = -np.inf
     upper: object = np.inf
     size: int = 1
+    ends: bool = True
+
+    def __post_init__(self):
+        if not isinstance(self.ends, (bool, np.bool_)):
+            raise TypeError(
+                f"path constraint {self.name!r}: ends must be True (imposed at t = 0 and T too) or False "
+                f"(interior points only); got {type(self.ends).__name__} {self.ends!r}"
+            )
+        self.ends = bool(self.ends)
+
+    def imposed(self, times, horizon: float) -> np.ndarray:
+        """Boolean mask of the ``times`` (s, on [0, horizon]) at which the constraint is imposed:
+        all of them, or with ``ends`` False all but t = 0 and t = horizon."""
+        times = np.asarray(times, dtype=float)
+        if self.ends:
+            return np.ones(times.shape, dtype=bool)
+        return (times > 0.0) & (times < horizon)
 
 
 @dataclass

@@ -194,7 +194,8 @@ def check_design(
         The artificial variable beta of a solution; its group's violation is max |r(t)| - beta.
         Without it the peak group reports 0 and only ``peak`` is set.
     samples : int
-        Number of uniformly spaced times on [0, T] where the constraints are checked (>= 2).
+        Number of uniformly spaced times on [0, T] where the constraints are checked (>= 2); a path
+        constraint with ``ends=False`` is checked at those inside (0, T) only.
     rtol, atol : float
         Finite positive tolerances of the integrator.
 
@@ -234,8 +235,11 @@ def check_design(
         excess = _excess(
             values, np.broadcast_to(pc.lower, (pc.size,))[:, None], np.broadcast_to(pc.upper, (pc.size,))[:, None]
         ).max(axis=0)
-        violation[pc.name] = float(excess.max())
-        worst_time[pc.name] = float(times[int(np.argmax(excess))])
+        # where the problem imposes it: without t = 0 and T for ends=False (the boundary groups check those)
+        imposed = pc.imposed(times, problem.horizon)
+        excess, at = excess[imposed], times[imposed]
+        violation[pc.name] = float(excess.max()) if excess.size else 0.0
+        worst_time[pc.name] = float(at[int(np.argmax(excess))]) if excess.size else None
     for dc in problem.design_constraints:
         values = np.real(np.ravel(np.array(dc.fn(params), dtype=complex)))
         violation[dc.name] = float(_excess(values, dc.lower, dc.upper).max())

@@ -173,6 +173,7 @@ CASES = {
     "constraint-size-mismatch": lambda tmp: _oscillator_constraint(2),
     "constraint-size-zero": lambda tmp: _oscillator_constraint(0),
     "constraint-not-a-constraint": lambda tmp: isolator_problem().replace(path_constraints=["displacement"]),
+    "path-ends-not-a-bool": lambda tmp: dl.PathConstraint("d", lambda r: r.q[0, :], -1.0, 1.0, ends="no"),
     "actuated-not-a-bool": lambda tmp: Oscillator(actuated="yes"),
     # failed solves: a Solution whose status says why and whose message names the worst groups
     "infeasible-constraints": lambda tmp: dl.solve(isolator_problem(displacement_limit=1e-3), "conventional", 51),

@@ -9,7 +9,7 @@ With step length S and speed V, T = S / V::
     subject   M(q) qdd + h(q, qd) = B tau                      single stance (the model)
               (q(0), qd(0)) = heel_strike(q(T), qd(T))         periodic through the impact  [periodicity]
               swing foot(T) = (S, 0)                            heel strike at S              [landing]
-              y_swing(t_j) >= 0                                 foot above ground             [foot_clearance]
+              y_swing(t_j) >= 0, 0 < t_j < T                    foot above ground             [foot_clearance]
               0 <= knee flexion(t_j) <= pi (both knees)        no hyperextension             [knee_flexion]
               |tau| <= 150 N m (stance ankle), 250 N m (knees, hips)   simple bounds on the forces
 
@@ -23,9 +23,9 @@ swing foot arriving with downward velocity, trailing foot leaving with upward ve
 ``step_problem(admissibility_constraints=True)`` imposes them as constraints (groups
 ``stance_force``, ``impulse_friction``, ``impulse_up``, ``foot_arrival``, ``trailing_takeoff``).
 
-The foot-clearance rows at t = 0 and T are implied by periodicity and landing (y(0) = -y(T) = 0), so
-they are active and dependent there; IPOPT copes with that (measured), unlike with an explicit
-initial-foot equation.
+The foot-clearance rows at t = 0 and T would be implied by periodicity and landing (y(0) = -y(T) = 0),
+active and linearly dependent on those rows (a rank-deficient constraint Jacobian): the group is
+imposed at the interior grid points only (``PathConstraint(..., ends=False)``).
 
 Initial guess and local optima
 ------------------------------
@@ -210,7 +210,8 @@ def step_problem(
         BoundaryCondition("landing", _landing(model, step_length), 2),
     ]
     path = [
-        PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf),
+        # not at t = 0 and T: periodicity and landing put the feet on the ground there
+        PathConstraint("foot_clearance", _foot_height(model), 0.0, np.inf, ends=False),
         PathConstraint("knee_flexion", _knee_flexion(model), 0.0, MAX_KNEE_FLEXION, size=2),
     ]
     if admissibility_constraints:

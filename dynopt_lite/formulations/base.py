@@ -9,8 +9,9 @@ Each formulation says
 
 and this base class adds, identically for every formulation (so they compare like for like):
 boundary conditions on the grid's end states, time-independent design constraints, point-wise
-constraints at the grid points, the min-max bound ``-beta <= r(t_j) <= beta`` at the grid points, and
-the cost (integral by the formulation's quadrature, terminal term, beta).
+constraints at the grid points (the interior ones only for ``PathConstraint(ends=False)``), the min-max
+bound ``-beta <= r(t_j) <= beta`` at the grid points, and the cost (integral by the formulation's
+quadrature, terminal term, beta).
 
 Decision vector z (blocks in this order; each block flattened column by column):
     formulation blocks (see each module) | design b (nb) | beta (1, only with a peak cost)
@@ -288,7 +289,11 @@ class Transcription:
         for dc in problem.design_constraints:
             parts.append(xp.concat(list(dc.fn(p))))
         for pc in problem.path_constraints:
-            parts.append(xp.flatten(_as_block(pc.fn(response))))
+            block = _as_block(pc.fn(response))
+            imposed = pc.imposed(self.t, self.T)
+            if not imposed.all():  # ends=False: the interior points only
+                block = block[:, np.flatnonzero(imposed).tolist()]
+            parts.append(xp.flatten(block))
         cost_terms = []
         if problem.cost is not None:
             cost = problem.cost
@@ -334,9 +339,10 @@ class Transcription:
         for dc in problem.design_constraints:
             add(dc.name, dc.size, dc.lower, dc.upper, None, "design")
         for pc in problem.path_constraints:
-            lower = np.tile(np.broadcast_to(pc.lower, (pc.size,)), self.nodes)
-            upper = np.tile(np.broadcast_to(pc.upper, (pc.size,)), self.nodes)
-            add(pc.name, pc.size * self.nodes, lower, upper, np.repeat(self.t, pc.size), "path")
+            times = self.t[pc.imposed(self.t, self.T)]
+            lower = np.tile(np.broadcast_to(pc.lower, (pc.size,)), times.size)
+            upper = np.tile(np.broadcast_to(pc.upper, (pc.size,)), times.size)
+            add(pc.name, pc.size * times.size, lower, upper, np.repeat(times, pc.size), "path")
         if self.has_peak:
             lower = np.tile([-np.inf, 0.0], self.nodes)
             upper = np.tile([0.0, np.inf], self.nodes)
@@ -371,7 +377,8 @@ class Transcription:
 
     def constraint_values(self, z) -> dict:
         """The constraint vector at a numeric z, split by group: name -> array (peak rows as
-        (K, 2): r - beta and r + beta at each grid point; path groups as (K, m))."""
+        (K, 2): r - beta and r + beta at each grid point; path groups as (K, m), K the grid points
+        where the group is imposed: K - 2 without the ends, see :class:`~dynopt_lite.problem.PathConstraint`)."""
         _, g = self.evaluate(np.asarray(z, dtype=float))
         g = np.real(np.asarray(g)).ravel()
         out = {}
@@ -380,7 +387,7 @@ class Transcription:
             if group.kind == "peak":
                 values = values.reshape(-1, 2)
             elif group.kind == "path":
-                values = values.reshape(self.nodes, -1)
+                values = values.reshape(np.unique(group.times).size, -1)
             out[group.name] = values
         return out
 
