@@ -73,11 +73,10 @@ EFFORT_REFERENCE_UNCERTAINTY = 0.002
 #: Formulation options of the command line and the harness (as in the tests): TR and HS with the
 #: accelerations as variables.
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
-#: IPOPT options of the command line and the harness: none. The harness's default
-#: ``ipopt.bound_relax_factor = 0`` (:data:`dynopt_lite.compare.SOLVER_OPTIONS`, chosen on the
-#: suspension) harms this problem, whose foot-clearance rows at t = 0 and T are active and dependent
-#: (see above): measured at 81 nodes from :func:`initial_guess`, TR then ends at J = 2787 instead of
-#: 1210.3, CD and Hermite fail (J about 4400), HS needs 131 iterations instead of 41.
+#: IPOPT options of the command line and the harness: none (IPOPT's defaults). With the foot-clearance
+#: rows at t = 0 and T left out (see above), the harness's ``ipopt.bound_relax_factor = 0``
+#: (:data:`dynopt_lite.compare.SOLVER_OPTIONS`) reaches the same optimum in as many iterations; with
+#: those dependent rows it does not (benchmarks/README.md, the SciPy section, measures both).
 SOLVER_OPTIONS = {"ipopt": {}}
 #: Knee flexion rows of the joint angles (stance knee, swing knee).
 KNEE_ROWS = (1, 4)
