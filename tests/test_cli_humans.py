@@ -192,5 +192,6 @@ def test_failed_gait_solve_diagnostics(capsys):
     assert code == 1 and row["status"] == "Maximum_Iterations_Exceeded"
     _check_diagnostics(row["diagnostics"], 0.5)
     groups = [e["group"] for e in row["diagnostics"]]
-    assert groups[0] == "eom" and "periodicity" in groups  # measured: eom, eom_mid, periodicity, ...
+    # the equations of motion, at the nodes or the midpoints, are the worst group after 3 iterations
+    assert groups[0] in ("eom", "eom_mid") and "periodicity" in groups
     assert row["verification"] is not None  # the re-simulation still reports

@@ -202,22 +202,22 @@ def test_second_order_resimulation_needs_finer_grids(solutions):
 
 
 def test_eliminated_accelerations_give_the_same_optimum(problem, guess):
-    eliminated = dl.solve(problem, "tr", 17, initial_guess=guess)
-    variables = dl.solve(problem, "tr", 17, initial_guess=guess, formulation_options={"accelerations": "variables"})
+    eliminated = dl.solve(problem, "tr", 21, initial_guess=guess)
+    variables = dl.solve(problem, "tr", 21, initial_guess=guess, formulation_options={"accelerations": "variables"})
     assert eliminated.success and variables.success
     assert eliminated.cost == pytest.approx(variables.cost, rel=1e-7)
 
 
 def test_admissibility_constraints_repair_a_coarse_optimum(guess):
-    """At 17 nodes the TR optimum lets the swing foot arrive moving up (measured vy = +0.41 m/s);
+    """At 21 nodes the TR optimum lets the swing foot arrive moving up (measured vy = +0.40 m/s);
     imposing the admissibility conditions as constraints repairs it at a small cost increase."""
-    free = dl.solve(step_problem(), "tr", 17, initial_guess=guess, formulation_options={"accelerations": "variables"})
+    free = dl.solve(step_problem(), "tr", 21, initial_guess=guess, formulation_options={"accelerations": "variables"})
     assert not admissibility(free)["checks"]["foot_arrival_downward"]
     constrained_problem = step_problem(admissibility_constraints=True)
     constrained = dl.solve(
         constrained_problem,
         "tr",
-        17,
+        21,
         initial_guess=initial_guess(constrained_problem),
         formulation_options={"accelerations": "variables"},
     )

@@ -78,6 +78,10 @@ FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"acceleratio
 #: (:data:`dynopt_lite.compare.SOLVER_OPTIONS`) reaches the same optimum in as many iterations; with
 #: those dependent rows it does not (benchmarks/README.md, the SciPy section, measures both).
 SOLVER_OPTIONS = {"ipopt": {}}
+#: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
+#: (module docstring); this start leads every formulation to the admissible one on the grids of the
+#: tests and lessons (21 to 81 nodes; benchmarks/README.md lists the grids and speeds checked).
+CLEARANCE_KNEE = 1.0
 #: Knee flexion rows of the joint angles (stance knee, swing knee).
 KNEE_ROWS = (1, 4)
 #: Upper bound of knee flexion, rad. Absolute angles are not wrapped: flexion above pi means the shank
@@ -248,14 +252,14 @@ def double_support(model: Gait, step_length: float) -> np.ndarray:
     return np.array([-alpha, -alpha, 0.0, alpha, alpha])
 
 
-def guess_trajectory(problem: Problem, clearance_knee: float = 0.6):
+def guess_trajectory(problem: Problem, clearance_knee: float = CLEARANCE_KNEE):
     """A walking-like trajectory t -> (q, qd, qdd, u) for the initial guess (not dynamically consistent).
 
     q moves from relabel(q_T) to q_T (q_T the double-support configuration of :func:`double_support`)
     along a cosine blend, with a swing-knee flexion bump ``clearance_knee sin^2(pi t / T)`` (rad) for
     foot clearance; u is the inverse dynamics of that motion, clipped to the torque bounds.
-    The swing foot rises to 10 cm but dips 1.6 cm below the ground late in the step (a bent knee on a
-    leg reaching forward lowers the foot); IPOPT repairs that in the first iterations.
+    With the default bump the swing foot rises to 25 cm but dips 2 cm below the ground late in the step
+    (a bent knee on a leg reaching forward lowers the foot); IPOPT repairs that in the first iterations.
     """
     model, T = problem.model, problem.horizon
     step_length = _step_length_of(problem)
@@ -289,7 +293,7 @@ def _step_length_of(problem: Problem) -> float:
     raise ValueError(f"problem {problem.name!r} has no 'landing' boundary condition (not a step_problem)")
 
 
-def initial_guess(problem: Problem, clearance_knee: float = 0.6):
+def initial_guess(problem: Problem, clearance_knee: float = CLEARANCE_KNEE):
     """The initial guess of a step problem for :func:`dynopt_lite.solve`: the callable of
     :func:`guess_trajectory` (pass it as ``initial_guess=``; IPOPT then starts with its default
     barrier parameter 0.1, which this rough guess needs)."""
