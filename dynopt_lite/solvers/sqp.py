@@ -74,8 +74,6 @@ import time
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import RawResult
 
@@ -105,6 +103,8 @@ ARMIJO = 1e-4
 #: regularization -EPS_W I of the working-set rows in the KKT solve of the working-set step (removed
 #: again by iterative refinement; it keeps the multipliers of linearly dependent rows bounded)
 EPS_W = 1e-10
+#: diagonal weight that holds a variable of the working set at its bound in that KKT solve
+FIX_WEIGHT = 1e10
 #: feasibility tolerance (scaled units) of a working-set step's inactive rows and bounds
 WS_PRIMAL_TOL = 1e-9
 #: refinement steps and active-set updates of one working-set step
@@ -136,6 +136,23 @@ def check_options(options: dict) -> dict:
         if not isinstance(value, (int, float, np.floating)) or not value > 0:
             raise ValueError(f"sqp option {name} must be a positive number; got {value!r}")
     return merged
+
+
+@contextlib.contextmanager
+def zero_pivots_quiet():
+    """Drop CasADi's warning "LDL factorization has zeros in D" (printed on stderr for every singular
+    matrix, which CasADi's ldl has no option to silence): in the inertia check a zero pivot is an
+    expected answer (a singular K fails the test), and the working-set step checks its own result.
+    Any other output on stderr passes through."""
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            yield
+    finally:
+        lines = captured.getvalue().splitlines(True)
+        other = [line for line in lines if "LDL factorization has zeros in D" not in line]
+        if other:
+            sys.stderr.write("".join(other))
 
 
 class ScaledNLP:
@@ -193,6 +210,7 @@ class SQP:
         self.qp = ca.conic("sqp_qp", opts["qpsol"], {"h": problem.hess_sparsity, "a": problem.jac_sparsity}, qp_opts)
         self.qp_options, self._elastic_qp = qp_opts, None
         self.kkt_ldl = ca.Linsol("sqp_kkt_ldl", "ldl", problem.kkt_sparsity)
+        self.ws_ldl = ca.Linsol("sqp_working_set_ldl", "ldl", problem.kkt_sparsity)
         self._factorized = False
         self.timing = {"derivatives": 0.0, "regularization": 0.0, "working_set": 0.0, "qp": 0.0, "line_search": 0.0}
 
@@ -201,6 +219,17 @@ class SQP:
         """Constraint violation of every row of g (zero where the bounds hold)."""
         _, _, lbg, ubg = self.p.bounds
         return np.maximum(np.maximum(lbg - g, g - ubg), 0.0)
+
+    @staticmethod
+    def complementarity(values, lam, bounds):
+        """The largest product of a multiplier and the distance of its value to the bound it belongs to
+        (a negative multiplier to the lower bound, a positive one to the upper); infinite for a
+        multiplier of an infinite bound."""
+        lower, upper = bounds
+        with np.errstate(invalid="ignore"):
+            gap = np.where(lam < 0, values - lower, np.where(lam > 0, upper - values, 0.0))
+            products = np.where(lam != 0, np.abs(lam) * np.abs(gap), 0.0)
+        return float(np.max(np.nan_to_num(products, nan=np.inf), initial=0.0))
 
     def regularized_hessian(self, y, lam_g, A, working, first_delta):
         """Step 2: (delta, H + delta I) for the smallest delta in first_delta, 10
@@ -223,24 +252,17 @@ class SQP:
         return None, None
 
     def has_inertia(self, K) -> bool:
-        """True if K has n positive and m negative eigenvalues (no zero one). CasADi's LDL' warns on
-        stderr about every zero pivot; here a zero pivot is an expected answer (a singular K fails the
-        test), so that one warning is dropped and any other output passes through."""
+        """True if K has n positive and m negative eigenvalues (no zero one)."""
         start = time.perf_counter()
         if not self._factorized:
             self.kkt_ldl.sfact(K)  # the symbolic factorization: once, the sparsity never changes
             self._factorized = True
-        captured = io.StringIO()
         try:
-            with contextlib.redirect_stderr(captured):
+            with zero_pivots_quiet():
                 self.kkt_ldl.nfact(K)
             right = self.kkt_ldl.neig(K) == self.p.m and self.kkt_ldl.rank(K) == self.p.n + self.p.m
         except RuntimeError:
             right = False
-        lines = captured.getvalue().splitlines(True)
-        other = [line for line in lines if "LDL factorization has zeros in D" not in line]
-        if other:
-            sys.stderr.write("".join(other))
         self.timing["regularization"] += time.perf_counter() - start
         return right
 
@@ -262,12 +284,13 @@ class SQP:
         sparse KKT solve; None if it is not.
 
         The equality-constrained QP on the working set W (its rows held at their active bound, its
-        variables fixed at theirs) is solved by SuperLU on the KKT matrix of the free variables and
-        W's rows, [[H_FF, A_WF'], [A_WF, -EPS_W I]], with iterative refinement towards EPS_W = 0;
-        the small regularization keeps the multipliers of linearly dependent rows of W at their
-        minimum-norm values instead of an unbounded ray. If a multiplier of W has the wrong sign, or
-        an inactive row or bound is violated, W is updated (the row or bound leaves or joins it, the
-        worst one first) and the solve repeated, at most ``WS_UPDATES`` times. With H positive
+        variables fixed at theirs) is solved by CasADi's sparse LDL' on the KKT matrix of step 2's
+        sparsity, [[H + FIX_WEIGHT E_F, A'], [A, -D]] (E_F: the diagonal of W's variables; D_i =
+        EPS_W for W's rows, 1e10 for the others), with iterative refinement towards the KKT system
+        without the regularization; the small EPS_W keeps the multipliers of linearly dependent rows
+        of W near their minimum-norm values instead of an unbounded ray. If multipliers of W have
+        the wrong sign, those rows and bounds leave W; else if inactive rows or bounds are violated,
+        they join it; the solve is repeated, at most ``WS_UPDATES`` times. With H positive
         definite on the null space of W's rows (step 2), a point that passes both checks is the QP's
         unique solution; otherwise the QP solver takes over. Returns (d, mu_y, mu_g, sides).
         """
@@ -291,23 +314,28 @@ class SQP:
             d[fixed] = np.where(var_side[fixed] < 0, lower_y[fixed], upper_y[fixed])
             if np.any(~np.isfinite(d)):
                 break
-            A_W = As[rows]
-            A_WF = A_W[:, free]
-            rhs = np.concatenate([-(c + Hs @ d)[free], b - A_W @ d])
-            K0 = sp.bmat([[Hs[free][:, free], A_WF.T], [A_WF, None]], format="csc")
-            K = (K0 - sp.diags(np.concatenate([np.zeros(free.size), np.full(rows.size, EPS_W)]))).tocsc()
-            try:
-                lu = spla.splu(K, permc_spec="COLAMD")
-            except RuntimeError:  # singular
+            in_w = row_side != 0
+            K = ca.blockcat(
+                [
+                    [H + ca.diag(ca.DM(np.where(fixed, FIX_WEIGHT, 0.0))), A.T],
+                    [A, -ca.diag(ca.DM(np.where(in_w, EPS_W, 1e10)))],
+                ]
+            )
+            target = np.zeros(p.m)
+            target[rows] = b
+            rhs = np.concatenate([np.where(fixed, FIX_WEIGHT * d, -c), target])
+            with zero_pivots_quiet():
+                x = np.ravel(np.array(self.ws_ldl.solve(K, ca.DM(rhs))))
+            d[free], mu_g = x[free], np.where(in_w, x[p.n :], 0.0)
+            for _ in range(WS_REFINEMENTS):  # towards the KKT system without the regularization
+                r_x = np.where(fixed, 0.0, -c - Hs @ d - As.T @ mu_g)
+                r_g = np.where(in_w, target - As @ d, 0.0)
+                with zero_pivots_quiet():
+                    x = np.ravel(np.array(self.ws_ldl.solve(K, ca.DM(np.concatenate([r_x, r_g])))))
+                d[free] += x[free]
+                mu_g += np.where(in_w, x[p.n :], 0.0)
+            if not (np.all(np.isfinite(d)) and np.all(np.isfinite(mu_g))):
                 break
-            x = lu.solve(rhs)
-            for _ in range(WS_REFINEMENTS):
-                x = x + lu.solve(rhs - K0 @ x)
-            if not np.all(np.isfinite(x)):
-                break
-            d[free] = x[: free.size]
-            mu_g = np.zeros(p.m)
-            mu_g[rows] = x[free.size :]
             r = c + Hs @ d + As.T @ mu_g
             mu_y = np.zeros(p.n)
             mu_y[fixed] = -r[fixed]
@@ -335,16 +363,14 @@ class SQP:
             if worst[which] <= 1.0:
                 result = d, mu_y, mu_g, (row_side, var_side)
                 break
-            if which == 0:  # the most violated inactive row joins W at the bound it violates
-                i = int(np.argmax(viol_g))
-                row_side[i] = -1 if lower_g[i] - Ad[i] > 0 else 1
-            elif which == 1:
-                i = int(np.argmax(viol_y))
-                var_side[i] = -1 if lower_y[i] - d[i] > 0 else 1
-            elif which == 2:  # the row whose multiplier has the wrong sign leaves W
-                row_side[int(np.argmax(wrong_g))] = 0
-            else:
-                var_side[int(np.argmax(wrong_y))] = 0
+            if which >= 2:  # the rows and bounds whose multipliers have the wrong sign leave W
+                row_side[wrong_g > sign_tol] = 0
+                var_side[wrong_y > sign_tol] = 0
+            else:  # the violated inactive rows and bounds join W at the bound they violate
+                violated = viol_g > WS_PRIMAL_TOL
+                row_side[violated] = np.where(lower_g[violated] - Ad[violated] > 0, -1, 1)
+                violated = viol_y > WS_PRIMAL_TOL
+                var_side[violated] = np.where(lower_y[violated] - d[violated] > 0, -1, 1)
         self.timing["working_set"] += time.perf_counter() - start
         return result
 
@@ -439,16 +465,20 @@ class SQP:
             lam_size = max(1.0, float(np.max(np.abs(lam_g), initial=0.0)), float(np.max(np.abs(lam_y), initial=0.0)))
             # IPOPT's scaling of the dual infeasibility: the mean multiplier size over 100, at least 1
             dual_scale = max(1.0, (float(np.sum(np.abs(lam_g))) + float(np.sum(np.abs(lam_y)))) / (p.n + p.m) / 100)
+            complementarity = max(
+                self.complementarity(g, lam_g, p.bounds[2:]), self.complementarity(y, lam_y, (lby, uby))
+            )
             entry = {
                 "iteration": iteration,
                 "objective": f,
                 "primal_infeasibility": primal,
                 "dual_infeasibility": dual,
+                "complementarity": complementarity,
                 "merit": f + nu * float(np.sum(viol)),
                 "penalty": nu,
             }
             history.append(entry)
-            if primal <= o["constr_viol_tol"] and dual <= o["tol"] * dual_scale:
+            if primal <= o["constr_viol_tol"] and max(dual, complementarity) <= o["tol"] * dual_scale:
                 status, message = (
                     "converged",
                     (
@@ -515,14 +545,16 @@ class SQP:
                         if polished is not None:
                             d, mu_y, mu_g, sides = polished
                             qp_status += ", polished"
-                sides_try = sides
                 qp_working = sides[0] != 0
                 if not ok or np.array_equal(qp_working, working) or attempt == 3:
                     break
                 lower = -ca.diag(ca.DM(np.where(qp_working, 1e-10, 1e10)))
                 if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
                     break
-                working, first = qp_working, max(o["delta_min"], 10 * delta)
+                if working_set_used:  # a working set without the inertia: the QP solver, same delta
+                    sides_try, first = None, delta
+                else:
+                    sides_try, working, first = sides, qp_working, max(o["delta_min"], 10 * delta)
             t3, qp_time_before, ws_time_before = time.perf_counter(), self.timing["qp"], self.timing["working_set"]
             if delta is None:
                 status, message = (
@@ -556,7 +588,7 @@ class SQP:
                     ),
                 )
                 break
-            # step 4
+            # step 4: the full step, one second-order correction, backtracking
             nu = max(nu, 1.1 * float(np.max(np.abs(mu_g), initial=0.0)))
             merit = f + nu * float(np.sum(viol))
             slope = float(c @ d) - nu * (float(np.sum(viol)) - linear_violation)
@@ -581,9 +613,9 @@ class SQP:
                         )
                         sides_soc = self.sides(mu_y_soc, mu_g_soc, lam_size)
                     if ok_soc:
-                        y_try = np.clip(y + d_soc, lby, uby)
-                        if self.merit(y_try, nu)[0] <= merit + ARMIJO * slope:
-                            y_new, soc, mu_y, mu_g, sides = y_try, True, mu_y_soc, mu_g_soc, sides_soc
+                        y_soc = np.clip(y + d_soc, lby, uby)
+                        if self.merit(y_soc, nu)[0] <= merit + ARMIJO * slope:
+                            y_new, soc, mu_y, mu_g, sides = y_soc, True, mu_y_soc, mu_g_soc, sides_soc
                             break
                 alpha /= 2
             t4 = time.perf_counter()
@@ -593,6 +625,7 @@ class SQP:
             entry.update(
                 step_length=alpha if y_new is not None else 0.0,
                 second_order_correction=soc,
+
                 merit=merit,
                 penalty=nu,
                 time_s=t4 - t0,
