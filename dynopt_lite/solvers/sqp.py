@@ -396,7 +396,7 @@ class SQP:
             args = {
                 "h": ca.diagcat(H, ca.DM(2 * m, 2 * m)),
                 "a": ca.horzcat(A, eye, -eye),
-                "g": np.concatenate([c, np.full(2 * m, nu)]),
+                "g": np.concatenate([c, np.broadcast_to(nu, m), np.broadcast_to(nu, m)]),
                 "lba": bounds["lba"],
                 "uba": bounds["uba"],
                 "lbx": np.concatenate([bounds["lbx"], np.zeros(2 * m)]),
@@ -412,7 +412,9 @@ class SQP:
         d, slack = x[: p.n], x[p.n :]
         mu_y, mu_g = np.ravel(np.array(out["lam_x"]))[: p.n], np.ravel(np.array(out["lam_a"]))
         ok = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
-        linear_violation = float(np.sum(np.maximum(slack, 0.0)))
+        # the linearized violation of every row: the elastic slacks s+ + s- (zero for the plain QP)
+        slack = np.maximum(slack, 0.0)
+        linear_violation = slack[: p.m] + slack[p.m :] if slack.size else np.zeros(p.m)
         return (
             d,
             mu_y,
@@ -433,10 +435,10 @@ class SQP:
         return self._elastic_qp
 
     def merit(self, y, nu):
-        """phi(y) = f(y) + nu v(y) and the values f, g."""
+        """phi(y) = f(y) + sum_i nu_i v_i(y) and the values f, g."""
         f, g = self.p.values(y, self.p.params)
         f, g = float(f), np.ravel(np.array(g))
-        return f + nu * float(np.sum(self.violation(g))), f, g
+        return f + float(nu @ self.violation(g)), f, g
 
     # -- the loop ---------------------------------------------------------------------------------------
     def run(self, y, multipliers=None) -> RawResult:
@@ -449,7 +451,7 @@ class SQP:
             if multipliers is None
             else (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
         )
-        nu, delta, active = 1.0, 0.0, None
+        nu, delta, active = np.ones(p.m), 0.0, None
         qp_sides = None  # the working set of the last QP solution (rows, bounds), see SQP.sides
         history = []
         status, message = "iteration_limit", f"iteration limit ({o['max_iter']}) reached"
@@ -474,8 +476,8 @@ class SQP:
                 "primal_infeasibility": primal,
                 "dual_infeasibility": dual,
                 "complementarity": complementarity,
-                "merit": f + nu * float(np.sum(viol)),
-                "penalty": nu,
+                "merit": f + float(nu @ viol),
+                "penalty": float(np.max(nu, initial=0.0)),
             }
             history.append(entry)
             if primal <= o["constr_viol_tol"] and max(dual, complementarity) <= o["tol"] * dual_scale:
@@ -515,7 +517,7 @@ class SQP:
                 elastic, working_set_used = False, step is not None
                 if step is not None:
                     d, mu_y, mu_g, sides = step
-                    linear_violation, ok, qp_status, qp_iterations = 0.0, True, "working_set", 0
+                    linear_violation, ok, qp_status, qp_iterations = np.zeros(p.m), True, "working_set", 0
                 else:
                     d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                         H, c, A, g, y, (lam_y, lam_g)
@@ -534,9 +536,11 @@ class SQP:
                         d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                             H, c, A, g, y, (lam_y, lam_g), nu
                         )
-                        if not ok or linear_violation < (1 - 1e-6) * float(np.sum(viol)) or nu >= NU_MAX:
+                        if not ok or np.sum(linear_violation) < (1 - 1e-6) * np.sum(viol):
                             break
-                        nu *= 10
+                        if np.max(nu) >= NU_MAX:
+                            break
+                        nu = 10 * nu
                     sides = self.sides(mu_y, mu_g, lam_size)
                     if ok and not elastic and o["working_set_step"]:
                         # the QP solver's point, polished on its working set: the same step with the
@@ -578,7 +582,7 @@ class SQP:
                 status = "qp_failed"
                 message = f"the QP solver {o['qpsol']} found no step, even in elastic mode ({qp_status})"
                 break
-            if elastic and linear_violation >= (1 - 1e-6) * float(np.sum(viol)) and primal > o["constr_viol_tol"]:
+            if elastic and np.sum(linear_violation) >= (1 - 1e-6) * np.sum(viol) and primal > o["constr_viol_tol"]:
                 status, message = (
                     "infeasible",
                     (
@@ -589,9 +593,10 @@ class SQP:
                 )
                 break
             # step 4: the full step, one second-order correction, backtracking
-            nu = max(nu, 1.1 * float(np.max(np.abs(mu_g), initial=0.0)))
-            merit = f + nu * float(np.sum(viol))
-            slope = float(c @ d) - nu * (float(np.sum(viol)) - linear_violation)
+            # Powell's penalties, one per row: at least 1.1 |mu_i|, else halfway down to it
+            nu = np.maximum(1.1 * np.abs(mu_g), (nu + 1.1 * np.abs(mu_g)) / 2)
+            merit = f + float(nu @ viol)
+            slope = float(c @ d) - float(nu @ (viol - linear_violation))
             alpha, y_new, soc = 1.0, None, False
             while alpha >= MIN_STEP:
                 y_try = np.clip(y + alpha * d, lby, uby)
@@ -627,14 +632,15 @@ class SQP:
                 second_order_correction=soc,
 
                 merit=merit,
-                penalty=nu,
+                penalty=float(np.max(nu, initial=0.0)),
                 time_s=t4 - t0,
                 **{f"time_{part}_s": self.timing[part] - before[part] for part in self.timing},
             )
             if o["verbose"]:
                 print(
                     f"{iteration:4d} f={f:.8e} pr={primal:.2e} du={dual:.2e} delta={delta:.1e} "
-                    f"alpha={alpha:.2e}{' soc' if soc else ''} nu={nu:.2e} active={entry['active_constraints']} "
+                    f"alpha={alpha:.2e}{' soc' if soc else ''} nu={np.max(nu):.2e} "
+                    f"active={entry['active_constraints']} "
                     f"changes={entry['active_set_changes']} qp={qp_status}{' elastic' if elastic else ''} "
                     f"solves={attempt + 1} t={t4 - t0:.2f}",
                     flush=True,
