@@ -594,9 +594,16 @@ class SQP:
                 break
             # step 4: the full step, one second-order correction, backtracking
             # Powell's penalties, one per row: at least 1.1 |mu_i|, else halfway down to it
-            nu = np.maximum(1.1 * np.abs(mu_g), (nu + 1.1 * np.abs(mu_g)) / 2)
+            # (never lowered after an elastic QP, whose penalties were raised to make it decrease v)
+            nu = np.maximum(1.1 * np.abs(mu_g), nu if elastic else (nu + 1.1 * np.abs(mu_g)) / 2)
+            # and large enough that the QP model of the merit function decreases (Nocedal and Wright,
+            # eq. 18.36): c' d + max(d' H d, 0) / 2 <= (1 - rho) sum_i nu_i (v_i - v_lin_i), rho = 0.1
+            decrease = viol - linear_violation
+            model = float(c @ d) + max(float(d @ np.ravel(np.array(ca.mtimes(H, ca.DM(d))))), 0.0) / 2
+            if model > 0 and float(nu @ decrease) > 0:
+                nu = nu * max(1.0, model / (0.9 * float(nu @ decrease)))
             merit = f + float(nu @ viol)
-            slope = float(c @ d) - float(nu @ (viol - linear_violation))
+            slope = float(c @ d) - float(nu @ decrease)
             alpha, y_new, soc = 1.0, None, False
             while alpha >= MIN_STEP:
                 y_try = np.clip(y + alpha * d, lby, uby)
