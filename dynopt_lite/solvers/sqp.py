@@ -86,6 +86,8 @@ DEFAULTS = {
     "qpsol": "piqp",  # a convex QP solver of casadi.conic (not "highs": it can kill the process)
     "qpsol_options": {},  # passed to casadi.conic
     "delta_min": 1e-8,  # smallest nonzero Hessian regularization
+    "elastic_weight": 1e4,  # QP multipliers above it switch to the elastic QP with weights up to it
+    "proximal": 1.0,  # first weight of the proximal term delta I (0: none), adapted to the step lengths
     "delta_max": 1e8,  # largest; beyond it the solve stops with "regularization_failed"
     "second_order_correction": True,
     "working_set_step": True,  # try the last QP's working set by one KKT solve before the QP solver
@@ -100,6 +102,10 @@ QP_DEFAULTS = {
     "qpoases": {"sparse": True, "printLevel": "none"},
 }
 ARMIJO = 1e-4
+#: factors of the proximal weight after a step cut below 1/4 and after a full step
+PROXIMAL_UP, PROXIMAL_DOWN = 10.0, 10.0
+#: largest proximal weight
+PROXIMAL_MAX = 1e4
 #: regularization -EPS_W I of the working-set rows in the KKT solve of the working-set step (removed
 #: again by iterative refinement; it keeps the multipliers of linearly dependent rows bounded)
 EPS_W = 1e-10
@@ -131,7 +137,9 @@ def check_options(options: dict) -> dict:
     for name in ("max_iter",):
         if not isinstance(merged[name], (int, np.integer)) or merged[name] < 0:
             raise ValueError(f"sqp option {name} must be a non-negative integer; got {merged[name]!r}")
-    for name in ("max_wall_time", "tol", "constr_viol_tol", "delta_min", "delta_max"):
+    if not isinstance(merged["proximal"], (int, float, np.floating)) or not merged["proximal"] >= 0:
+        raise ValueError(f"sqp option proximal must be a non-negative number; got {merged['proximal']!r}")
+    for name in ("max_wall_time", "elastic_weight", "tol", "constr_viol_tol", "delta_min", "delta_max"):
         value = merged[name]
         if not isinstance(value, (int, float, np.floating)) or not value > 0:
             raise ValueError(f"sqp option {name} must be a positive number; got {value!r}")
@@ -452,6 +460,7 @@ class SQP:
             else (np.array(multipliers[0], dtype=float), np.array(multipliers[1], dtype=float))
         )
         nu, delta, active = np.ones(p.m), 0.0, None
+        proximal = o["proximal"]  # the proximal term's weight (the smallest delta of step 2)
         qp_sides = None  # the working set of the last QP solution (rows, bounds), see SQP.sides
         history = []
         status, message = "iteration_limit", f"iteration limit ({o['max_iter']}) reached"
@@ -504,9 +513,11 @@ class SQP:
             else:
                 working = qp_sides[0] != 0
             first = 0.0 if delta == 0.0 else max(o["delta_min"], delta / 3)
+            if proximal >= o["delta_min"]:
+                first = max(first, proximal)
             # steps 2 and 3, again with a larger delta while the QP's active set makes the regularized
             # Hessian indefinite on its null space (at most three times)
-            sides_try, working_set_used = qp_sides, False
+            sides_try, working_set_used, large_multipliers = qp_sides, False, False
             for attempt in range(4):
                 delta, H = self.regularized_hessian(y, lam_g, A, working, first)
                 if delta is None:
@@ -531,6 +542,8 @@ class SQP:
                         d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
                             H, c, A, g, y, (lam_y, lam_g)
                         )
+                    if retries:  # the QP solver needed a larger delta: start the next iteration there
+                        proximal = max(proximal, delta * PROXIMAL_DOWN)
                     elastic = not ok
                     while elastic:  # elastic mode if the QP has no solution; nu raised until it helps
                         d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = self.solve_qp(
@@ -549,6 +562,21 @@ class SQP:
                         if polished is not None:
                             d, mu_y, mu_g, sides = polished
                             qp_status += ", polished"
+                large_multipliers = ok and not elastic and np.max(np.abs(mu_g), initial=0.0) > o["elastic_weight"]
+                if large_multipliers:
+                    # SNOPT's other entry to elastic mode: multipliers this large mean nearly dependent
+                    # active rows; the elastic QP bounds them by its weights
+                    weights = np.clip(nu, 1.0, o["elastic_weight"])
+                    out = self.solve_qp(H, c, A, g, y, (lam_y, lam_g), weights)
+                    if out[4]:
+                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = out
+                        qp_status += " (large multipliers)"
+                        elastic, sides = True, self.sides(mu_y, mu_g, lam_size)
+                if ok and attempt < 3 and np.any(d) and float(d @ np.ravel(np.array(ca.mtimes(H, ca.DM(d))))) <= 0:
+                    # negative curvature along the step, which the inertia test of the working set
+                    # missed (nearly dependent rows): a larger delta
+                    first = max(o["delta_min"], 10 * delta)
+                    continue
                 qp_working = sides[0] != 0
                 if not ok or np.array_equal(qp_working, working) or attempt == 3:
                     break
@@ -582,7 +610,8 @@ class SQP:
                 status = "qp_failed"
                 message = f"the QP solver {o['qpsol']} found no step, even in elastic mode ({qp_status})"
                 break
-            if elastic and np.sum(linear_violation) >= (1 - 1e-6) * np.sum(viol) and primal > o["constr_viol_tol"]:
+            infeasible = np.sum(linear_violation) >= (1 - 1e-6) * np.sum(viol) and primal > o["constr_viol_tol"]
+            if elastic and not large_multipliers and infeasible:
                 status, message = (
                     "infeasible",
                     (
@@ -595,12 +624,14 @@ class SQP:
             # step 4: the full step, one second-order correction, backtracking
             # Powell's penalties, one per row: at least 1.1 |mu_i|, else halfway down to it
             # (never lowered after an elastic QP, whose penalties were raised to make it decrease v)
-            nu = np.maximum(1.1 * np.abs(mu_g), nu if elastic else (nu + 1.1 * np.abs(mu_g)) / 2)
-            # and large enough that the QP model of the merit function decreases (Nocedal and Wright,
-            # eq. 18.36): c' d + max(d' H d, 0) / 2 <= (1 - rho) sum_i nu_i (v_i - v_lin_i), rho = 0.1
+            keep = elastic and not large_multipliers
+            nu = np.maximum(1.1 * np.abs(mu_g), nu if keep else (nu + 1.1 * np.abs(mu_g)) / 2)
+            # and, if the step is no descent direction of the merit function with these penalties,
+            # raised until the QP model of the merit function decreases (Nocedal and Wright, eq. 18.36):
+            # c' d + max(d' H d, 0) / 2 <= (1 - rho) sum_i nu_i (v_i - v_lin_i), rho = 0.1
             decrease = viol - linear_violation
-            model = float(c @ d) + max(float(d @ np.ravel(np.array(ca.mtimes(H, ca.DM(d))))), 0.0) / 2
-            if model > 0 and float(nu @ decrease) > 0:
+            if float(c @ d) - float(nu @ decrease) >= 0 and float(nu @ decrease) > 0:
+                model = float(c @ d) + max(float(d @ np.ravel(np.array(ca.mtimes(H, ca.DM(d))))), 0.0) / 2
                 nu = nu * max(1.0, model / (0.9 * float(nu @ decrease)))
             merit = f + float(nu @ viol)
             slope = float(c @ d) - float(nu @ decrease)
@@ -657,6 +688,12 @@ class SQP:
                 break
             # step 5
             y, qp_sides = y_new, sides
+            # the proximal weight: larger after a cut step (the QP model was trusted too far), smaller
+            # after a full one, until it falls below delta_min and the plain SQP step remains
+            if alpha < 0.25:
+                proximal = min(PROXIMAL_MAX, max(proximal, o["delta_min"]) * PROXIMAL_UP)
+            elif alpha == 1.0:
+                proximal /= PROXIMAL_DOWN
             lam_y = lam_y + alpha * (mu_y - lam_y)
             lam_g = lam_g + alpha * (mu_g - lam_g)
             iteration += 1
