@@ -6,8 +6,10 @@ and the arm (hs) and gait (hs, tr) at their default grids, each solved as the co
 time (``stats["wall_time_s"]``), time per iteration, cost and its relative difference to IPOPT's; for
 the SQP also the profile of where an iteration's time goes, summed over its iteration history
 (:attr:`RawResult.history`): derivative evaluation (f, g, gradient, Jacobian; the Hessian is
-evaluated inside the regularization), regularization (Hessian and inertia checks by LDL'), QP and
-line search (without the QP of a second-order correction, which counts as QP).
+evaluated inside the regularization), regularization (Hessian and inertia checks by LDL'), the
+working-set step (KKT solves by LDL', including the polish of the QP solver's points), QP and line
+search (without the QP or working-set step of a second-order correction, which count as theirs); and
+how many steps came from the working-set step alone (no QP solver call).
 
 Every solve runs in a fresh subprocess (``--worker``) with one BLAS thread and a timeout
 (``--budget`` seconds), so a stuck or crashed solve costs only its row.
@@ -29,7 +31,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
-PARTS = ("derivatives", "regularization", "qp", "line_search")
+PARTS = ("derivatives", "regularization", "working_set", "qp", "line_search")
 
 
 def worker(example: str, formulation: str, nodes: int | None, solver: str) -> dict:
@@ -68,6 +70,7 @@ def worker(example: str, formulation: str, nodes: int | None, solver: str) -> di
         out["profile"] = {part: sum(entry.get(f"time_{part}_s", 0.0) for entry in history) for part in PARTS}
         out["qp_solves"] = sum(entry.get("qp_solves", 0) for entry in history)
         out["active_set_changes"] = sum(entry.get("active_set_changes", 0) for entry in history)
+        out["working_set_steps"] = sum(bool(entry.get("working_set_step")) for entry in history)
     return out
 
 
@@ -86,10 +89,10 @@ def run_one(example, formulation, nodes, solver, budget) -> dict:
 
 def table(rows) -> str:
     head = (
-        "| example | formulation | nodes | solver | status | iterations | solve s | s / iteration | cost | "
-        "vs IPOPT | derivatives | regularization | QP | line search |"
+        "| example | formulation | nodes | solver | status | iterations | working-set steps | solve s | "
+        "s / iteration | cost | vs IPOPT | derivatives | regularization | working set | QP | line search |"
     )
-    lines = [head, "|" + "|".join("---" for _ in range(14)) + "|"]
+    lines = [head, "|" + "|".join("---" for _ in range(16)) + "|"]
     for r in rows:
         it = r.get("iterations")
         per = r["solve_s"] / it if it else None
@@ -109,6 +112,7 @@ def table(rows) -> str:
                     r["solver"],
                     str(r["status"]),
                     fmt(it, "d"),
+                    fmt(r.get("working_set_steps"), "d"),
                     fmt(r.get("solve_s"), ".2f"),
                     fmt(per, ".3f"),
                     fmt(r.get("cost"), ".6g"),
