@@ -100,3 +100,119 @@ def test_sqp_rejects_unknown_options():
 
 def test_sqp_is_a_solver_of_the_casadi_backend():
     assert "sqp" in SOLVERS["casadi"]
+
+
+def _isolator_qp():
+    """The SQP's first QP on the isolator (TR, 51 points): the problem, the regularized Hessian and the
+    QP's data at the starting point."""
+    import casadi as ca
+
+    from dynopt_lite.formulations import get_formulation
+    from dynopt_lite.nlp import NLP
+    from dynopt_lite.solvers import sqp
+
+    problem = isolator_problem()
+    transcription = get_formulation("tr")(problem, 51)
+    source, design = dl.api._trajectory_source(problem, "simulation")
+    nlp = NLP(transcription, transcription.initial_guess(source, design))
+    y = nlp.to_scaled(nlp.z0)
+    scaled = sqp.ScaledNLP(nlp)
+    solver = sqp.SQP(scaled, sqp.check_options({}))
+    _, g, c, A = scaled.first(y, scaled.params)
+    g, c = np.ravel(np.array(g)), np.ravel(np.array(c))
+    working = np.zeros(scaled.m, dtype=bool)
+    working[scaled.equality] = True
+    delta, H = solver.regularized_hessian(y, np.zeros(scaled.m), A, working, 0.0)
+    assert delta is not None
+    return ca, solver, scaled, y, g, c, A, H
+
+
+def test_working_set_step_gives_the_qp_solvers_step():
+    ca, solver, scaled, y, g, c, A, H = _isolator_qp()
+    d, mu_y, mu_g, _, ok, _, _ = solver.solve_qp(H, c, A, g, y, (np.zeros(scaled.n), np.zeros(scaled.m)))
+    assert ok
+    sides = solver.sides(mu_y, mu_g, 1.0)
+    step = solver.working_set_step(H, c, A, g, y, sides, 1.0)
+    assert step is not None
+    d_ws, mu_y_ws, mu_g_ws, _ = step
+    assert np.max(np.abs(d_ws - d)) <= 1e-6 * max(1.0, np.max(np.abs(d)))
+    assert np.max(np.abs(mu_g_ws - mu_g)) <= 1e-5 * max(1.0, np.max(np.abs(mu_g)))
+    # the step solves the QP's KKT conditions: stationarity and the working set's rows at their bounds
+    residual = c + np.ravel(np.array(ca.mtimes(H, ca.DM(d_ws)))) + np.ravel(np.array(ca.mtimes(A.T, ca.DM(mu_g_ws))))
+    assert np.max(np.abs(residual + mu_y_ws)) < 1e-7 * max(1.0, np.max(np.abs(c)))
+
+
+def test_working_set_step_leaves_a_wrong_working_set():
+    # every inequality row put on its upper bound: the multipliers' signs and the rows' bounds tell the
+    # step to update the set; its answer is the QP solver's or none at all, never another point
+    _, solver, scaled, y, g, c, A, H = _isolator_qp()
+    d, mu_y, mu_g, _, ok, _, _ = solver.solve_qp(H, c, A, g, y, (np.zeros(scaled.n), np.zeros(scaled.m)))
+    rows, bounds = solver.sides(mu_y, mu_g, 1.0)
+    wrong = rows.copy()
+    lbg, ubg = scaled.bounds[2:]
+    upper = np.isfinite(ubg) & (lbg != ubg)
+    assert np.any(upper & (rows == 0))
+    wrong[upper] = 1
+    step = solver.working_set_step(H, c, A, g, y, (wrong, bounds), 1.0)
+    if step is not None:
+        assert np.max(np.abs(step[0] - d)) <= 1e-6 * max(1.0, np.max(np.abs(d)))
+
+
+def test_sqp_takes_working_set_steps_and_checks_complementarity():
+    from dynopt_lite.solvers import sqp
+
+    problem = suspension_problem()
+    captured = {}
+    original = sqp.solve
+
+    def keep(*args, **kwargs):
+        captured["raw"] = original(*args, **kwargs)
+        return captured["raw"]
+
+    sqp_solve = sqp.solve
+    try:
+        sqp.solve = keep
+        _, solution = solve_row(problem, "tr", "casadi", 201, "sqp", verify=False)
+    finally:
+        sqp.solve = sqp_solve
+    assert solution.success, solution.message
+    history = captured["raw"].history
+    assert any(entry.get("qp_status") == "working_set" for entry in history)
+    assert history[-1]["complementarity"] <= DEFAULTS["tol"] * max(1.0, history[-1]["penalty"])
+
+
+def test_zero_pivot_warnings_of_the_ldl_are_dropped(capsys):
+    import casadi as ca
+
+    from dynopt_lite.solvers.sqp import zero_pivots_quiet
+
+    singular = ca.DM([[0.0, 1.0], [1.0, 0.0]])
+    ldl = ca.Linsol("singular", "ldl", singular.sparsity())
+    ldl.sfact(singular)
+    ldl.nfact(singular)
+    assert "LDL factorization has zeros in D" in capsys.readouterr().err
+    with zero_pivots_quiet():
+        ldl.nfact(singular)
+        print("another message", file=__import__("sys").stderr)
+    err = capsys.readouterr().err
+    assert "LDL factorization has zeros in D" not in err
+    assert "another message" in err
+
+
+def test_sqp_rejects_bad_new_options():
+    with pytest.raises(ValueError, match="proximal"):
+        dl.solve(isolator_problem(), "tr", 21, solver="sqp", proximal=-1.0)
+    with pytest.raises(TypeError, match="working_set_step"):
+        dl.solve(isolator_problem(), "tr", 21, solver="sqp", working_set_step="yes")
+    with pytest.raises(ValueError, match="elastic_weight"):
+        dl.solve(isolator_problem(), "tr", 21, solver="sqp", elastic_weight=0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("example, formulation, rel", [("gait", "hs", 1e-2), ("gait", "tr", 1e-2), ("arm", "hs", 2e-2)])
+def test_sqp_solves_the_humans(example, formulation, rel):
+    _, ipopt = solve_row(example, formulation, "casadi", None, "ipopt", verify=False)
+    _, sqp = solve_row(example, formulation, "casadi", None, "sqp", verify=False)
+    assert ipopt.success
+    assert sqp.success and sqp.status == "converged", sqp.message
+    assert sqp.cost == pytest.approx(ipopt.cost, rel=rel)
