@@ -98,8 +98,8 @@ def table(rows) -> str:
         per = r["solve_s"] / it if it else None
         prof = r.get("profile")
         shares = ["" for _ in PARTS]
-        if prof:
-            total = sum(prof.values()) or 1.0
+        if prof and sum(prof.values()) > 0:  # the SQP's rows only
+            total = sum(prof.values())
             shares = [f"{100 * prof[part] / total:.0f} %" for part in PARTS]
         fmt = lambda v, spec: "" if v is None else format(v, spec)
         lines.append(
@@ -112,7 +112,7 @@ def table(rows) -> str:
                     r["solver"],
                     str(r["status"]),
                     fmt(it, "d"),
-                    fmt(r.get("working_set_steps"), "d"),
+                    fmt(r.get("working_set_steps") if r["solver"] == "sqp" else None, "d"),
                     fmt(r.get("solve_s"), ".2f"),
                     fmt(per, ".3f"),
                     fmt(r.get("cost"), ".6g"),

@@ -210,7 +210,26 @@ class ScaledNLP:
         self.kkt_sparsity = ca.blockcat(
             [[ones(hess.sparsity()), ones(jac.sparsity().T)], [ones(jac.sparsity()), ca.DM.eye(self.m)]]
         ).sparsity()
+        # where each nonzero of the KKT matrix comes from in [H's nonzeros, A's nonzeros, D], so that
+        # kkt() assembles it by indexing instead of concatenating matrices
+        nh, nj = self.hess_sparsity.nnz(), self.jac_sparsity.nnz()
+        marker_h = ca.DM(self.hess_sparsity, np.arange(1, nh + 1, dtype=float))
+        marker_a = ca.DM(self.jac_sparsity, np.arange(nh + 1, nh + nj + 1, dtype=float))
+        marker_d = ca.DM(ca.Sparsity.diag(self.m), np.arange(nh + nj + 1, nh + nj + self.m + 1, dtype=float))
+        marker = ca.blockcat([[marker_h, marker_a.T], [marker_a, marker_d]])
+        assert marker.sparsity() == self.kkt_sparsity
+        self._kkt_source = np.array(marker.nonzeros()).astype(int) - 1
+        self._hess_diagonal = np.array(ca.diag(marker_h).nonzeros()).astype(int) - 1
+        assert self._hess_diagonal.size == self.n  # the Hessian's diagonal is structural (delta I)
         self.bounds = lby, uby, lbg, ubg
+
+    def kkt(self, H, A, D, diagonal=None):
+        """The KKT matrix [[H + diag(diagonal), A'], [A, -diag(D)]] with :attr:`kkt_sparsity`."""
+        h = np.array(H.nonzeros())
+        if diagonal is not None:
+            h[self._hess_diagonal] += diagonal
+        values = np.concatenate([h, np.array(A.nonzeros()), -np.asarray(D, dtype=float)])
+        return ca.DM(self.kkt_sparsity, values[self._kkt_source])
 
 
 def solve(nlp, y0, options: dict | None = None, multipliers=None) -> RawResult:
@@ -273,10 +292,10 @@ class SQP:
             delta *= 10
         # rows of the working set are constraints of the KKT matrix; the others are weighted off by a
         # large diagonal (their Schur complement A_i' A_i / 1e10 is negligible)
-        lower = -ca.diag(ca.DM(np.where(working, 1e-10, 1e10)))
+        lower = np.where(working, 1e-10, 1e10)
         for delta in candidates:
             H = p.hessian(y, p.params, lam_g, delta)
-            if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
+            if self.has_inertia(p.kkt(H, A, lower)):
                 return delta, H
         return None, None
 
@@ -344,21 +363,20 @@ class SQP:
             if np.any(~np.isfinite(d)):
                 break
             in_w = row_side != 0
-            K = ca.blockcat(
-                [
-                    [H + ca.diag(ca.DM(np.where(fixed, FIX_WEIGHT, 0.0))), A.T],
-                    [A, -ca.diag(ca.DM(np.where(in_w, EPS_W, 1e10)))],
-                ]
-            )
+            K = p.kkt(H, A, np.where(in_w, EPS_W, 1e10), np.where(fixed, FIX_WEIGHT, 0.0))
             target = np.zeros(p.m)
             target[rows] = b
             rhs = np.concatenate([np.where(fixed, FIX_WEIGHT * d, -c), target])
             with zero_pivots_quiet():
                 x = np.ravel(np.array(self.ws_ldl.solve(K, ca.DM(rhs))))
             d[free], mu_g = x[free], np.where(in_w, x[p.n :], 0.0)
+            scale = max(1.0, float(np.max(np.abs(c), initial=0.0)))
+            row_scale = max(1.0, float(np.max(np.abs(b), initial=0.0)))
             for _ in range(WS_REFINEMENTS):  # towards the KKT system without the regularization
                 r_x = np.where(fixed, 0.0, -c - Hs @ d - As.T @ mu_g)
                 r_g = np.where(in_w, target - As @ d, 0.0)
+                if np.max(np.abs(r_x)) <= 1e-10 * scale and np.max(np.abs(r_g)) <= 0.1 * WS_PRIMAL_TOL * row_scale:
+                    break  # accurate enough: each refinement costs a factorization
                 with zero_pivots_quiet():
                     x = np.ravel(np.array(self.ws_ldl.solve(K, ca.DM(np.concatenate([r_x, r_g])))))
                 d[free] += x[free]
@@ -369,7 +387,6 @@ class SQP:
             mu_y = np.zeros(p.n)
             mu_y[fixed] = -r[fixed]
             # accuracy of the solve: stationarity on the free variables, W's rows at their bounds
-            scale = max(1.0, float(np.max(np.abs(c), initial=0.0)))
             Ad = As @ d
             if np.max(np.abs(r[free]), initial=0.0) > 1e-8 * scale or np.max(
                 np.abs(Ad[rows] - b), initial=0.0
@@ -601,8 +618,7 @@ class SQP:
                 qp_working = sides[0] != 0
                 if not ok or np.array_equal(qp_working, working) or attempt == 3:
                     break
-                lower = -ca.diag(ca.DM(np.where(qp_working, 1e-10, 1e10)))
-                if self.has_inertia(ca.blockcat([[H, A.T], [A, lower]])):
+                if self.has_inertia(p.kkt(H, A, np.where(qp_working, 1e-10, 1e10))):
                     break
                 if working_set_used:  # a working set without the inertia: the QP solver, same delta
                     sides_try, first = None, delta
