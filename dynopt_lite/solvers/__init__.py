@@ -2,7 +2,8 @@
 
 ``"sqp"`` is the report's solver class, a sparse SQP method like SNOPT: the library's own line-search
 SQP of :mod:`dynopt_lite.solvers.sqp` (exact sparse Lagrangian Hessian from CasADi, regularized by an
-inertia check of the KKT matrix, QPs by PIQP, l1 merit function), on the CasADi backend.
+inertia check of the KKT matrix, QPs by a working-set KKT step or PIQP, l1 merit function), on the
+CasADi backend.
 """
 
 from dataclasses import dataclass
