@@ -204,8 +204,6 @@ def test_sqp_rejects_bad_new_options():
         dl.solve(isolator_problem(), "tr", 21, solver="sqp", proximal=-1.0)
     with pytest.raises(TypeError, match="working_set_step"):
         dl.solve(isolator_problem(), "tr", 21, solver="sqp", working_set_step="yes")
-    with pytest.raises(ValueError, match="elastic_weight"):
-        dl.solve(isolator_problem(), "tr", 21, solver="sqp", elastic_weight=0.0)
 
 
 @pytest.mark.slow

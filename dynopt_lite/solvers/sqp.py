@@ -46,9 +46,7 @@ L = f + lam_g' g + lam_y' y, and a multiplier is positive at an active upper bou
    starts from that delta; if it still fails, the **elastic QP** is solved (SNOPT's elastic mode):
    every row gets slacks s+, s- >= 0 (lbg - g <= A d + s+ - s- <= ubg - g) and the objective gets
    sum_i nu_i (s+_i + s-_i), so that it always has a solution; nu is raised tenfold (up to 1e8)
-   while the elastic step does not decrease the linearized violation sum(s+ + s-). SNOPT's other
-   entry to elastic mode is taken too: QP multipliers above ``elastic_weight`` (nearly dependent
-   active rows) are replaced by those of the elastic QP with weights up to ``elastic_weight``.
+   while the elastic step does not decrease the linearized violation sum(s+ + s-).
 4. **Line search** on the l1 merit function with one penalty per row (Powell's, as in SLSQP)
 
        phi(y) = f(y) + sum_i nu_i v_i(y),   v_i(y) = max(lbg_i - g_i(y), g_i(y) - ubg_i, 0),
@@ -107,7 +105,6 @@ DEFAULTS = {
     "qpsol": "piqp",  # a convex QP solver of casadi.conic (not "highs": it can kill the process)
     "qpsol_options": {},  # passed to casadi.conic
     "delta_min": 1e-8,  # smallest nonzero Hessian regularization
-    "elastic_weight": 1e4,  # QP multipliers above it switch to the elastic QP with weights up to it
     "proximal": 1.0,  # first weight of the proximal term delta I (0: none), adapted to the step lengths
     "delta_max": 1e8,  # largest; beyond it the solve stops with "regularization_failed"
     "second_order_correction": True,
@@ -160,7 +157,7 @@ def check_options(options: dict) -> dict:
             raise ValueError(f"sqp option {name} must be a non-negative integer; got {merged[name]!r}")
     if not isinstance(merged["proximal"], (int, float, np.floating)) or not merged["proximal"] >= 0:
         raise ValueError(f"sqp option proximal must be a non-negative number; got {merged['proximal']!r}")
-    for name in ("max_wall_time", "elastic_weight", "tol", "constr_viol_tol", "delta_min", "delta_max"):
+    for name in ("max_wall_time", "tol", "constr_viol_tol", "delta_min", "delta_max"):
         value = merged[name]
         if not isinstance(value, (int, float, np.floating)) or not value > 0:
             raise ValueError(f"sqp option {name} must be a positive number; got {value!r}")
@@ -555,7 +552,7 @@ class SQP:
                 first = max(first, proximal)
             # steps 2 and 3, again with a larger delta while the QP's active set makes the regularized
             # Hessian indefinite on its null space (at most three times)
-            sides_try, working_set_used, large_multipliers = qp_sides, False, False
+            sides_try, working_set_used = qp_sides, False
             for attempt in range(4):
                 delta, H = self.regularized_hessian(y, lam_g, A, working, first)
                 if delta is None:
@@ -600,16 +597,6 @@ class SQP:
                         if polished is not None:
                             d, mu_y, mu_g, sides = polished
                             qp_status += ", polished"
-                large_multipliers = ok and not elastic and np.max(np.abs(mu_g), initial=0.0) > o["elastic_weight"]
-                if large_multipliers:
-                    # SNOPT's other entry to elastic mode: multipliers this large mean nearly dependent
-                    # active rows; the elastic QP bounds them by its weights
-                    weights = np.clip(nu, 1.0, o["elastic_weight"])
-                    out = self.solve_qp(H, c, A, g, y, (lam_y, lam_g), weights)
-                    if out[4]:
-                        d, mu_y, mu_g, linear_violation, ok, qp_status, qp_iterations = out
-                        qp_status += " (large multipliers)"
-                        elastic, sides = True, self.sides(mu_y, mu_g, lam_size)
                 if ok and attempt < 3 and np.any(d) and float(d @ np.ravel(np.array(ca.mtimes(H, ca.DM(d))))) <= 0:
                     # negative curvature along the step, which the inertia test of the working set
                     # missed (nearly dependent rows): a larger delta
@@ -648,7 +635,7 @@ class SQP:
                 message = f"the QP solver {o['qpsol']} found no step, even in elastic mode ({qp_status})"
                 break
             infeasible = np.sum(linear_violation) >= (1 - 1e-6) * np.sum(viol) and primal > o["constr_viol_tol"]
-            if elastic and not large_multipliers and infeasible:
+            if elastic and infeasible:
                 status, message = (
                     "infeasible",
                     (
@@ -661,8 +648,7 @@ class SQP:
             # step 4: the full step, one second-order correction, backtracking
             # Powell's penalties, one per row: at least 1.1 |mu_i|, else halfway down to it
             # (never lowered after an elastic QP, whose penalties were raised to make it decrease v)
-            keep = elastic and not large_multipliers
-            nu = np.maximum(1.1 * np.abs(mu_g), nu if keep else (nu + 1.1 * np.abs(mu_g)) / 2)
+            nu = np.maximum(1.1 * np.abs(mu_g), nu if elastic else (nu + 1.1 * np.abs(mu_g)) / 2)
             # and, if the step is no descent direction of the merit function with these penalties,
             # raised until the QP model of the merit function decreases (Nocedal and Wright, eq. 18.36):
             # c' d + max(d' H d, 0) / 2 <= (1 - rho) sum_i nu_i (v_i - v_lin_i), rho = 0.1
