@@ -111,6 +111,9 @@ DEFAULTS = {
     "working_set_step": True,  # try the last QP's working set by one KKT solve before the QP solver
     "verbose": False,  # print one line per iteration
 }
+#: QP solvers of ``casadi.conic`` that the SQP accepts (sparse convex QP; "highs" only when asked for by
+#: name: it can kill the process, see :data:`DEFAULTS`)
+QP_SOLVERS = ("piqp", "osqp", "qrqp", "proxqp", "qpoases", "daqp", "ipqp", "highs")
 #: QP solver options by plugin (merged under the caller's ``qpsol_options``)
 QP_DEFAULTS = {
     "piqp": {"piqp": {"eps_abs": 1e-8, "eps_rel": 1e-9, "max_iter": 200}},
@@ -145,8 +148,12 @@ def check_options(options: dict) -> dict:
     if unknown:
         raise ValueError(f"unknown option {unknown[0]!r} of solver 'sqp'; allowed: {', '.join(DEFAULTS)}")
     merged = {**DEFAULTS, **options}
-    if not isinstance(merged["qpsol"], str) or not ca.has_conic(merged["qpsol"]):
-        raise ValueError(f"sqp option qpsol must name a QP solver of casadi.conic; got {merged['qpsol']!r}")
+    if not isinstance(merged["qpsol"], str) or merged["qpsol"] not in QP_SOLVERS or not ca.has_conic(merged["qpsol"]):
+        available = ", ".join(repr(name) for name in QP_SOLVERS if ca.has_conic(name))
+        raise ValueError(
+            f"sqp option qpsol must be one of {available} (the convex QP solvers of casadi.conic installed here); "
+            f"got {merged['qpsol']!r}"
+        )
     if not isinstance(merged["qpsol_options"], dict):
         raise TypeError("sqp option qpsol_options must be a dict")
     for name in ("second_order_correction", "working_set_step", "verbose"):
@@ -691,7 +698,6 @@ class SQP:
             entry.update(
                 step_length=alpha if y_new is not None else 0.0,
                 second_order_correction=soc,
-
                 merit=merit,
                 penalty=float(np.max(nu, initial=0.0)),
                 time_s=t4 - t0,
