@@ -3,7 +3,8 @@
 A :class:`Resolver` traces and builds the CasADi NLP of a problem once per (formulation, grid).
 Model parameters named in ``parameters`` (e.g. a bump height or a speed) are NLP parameters, and
 constraint and variable bounds (e.g. a limit) are numeric data of every call, so a new value costs only
-an IPOPT solve, warm-started from the previous optimum with its multipliers.
+a solve (IPOPT, sqpmethod or the library's SQP), warm-started from the previous optimum with its
+multipliers.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ class Resolver:
     nodes : int
     parameters : sequence of str
         Model parameters kept symbolic in the NLP.
-    solver : {"ipopt", "sqpmethod"}
+    solver : {"ipopt", "sqpmethod", "sqp"}
     formulation_options : dict, optional
     **options
         CasADi solver options.
@@ -50,7 +51,7 @@ class Resolver:
         formulation_options: dict | None = None,
         **options,
     ):
-        check_choice("solver", solver, ("ipopt", "sqpmethod"))
+        check_choice("solver", solver, ("ipopt", "sqpmethod", "sqp"))
         start = time.perf_counter()
         self.formulation, self.nodes, self.solver = formulation, nodes, solver
         self.formulation_options = dict(formulation_options or {})

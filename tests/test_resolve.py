@@ -22,6 +22,36 @@ def test_new_bounds_and_parameters_match_a_fresh_solve():
     assert abs(again.verify().peak / again.cost - 1) < 2e-2
 
 
+def test_the_library_sqp_resolves_with_new_bounds_and_parameters():
+    """The SQP's compiled functions are built once; a rebound NLP gives them new numbers, and the
+    warm start from the last optimum (with its multipliers) takes fewer iterations than the cold one."""
+    resolver = Resolver(isolator_problem(), "hs", 61, parameters=["F0"], solver="sqp")
+    first = resolver.solve()
+    assert first.success and first.status == "converged"
+    changed = isolator_problem(displacement_limit=0.4).replace(model=Oscillator(force_amplitude=0.8))
+    again = resolver.solve(changed)
+    fresh = dl.solve(changed, "hs", 61, "casadi", solver="sqp")
+    ipopt = dl.solve(changed, "hs", 61, "casadi")
+    assert again.success and fresh.success
+    assert abs(again.cost / fresh.cost - 1) < 1e-6 and abs(again.cost / ipopt.cost - 1) < 1e-6
+    assert again.multipliers["displacement"].max() > 0  # the tighter limit is active and priced
+    assert again.stats["iterations"] < fresh.stats["iterations"]
+
+
+def test_a_rebound_nlp_of_another_structure_is_refused_by_the_sqp():
+    import pytest
+
+    resolver = Resolver(isolator_problem(), "tr", 21, solver="sqp")
+    from dynopt_lite.api import _trajectory_source
+
+    transcription = dl.formulations.get_formulation("tr")(isolator_problem(), 31)
+    other = dl.nlp.NLP(
+        transcription, transcription.initial_guess(*_trajectory_source(isolator_problem(), "simulation"))
+    )
+    with pytest.raises(ValueError, match="variables and equality rows of the one it was built for"):
+        resolver._nlpsol.run(other, other.to_scaled(other.z0))
+
+
 def test_parameters_must_be_model_parameters_not_design_variables():
     import pytest
 

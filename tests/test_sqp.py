@@ -158,23 +158,19 @@ def test_working_set_step_leaves_a_wrong_working_set():
         assert np.max(np.abs(step[0] - d)) <= 1e-6 * max(1.0, np.max(np.abs(d)))
 
 
-def test_sqp_takes_working_set_steps_and_checks_complementarity():
+def test_sqp_takes_working_set_steps_and_checks_complementarity(monkeypatch):
     from dynopt_lite.solvers import sqp
 
     problem = suspension_problem()
     captured = {}
-    original = sqp.solve
+    original = sqp.BuiltSQP.run
 
-    def keep(*args, **kwargs):
-        captured["raw"] = original(*args, **kwargs)
+    def keep(self, *args, **kwargs):
+        captured["raw"] = original(self, *args, **kwargs)
         return captured["raw"]
 
-    sqp_solve = sqp.solve
-    try:
-        sqp.solve = keep
-        _, solution = solve_row(problem, "tr", "casadi", 201, "sqp", verify=False)
-    finally:
-        sqp.solve = sqp_solve
+    monkeypatch.setattr(sqp.BuiltSQP, "run", keep)
+    _, solution = solve_row(problem, "tr", "casadi", 201, "sqp", verify=False)
     assert solution.success, solution.message
     history = captured["raw"].history
     assert any(entry.get("qp_status") == "working_set" for entry in history)

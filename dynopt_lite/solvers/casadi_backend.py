@@ -34,7 +34,12 @@ SQP_DEFAULTS = {
 
 
 def build(nlp, solver: str, options: dict, verbose: bool = False):
-    """CasADi ``nlpsol`` over the scaled NLP (with its parameters as ``p``)."""
+    """CasADi ``nlpsol`` over the scaled NLP (with its parameters as ``p``); for ``solver="sqp"`` the
+    library's own SQP built over the same CasADi functions (:class:`dynopt_lite.solvers.sqp.BuiltSQP`)."""
+    if solver == "sqp":
+        from .sqp import BuiltSQP
+
+        return BuiltSQP(nlp, {**options, "verbose": bool(verbose or options.get("verbose", False))})
     y, f, g = nlp.casadi_problem()
     opts = dict(IPOPT_DEFAULTS if solver == "ipopt" else SQP_DEFAULTS)
     if verbose:
@@ -68,6 +73,8 @@ def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
 
     ``multipliers`` : optional (lam_x, lam_g) of a previous solve of the same NLP (warm start).
     """
+    if not isinstance(nlpsol, ca.Function):  # the library's SQP (build with solver="sqp")
+        return nlpsol.run(nlp, y0, multipliers)
     lby, uby, lbg, ubg = nlp.scaled_bounds()
     args = {"x0": y0, "lbx": lby, "ubx": uby, "lbg": lbg, "ubg": ubg}
     if len(nlp.parameter_names):
@@ -183,10 +190,6 @@ class _SqpRecorder(ca.Callback):
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
     """Build and solve the scaled NLP with CasADi's ``nlpsol`` (``solver="sqp"``: the library's own SQP
     of :mod:`dynopt_lite.solvers.sqp` over the same CasADi functions)."""
-    if solver == "sqp":
-        from .sqp import solve as sqp_solve
-
-        return sqp_solve(nlp, y0, {**options, "verbose": bool(verbose or options.get("verbose", False))})
     return run(build(nlp, solver, options, verbose), nlp, y0)
 
 

@@ -227,6 +227,18 @@ class ScaledNLP:
         assert self._hess_diagonal.size == self.n  # the Hessian's diagonal is structural (delta I)
         self.bounds = lby, uby, lbg, ubg
 
+    def update(self, nlp) -> None:
+        """Take the parameter values and bounds of ``nlp``, a rebinding of the NLP these functions were
+        compiled from (:meth:`dynopt_lite.nlp.NLP.rebind`: same structure, new numbers)."""
+        lby, uby, lbg, ubg = nlp.scaled_bounds()
+        if lby.size != self.n or lbg.size != self.m or not np.array_equal(np.flatnonzero(lbg == ubg), self.equality):
+            raise ValueError(
+                "the NLP given to the SQP must have the variables and equality rows of the one it was built for"
+            )
+        if len(nlp.parameter_names):
+            self.params = nlp.parameter_values()
+        self.bounds = lby, uby, lbg, ubg
+
     def kkt(self, H, A, D, diagonal=None):
         """The KKT matrix [[H + diag(diagonal), A'], [A, -diag(D)]] with :attr:`kkt_sparsity`."""
         h = np.array(H.nonzeros())
@@ -249,8 +261,22 @@ def solve(nlp, y0, options: dict | None = None, multipliers=None) -> RawResult:
     multipliers : (lam_y, lam_g), optional
         Starting multipliers (warm start), CasADi's sign convention.
     """
-    opts = check_options(dict(options or {}))
-    return SQP(ScaledNLP(nlp), opts).run(np.asarray(y0, dtype=float), multipliers)
+    return BuiltSQP(nlp, options).run(nlp, y0, multipliers)
+
+
+class BuiltSQP:
+    """The SQP's compiled functions of one NLP and its checked options, built once and run for every
+    member of a family of NLPs that differ only in parameter values and bounds (a
+    :class:`dynopt_lite.resolve.Resolver`, as ``casadi.nlpsol`` is for IPOPT)."""
+
+    def __init__(self, nlp, options: dict | None = None):
+        self.opts = check_options(dict(options or {}))
+        self.problem = ScaledNLP(nlp)
+
+    def run(self, nlp, y0, multipliers=None) -> RawResult:
+        """Solve ``nlp`` (the built NLP or a rebinding of it) from the scaled point ``y0``."""
+        self.problem.update(nlp)
+        return SQP(self.problem, self.opts).run(np.asarray(y0, dtype=float), multipliers)
 
 
 class SQP:
