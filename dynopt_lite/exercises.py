@@ -657,13 +657,13 @@ def _ex_12_1():
 
 @exercise(
     "12.2",
-    "True if TR from the knee bump 0 rad reaches the optimum of the 0.6 rad start (cost within "
-    "1e-6) on the lesson's grid, else False",
+    "True if TR from the knee bump 0 rad reaches the optimum of the default start "
+    "(examples.gait.CLEARANCE_KNEE; cost within 1e-6) on the lesson's grid, else False",
     "solve with initial_guess(problem, clearance_knee=0.0) and compare the costs; the grid matters.",
 )
 def _ex_12_2():
     from . import api
-    from .examples.gait import initial_guess, step_problem
+    from .examples.gait import CLEARANCE_KNEE, initial_guess, step_problem
 
     problem = step_problem()
     nodes = grid(full=81, fast=41)
@@ -677,7 +677,7 @@ def _ex_12_2():
             formulation_options={"accelerations": "variables"},
         ).cost
 
-    return bool(abs(cost(0.0) / cost(0.6) - 1) < 1e-6)
+    return bool(abs(cost(0.0) / cost(CLEARANCE_KNEE) - 1) < 1e-6)
 
 
 @exercise(
