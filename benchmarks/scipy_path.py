@@ -104,8 +104,9 @@ def measure(problem: str, formulation: str, nodes: int | None, budget: float) ->
     for backend in ("casadi", "scipy"):
         options = {"max_wall_time": budget} if backend == "scipy" else {}
         made = []
-        with timed_methods(_profile_targets() if backend == "scipy" else []) as totals, recorded(
-            augmented_system.Projections, made
+        with (
+            timed_methods(_profile_targets() if backend == "scipy" else []) as totals,
+            recorded(augmented_system.Projections, made),
         ):
             row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
         record = {
