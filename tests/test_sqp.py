@@ -210,3 +210,17 @@ def test_sqp_solves_the_humans(example, formulation, rel):
     assert ipopt.success
     assert sqp.success and sqp.status == "converged", sqp.message
     assert sqp.cost == pytest.approx(ipopt.cost, rel=rel)
+
+
+def test_sqp_solves_the_conventional_formulation():
+    """The nested formulation has 3 variables and every displacement and peak row: the active rows can
+    span the whole space, so the inertia test of the working set alone passes an indefinite Hessian,
+    and a QP step can go uphill. The curvature test along the step and the proximal term keep the step
+    a descent direction, and the SQP reaches IPOPT's optimum."""
+    problem = isolator_problem()
+    sqp_solution = dl.solve(problem, "conventional", 101, "casadi", "sqp")
+    ipopt_solution = dl.solve(problem, "conventional", 101, "casadi", "ipopt")
+    assert sqp_solution.success and sqp_solution.status == "converged", sqp_solution.message
+    assert abs(sqp_solution.cost / ipopt_solution.cost - 1) < 1e-6
+    for name in ("k", "c"):
+        assert abs(sqp_solution.design[name] / ipopt_solution.design[name] - 1) < 1e-4
