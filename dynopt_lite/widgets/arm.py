@@ -29,7 +29,7 @@ import numpy as np
 from ..examples.arm import TARGET, initial_guess, lifting_problem, resimulate_windows, target_grip
 from ..models.arm import grip_position, joint_positions
 from ..results import Solution
-from .base import Panel, WarmStart, solve_status
+from .base import Panel, WarmStart, release_slider, solve_status
 
 __all__ = ["ArmLiftPanel", "arm_lift_panel"]
 
@@ -61,38 +61,18 @@ class ArmLiftPanel(Panel):
     ):
         self.warm = WarmStart(formulation, nodes, formulation_options, options)
         self.verify = bool(verify)
-        style = {"description_width": "initial"}
 
         def slider(value, low, high, step, description):
-            return w.FloatSlider(
-                value=value,
-                min=low,
-                max=high,
-                step=step,
-                description=description,
-                readout_format=".2f",
-                continuous_update=False,
-                style=style,
-            )
+            return release_slider(w.FloatSlider, value, (low, high, step), description, readout_format=".2f")
 
         self.load_mass = slider(load_mass, 0.0, 6.0, 0.5, "load mass (kg)")
         self.duration = slider(duration, 0.6, 2.0, 0.1, "duration T (s)")
         self.target_x = slider(target[0], 0.30, 0.55, 0.05, "target x (m)")
         self.target_y = slider(target[1], -0.35, 0.0, 0.05, "target y (m)")
         self.target_z = slider(target[2], 0.0, 0.35, 0.05, "target z (m)")
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox(
-            [
-                w.HBox([self.load_mass, self.duration]),
-                w.HBox([self.target_x, self.target_y, self.target_z]),
-                self.status,
-                self.output,
-            ]
-        )
         self.resimulation: dict | None = None
         self.warm_started = False
-        self._connect([self.load_mass, self.duration, self.target_x, self.target_y, self.target_z])
+        self._assemble([self.load_mass, self.duration], [self.target_x, self.target_y, self.target_z])
         if start is not None:
             self.warm.remember(start)  # the first warm start
         if start is not None and np.allclose(

@@ -11,7 +11,7 @@
 
 Every panel is an object that holds
 
-* its widgets as attributes (sliders use ``continuous_update=False``: one computation per release),
+* its widgets as attributes (sliders made by :func:`release_slider`: one computation per release),
 * ``output``: an :class:`ipywidgets.Output` where the panel draws with Matplotlib,
 * ``status``: an :class:`ipywidgets.HTML` line with what the last update found,
 * ``widget``: the whole panel as one box (displaying the panel object displays this box),
@@ -43,17 +43,41 @@ __all__ = [
     "Progress",
     "WarmStart",
     "constraint_usage",
+    "LABEL_STYLE",
     "escape",
     "nice_step",
     "progress_bar",
+    "release_slider",
     "solve_from_last",
     "solve_status",
     "track",
 ]
 
 
+#: Label style of the panels' controls: the whole description shown (labels carry their units).
+LABEL_STYLE = {"description_width": "initial"}
+
+
+def release_slider(kind, value, value_range, description: str, **options) -> w.ValueWidget:
+    """A slider of ipywidgets class ``kind`` (FloatSlider, IntSlider, FloatLogSlider) over
+    ``value_range = (min, max, step)`` that reports its value only on release
+    (``continuous_update=False``: a panel recomputes once per release, not at every pixel of a drag),
+    labelled in :data:`LABEL_STYLE`; ``options`` go to the widget (``readout_format``, ``base``)."""
+    low, high, step = value_range
+    return kind(
+        value=value,
+        min=low,
+        max=high,
+        step=step,
+        description=description,
+        continuous_update=False,
+        style=LABEL_STYLE,
+        **options,
+    )
+
+
 class Panel:
-    """Common behaviour of the panels: display, drawing into ``output``, error reporting."""
+    """Common behaviour of the panels: layout, display, drawing into ``output``, error reporting."""
 
     widget: w.Widget
     output: w.Output
@@ -68,6 +92,15 @@ class Panel:
     def _connect(self, controls: Iterable[w.ValueWidget]) -> None:
         for control in controls:
             control.observe(lambda change: self.update(), names="value")
+
+    def _assemble(self, *rows) -> None:
+        """Lay the panel out: one line per row (a control, or a list of controls side by side), then the
+        ``status`` line and the ``output`` area; every control of the rows triggers ``update()``."""
+        self.status = w.HTML()
+        self.output = w.Output()
+        lines = [w.HBox(list(row)) if isinstance(row, (list, tuple)) else row for row in rows]
+        self.widget = w.VBox([*lines, self.status, self.output])
+        self._connect([c for row in rows for c in (row if isinstance(row, (list, tuple)) else [row])])
 
     def _show(self, fig) -> None:
         """Draw ``fig`` into the output area (and close it, so that it is not shown twice)."""

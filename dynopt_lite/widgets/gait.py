@@ -27,7 +27,7 @@ import numpy as np
 from ..api import WARM_START_MU_INIT
 from ..examples.gait import SPEED, STEP_LENGTH, admissibility, initial_guess, resimulation_check, step_problem
 from ..results import Solution
-from .base import Panel, WarmStart, solve_status
+from .base import Panel, WarmStart, release_slider, solve_status
 
 __all__ = ["GaitStepPanel", "gait_step_panel", "step_of"]
 
@@ -61,34 +61,14 @@ class GaitStepPanel(Panel):
             formulation, nodes, formulation_options, options, warm_options={"ipopt.mu_init": WARM_START_MU_INIT}
         )
         self.verify = bool(verify)
-        style = {"description_width": "initial"}
-        self.speed = w.FloatSlider(
-            value=speed,
-            min=speed_range[0],
-            max=speed_range[1],
-            step=speed_range[2],
-            description="speed V (m/s)",
-            readout_format=".2f",
-            continuous_update=False,
-            style=style,
+        self.speed = release_slider(w.FloatSlider, speed, speed_range, "speed V (m/s)", readout_format=".2f")
+        self.step_length = release_slider(
+            w.FloatSlider, step_length, step_length_range, "step length S (m)", readout_format=".2f"
         )
-        self.step_length = w.FloatSlider(
-            value=step_length,
-            min=step_length_range[0],
-            max=step_length_range[1],
-            step=step_length_range[2],
-            description="step length S (m)",
-            readout_format=".2f",
-            continuous_update=False,
-            style=style,
-        )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.speed, self.step_length]), self.status, self.output])
         self.resimulation: dict | None = None
         self.admissibility: dict | None = None
         self.warm_started = False
-        self._connect([self.speed, self.step_length])
+        self._assemble([self.speed, self.step_length])
         if start is not None:
             self.warm.remember(start)  # the first warm start
         if start is not None and step_of(start) == (step_length, speed):

@@ -33,7 +33,7 @@ from ..problem import Problem
 from ..results import Solution
 from ..stability import amplification
 from ..validation import check_choice
-from .base import Panel
+from .base import LABEL_STYLE, Panel, release_slider
 
 __all__ = [
     "FiniteDifferenceError",
@@ -47,7 +47,6 @@ __all__ = [
     "transcription_panel",
 ]
 
-_STYLE = {"description_width": "initial"}
 #: relative steps of central differences that :func:`fd_step_panel` evaluates at construction
 FD_SWEEP = tuple(10.0 ** np.arange(-13.0, 0.0, 3.0))
 
@@ -87,21 +86,15 @@ class FiniteDifferencePanel(Panel):
         self.curve: dict[float, float] = {}
         for value in sweep:
             self.curve[float(value)] = self._evaluate(float(value)).error
-        self.step = w.FloatLogSlider(
-            value=step,
+        self.step = release_slider(
+            w.FloatLogSlider,
+            step,
+            (step_range[0], step_range[1], 0.25),
+            "relative step δ",
             base=10,
-            min=step_range[0],
-            max=step_range[1],
-            step=0.25,
-            description="relative step δ",
             readout_format=".1e",
-            continuous_update=False,
-            style=_STYLE,
         )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([self.step, self.status, self.output])
-        self._connect([self.step])
+        self._assemble(self.step)
         self.update()
 
     def _evaluate(self, step: float) -> FiniteDifferenceError:
@@ -227,22 +220,11 @@ class TranscriptionPanel(Panel):
         state = problem.initial_state
         self._initial = (float(state[0][0]), float(state[1][0]))
         self.formulation = w.Dropdown(
-            options=list(formulations), value=formulation, description="formulation", style=_STYLE
+            options=list(formulations), value=formulation, description="formulation", style=LABEL_STYLE
         )
-        self.nodes = w.IntSlider(
-            value=nodes,
-            min=nodes_range[0],
-            max=nodes_range[1],
-            step=nodes_range[2],
-            description="nodes N + 1",
-            continuous_update=False,
-            style=_STYLE,
-        )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.formulation, self.nodes]), self.status, self.output])
+        self.nodes = release_slider(w.IntSlider, nodes, nodes_range, "nodes N + 1")
         self.history: dict[str, dict[int, float]] = {}
-        self._connect([self.formulation, self.nodes])
+        self._assemble([self.formulation, self.nodes])
         self.update()
 
     def _evaluate(self, formulation: str, nodes: int) -> TranscriptionView:
@@ -369,21 +351,9 @@ class StabilityPanel(Panel):
 
     def __init__(self, formulations, omega_h: float, omega_h_range: tuple, periods: float):
         self.formulations, self.periods = list(formulations), float(periods)
-        self.omega_h = w.FloatSlider(
-            value=omega_h,
-            min=omega_h_range[0],
-            max=omega_h_range[1],
-            step=omega_h_range[2],
-            description="ω h",
-            readout_format=".2f",
-            continuous_update=False,
-            style=_STYLE,
-        )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([self.omega_h, self.status, self.output])
+        self.omega_h = release_slider(w.FloatSlider, omega_h, omega_h_range, "ω h", readout_format=".2f")
         self.history: dict[str, dict[float, float]] = {name: {} for name in self.formulations}
-        self._connect([self.omega_h])
+        self._assemble(self.omega_h)
         self.update()
 
     def _evaluate(self, omega_h: float) -> StabilityView:

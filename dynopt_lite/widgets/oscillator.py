@@ -24,7 +24,7 @@ from ..formulations import FORMULATIONS
 from ..problem import Problem, Response
 from ..results import Solution, Verification
 from ..simulation import simulate
-from .base import Panel, nice_step, solve_status
+from .base import LABEL_STYLE, Panel, nice_step, release_slider, solve_status
 
 __all__ = ["HandDesign", "IsolatorResolver", "OscillatorExplorer", "isolator_resolver", "oscillator_explorer"]
 
@@ -74,22 +74,16 @@ class OscillatorExplorer(Panel):
         units = problem.model.parameter_units
         self.sliders = {}
         for d in problem.design:
-            slider = w.FloatSlider(
-                value=d.start,
-                min=d.lower,
-                max=d.upper,
-                step=nice_step(d.lower, d.upper),
-                description=f"{d.name} ({units.get(d.name, '-')})",
+            slider = release_slider(
+                w.FloatSlider,
+                d.start,
+                (d.lower, d.upper, nice_step(d.lower, d.upper)),
+                f"{d.name} ({units.get(d.name, '-')})",
                 readout_format=".3g",
-                continuous_update=False,
-                style={"description_width": "initial"},
             )
             self.sliders[d.name] = slider
             setattr(self, d.name, slider)  # panel.k, panel.c
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox(list(self.sliders.values())), self.status, self.output])
-        self._connect(self.sliders.values())
+        self._assemble(list(self.sliders.values()))
         self.update()
 
     def update(self) -> None:
@@ -195,37 +189,18 @@ class IsolatorResolver(Panel):
         solver: str | None,
     ):
         self.problem_factory, self.backend, self.solver = problem_factory, backend, solver
-        style = {"description_width": "initial"}
-        self.limit = w.FloatSlider(
-            value=limit,
-            min=limit_range[0],
-            max=limit_range[1],
-            step=0.01,
-            description="displacement limit (m)",
-            readout_format=".2f",
-            continuous_update=False,
-            style=style,
+        self.limit = release_slider(
+            w.FloatSlider, limit, (limit_range[0], limit_range[1], 0.01), "displacement limit (m)", readout_format=".2f"
         )
         self.formulation = w.Dropdown(
-            options=list(formulations), value=formulation, description="formulation", style=style
+            options=list(formulations), value=formulation, description="formulation", style=LABEL_STYLE
         )
-        self.nodes = w.IntSlider(
-            value=nodes,
-            min=nodes_range[0],
-            max=nodes_range[1],
-            step=nodes_range[2],
-            description="nodes",
-            continuous_update=False,
-            style=style,
-        )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.limit, self.formulation, self.nodes]), self.status, self.output])
+        self.nodes = release_slider(w.IntSlider, nodes, nodes_range, "nodes")
         self.verification: Verification | None = None
         self.warm_started = False
         self.tradeoff: dict[tuple[str, int], dict[float, float]] = {}
         self._last_success: Solution | None = None
-        self._connect([self.limit, self.formulation, self.nodes])
+        self._assemble([self.limit, self.formulation, self.nodes])
         self.update()
 
     def update(self) -> None:

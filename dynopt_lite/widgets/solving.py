@@ -25,11 +25,10 @@ from ..problem import Problem
 from ..results import Solution, Verification
 from ..solvers import SOLVERS
 from ..validation import check_choice
-from .base import Panel, solve_status
+from .base import LABEL_STYLE, Panel, solve_status
 
 __all__ = ["FormulationPanel", "FormulationRun", "ScalingPanel", "formulation_panel", "scaling_panel"]
 
-_STYLE = {"description_width": "initial"}
 _BACKEND_OF = {solver: backend for backend, solvers in SOLVERS.items() for solver in solvers}
 
 
@@ -51,13 +50,10 @@ class ScalingPanel(Panel):
     ):
         self.problem, self.formulation_name, self.nodes = problem, formulation, int(nodes)
         self.initial_guess, self.options = initial_guess, dict(options)
-        self.solver = w.Dropdown(options=list(solvers), value=solver, description="solver", style=_STYLE)
-        self.scaling = w.Checkbox(value=bool(scaling), description="scaling (scaling=True)", style=_STYLE)
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.solver, self.scaling]), self.status, self.output])
+        self.solver = w.Dropdown(options=list(solvers), value=solver, description="solver", style=LABEL_STYLE)
+        self.scaling = w.Checkbox(value=bool(scaling), description="scaling (scaling=True)", style=LABEL_STYLE)
         self.runs: dict[tuple[str, bool], Solution] = {}
-        self._connect([self.solver, self.scaling])
+        self._assemble([self.solver, self.scaling])
         self.update()
 
     def update(self) -> None:
@@ -181,16 +177,16 @@ class FormulationPanel(Panel):
     def __init__(self, problem: Problem, formulations, formulation: str, nodes: int, node_choices, options: dict):
         self.problem, self.options = problem, dict(options)
         self.formulation = w.Dropdown(
-            options=list(formulations), value=formulation, description="formulation", style=_STYLE
+            options=list(formulations), value=formulation, description="formulation", style=LABEL_STYLE
         )
         self.nodes = w.Dropdown(
-            options=sorted(set(node_choices) | {int(nodes)}), value=int(nodes), description="nodes N + 1", style=_STYLE
+            options=sorted(set(node_choices) | {int(nodes)}),
+            value=int(nodes),
+            description="nodes N + 1",
+            style=LABEL_STYLE,
         )
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox([w.HBox([self.formulation, self.nodes]), self.status, self.output])
         self.runs: dict[tuple[str, int], FormulationRun] = {}
-        self._connect([self.formulation, self.nodes])
+        self._assemble([self.formulation, self.nodes])
         self.update()
 
     def _run(self, formulation: str, nodes: int) -> FormulationRun:

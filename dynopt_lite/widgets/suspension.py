@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt
 from ..compare import SOLVER_OPTIONS
 from ..examples.suspension import group_limits, suspension_problem
 from ..resolve import Resolver
-from .base import Panel, constraint_usage, solve_status
+from .base import Panel, constraint_usage, release_slider, solve_status
 
 __all__ = ["SuspensionPanel", "suspension_panel"]
 
@@ -40,44 +40,15 @@ class SuspensionPanel(Panel):
         self._resolvers: dict = {}
         self.verification = None
         self.usage: dict = {}
-        style = {"description_width": "initial"}
-        self.height = w.FloatSlider(
-            value=0.05,
-            min=0.02,
-            max=0.08,
-            step=0.005,
-            description="bump h (m)",
-            readout_format=".3f",
-            continuous_update=False,
-            style=style,
-        )
-        self.speed = w.FloatSlider(
-            value=10.0, min=5.0, max=20.0, step=1.0, description="speed v (m/s)", continuous_update=False, style=style
-        )
-        self.seat_travel = w.FloatSlider(
-            value=0.01,
-            min=0.005,
-            max=0.03,
-            step=0.001,
-            description="seat travel limit (m)",
-            readout_format=".3f",
-            continuous_update=False,
-            style=style,
+        self.height = release_slider(w.FloatSlider, 0.05, (0.02, 0.08, 0.005), "bump h (m)", readout_format=".3f")
+        self.speed = release_slider(w.FloatSlider, 10.0, (5.0, 20.0, 1.0), "speed v (m/s)")
+        self.seat_travel = release_slider(
+            w.FloatSlider, 0.01, (0.005, 0.03, 0.001), "seat travel limit (m)", readout_format=".3f"
         )
         self.formulation = w.Dropdown(options=list(formulations), value=formulation, description="formulation")
         choices = sorted(set(node_choices) | {int(nodes)})
         self.nodes = w.Dropdown(options=choices, value=int(nodes), description="nodes N + 1")
-        self.status = w.HTML()
-        self.output = w.Output()
-        self.widget = w.VBox(
-            [
-                w.HBox([self.height, self.speed, self.seat_travel]),
-                w.HBox([self.formulation, self.nodes]),
-                self.status,
-                self.output,
-            ]
-        )
-        self._connect([self.height, self.speed, self.seat_travel, self.formulation, self.nodes])
+        self._assemble([self.height, self.speed, self.seat_travel], [self.formulation, self.nodes])
         self.update()
 
     def problem(self):
