@@ -380,6 +380,8 @@ class SQP:
         lower_g, upper_g = lbg - g, ubg - g
         lower_y, upper_y = lby - y, uby - y
         sign_tol = 1e-8 * lam_size
+        inequality = np.ones(p.m, dtype=bool)
+        inequality[p.equality] = False
         result = None
         for _ in range(WS_UPDATES + 1):
             rows = np.flatnonzero(row_side)
@@ -418,15 +420,14 @@ class SQP:
             mu_y[fixed] = -r[fixed]
             # accuracy of the solve: stationarity on the free variables, W's rows at their bounds
             Ad = As @ d
-            if np.max(np.abs(r[free]), initial=0.0) > 1e-8 * scale or np.max(
-                np.abs(Ad[rows] - b), initial=0.0
-            ) > WS_PRIMAL_TOL * max(1.0, float(np.max(np.abs(b), initial=0.0))):
+            if (
+                np.max(np.abs(r[free]), initial=0.0) > 1e-8 * scale
+                or np.max(np.abs(Ad[rows] - b), initial=0.0) > WS_PRIMAL_TOL * row_scale
+            ):
                 break
             # primal feasibility of the rows and bounds outside W, multiplier signs on W
             viol_g = np.where(row_side == 0, np.maximum(lower_g - Ad, Ad - upper_g), -np.inf)
             viol_y = np.where(~fixed, np.maximum(lower_y - d, d - upper_y), -np.inf)
-            inequality = np.ones(p.m, dtype=bool)
-            inequality[p.equality] = False
             wrong_g = np.where(inequality & (row_side != 0), -row_side * mu_g, -np.inf)
             wrong_y = np.where(fixed & (lby != uby), -var_side * mu_y, -np.inf)
             worst = [
