@@ -6,7 +6,9 @@
 The solvers work in the scaled variables y. Scaling (``scaling=True``, the default) is automatic and
 follows one rule, :func:`choose_scaling`, shared by every formulation (the conventional one included):
 * variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
-  the largest magnitude of the block in the starting point (1 when that is zero). There is no floor
+  the largest magnitude of the block in the starting point (1 when that is zero); a block the NLP
+  names in ``by_start`` (the conventional formulation's design, solved by quasi-Newton methods) is
+  scaled entry by entry by its starting magnitude instead. There is no floor
   relative to other blocks: a block's scale comes from that block alone, so blocks of very different
   magnitudes (displacements in m, stiffnesses in N/m) each get their own;
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
@@ -276,7 +278,7 @@ class NumericNLP:
         return sp.csr_matrix(S @ H @ S)
 
 
-def choose_scaling(blocks, z0, derivatives) -> tuple[np.ndarray, np.ndarray, float]:
+def choose_scaling(blocks, z0, derivatives, by_start=()) -> tuple[np.ndarray, np.ndarray, float]:
     """The one scaling rule of every NLP (see the module docstring): ``(s_z, s_g, s_f)``.
 
     Parameters
@@ -287,14 +289,24 @@ def choose_scaling(blocks, z0, derivatives) -> tuple[np.ndarray, np.ndarray, flo
         Starting point (unscaled).
     derivatives : callable z -> (cost gradient (n_z,), constraint Jacobian (n_g, n_z))
         Unscaled first derivatives (the Jacobian dense or sparse).
+    by_start : iterable of str
+        Blocks whose entries are scaled by their own magnitude in the starting point (where it is
+        nonzero) instead of by their bounds: the typical-value scaling that quasi-Newton solvers need,
+        whose first Hessian is the identity in the scaled variables, so that a unit step changes a
+        variable by about its own size.
     """
     z0 = np.asarray(z0, dtype=float)
     s_z = np.ones(z0.size)
+    by_start = set(by_start)
     for b in blocks:
         if not b.size:
             continue
         lo, hi = b.lower, b.upper
-        if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)):
+        if b.name in by_start:
+            start = np.abs(z0[b.slice])
+            s = np.where(start > 0, start, np.maximum(np.abs(lo), np.abs(hi)))
+            s = np.where(np.isfinite(s), s, 1.0)
+        elif np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)):
             s = np.maximum(np.abs(lo), np.abs(hi))
         else:
             block_max = np.max(np.abs(z0[b.slice]), initial=0.0)

@@ -1,5 +1,9 @@
 """Conventional formulation: Newmark response, design sensitivity analysis, and the nested optimum."""
 
+import os
+import subprocess
+import sys
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -217,7 +221,9 @@ def test_initial_guess_and_scaling_reach_the_conventional_formulation(tr_optimum
 
 
 def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
-    """Design by its bound magnitude, the peak bound by its start: the same rule for both NLPs."""
+    """One rule (nlp.choose_scaling) for both NLPs: the simultaneous design by its bound magnitude, the
+    nested design (solved by quasi-Newton methods) by its starting magnitude, the peak bound by its
+    start in both."""
     from dynopt_lite.api import _trajectory_source
     from dynopt_lite.formulations import formulation_entry
 
@@ -227,7 +233,30 @@ def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
     tr = formulation_entry("tr")(problem, 41)
     simultaneous = tr.make_nlp(tr.initial_guess(*_trajectory_source(problem, "simulation")))
     design, peak = tr.layout.blocks["design"], tr.layout.blocks["peak"]
-    np.testing.assert_array_equal(nested.s_z[: conv.nb], simultaneous.s_z[design.slice])
-    np.testing.assert_array_equal(nested.s_z[: conv.nb], np.maximum(np.abs(design.lower), np.abs(design.upper)))
+    np.testing.assert_array_equal(nested.s_z[: conv.nb], np.abs(nested.z0[: conv.nb]))
+    bound_magnitude = np.maximum(np.abs(design.lower), np.abs(design.upper))
+    np.testing.assert_array_equal(simultaneous.s_z[design.slice], bound_magnitude)
     assert nested.s_z[conv.nb] == nested.z0[conv.nb] > 0
     assert simultaneous.s_z[peak.slice][0] == simultaneous.z0[peak.slice][0]
+
+
+SLSQP_SCRIPT = """
+import dynopt_lite as dl
+from dynopt_lite.examples.suspension import suspension_problem
+s = dl.solve(suspension_problem(horizon=0.6), "conventional", 33, backend="scipy", solver="slsqp")
+print(s.success, s.status, repr(s.cost))
+"""
+
+
+def test_conventional_slsqp_gives_one_optimum_whatever_the_blas_threads():
+    """The short suspension by SLSQP, in fresh processes with 1, 2 and 4 OpenBLAS threads: converged,
+    one cost (the summation order of BLAS changes round-off only)."""
+    costs = []
+    for threads in ("1", "2", "4"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        out = subprocess.run(
+            [sys.executable, "-c", SLSQP_SCRIPT], env=env, capture_output=True, text=True, check=True, timeout=300
+        ).stdout.split()
+        assert out[:2] == ["True", "converged"], (threads, out)
+        costs.append(float(out[2]))
+    assert max(costs) - min(costs) < 1e-6 * min(costs), costs

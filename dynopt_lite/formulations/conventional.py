@@ -578,8 +578,14 @@ class ConventionalNLP:
         self.scaling = bool(scaling)
         self.s_z, self.s_g, self.s_f = np.ones(self.n_z), np.ones(self.n_g), 1.0
         if self.scaling:
+            # the design by its starting magnitudes: the SciPy path's solvers here are quasi-Newton
+            # (SLSQP, BFGS), whose first Hessian is the identity in the scaled variables; scaled by
+            # its bounds, a unit step is many times the design and SLSQP's path is decided by round-off
             self.s_z, self.s_g, self.s_f = choose_scaling(
-                self.layout.blocks.values(), self.z0, lambda z: conv.gradients(z, self.method)[2:]
+                self.layout.blocks.values(),
+                self.z0,
+                lambda z: conv.gradients(z, self.method)[2:],
+                by_start=("design",),
             )
 
     @property
