@@ -12,8 +12,10 @@ the server's environment, and every cell must run without a traceback:
   keyboard, then set to 2.1 by typing into its readout; the status must follow, and at 2.1 name CD,
   the explicit central-difference method, as unstable.
 
-A missing browser or Playwright fails the test (it does not skip). The server runs in its own process
-group, which the fixture's finalizer stops, with the kernel it started; the test then checks that no
+The browser is ``DYNOPT_LITE_CHROMIUM`` when set, else ``chromium`` (or ``chromium-browser``) on the
+PATH, else a Chromium that Playwright installed. Without one the tests skip, with a line saying how to
+get one; with ``DYNOPT_LITE_REQUIRE_BROWSER=1`` (CI's browser step) they fail instead. The server runs in
+its own process group, which the fixture's finalizer stops, with the kernel it started; the test then checks that no
 process it started is left.
 """
 
@@ -41,7 +43,10 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parent.parent
 LESSON = ROOT / "lessons" / "09_suspension_design.ipynb"
 METHOD_LESSON = ROOT / "lessons" / "07_second_order_formulations_ii.ipynb"
-CHROMIUM = Path(os.environ.get("DYNOPT_LITE_CHROMIUM", "/usr/bin/chromium"))
+BROWSER_HINT = (
+    "apt-get install chromium on Debian/Ubuntu, python -m playwright install chromium elsewhere, "
+    "or set DYNOPT_LITE_CHROMIUM to a Chromium executable"
+)
 SERVER_START_TIMEOUT = 60.0  # s
 RUN_ALL_TIMEOUT = 150.0  # s, the lesson in fast mode and the panel's first solve
 RESOLVE_TIMEOUT = 60.0  # s, one re-solve after the slider moved
@@ -111,8 +116,40 @@ def _request(url: str, method: str = "GET", token: str = "", timeout: float = 5.
         return response.status
 
 
+def find_chromium() -> Path | None:
+    """The Chromium these tests drive: ``DYNOPT_LITE_CHROMIUM``, a ``chromium`` on the PATH, or
+    Playwright's own (None when there is none)."""
+    named = os.environ.get("DYNOPT_LITE_CHROMIUM")
+    if named:
+        return Path(named) if Path(named).exists() else None
+    for command in ("chromium", "chromium-browser"):
+        found = shutil.which(command)
+        if found:
+            return Path(found)
+    try:
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as playwright:
+            bundled = Path(playwright.chromium.executable_path)
+        return bundled if bundled.exists() else None
+    except Exception:  # no Playwright, or no browser of its own
+        return None
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Path:
+    """The browser's path; skips the test without one (fails under DYNOPT_LITE_REQUIRE_BROWSER=1)."""
+    path = find_chromium()
+    if path is None:
+        message = f"no Chromium found for the real-browser tests: {BROWSER_HINT}"
+        if os.environ.get("DYNOPT_LITE_REQUIRE_BROWSER") == "1":
+            pytest.fail(message)
+        pytest.skip(message)
+    return path
+
+
 @pytest.fixture
-def lab(tmp_path):
+def lab(chromium, tmp_path):
     """A JupyterLab server on 127.0.0.1 serving copies of lessons 09 and 07; stopped with its kernels after."""
     work, settings, runtime = tmp_path / "lessons", tmp_path / "lab-settings", tmp_path / "runtime"
     for folder in (work, settings, runtime, tmp_path / "workspaces", tmp_path / "config"):
@@ -127,7 +164,6 @@ def lab(tmp_path):
     env.update(
         {
             "DYNOPT_LITE_FAST": "1",
-            "OPENBLAS_NUM_THREADS": "1",
             "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
             "JUPYTERLAB_SETTINGS_DIR": str(settings),
             "JUPYTERLAB_WORKSPACES_DIR": str(tmp_path / "workspaces"),
@@ -210,6 +246,7 @@ def lab(tmp_path):
             "notebook": notebook.name,
             "method_notebook": method_notebook.name,
             "log": log_path,
+            "chromium": chromium,
         }
     finally:
         stop()
@@ -274,15 +311,12 @@ def _outputs_text(page) -> str:
 def _notebook_page(lab, notebook: str):
     """A headless Chromium page on ``notebook`` in the running JupyterLab; on leaving, the browser is
     closed and no Chromium process of this test may outlive it (stragglers are killed, then fail)."""
-    assert CHROMIUM.exists(), (
-        f"no browser at {CHROMIUM}: install Debian's package (apt-get install chromium) or set DYNOPT_LITE_CHROMIUM"
-    )
     from playwright.sync_api import sync_playwright  # a missing Playwright fails here
 
     marker = f"--dynopt-browser-test={secrets.token_hex(8)}"  # Chromium ignores it; it marks our processes
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
-            executable_path=str(CHROMIUM), headless=True, args=["--no-sandbox", "--disable-gpu", marker]
+            executable_path=str(lab["chromium"]), headless=True, args=["--no-sandbox", "--disable-gpu", marker]
         )
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})

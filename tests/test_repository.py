@@ -46,11 +46,30 @@ def test_quickstart_has_exactly_two_commands():
     assert "pytest" in commands[1] and "[test]" in commands[1]
 
 
+#: what .ci/run may export before the README's test command: nothing that changes what runs or computes
+HARMLESS_VARIABLES = {"CI", "PIP_DISABLE_PIP_VERSION_CHECK", "MPLBACKEND"}
+
+
 def test_ci_runs_the_readme_test_command_in_a_fresh_venv():
     script = (ROOT / ".ci" / "run").read_text()
-    assert quickstart_commands()[1] in script.splitlines()
+    lines = script.splitlines()
+    assert quickstart_commands()[1] in lines  # the README's line, character for character
     assert "python3 -m venv" in script
-    assert "exit 1" in script.split("-eq 5", 1)[1].split("fi", 1)[0]
+    assert "-eq 5" in script and "echo 1" in script.split("-eq 5", 1)[1].split("fi", 1)[0]
+
+
+def test_ci_sets_nothing_before_the_readme_command_that_changes_the_run():
+    """Before the README's test command .ci/run exports only variables that change no result, and
+    prefixes no command with an assignment: CI tests what a student runs."""
+    lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    before = lines[: lines.index(quickstart_commands()[1])]
+    for line in before:
+        code = line.split("#", 1)[0].strip()
+        if code.startswith("export "):
+            names = {word.split("=", 1)[0] for word in code.split()[1:]}
+            assert names <= HARMLESS_VARIABLES, f".ci/run exports {names - HARMLESS_VARIABLES} before the test command"
+        assert not re.match(r"^(DYNOPT_LITE_\w+|OPENBLAS_\w+|OMP_\w+|MKL_\w+)=", code), line
+    assert not any("DYNOPT_LITE" in line or "OPENBLAS" in line for line in before if not line.lstrip().startswith("#"))
 
 
 def test_notebooks_are_stored_without_outputs():
