@@ -224,3 +224,22 @@ def test_sqp_solves_the_conventional_formulation():
     assert abs(sqp_solution.cost / ipopt_solution.cost - 1) < 1e-6
     for name in ("k", "c"):
         assert abs(sqp_solution.design[name] / ipopt_solution.design[name] - 1) < 1e-4
+
+
+def test_sqp_package_modules_and_functions_are_small():
+    """Each module of the SQP package reads in one sitting (under 400 lines) and no function or method
+    in it is longer than 80 lines, so the loop reads as the package docstring's named steps."""
+    import ast
+    from pathlib import Path
+
+    from dynopt_lite.solvers import sqp
+
+    modules = sorted(Path(sqp.__file__).parent.glob("*.py"))
+    assert {path.stem for path in modules} >= {"__init__", "options", "kkt", "qp", "merit", "loop", "report"}
+    for path in modules:
+        source = path.read_text()
+        assert len(source.splitlines()) < 400, path.name
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                assert length <= 80, f"{path.name}: {node.name} has {length} lines"
