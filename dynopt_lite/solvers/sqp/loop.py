@@ -152,18 +152,12 @@ class SQP:
             stop = self.stop_test(it, point, start)
             if stop is not None:
                 break
-            self.timing["derivatives"] += time.perf_counter() - t0
             step, solves = self.regularized_qp(it, point)  # steps 2 and 3
-            t3, qp_before, ws_before = time.perf_counter(), self.timing["qp"], self.timing["working_set"]
             stop = self.qp_stop_test(it, point, step, solves)
             if stop is not None:
                 break
             phi, search = self.line_search(it, point, step)  # step 4
-            t4 = time.perf_counter()
-            self.timing["line_search"] += (
-                t4 - t3 - (self.timing["qp"] - qp_before) - (self.timing["working_set"] - ws_before)
-            )
-            point.row.update(search_fields(search, phi, it.nu, t4 - t0, self.timing, before))
+            point.row.update(search_fields(search, phi, it.nu, time.perf_counter() - t0, self.timing, before))
             if self.opts.verbose:
                 print(verbose_line(point.row, search.alpha), flush=True)
             if search.y is None:
@@ -186,6 +180,7 @@ class SQP:
     def derivatives(self, it: Iterate) -> Point:
         """Step 1: f, g, c = grad f and A = dg/dy at the iterate, the measures of the convergence test
         and the iterate's history row (appended to the history)."""
+        start = time.perf_counter()
         p, y, lam_y, lam_g = self.p, it.y, it.lam_y, it.lam_g
         lby, uby = p.bounds[:2]
         f, g, c, A = p.first(y, p.params)
@@ -199,6 +194,7 @@ class SQP:
         gap = max(complementarity(g, lam_g, p.bounds[2:]), complementarity(y, lam_y, (lby, uby)))
         row = iterate_row(it.iteration, f, primal, dual, gap, f + float(it.nu @ viol), it.nu)
         it.history.append(row)
+        self.timing["derivatives"] += time.perf_counter() - start
         return Point(f, g, c, A, viol, primal, dual, gap, lam_size, dual_scale, row)
 
     def stop_test(self, it: Iterate, point: Point, start: float):
@@ -220,11 +216,11 @@ class SQP:
 
         delta starts at the larger of a third of the last one and the proximal weight; the working set
         of the inertia test is the last QP's (at the first iteration: the equality rows and the rows
-        with a nonzero starting multiplier). If the QP's working set differs from it and lacks the
-        inertia, delta is raised tenfold and the QP solved on the new working set (a working-set step
-        without the inertia is replaced by the QP solver at the same delta); so is it if the step has
-        negative curvature, which nearly dependent rows can hide from the inertia test. At most
-        ``ATTEMPTS`` solves."""
+        whose starting multiplier exceeds 1e-8 of the multipliers' size). If the QP's working set
+        differs from it and lacks the inertia, delta is raised tenfold and the QP solved on the new
+        working set (a working-set step without the inertia is replaced by the QP solver at the same
+        delta); so is it if the step has negative curvature, which nearly dependent rows can hide from
+        the inertia test. At most ``ATTEMPTS`` solves."""
         o = self.opts
         working = self.first_working_set(it, point.lam_size)
         first = 0.0 if it.delta == 0.0 else max(o.delta_min, it.delta / 3)
@@ -290,7 +286,8 @@ class SQP:
 
     def qp_with_larger_delta(self, it: Iterate, point: Point, delta, H, working):
         """The QP solver's answer, with delta raised a hundredfold (at least to 1e-2) while it fails, at
-        most three times; the next iteration then starts from that delta. Returns (delta, H, solution)."""
+        most three times; the proximal weight then becomes at least 10 delta, so that the next
+        iteration starts from that delta. Returns (delta, H, solution)."""
         data = (point.c, point.A, point.g, it.y)
         solution = self.solve_qp(H, *data, (it.lam_y, it.lam_g))
         retries = 0
@@ -339,8 +336,10 @@ class SQP:
 
     def line_search(self, it: Iterate, point: Point, step: Step):
         """Step 4: the penalties for the step (``it.nu``), the merit value phi at the iterate and the
-        Armijo search along the step, with one second-order correction after a failed full step."""
+        Armijo search along the step, with one second-order correction after a failed full step (whose
+        QP or working-set solve counts as that part's time, not the line search's)."""
         o = self.opts
+        start, qp_before, ws_before = time.perf_counter(), self.timing["qp"], self.timing["working_set"]
         decrease = point.viol - step.linear_violation
         it.nu = penalties(it.nu, step.mu_g, step.elastic, point.c, step.d, step.H, decrease)
         phi = point.f + float(it.nu @ point.viol)
@@ -353,7 +352,10 @@ class SQP:
                 args = (step.H, point.c, point.A, step.d, g_full, it.y, step, it.nu, point.lam_size)
                 return second_order_correction(self.qp, ws_step, *args)
 
-        return phi, armijo_search(self.p, it.y, step.d, it.nu, phi, slope, correct)
+        search = armijo_search(self.p, it.y, step.d, it.nu, phi, slope, correct)
+        solves = (self.timing["qp"] - qp_before) + (self.timing["working_set"] - ws_before)
+        self.timing["line_search"] += time.perf_counter() - start - solves
+        return phi, search
 
     def update(self, it: Iterate, step: Step, search) -> None:
         """Step 5: y <- y + alpha d (or the corrected point), lam <- lam + alpha (mu - lam), the working

@@ -1,18 +1,10 @@
-"""Step 4 of the SQP: penalties, the Armijo line search on the l1 merit function, the second-order
-correction.
-
-The merit function has one penalty per row (Powell's, as in SLSQP)
+"""Step 4 of the SQP (stated in full in the package docstring): the line search on the l1 merit function
 
     phi(y) = f(y) + sum_i nu_i v_i(y),   v_i(y) = max(lbg_i - g_i(y), g_i(y) - ubg_i, 0),
 
-with nu_i = max(1.1 |mu_i|, (nu_i + 1.1 |mu_i|) / 2) (not lowered after an elastic QP), all raised
-together if the step is no descent direction until the QP model of phi decreases (Nocedal and Wright,
-eq. 18.36). The slope is D = c' d - sum_i nu_i (v_i(y) - v_lin_i) (v_lin: the elastic slacks, zero for
-a feasible QP), and the step length alpha = 1, 1/2, 1/4, ... is the first that satisfies Armijo's
-condition phi(y + alpha d) <= phi(y) + 1e-4 alpha D. If the full step fails (the Maratos effect of
-curved constraints), one second-order correction is tried first: the QP again with the constraint
-values g(y + d) - A d in place of g(y), and y + d_soc accepted if it satisfies Armijo's condition with
-alpha = 1.
+with one penalty per row (Powell's, :func:`penalties`), Armijo's backtracking along the step
+(:func:`armijo_search`) and one second-order correction after a failed full step
+(:func:`second_order_correction`, the remedy for the Maratos effect of curved constraints).
 """
 
 from __future__ import annotations
