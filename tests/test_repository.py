@@ -129,3 +129,42 @@ def test_ci_lints_and_checks_the_format_after_installing():
     install = script.index(quickstart_commands()[1])
     assert any(line.startswith("ruff check .") for line in script[install:])
     assert any(line.startswith("ruff format --check .") for line in script[install:])
+
+
+#: The line that stamps a measurement in benchmarks/README.md: the commit and the date it ran at.
+MEASUREMENT_STAMP = re.compile(r"^Measured at commits? [0-9a-f]{7,40}\b.*\(\d{4}-\d{2}-\d{2}")
+TABLE_SEPARATOR = re.compile(r"^\|(\s*:?-+:?\s*\|)+\s*$")
+
+
+def unstamped_tables(text: str) -> list[str]:
+    """The Markdown tables of ``text`` (outside fenced code) with no stamp line between the heading
+    before them and the table, each as ``"line N: heading"``."""
+    lines, fenced, heading, since_heading, missing = text.splitlines(), False, "(no heading)", [], []
+    for number, line in enumerate(lines, 1):
+        if line.startswith("```"):
+            fenced = not fenced
+            continue
+        if fenced:
+            continue
+        if line.startswith("#"):
+            heading, since_heading = line, []
+            continue
+        is_table = line.startswith("|") and number < len(lines) and TABLE_SEPARATOR.match(lines[number])
+        if is_table and not (since_heading and since_heading[-1].startswith("|")):
+            if not any(MEASUREMENT_STAMP.match(previous) for previous in since_heading):
+                missing.append(f"line {number}: {heading}")
+        since_heading.append(line)
+    return missing
+
+
+def test_unstamped_tables_finds_a_table_without_its_commit():
+    stamped = "## A\n\nMeasured at commit abc1234 (2026-12-18), by `python benchmarks/x.py`:\n\n| a |\n|---|\n| 1 |\n"
+    assert unstamped_tables(stamped) == []
+    assert unstamped_tables("## B\n\ntext\n\n| a |\n|---|\n| 1 |\n") == ["line 5: ## B"]
+    assert unstamped_tables(stamped + "\n## C\n\n| b |\n|---|\n") == ["line 11: ## C"]
+    assert unstamped_tables("## D\n\n```\n| a |\n|---|\n```\n") == []
+
+
+def test_every_benchmark_table_names_the_commit_it_was_measured_at():
+    missing = unstamped_tables((ROOT / "benchmarks" / "README.md").read_text())
+    assert not missing, "tables of benchmarks/README.md without a 'Measured at commit' line:\n" + "\n".join(missing)
