@@ -22,9 +22,9 @@ a better one: a small bounded least-squares inverse kinematics (:func:`target_po
 posture that reaches the target, a minimum-jerk (quintic) path in joint space joins q0 to it at rest,
 and the torques are the inverse dynamics of that path. The guess is a callable t -> (q, qd, qdd, u),
 which ``solve`` accepts as ``initial_guess=`` (IPOPT then starts from its default barrier parameter,
-as from any guess that is not a successful Solution). The guess matters: from "simulation", IPOPT
-needs 366 (TR) and 297 (CD) iterations at 21 nodes, and TR ends in another local minimum (effort 0.03937
-instead of 0.03740).
+as from any guess that is not a successful Solution). The guess matters: from "simulation" IPOPT
+needs many times the iterations and can end in another local minimum (benchmarks/README.md, "Arm",
+has the measurements).
 
 Verification
 ------------
@@ -33,11 +33,10 @@ dynamics has real eigenvalues of 18-25 1/s at every grid point (:func:`open_loop
 fastest mode is the forearm rotation, whose inertia is tiny because the load sits on its axis, coupled
 to wrist flexion). Replaying the optimal torques over the whole second without feedback, as
 :meth:`Solution.verify` does, amplifies any error, the integrator's included, by about e^20: the
-re-simulated grip lands decimetres from the target for every formulation and grid (measured 0.2 to
-1.2 m; an initial perturbation of 1e-8 rad alone grows to 1e-4 rad by t = 0.5 s). The meaningful check is
-:func:`resimulate_windows`: re-simulate in windows started from the grid states (0.1 s windows:
-amplification about e^2.5), which measures the transcription's own defects; at 21 nodes the grip ends
-0.5 mm (TR), 1.2 mm (CD), 2e-3 mm (HS) from the target.
+re-simulated grip lands decimetres from the target for every formulation and grid, and so does a
+tiny perturbation of the initial state alone (benchmarks/README.md, "Arm", has the values).
+The meaningful check is :func:`resimulate_windows`: re-simulate in windows started from the grid
+states (0.1 s windows: amplification about e^2.5), which measures the transcription's own defects.
 """
 
 from __future__ import annotations
@@ -57,14 +56,13 @@ from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_arm_task.py``
-#: and lesson 10): the formulations agree on the effort within 1.1 % and the windowed re-simulations
-#: end within 1 cm of the target (measured 0.5 mm TR, 1.2 mm CD, 2e-3 mm HS; see
-#: :func:`verification_report`).
+#: and lesson 10): a grid on which the formulations agree on the effort and the windowed
+#: re-simulations (:func:`verification_report`) end within 1 cm of the target (benchmarks/README.md,
+#: "Arm", has the values).
 DEFAULT_NODES = 21
 #: Formulation options of the command line and the harness: TR and HS with the accelerations as
-#: variables, as in the tests and lesson 10. Measured with IPOPT from :func:`initial_guess` at 11 / 21
-#: nodes: TR 14 / 16 iterations (1.0 / 1.7 s) against 65 / 69 (19 / 39 s) with eliminated
-#: accelerations, HS 15 / 16 (1.7 / 3.7 s) against 66 / 74 (40 / 81 s); the same optima.
+#: variables, as in the tests and lesson 10: from :func:`initial_guess` IPOPT reaches the same optima
+#: as with eliminated accelerations in far fewer iterations (benchmarks/README.md, "Arm").
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
 #: Window length of the re-simulation of :func:`verification_report`, s (amplification about e^2.5).
 WINDOW_S = 0.1
@@ -190,8 +188,8 @@ def grip_error(solution: Solution) -> dict:
     re-simulation (``"simulated"``), the worst component after it (``"simulated_component"``, the
     verification's max_violation["final_grip_position"]) and the re-simulated grip point itself
     (``"simulated_position"``, world frame, (3,)). For this unstable task the re-simulated
-    values are dominated by the amplification of small errors (see the module docstring; measured
-    0.46 m for TR at 21 nodes, 0.70 m for HS at 41): use :func:`resimulate_windows` to judge a
+    values are dominated by the amplification of small errors (see the module docstring;
+    benchmarks/README.md, "Arm", has the values): use :func:`resimulate_windows` to judge a
     transcription.
     """
     arm, target = solution.problem.model, target_grip(solution.problem)

@@ -30,22 +30,23 @@ imposed at the interior grid points only (``PathConstraint(..., ends=False)``).
 Initial guess and local optima
 ------------------------------
 The API's "interpolation" guess is a straight line between given end states, which this problem
-lacks (it becomes q = 0, qd = 0 throughout); from it IPOPT converges to a local optimum with
-J = 1385 N^2 m^2 s (HS, 41 nodes) whose stance force leaves the friction cone, and with the
-admissibility constraints to J = 1400 with |Fx/Fy| = 1.1 between the grid points. From the
+lacks (it becomes q = 0, qd = 0 throughout); from it IPOPT converges to a costlier local optimum
+whose stance force leaves the friction cone, and with the admissibility constraints to one that
+leaves it between the grid points (benchmarks/README.md, "Gait", has the costs). From the
 walking-like :func:`initial_guess` (double-support end configurations, a swing-knee bump for
 clearance, inverse-dynamics torques) every formulation reaches the admissible optimum J = 1210.8
 (HS, 321 nodes), in which the swing foot skims the ground (y = 0 at several grid points) during
 the last quarter of the step. Pass :func:`initial_guess` as ``initial_guess=`` (a callable
 t -> (q, qd, qdd, u)); wrapped as a Solution it would get the warm-start barrier
-``ipopt.mu_init = 1e-4``, from which IPOPT ends at the J = 1385 optimum too (measured).
+``ipopt.mu_init = 1e-4``, from which IPOPT ends at that inadmissible optimum too.
 
 Verification
 ------------
 :func:`resimulation_check` re-simulates the step open loop. The walker is unstable (the error of the
-re-simulation grows about 25-fold per 0.1 s late in the step), so the landing error depends on the
-accuracy of the torque interpolant far more than the cost does: within 2 cm only for the
-fourth-order trajectories (HS from 81 nodes, Hermite from 41) and for TR/Newmark from 321 nodes.
+re-simulation grows fast late in the step), so the landing error depends on the accuracy of the
+torque interpolant far more than the cost does: within 2 cm at the default grid only for the
+fourth-order trajectories (HS, Hermite), for the second-order ones on far finer grids
+(benchmarks/README.md, "Gait", has the grids).
 """
 
 from __future__ import annotations
@@ -62,8 +63,8 @@ from .registry import Example, Parameter
 STEP_LENGTH = 0.6
 SPEED = 1.2
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_gait_task.py``
-#: and lesson 11): every formulation within 0.6 % of the converged cost, HS and Hermite re-simulated
-#: within 2 cm of the step length (1.7 mm, 1.0 mm measured).
+#: and lesson 11): every formulation within 1 % of the converged cost, HS and Hermite re-simulated
+#: within 2 cm of the step length (benchmarks/README.md, "Gait", has the values).
 DEFAULT_NODES = 81
 #: Converged effort J* of the default step (:data:`STEP_LENGTH`, :data:`SPEED`), N^2 m^2 s: HS at 161 and
 #: 321 nodes (the grid study of ``tests/test_gait_task.py``).
@@ -76,18 +77,18 @@ FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"acceleratio
 #: IPOPT options of the command line and the harness: none (IPOPT's defaults). With the foot-clearance
 #: rows at t = 0 and T left out (see above), the harness's ``ipopt.bound_relax_factor = 0``
 #: (:data:`dynopt_lite.compare.SOLVER_OPTIONS`) reaches the same optimum in as many iterations; with
-#: those dependent rows it does not (benchmarks/README.md, the SciPy section, measures both).
+#: those dependent rows it does not (benchmarks/README.md, "Gait", measures both).
 SOLVER_OPTIONS = {"ipopt": {}}
 #: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
 #: (module docstring); this start leads every formulation to the admissible one on the grids of the
-#: tests and lessons (21 to 81 nodes; benchmarks/README.md lists the grids and speeds checked).
+#: tests and lessons (21 to 81 nodes; benchmarks/README.md, "Gait", lists the grids and speeds checked).
 CLEARANCE_KNEE = 1.0
 #: Knee flexion rows of the joint angles (stance knee, swing knee).
 KNEE_ROWS = (1, 4)
 #: Upper bound of knee flexion, rad. Absolute angles are not wrapped: flexion above pi means the shank
 #: has swung through the folded position and lies in front of the thigh line again, which is the
 #: hyperextension the benchmark forbids ("the shank does not pass the thigh line forward"). Without
-#: it IPOPT finds steps whose swing shank turns almost a full revolution (flexion 6 rad, measured).
+#: it IPOPT finds steps whose swing shank turns almost a full revolution (benchmarks/README.md, "Gait").
 MAX_KNEE_FLEXION = np.pi
 #: Slack of every admissibility check, in the check's SI unit (N, 1, N s, m/s): the NLP's feasibility
 #: tolerance, so that a condition imposed as a constraint and active at the optimum passes.

@@ -18,11 +18,11 @@ at the N + 1 grid points t_j of every formulation. The starting design (k1, c1, 
 repair it.
 
 Grid: the wheel-hop mode is near 10 Hz (omega about 66 rad/s), so grids with h above about 0.015 s
-under-resolve it. At N = 100 (h = 0.025 s) TR's grid response of the optimal design misses the tyre
-deflections by about half their limit, TR's grid problem has no feasible point that IPOPT can find,
-and the design it returns re-simulates at three to four times the optimal peak.
+under-resolve it: at N = 100 (h = 0.025 s) TR's grid problem has no feasible point that IPOPT finds,
+and the design it returns re-simulates far above the optimal peak (``tests/test_suspension.py``;
+benchmarks/README.md, "Suspension", has the values).
 :data:`DEFAULT_NODES` is the project's default grid, chosen so that the a-posteriori re-simulation
-confirms the optimum of every formulation (see the constant's comment for the measurements).
+confirms the optimum of every formulation (see the constant's comment).
 """
 
 from __future__ import annotations
@@ -37,11 +37,9 @@ from ..problem import Cost, DesignConstraint, DesignVariable, PathConstraint, Pr
 from .registry import Example
 
 #: Default number of grid points N + 1: 401, h = T / N = 6.25 ms (omega_hop h = 0.41).
-#: Measured with IPOPT (table in benchmarks/README.md, "The comparison harness"): the coarsest measured grid on which
-#: all seven formulations agree on the optimal peak within 1.5 % (0.53 %) and the re-simulation
-#: confirms every optimum (true peak within 0.6 % of the cost, worst violation 1.0 % of its limit).
-#: At 201 nodes CD sits 2.5 % below TR and re-simulates 6 % over the rear tyre limit; 801 nodes
-#: (spread 0.12 %) costs twice the time.
+#: The coarsest measured grid on which all seven formulations agree on the optimal peak within 1.5 %
+#: and the re-simulation confirms every optimum; finer grids cost more time for little change
+#: (benchmarks/README.md, "The comparison harness on the suspension", has the measurements).
 DEFAULT_NODES = 401
 
 #: Limit names accepted as overrides (SI, m): the benchmark's ``limits`` entries.
