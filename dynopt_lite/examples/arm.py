@@ -33,8 +33,9 @@ dynamics has real eigenvalues of 18-25 1/s at every grid point (:func:`open_loop
 fastest mode is the forearm rotation, whose inertia is tiny because the load sits on its axis, coupled
 to wrist flexion). Replaying the optimal torques over the whole second without feedback, as
 :meth:`Solution.verify` does, amplifies any error, the integrator's included, by about e^20: the
-re-simulated grip lands decimetres from the target for every formulation and grid, and so does a
-tiny perturbation of the initial state alone (benchmarks/README.md, "Arm", has the values).
+re-simulated grip lands decimetres from the target for every formulation and grid, and a tiny
+perturbation of the initial state alone grows by orders of magnitude (benchmarks/README.md, "Arm",
+has the values).
 The meaningful check is :func:`resimulate_windows`: re-simulate in windows started from the grid
 states (0.1 s windows: amplification about e^2.5), which measures the transcription's own defects.
 """
