@@ -15,11 +15,12 @@ walking speed). The backend defaults to casadi (IPOPT); solver names are those o
 conventional one on a problem without design variables) and a name repeated in ``--formulations`` or
 ``--backends`` are usage errors.
 
-Progress goes to stderr; stdout gets the aligned tables, or with ``--json`` exactly one JSON document
-(a row object for ``solve``, a list of rows for ``compare``; keys in :mod:`dynopt_lite.compare`).
+Progress goes to stderr (the events of :mod:`dynopt_lite.events`, one line each); stdout gets the
+aligned tables, or with ``--json`` exactly one JSON document (a row object for ``solve``, a list of
+rows for ``compare``; keys in :mod:`dynopt_lite.rows`).
 ``verification`` is the example's a-posteriori check by re-simulation; ``verified`` is the verdict on
 it: false when a constraint group's re-simulated violation exceeds
-:data:`dynopt_lite.compare.VERIFICATION_TOLERANCE` of its limit (``verification_reason`` names the
+:data:`dynopt_lite.rows.VERIFICATION_TOLERANCE` of its limit (``verification_reason`` names the
 group), null when the example gives no limits to judge against. A failed solve prints after the table
 the worst-violated constraint groups at the grid points (``diagnostics`` in the JSON row).
 
@@ -249,7 +250,7 @@ def _run(args) -> int:
             )
     units = {p.keyword: p.unit for p in example.parameters}
     label = args.problem + "".join(f" ({k} = {v:g} {units[k]})" for k, v in given.items())
-    say = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
+    say = (lambda event: None) if args.quiet else (lambda event: print(event, file=sys.stderr, flush=True))
     limits = example.group_limits(problem) if example.group_limits is not None else None
     if args.command == "solve":
         check_choice("backend", args.backend, SOLVERS)
@@ -266,28 +267,24 @@ def _run(args) -> int:
             _iteration_options([solver], max_iter).get(solver),
             parameters=parameters,
         )
-        solutions = [solution] if solution is not None else []
         say(
-            f"{args.formulation} on {args.backend}: {row['status']}"
-            + (f" ({row['wall_time_s']:.2f} s)" if row["wall_time_s"] is not None else "")
+            f"{args.formulation} on {args.backend}: {row.status}"
+            + (f" ({row.wall_time_s:.2f} s)" if row.wall_time_s is not None else "")
         )
-        rows, document = [row], row
+        rows, solutions, document = [row], [solution], row.to_json()
     else:
         solver_names = {default_solver(f, b) for f in formulations for b in backends}
-        solutions, reused = [], []
         checkpoint = Path(args.out) / "rows" if args.out else None
         try:
-            rows = harness.compare(
+            result = harness.compare(
                 problem,
                 nodes=nodes,
                 formulations=formulations,
                 backends=backends,
                 progress=say,
                 options=_iteration_options(solver_names, max_iter),
-                solutions=solutions,
                 parameters=parameters,
                 checkpoint=checkpoint,
-                reused=reused,
             )
         except KeyboardInterrupt:
             if checkpoint is not None:
@@ -298,20 +295,21 @@ def _run(args) -> int:
                     file=sys.stderr,
                 )
             raise
-        if reused:
+        if result.reused:
             print(
-                f"{PROG}: reused {len(reused)} finished row(s) from {checkpoint} (delete them to solve again): "
-                + ", ".join(path.name for path in reused),
+                f"{PROG}: reused {len(result.reused)} finished row(s) from {checkpoint} (delete them to solve "
+                "again): " + ", ".join(path.name for path in result.reused),
                 file=sys.stderr,
             )
-        document = rows
+        rows, solutions, document = list(result.rows), list(result.solutions), result.to_json()
     if args.out:
         say(f"writing tables and figures to {args.out} ...")
         import matplotlib
 
         matplotlib.use("Agg")
         try:
-            written = harness.write_report(rows, args.out, problem, limits=limits, solutions=solutions)
+            patterns = harness.sparsity_patterns(problem, rows)
+            written = harness.write_report(rows, args.out, patterns, limits=limits, solutions=solutions)
         except OSError as err:
             raise UsageError(f"cannot write to {args.out}: {err.strerror or err}") from None
         say("wrote " + ", ".join(p.name for p in written))
@@ -320,14 +318,14 @@ def _run(args) -> int:
     else:
         print(harness.format_table(rows, limits))
         for row in rows:
-            if not row["success"]:
-                print(f"{row['formulation']} on {row['backend']}: {row['status']}: {row['message']}")
+            if not row.success:
+                print(f"{row.formulation} on {row.backend}: {row.status}: {row.message}")
                 diagnostics = harness.format_diagnostics(row)
                 if diagnostics:
                     print(diagnostics)
-    if not all(row["success"] for row in rows):
+    if not all(row.success for row in rows):
         return EXIT_FAILED
-    return EXIT_UNVERIFIED if any(row.get("verified") is False for row in rows) else EXIT_OK
+    return EXIT_UNVERIFIED if any(row.verified is False for row in rows) else EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:

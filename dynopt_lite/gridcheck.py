@@ -20,7 +20,8 @@ M = dR/dqdd and stiffness K = dR/dq of the one residual, by CasADi), and its hig
 frequency omega_max is the square root of the largest positive generalized eigenvalue of (K, M). A
 grid with h omega_max above the formulation's ``resolution_limit`` (a documented constant of each
 registry entry: four grid points per period of the fastest mode, pi / 2, for most; see each module)
-gets a UserWarning naming the mode and the node count that resolves it.
+gets a UserWarning naming the mode and the node count that resolves it, attributed to the first line
+of the caller's code outside the package (:func:`dynopt_lite.callers.outside_stacklevel`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import numpy as np
 import scipy.linalg
 
 from . import xp
+from .callers import outside_stacklevel
 from .validation import check_nodes
 
 
@@ -118,7 +120,7 @@ def check_resolution(problem, entry, nodes: int) -> None:
         f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
         f"at least {needed} nodes resolve it",
         UserWarning,
-        stacklevel=4,
+        stacklevel=outside_stacklevel(),
     )
 
 

@@ -14,6 +14,7 @@ import pytest
 
 from dynopt_lite import compare as harness
 from dynopt_lite.cli import main
+from dynopt_lite.events import SolveFinished
 from dynopt_lite.examples.oscillator import isolator_problem
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -70,8 +71,9 @@ def test_checkpoint_of_the_library(tmp_path, monkeypatch):
     """compare(checkpoint=...) interrupted from its progress callback after the first row, then resumed;
     the key tells problems of other parameters and options apart."""
 
-    def stop_after_first_row(message):
-        if message.startswith("[1/2] tr on casadi:"):
+    def stop_after_first_row(event):
+        if isinstance(event, SolveFinished) and event.index == 1:
+            assert str(event).startswith("[1/2] tr on casadi:") and event.row.formulation == "tr"
             raise KeyboardInterrupt
 
     problem = isolator_problem()
@@ -84,18 +86,11 @@ def test_checkpoint_of_the_library(tmp_path, monkeypatch):
             checkpoint=tmp_path,
             progress=stop_after_first_row,
         )
-    calls, reused, solutions = counting_solve_row(monkeypatch), [], []
-    rows = harness.compare(
-        problem,
-        nodes=21,
-        formulations="tr,cd",
-        backends="casadi",
-        checkpoint=tmp_path,
-        reused=reused,
-        solutions=solutions,
-    )
-    assert calls == ["cd"] and [path.name.split("_")[1] for path in reused] == ["tr"]
-    assert solutions[0].cost == rows[0]["cost"] and solutions[0].verify().peak is not None
+    calls = counting_solve_row(monkeypatch)
+    result = harness.compare(problem, nodes=21, formulations="tr,cd", backends="casadi", checkpoint=tmp_path)
+    assert calls == ["cd"] and [path.name.split("_")[1] for path in result.reused] == ["tr"]
+    solutions = result.solutions
+    assert solutions[0].cost == result.rows[0].cost and solutions[0].verify().peak is not None
     for changed in ({"parameters": {"displacement_limit": 0.4}}, {"options": {"ipopt": {"ipopt.tol": 1e-9}}}):
         calls.clear()
         harness.compare(problem, nodes=21, formulations="tr", backends="casadi", checkpoint=tmp_path, **changed)

@@ -52,9 +52,8 @@ def limits(problem):
 @pytest.fixture(scope="module")
 def default_grid(problem):
     """All seven formulations on CasADi/IPOPT at the default grid: (rows, solutions)."""
-    solutions = []
-    rows = compare(problem, nodes=DEFAULT_NODES, backends=["casadi"], solutions=solutions)
-    return rows, solutions
+    result = compare(problem, nodes=DEFAULT_NODES, backends=["casadi"])
+    return result.rows, result.solutions
 
 
 # -- the problem as specified ----------------------------------------------------------------------
@@ -141,7 +140,7 @@ def test_every_formulation_succeeds_on_the_default_grid(default_grid):
         assert set(ROW_KEYS) <= set(row)
         assert set(row["design"]) == {"k1", "c1", "k2", "c2", "k3", "c3"}
         assert set(row["verification"]["max_violation"]) == set(CONSTRAINT_GROUPS)
-    json.dumps(rows, allow_nan=False)  # JSON types only
+    json.dumps([row.to_json() for row in rows], allow_nan=False)  # JSON types only
     assert "hermite" in format_table(rows)
 
 

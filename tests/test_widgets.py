@@ -79,7 +79,7 @@ def test_progress_bar_is_a_callback():
 
 
 def test_progress_bar_follows_a_comparison():
-    """compare()'s progress lines drive the bar: [i/n] ... starts item i, the next [i/n] line ends it."""
+    """compare()'s progress events drive the bar: a SolveStarted begins item i, its SolveFinished ends it."""
     from dynopt_lite.compare import compare
     from dynopt_lite.examples.oscillator import isolator_problem
 

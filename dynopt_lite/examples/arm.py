@@ -367,6 +367,8 @@ EXAMPLE = Example(
     verification=verification_report,
     table_key="final_grip_error_m",
     extra_row_keys=("final_grip_position",),
+    cost_unit="s",
+    table_unit="m",
     table_note="cost: the effort (s); re-sim: the optimal torques re-simulated in windows of about 0.1 s "
     "(verification.window_s), each started from the grid state (the arm is open-loop unstable: a "
     "replay over the whole second ends decimetres off; see verification.open_loop_* in --json); "

@@ -426,6 +426,8 @@ EXAMPLE = Example(
     solver_options=SOLVER_OPTIONS,
     verification=verification_report,
     table_key="landing_error_m",
+    cost_unit="N^2 m^2 s",
+    table_unit="m",
     table_note="cost in N^2 m^2 s; re-sim: the optimal torques re-simulated open loop from the solution's "
     "initial state (landing error in m; violations in SI)",
     parameters=(

@@ -61,6 +61,8 @@ EXAMPLE = Example(
     description="the single-DOF shock isolator (k, c for the least peak transmitted force)",
     peak_key="peak_transmitted_force",
     group_limits=isolator_limits,
+    cost_unit="N",
+    table_unit="N",
     table_note="cost and re-sim peak: the transmitted force, N; design k in N/m, c in N s/m; re-sim: the "
     "optimal design re-simulated with a tight-tolerance integrator",
 )

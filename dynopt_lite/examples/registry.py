@@ -9,8 +9,8 @@ table of its own:
 * the default grid, the initial guess (one kind: ``initial_guess(problem)`` returns a callable
   t -> (q, qd, qdd, u), as :func:`dynopt_lite.solve` accepts), formulation and solver options;
 * the a-posteriori check of a solution as row entries (``verification``), the row keys it adds, the
-  verification entry and footnote of the table, and the group limits that the per-cent column and the
-  ``verified`` verdict of a row are measured against;
+  verification entry, units and footnote of the table, and the group limits that the per-cent
+  column and the ``verified`` verdict of a row are measured against;
 * the command-line parameters: builder keyword, flag, SI unit, default and allowed range.
 
 Adding an example is one module that defines its record and one :func:`register` line (see
@@ -115,6 +115,9 @@ class Example:
         and the ``verified`` verdict). None: the example's checks are reported, not judged.
     parameters : tuple of Parameter
         Builder keywords exposed on the command line.
+    cost_unit, table_unit : str
+        SI units of the cost and of the verification entry the table shows (the header of the
+        notebook's table; "" when unknown).
     """
 
     name: str
@@ -132,6 +135,8 @@ class Example:
     table_note: str = ""
     group_limits: Callable[[Problem], dict] | None = None
     parameters: tuple[Parameter, ...] = ()
+    cost_unit: str = ""
+    table_unit: str = ""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or self.name.strip() != self.name:

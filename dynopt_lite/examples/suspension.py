@@ -204,6 +204,8 @@ EXAMPLE = Example(
     description="the 5-DOF vehicle suspension design of the report's Section 8 (min-max seat acceleration)",
     peak_key="peak_seat_acceleration",
     group_limits=group_limits,
+    cost_unit="m/s^2",
+    table_unit="m/s^2",
     table_note="cost and re-sim peak in m/s^2; design in SI (N/m, N s/m); re-sim: the optimal design "
     "re-simulated with a tight-tolerance integrator",
 )

@@ -26,7 +26,6 @@ other.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Iterable
 
 import ipywidgets as w
@@ -34,6 +33,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..api import solve
+from ..events import Event
 from ..guesses import time_scaled_guess
 from ..problem import Problem, Response
 from ..results import Solution, Verification
@@ -259,7 +259,6 @@ class WarmStart:
 
 
 # -- progress of long loops -------------------------------------------------------------------------
-# -- progress of long loops -------------------------------------------------------------------------
 class Progress:
     """A progress bar usable as a callback ``progress(done, total, label="")``.
 
@@ -283,16 +282,14 @@ class Progress:
         self.bar.bar_style = "success" if done >= total else ""
         self.label.value = f"{done}/{total}" + (f"  {label}" if label else "")
 
-    def report(self, message: str) -> None:
-        """A line-progress callback (``progress=bar.report`` for :func:`dynopt_lite.compare.compare`):
-        reads the ``[i/n]`` prefix of each line; a line ending in ``...`` starts item i, any other
-        line finishes it. Lines without the prefix only change the label."""
-        match = re.match(r"\s*\[(\d+)/(\d+)\]\s*(.*)", str(message))
-        if match is None:
-            self.label.value = str(message)
-            return
-        i, n, rest = int(match.group(1)), int(match.group(2)), match.group(3)
-        self(i - 1 if rest.rstrip().endswith("...") else i, n, rest)
+    def report(self, event) -> None:
+        """The progress callback of :func:`dynopt_lite.compare.compare` (``progress=bar.report``): an
+        event of :mod:`dynopt_lite.events` sets the bar to its ``done`` of ``total`` items and the
+        label to its ``text``; anything else (a message) only changes the label."""
+        if isinstance(event, Event):
+            self(event.done, event.total, event.text)
+        else:
+            self.label.value = str(event)
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)
