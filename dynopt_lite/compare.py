@@ -305,7 +305,9 @@ def compare(
         check_choice("backend", backend, BACKENDS)
         check_choice(f"solver for backend {backend!r}", solver, SOLVERS[backend])
     if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be a callable taking one event; got {type(progress).__name__}")
+        raise TypeError(
+            f"progress must be a callable taking one event (dynopt_lite.events); got {type(progress).__name__}"
+        )
     tell = progress or (lambda event: None)
     store = Checkpoint(checkpoint) if checkpoint is not None else None
     rows, solutions, reused = [], [], []

@@ -29,6 +29,7 @@ from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.models import Oscillator
 from dynopt_lite.models.suspension import Suspension
+from dynopt_lite.rows import Row
 from dynopt_lite.solvers import RawResult
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "bad_inputs.md"
@@ -217,6 +218,9 @@ CASES.update(
     {
         # the comparison harness and the command line
         "repeated-formulation-compare": lambda tmp: compare(isolator_problem(), formulations="tr,tr"),
+        "progress-not-callable": lambda tmp: compare(isolator_problem(), progress="print"),
+        "row-missing-keys": lambda tmp: Row.from_json({"formulation": "tr", "nodes": 11}),
+        "row-not-a-mapping": lambda tmp: Row.from_json(["tr", "casadi"]),
         "cli-repeated-formulation": lambda tmp: _cli("compare", "suspension", "--formulations", "tr,tr"),
         "cli-repeated-backend": lambda tmp: _cli("compare", "suspension", "--backends", "casadi,casadi"),
         "cli-unverified-coarse-grid": lambda tmp: _cli("solve", "suspension", "--formulation", "tr", "--nodes", "3"),
