@@ -170,20 +170,20 @@ def format_html(rows: Sequence[Mapping], limits: Mapping | None = None, units: M
     The header carries the units (``units``: :func:`dynopt_lite.comparison.column_units`; the cost,
     the design variables and the re-simulated entry, "" where unknown); the verdict cell is marked
     (verified: green check, not verified: red cross on a red ground, not judged: grey dash); a failed
-    status is red; no cell wraps (``white-space: nowrap``)."""
+    status is red; no cell of the tables wraps (``white-space: nowrap``; the footnote below them does)."""
     rows = list(rows)
     units = dict(units or {})
     optimum, effort = _tables(rows, limits)
     note, unverified = _footnotes(rows)
     design_units = dict(units.get("design") or {})
-    labels = {"cost": units.get("cost", ""), "nodes": "", **design_units}
+    labels = {"cost": units.get("cost", ""), **design_units}
     header = [_with_unit(label, labels.get(label, "")) for label in optimum[0]]
     header[-3] = _with_unit(header[-3], units.get("shown", ""))
     header[-2] = f"{header[-2]} (SI" + (", % of limit)" if limits else ")")
     blocks = [
         _html_table(header, optimum[1:], first_numeric=5, verdict=True, rows=rows),
         _html_table(effort[0], effort[1:], first_numeric=4, verdict=False, rows=rows),
-        f"<p style='{_CELL}'><small>{html.escape(note)}</small></p>",
+        f"<p><small>{html.escape(note)}</small></p>",
     ]
     blocks += [f"<p style='color:#b00'>not verified: {html.escape(line)}</p>" for line in unverified]
     return "<div>" + "\n".join(blocks) + "</div>"
@@ -204,7 +204,7 @@ def _with_unit(label: str, unit: str) -> str:
 def _html_table(header, lines, first_numeric: int, verdict: bool, rows) -> str:
     def cell(tag, text, index, style=""):
         align = "right" if index >= first_numeric else "left"
-        return f"<{tag} style='{_CELL}; text-align: {align}; {style}'>{text}</{tag}>"
+        return f"<{tag} style='{_CELL}; text-align: {align}" + (f"; {style}" if style else "") + f"'>{text}</{tag}>"
 
     head = "".join(cell("th", html.escape(label), i) for i, label in enumerate(header))
     body = []

@@ -5,16 +5,20 @@ names the caller's line."""
 
 import dataclasses
 import json
+import os
 import re
+import sysconfig
 import warnings
 
 import pytest
 
 from dynopt_lite import compare as harness
+from dynopt_lite import gridcheck
 from dynopt_lite.compare import ROW_KEYS, Comparison, Row, compare
 from dynopt_lite.events import RowReused, SolveFinished, SolveStarted
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.examples.suspension import DEFAULT_NODES, suspension_problem
+from dynopt_lite.formulations import formulation_entry
 from dynopt_lite.report import format_html
 
 #: The keys of a row of a successful solve, in the order of the command line's JSON.
@@ -141,3 +145,15 @@ def test_reused_rows_come_as_events(tmp_path):
     assert [type(event) for event in events] == [RowReused] and events[0].path == again.reused[0]
     assert again.rows == first.rows and str(events[0]).endswith(again.reused[0].name)
     assert again.solutions[0].cost == first.rows[0].cost
+
+
+def test_grid_warning_called_back_by_a_library_names_the_packages_line():
+    """A check that an installed library calls (a widget's event dispatch, say) names the package's
+    outermost line, not the library's."""
+    library_file = os.path.join(sysconfig.get_paths()["purelib"], "some_library_dispatch.py")
+    dispatch = compile("check(problem, entry, 3)", library_file, "exec")
+    scope = {"check": gridcheck.check_resolution, "problem": isolator_problem(), "entry": formulation_entry("cd")}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        exec(dispatch, scope)
+    assert [w.filename for w in caught] == [gridcheck.__file__]
