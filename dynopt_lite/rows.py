@@ -29,6 +29,7 @@ loaded from a JSON table alike (``row["cost"]``).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import traceback
@@ -285,13 +286,9 @@ class Row(Mapping):
 
     # -- the JSON layout --------------------------------------------------------------------------
     def to_json(self) -> dict:
-        """The row as a dict of JSON types, keys in the order of the module docstring."""
-        out = {key: getattr(self, key) for key in _LEADING}
-        if self.formulation_options:
-            out["formulation_options"] = self.formulation_options
-        out.update(self.extras)
-        out["verified"], out["verification_reason"] = self.verified, self.verification_reason
-        return out
+        """The row as a new dict of JSON types (a deep copy: changing it leaves the row as it is),
+        keys in the order of the module docstring."""
+        return copy.deepcopy({key: self[key] for key in self._keys()})
 
     def _keys(self) -> list[str]:
         keys = list(_LEADING) + (["formulation_options"] if self.formulation_options else [])
