@@ -163,6 +163,13 @@ class Solution:
             )
         return text
 
+    def error_estimate(self, points: int = 7):
+        """Error estimate per grid interval along the interpolant (``points`` Gauss-Legendre points per
+        interval): see :func:`dynopt_lite.error_estimate.estimate_error`."""
+        from .error_estimate import estimate_error
+
+        return estimate_error(self, points)
+
 
 def _excess(values, lower, upper):
     values = np.real(np.asarray(values, dtype=complex if np.iscomplexobj(values) else float))

@@ -1,0 +1,271 @@
+"""Error estimate per interval: the residual of the equations of motion along a solution's interpolant.
+
+Every formulation returns a formulation-consistent interpolant t -> (q, qd, qdd, u) that is a
+polynomial of low degree on each grid interval [t_k, t_{k+1}] (cubic q for TR, Newmark, HS, CD,
+Hermite, Spline and the conventional formulation). Along it the model's residual
+
+    R(t) = M(q_I, p) qdd_I + h(t, q_I, qd_I, p) - B u_I                               (N, per equation)
+
+(:meth:`dynopt_lite.models.base.Model.residual`, the one statement of the dynamics) and the kinematic
+residual qd_I - d/dt q_I (m/s) vanish for the exact solution and not, in general, for the
+discrete one. This module measures them and turns them into errors of the state x = (q, qd).
+
+Quadrature. On each interval the P = 7 Gauss-Legendre points s_c in (0, 1) (exact for polynomials of
+degree 2P - 1 = 13, far above every method's order) carry all evaluations. Derivatives of the
+interpolant and integrals from t_k are the exact ones of its degree-(P - 1) polynomial fit through the
+P points (differentiation matrix D and integration matrix S on the points), so nothing assumes a
+uniform grid: every interval uses its own length h_k = t_{k+1} - t_k of the solution's node times.
+
+Reported per interval k and equation i, in the problem's units:
+
+* ``residual[i, k] = (1 / h_k) int_k |R_i| dt``: the mean equation residual with the interpolant's own
+  qdd_I (N, or N m for a rotational coordinate), and ``relative_residual = residual / equation_scale``
+  with the equation's scale
+
+      S_i = max over the nodes of ( |M qdd|_i + |h|_i + |B u|_i ),
+
+  the size of the terms that balance in equation i (each term from the residual itself:
+  M qdd = R(qdd) - R(qdd = 0), h = R(qdd = 0, u = 0), B u = h - R(qdd = 0)); a residual small against
+  S_i is small against the equation's own forces, whatever its units.
+* ``kinematic[i, k] = (1 / h_k) int_k |qd_I - d/dt q_I| dt`` (m/s): zero where the interpolant's qd is
+  the derivative of its q, non-zero where q and qd are interpolated separately (HS: two cubics from
+  independent nodal and midpoint variables); where q and qd are independent variables (TR, HS,
+  Newmark) it is part of the discretization error, together with the jump of the interpolant at the
+  nodes (below).
+* ``local_error[j, k]`` (state units: m for q, m/s for qd; rows q then qd): Betts' local error of the
+  interval (Practical Methods for Optimal Control, ch. 4), the defect that the exact flow from the
+  interpolant's state at t_k leaves at t_{k+1}. With the first-order residual
+  eps = (d/dt q_I - qd_I, d/dt qd_I - f(t, q_I, qd_I, u_I)), where f = forward dynamics of the model
+  (so M (d/dt qd_I - f) is the residual R evaluated with the acceleration of the interpolant's
+  velocity), the local error delta solves
+
+      delta' = f(t, x_I + delta, u_I) - d/dt x_I      (second-order structure: delta_q' = delta_qd - eps_q),
+      delta(t_k) = 0,
+
+  by Picard iteration on the Gauss points (each sweep one quadrature of the residual, converging as
+  h_k times the Lipschitz constant of f is below 1, which the formulations' resolution limits already
+  require), plus the jump of the interpolant at t_{k+1} (the next interval starts from the node, not
+  from where the polynomial of interval k ends). ``relative_local_error`` divides by the state scale
+  w_j = max over the nodes of |x_j| (Betts' w_i, without his "+ 1" that mixes units).
+* ``global_error[j, k]`` at the nodes: the local errors carried forward by the linearized flow,
+
+      e_0 = 0,   e_{k+1} = expm(h_k A_k) e_k + delta_k,   A_k = d(qd, f) / d(q, qd) at the interval midpoint
+
+  (A by complex step of the forward dynamics), the estimate of x_exact(t_k) - x_k for the initial
+  value problem with the solution's forces.
+
+Why the state errors and not the absolute residual alone. A formulation's nodal values can be more
+accurate than its interpolant between the nodes: Hermite's interpolant has the linear acceleration of
+a cubic, so |R| along it is O(h^2) while its nodal state superconverges at O(h^4); the HS cubic leaves
+|R| = O(h^3) with fourth-order nodes. The mean |R| then overstates these methods' error by orders
+that grow on finer grids. The residual is orthogonal on each interval to the low-degree polynomials
+that the flow weights it with, so its *signed* integral through the flow (the local error above)
+carries the nodal order, and the propagated global error tracks the true state error for every
+formulation (tests/test_error_estimate.py measures this on the oscillator's closed form and on the
+double integrator's optimum). :meth:`ErrorEstimate.max` is that summary.
+
+Scope: the estimate measures how well the trajectory satisfies the equations of motion with its own
+interpolated forces. In an optimal-control problem the forces are unknowns too, and their error
+against the continuous optimum (optimality error) is not a residual of the dynamics: Spline's optimum
+of the double integrator is an exact trajectory of its piecewise linear control, so its estimate
+is at round-off while its state differs from the continuous optimum at O(h^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+#: Gauss-Legendre points per interval
+POINTS = 7
+#: Picard sweeps of the local error equation per interval
+SWEEPS = 6
+_COMPLEX_STEP = 1e-30
+
+
+def _gauss_rule(points: int):
+    """Points s in (0, 1), weights, and the differentiation, integration (from 0) and end-value
+    matrices of the degree-(points - 1) polynomial through the points."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    s, w = (x + 1) / 2, w / 2
+    powers = np.arange(points)
+    vandermonde_inv = np.linalg.inv(s[:, None] ** powers)
+    slopes = np.where(powers > 0, powers * s[:, None] ** np.maximum(powers - 1, 0), 0.0)
+    integrals = s[:, None] ** (powers + 1) / (powers + 1)
+    ends = np.array([0.0, 1.0])[:, None] ** powers
+    return s, w, slopes @ vandermonde_inv, integrals @ vandermonde_inv, ends @ vandermonde_inv
+
+
+@dataclass
+class ErrorEstimate:
+    """Error estimate of a solution per grid interval (see the module docstring for the equations).
+
+    Attributes
+    ----------
+    intervals : ndarray (N, 2)
+        [t_k, t_{k+1}] of every interval, s.
+    residual : ndarray (n, N)
+        Mean |R_i| of each equation of motion over each interval, in the equation's units (N, N m).
+    equation_scale : ndarray (n,)
+        S_i, max over the nodes of |M qdd|_i + |h|_i + |B u|_i, same units.
+    kinematic : ndarray (n, N)
+        Mean |qd_I - d/dt q_I| over each interval, m/s (or rad/s).
+    local_error : ndarray (2n, N)
+        |delta| at t_{k+1}, rows q_1..q_n then qd_1..qd_n, in their units.
+    global_error : ndarray (2n, N + 1)
+        Signed estimate of x_exact - x at the nodes (row order as ``local_error``).
+    state_scale : ndarray (2n,)
+        w_j = max over the nodes of |x_j| (the tiniest positive float where x_j is zero throughout).
+    names : tuple of str
+        Row names of the state rows (``q`` names, then ``qd`` names with a ``_dot`` suffix).
+    """
+
+    intervals: np.ndarray
+    residual: np.ndarray
+    equation_scale: np.ndarray
+    kinematic: np.ndarray
+    local_error: np.ndarray
+    global_error: np.ndarray
+    state_scale: np.ndarray
+    names: tuple
+
+    @property
+    def relative_residual(self) -> np.ndarray:
+        """``residual / equation_scale`` (n, N), dimensionless."""
+        return self.residual / self.equation_scale[:, None]
+
+    @property
+    def relative_local_error(self) -> np.ndarray:
+        """``local_error / state_scale`` (2n, N), dimensionless: Betts' relative local error."""
+        return self.local_error / self.state_scale[:, None]
+
+    @property
+    def relative_global_error(self) -> np.ndarray:
+        """``|global_error| / state_scale`` (2n, N + 1), dimensionless."""
+        return np.abs(self.global_error) / self.state_scale[:, None]
+
+    @property
+    def per_interval(self) -> np.ndarray:
+        """The largest relative local error of each interval over the state rows, shape (N,)."""
+        return self.relative_local_error.max(axis=0)
+
+    def max(self) -> float:
+        """The estimated largest relative state error at the nodes, max_j,k |e_j(t_k)| / w_j."""
+        return float(self.relative_global_error.max())
+
+    def worst(self, count: int = 3) -> list[tuple[float, float, str, float]]:
+        """The ``count`` intervals of largest relative local error, largest first:
+        (t_k, t_{k+1}, state row, relative local error)."""
+        rel = self.relative_local_error
+        order = np.argsort(-rel.max(axis=0))[:count]
+        rows = rel.argmax(axis=0)
+        return [
+            (float(self.intervals[k, 0]), float(self.intervals[k, 1]), self.names[rows[k]], float(rel[rows[k], k]))
+            for k in order
+        ]
+
+
+def _equation_scale(model, t, q, qd, qdd, u, p) -> np.ndarray:
+    """S_i at the nodes from the residual alone (see the module docstring)."""
+    zero_acc = np.zeros_like(qdd)
+    full = model.residual(t, q, qd, qdd, u, p)
+    no_acc = model.residual(t, q, qd, zero_acc, u, p)
+    if u is not None:
+        h = model.residual(t, q, qd, zero_acc, np.zeros_like(u), p)
+    else:
+        h = no_acc
+    terms = np.abs(full - no_acc) + np.abs(h) + np.abs(h - no_acc)
+    scale = np.real(terms).max(axis=1)
+    return np.where(scale > 0, scale, np.finfo(float).tiny)
+
+
+def _flow_jacobians(model, t, q, qd, u, p) -> np.ndarray:
+    """A (K, 2n, 2n) of x' = (qd, f(t, q, qd, u)) at the points t, by complex step of f."""
+    n, K = q.shape
+    A = np.zeros((K, 2 * n, 2 * n))
+    A[:, np.arange(n), n + np.arange(n)] = 1.0
+    for j in range(n):
+        step = np.zeros((n, 1), dtype=complex)
+        step[j] = 1j * _COMPLEX_STEP
+        A[:, n:, j] = np.imag(model.forward_dynamics(t, q + step, qd + 0j, u, p)).T / _COMPLEX_STEP
+        A[:, n:, n + j] = np.imag(model.forward_dynamics(t, q + 0j, qd + step, u, p)).T / _COMPLEX_STEP
+    return A
+
+
+def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> ErrorEstimate:
+    """The :class:`ErrorEstimate` of a Solution along its interpolant (see the module docstring).
+
+    Parameters
+    ----------
+    solution : Solution
+        With ``interpolant`` set (every formulation's solve sets it).
+    points : int
+        Gauss-Legendre points per interval (>= 4).
+    sweeps : int
+        Picard sweeps of the local error equation (>= 1).
+    """
+    from .validation import check_int
+
+    points = check_int("points (Gauss-Legendre points per interval)", points, 4)
+    sweeps = check_int("sweeps (Picard sweeps of the local error equation)", sweeps, 1)
+    if solution.interpolant is None:
+        raise ValueError("error_estimate needs the solution's interpolant; this Solution has none")
+    problem, model = solution.problem, solution.problem.model
+    p = problem.parameters(solution.design_vector)
+    t = np.asarray(solution.t, dtype=float)
+    h = np.diff(t)
+    n, N = model.n, h.size
+    s, w, D, S, E = _gauss_rule(points)
+    tq = (t[:-1, None] + h[:, None] * s[None, :]).ravel()
+    q, qd, qdd, u = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(tq))
+
+    def per_interval(block):
+        return block.reshape(block.shape[0], N, points)
+
+    def mean(block):
+        return per_interval(block) @ w
+
+    residual = mean(np.abs(np.real(model.residual(tq, q, qd, qdd, u, p))))
+    q_slope = per_interval(q) @ D.T / h[None, :, None]
+    qd_slope = per_interval(qd) @ D.T / h[None, :, None]
+    kinematic = np.abs(per_interval(qd) - q_slope) @ w
+
+    # local error: Picard sweeps of delta' = f(x_I + delta) - x_I' on every interval at once
+    delta_q = np.zeros((n, N, points))
+    delta_qd = np.zeros((n, N, points))
+    for _ in range(sweeps):
+        rate_q = per_interval(qd) + delta_qd - q_slope
+        acc = model.forward_dynamics(tq, q + delta_q.reshape(n, -1), qd + delta_qd.reshape(n, -1), u, p)
+        rate_qd = per_interval(np.real(np.asarray(acc))) - qd_slope
+        delta_q = rate_q @ S.T * h[None, :, None]
+        delta_qd = rate_qd @ S.T * h[None, :, None]
+    local = np.vstack([rate_q @ w, rate_qd @ w]) * h[None, :]
+    # the jump of the interpolant at each node (end of interval k against the start of k + 1, or the
+    # last node's value)
+    ends = np.vstack([per_interval(q), per_interval(qd)]) @ E.T  # (2n, N, 2): s = 0 and s = 1
+    nodal = np.vstack([solution.q, solution.qd])
+    local[:, :-1] += ends[:, :-1, 1] - ends[:, 1:, 0]
+    local[:, -1] += ends[:, -1, 1] - nodal[:, -1]
+
+    t_mid = (t[:-1] + t[1:]) / 2
+    q_m, qd_m, _, u_m = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(t_mid))
+    A = _flow_jacobians(model, t_mid, q_m, qd_m, u_m, p)
+    global_error = np.zeros((2 * n, N + 1))
+    for k in range(N):
+        global_error[:, k + 1] = expm(h[k] * A[k]) @ global_error[:, k] + local[:, k]
+
+    state_scale = np.abs(nodal).max(axis=1)
+    state_scale = np.where(state_scale > 0, state_scale, np.finfo(float).tiny)
+    names = tuple(model.coordinate_names) + tuple(f"{c}_dot" for c in model.coordinate_names)
+    return ErrorEstimate(
+        intervals=np.column_stack([t[:-1], t[1:]]),
+        residual=residual,
+        equation_scale=_equation_scale(model, t, solution.q, solution.qd, solution.qdd, solution.u, p),
+        kinematic=kinematic,
+        local_error=np.abs(local),
+        global_error=global_error,
+        state_scale=state_scale,
+        names=names,
+    )
