@@ -409,3 +409,49 @@ def plot_history(solutions, labels: Sequence[str] | None = None, axes=None):
         ax.set_xlabel("iteration")
     axes[0].legend()
     return axes[0].figure
+
+
+def plot_error_estimate(solution, ax=None, estimate=None):
+    """The error estimate of a Solution per grid interval, as steps over time
+    (:meth:`~dynopt_lite.results.Solution.error_estimate`).
+
+    Draws the relative local error of each interval (largest over the state rows), the relative mean
+    residual of each equation of motion, and a tick per grid point along the bottom so that the
+    grid's density is visible under the estimate.
+
+    Parameters
+    ----------
+    solution : Solution
+    ax : Axes, optional
+    estimate : ErrorEstimate, optional
+        Default: ``solution.error_estimate()``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .error_estimate import ErrorEstimate
+
+    estimate = solution.error_estimate() if estimate is None else estimate
+    if not isinstance(estimate, ErrorEstimate):
+        raise TypeError(f"plot_error_estimate: estimate must be an ErrorEstimate; got {type(estimate).__name__}")
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(9, 3.5), constrained_layout=True)
+    edges = np.append(estimate.intervals[:, 0], estimate.intervals[-1, 1])
+    tiny = np.finfo(float).tiny
+
+    def steps(values, **style):
+        ax.stairs(np.maximum(values, tiny), edges, baseline=None, **style)
+
+    steps(estimate.per_interval, color="C0", lw=1.6, label="relative local error (largest state row)")
+    for i, name in enumerate(solution.problem.model.coordinate_names):
+        steps(estimate.relative_residual[i], color=f"C{i + 1}", lw=0.9, ls="--", label=f"relative residual: {name}")
+    ax.set_yscale("log")
+    ax.plot(edges, np.zeros_like(edges), "|", color="0.4", ms=8, transform=ax.get_xaxis_transform(), clip_on=False)
+    ax.set_xlabel(f"t (s); ticks: the {edges.size} grid points")
+    ax.set_ylabel("per interval")
+    ax.set_title(f"{solution.formulation}: estimated largest relative state error {estimate.max():.2g}", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper right", fontsize=7)
+    return ax.figure
