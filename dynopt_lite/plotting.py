@@ -1,4 +1,4 @@
-"""Figures (presentation only): responses of designs and labelled Jacobian sparsity patterns.
+"""Figures (presentation only): responses of designs, labelled Jacobian sparsity patterns, error estimates.
 
 Every function draws numbers that the library computes (:func:`dynopt_lite.results.check_design`
 for responses, :func:`dynopt_lite.compare.jacobian_structure` or an NLP's pattern for sparsity) and

@@ -148,7 +148,9 @@ CASES = {
     "non-integer-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=2.5),
     "negative-rtol-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(rtol=-1e-10),
     "one-sample-check-design": lambda tmp: dl.check_design(isolator_problem(), samples=1),
-    "error-estimate-points": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21).error_estimate(points=2),
+    "error-estimate-points": lambda tmp: dl.simulate_formulation(simulation_problem(), "tr", 21).error_estimate(
+        points=2
+    ),
     "wrong-shape-design-check-design": lambda tmp: dl.check_design(isolator_problem(), design=[4.0, 0.4, 1.0]),
     # NaN and infinities
     "nan-parameter": lambda tmp: Oscillator(stiffness=math.nan),

@@ -183,3 +183,19 @@ def test_solution_without_interpolant_is_refused():
     solution.interpolant = None
     with pytest.raises(ValueError, match="interpolant"):
         solution.error_estimate()
+
+
+def test_conventional_estimate_tracks_its_re_simulation():
+    """The conventional formulation has no closed form here: its true error at the nodes is measured
+    against the tight-tolerance re-simulation of its optimal design (:meth:`Solution.verify`)."""
+    from dynopt_lite.examples.oscillator import isolator_problem
+
+    estimated, true = [], []
+    for nodes in (41, 81):
+        solution = dl.solve(isolator_problem(), "conventional", nodes, "casadi")
+        assert solution.success, solution.message
+        q, qd, _, _ = solution.verify().trajectory(solution.t)
+        estimate = solution.error_estimate()
+        estimated.append(estimate.max())
+        true.append(_true_relative_error(solution, estimate, q, qd))
+    _assert_tracks_at_order("conventional", np.array(estimated), np.array(true))
