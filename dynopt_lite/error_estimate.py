@@ -76,7 +76,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 #: Gauss-Legendre points per interval
 POINTS = 7
@@ -194,6 +193,22 @@ def _flow_jacobians(model, t, q, qd, u, p) -> np.ndarray:
     return A
 
 
+def _exponentials(blocks: np.ndarray, terms: int = 12) -> np.ndarray:
+    """expm of every (m, m) block of a stack (K, m, m): scaling by 2^-j to norm <= 1/2, the Taylor
+    series to ``terms`` terms (truncation below 1e-16 relative) and j squarings, all batched."""
+    norm = np.abs(blocks).sum(axis=1).max() if blocks.size else 0.0
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    scaled = blocks / 2.0**squarings
+    result = np.broadcast_to(np.eye(blocks.shape[-1]), blocks.shape).copy()
+    term = result.copy()
+    for j in range(1, terms + 1):
+        term = term @ scaled / j
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
 def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> ErrorEstimate:
     """The :class:`ErrorEstimate` of a Solution along its interpolant (see the module docstring).
 
@@ -252,9 +267,10 @@ def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> Erro
     t_mid = (t[:-1] + t[1:]) / 2
     q_m, qd_m, _, u_m = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(t_mid))
     A = _flow_jacobians(model, t_mid, q_m, qd_m, u_m, p)
+    transition = _exponentials(h[:, None, None] * A)
     global_error = np.zeros((2 * n, N + 1))
     for k in range(N):
-        global_error[:, k + 1] = expm(h[k] * A[k]) @ global_error[:, k] + local[:, k]
+        global_error[:, k + 1] = transition[k] @ global_error[:, k] + local[:, k]
 
     state_scale = np.abs(nodal).max(axis=1)
     state_scale = np.where(state_scale > 0, state_scale, np.finfo(float).tiny)
