@@ -13,8 +13,9 @@ discrete one. This module measures them and turns them into errors of the state 
 Quadrature. On each interval the P = 7 Gauss-Legendre points s_c in (0, 1) (exact for polynomials of
 degree 2P - 1 = 13, far above every method's order) carry all evaluations. Derivatives of the
 interpolant and integrals from t_k are the exact ones of its degree-(P - 1) polynomial fit through the
-P points (differentiation matrix D and integration matrix S on the points), so nothing assumes a
-uniform grid: every interval uses its own length h_k = t_{k+1} - t_k of the solution's node times.
+P points (differentiation matrix D and integration matrix S on the points: exact for an interpolant
+of degree below P, O(h^P) accurate otherwise), so nothing assumes a uniform grid: every interval
+uses its own length h_k = t_{k+1} - t_k of the solution's node times.
 
 Reported per interval k and equation i, in the problem's units:
 
@@ -37,7 +38,9 @@ Reported per interval k and equation i, in the problem's units:
   interpolant's state at t_k leaves at t_{k+1}. With the first-order residual
   eps = (d/dt q_I - qd_I, d/dt qd_I - f(t, q_I, qd_I, u_I)), where f = forward dynamics of the model
   (so M (d/dt qd_I - f) is the residual R evaluated with the acceleration of the interpolant's
-  velocity), the local error delta solves
+  velocity; where the interpolant's qdd_I is a separate interpolation of the nodal accelerations, as
+  the linear one of CD and of the conventional formulation, the state's own derivative is the one that
+  moves the state), the local error delta solves
 
       delta' = f(t, x_I + delta, u_I) - d/dt x_I      (second-order structure: delta_q' = delta_qd - eps_q),
       delta(t_k) = 0,

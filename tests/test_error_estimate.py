@@ -53,11 +53,12 @@ def double_integrator_run(formulation):
     return np.array(estimated), np.array(true)
 
 
-def _assert_tracks_at_order(formulation, estimated, true):
+def _assert_tracks_at_order(formulation, estimated, true, order=None):
     ratio = estimated / true
     assert np.all((ratio > 0.1) & (ratio < 10)), (formulation, ratio)
     orders = np.log2(estimated[:-1] / estimated[1:])
-    assert np.all(np.abs(orders - formulation_entry(formulation).order) < 0.5), (formulation, orders)
+    order = formulation_entry(formulation).order if order is None else order
+    assert np.all(np.abs(orders - order) < 0.5), (formulation, orders)
 
 
 @pytest.mark.parametrize("formulation", SIMULTANEOUS)
@@ -198,4 +199,5 @@ def test_conventional_estimate_tracks_its_re_simulation():
         estimate = solution.error_estimate()
         estimated.append(estimate.max())
         true.append(_true_relative_error(solution, estimate, q, qd))
-    _assert_tracks_at_order("conventional", np.array(estimated), np.array(true))
+    # its time stepping is Newmark's average-acceleration method: Newmark's order
+    _assert_tracks_at_order("conventional", np.array(estimated), np.array(true), formulation_entry("newmark").order)
