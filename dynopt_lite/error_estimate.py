@@ -45,9 +45,10 @@ Reported per interval k and equation i, in the problem's units:
       delta' = f(t, x_I + delta, u_I) - d/dt x_I      (second-order structure: delta_q' = delta_qd - eps_q),
       delta(t_k) = 0,
 
-  by Picard iteration on the Gauss points (each sweep one quadrature of the residual, converging as
-  h_k times the Lipschitz constant of f is below 1, which the formulations' resolution limits already
-  require), plus the jump of the interpolant at t_{k+1} (the next interval starts from the node, not
+  by collocation at the Gauss points, delta(s_c) = h_k sum_j S_cj F_j(delta) (the residual integrated
+  from t_k by the quadrature; F the right-hand side above), solved by Newton's method with the
+  Jacobian A_k of the flow at the interval's midpoint (below), so that stiff or unstable dynamics on a coarse
+  interval do not stop it; plus the jump of the interpolant at t_{k+1} (the next interval starts from the node, not
   from where the polynomial of interval k ends). ``relative_local_error`` divides by the state scale
   w_j = max over the nodes of |x_j| (Betts' w_i, without his "+ 1" that mixes units).
 * ``global_error[j, k]`` at the nodes: the local errors carried forward by the linearized flow,
@@ -82,8 +83,10 @@ import numpy as np
 
 #: Gauss-Legendre points per interval
 POINTS = 7
-#: Picard sweeps of the local error equation per interval
-SWEEPS = 6
+#: Newton iterations on the local error equation per interval
+ITERATIONS = 3
+#: entries of the Newton matrices built at once (memory bound of a batch of intervals)
+_CHUNK_ENTRIES = 2_000_000
 _COMPLEX_STEP = 1e-30
 
 
@@ -212,7 +215,7 @@ def _exponentials(blocks: np.ndarray, terms: int = 12) -> np.ndarray:
     return result
 
 
-def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> ErrorEstimate:
+def estimate_error(solution, points: int = POINTS, iterations: int = ITERATIONS) -> ErrorEstimate:
     """The :class:`ErrorEstimate` of a Solution along its interpolant (see the module docstring).
 
     Parameters
@@ -221,13 +224,14 @@ def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> Erro
         With ``interpolant`` set (every formulation's solve sets it).
     points : int
         Gauss-Legendre points per interval (>= 4).
-    sweeps : int
-        Picard sweeps of the local error equation (>= 1).
+    iterations : int
+        Newton iterations on the local error equation (>= 1; one is exact for a linear model with
+        constant coefficients).
     """
     from .validation import check_int
 
     points = check_int("points (Gauss-Legendre points per interval)", points, 4)
-    sweeps = check_int("sweeps (Picard sweeps of the local error equation)", sweeps, 1)
+    iterations = check_int("iterations (Newton iterations on the local error equation)", iterations, 1)
     if solution.interpolant is None:
         raise ValueError("error_estimate needs the solution's interpolant; this Solution has none")
     problem, model = solution.problem, solution.problem.model
@@ -250,16 +254,35 @@ def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> Erro
     qd_slope = per_interval(qd) @ D.T / h[None, :, None]
     kinematic = np.abs(per_interval(qd) - q_slope) @ w
 
-    # local error: Picard sweeps of delta' = f(x_I + delta) - x_I' on every interval at once
-    delta_q = np.zeros((n, N, points))
-    delta_qd = np.zeros((n, N, points))
-    for _ in range(sweeps):
-        rate_q = per_interval(qd) + delta_qd - q_slope
-        acc = model.forward_dynamics(tq, q + delta_q.reshape(n, -1), qd + delta_qd.reshape(n, -1), u, p)
-        rate_qd = per_interval(np.real(np.asarray(acc))) - qd_slope
-        delta_q = rate_q @ S.T * h[None, :, None]
-        delta_qd = rate_qd @ S.T * h[None, :, None]
-    local = np.vstack([rate_q @ w, rate_qd @ w]) * h[None, :]
+    # local error: Newton's method on delta = h F(delta) S^T (implicit collocation of the local error
+    # equation on the Gauss points), the Jacobian at the interval midpoint, every interval at once
+    x = np.vstack([per_interval(q), per_interval(qd)])
+    slope = np.vstack([q_slope, qd_slope])
+    t_mid = (t[:-1] + t[1:]) / 2
+    q_m, qd_m, _, u_m = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(t_mid))
+    A = _flow_jacobians(model, t_mid, q_m, qd_m, u_m, p)  # (N, 2n, 2n), for Newton and the propagation
+    A_points = np.broadcast_to(A[:, None], (N, points, 2 * n, 2 * n))
+    size = points * 2 * n
+
+    def rate(delta):
+        """F(delta) = (qd_I + delta_qd, f(x_I + delta)) - d/dt x_I on the points, (2n, N, P)."""
+        moved = (x + delta).reshape(2 * n, -1)
+        acc = np.real(np.asarray(model.forward_dynamics(tq, moved[:n], moved[n:], u, p)))
+        return np.vstack([moved[n:].reshape(n, N, points), per_interval(acc)]) - slope
+
+    delta = np.zeros((2 * n, N, points))
+    for _ in range(iterations):
+        defect = delta - rate(delta) @ S.T * h[None, :, None]
+        step = np.empty_like(delta)
+        for chunk in np.array_split(np.arange(N), max(1, N * size**2 // _CHUNK_ENTRIES)):
+            hk = h[chunk, None, None, None, None]
+            jacobian = np.eye(size) - (
+                hk * S[None, :, None, :, None] * A_points[chunk].transpose(0, 2, 1, 3)[:, None]
+            ).reshape(chunk.size, size, size)
+            rhs = defect[:, chunk].transpose(1, 2, 0).reshape(chunk.size, size, 1)
+            step[:, chunk] = np.linalg.solve(jacobian, rhs).reshape(chunk.size, points, 2 * n).transpose(2, 0, 1)
+        delta = delta - step
+    local = rate(delta) @ w * h[None, :]
     # the jump of the interpolant at each node (end of interval k against the start of k + 1, or the
     # last node's value)
     ends = np.vstack([per_interval(q), per_interval(qd)]) @ E.T  # (2n, N, 2): s = 0 and s = 1
@@ -267,9 +290,6 @@ def estimate_error(solution, points: int = POINTS, sweeps: int = SWEEPS) -> Erro
     local[:, :-1] += ends[:, :-1, 1] - ends[:, 1:, 0]
     local[:, -1] += ends[:, -1, 1] - nodal[:, -1]
 
-    t_mid = (t[:-1] + t[1:]) / 2
-    q_m, qd_m, _, u_m = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(t_mid))
-    A = _flow_jacobians(model, t_mid, q_m, qd_m, u_m, p)
     transition = _exponentials(h[:, None, None] * A)
     global_error = np.zeros((2 * n, N + 1))
     for k in range(N):
