@@ -85,8 +85,6 @@ import numpy as np
 POINTS = 7
 #: Newton iterations on the local error equation per interval
 ITERATIONS = 3
-#: entries of the Newton matrices built at once (memory bound of a batch of intervals)
-_CHUNK_ENTRIES = 2_000_000
 _COMPLEX_STEP = 1e-30
 
 
@@ -261,8 +259,6 @@ def estimate_error(solution, points: int = POINTS, iterations: int = ITERATIONS)
     t_mid = (t[:-1] + t[1:]) / 2
     q_m, qd_m, _, u_m = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(t_mid))
     A = _flow_jacobians(model, t_mid, q_m, qd_m, u_m, p)  # (N, 2n, 2n), for Newton and the propagation
-    A_points = np.broadcast_to(A[:, None], (N, points, 2 * n, 2 * n))
-    size = points * 2 * n
 
     def rate(delta):
         """F(delta) = (qd_I + delta_qd, f(x_I + delta)) - d/dt x_I on the points, (2n, N, P)."""
@@ -270,18 +266,18 @@ def estimate_error(solution, points: int = POINTS, iterations: int = ITERATIONS)
         acc = np.real(np.asarray(model.forward_dynamics(tq, moved[:n], moved[n:], u, p)))
         return np.vstack([moved[n:].reshape(n, N, points), per_interval(acc)]) - slope
 
+    # the Newton matrix I - h_k (S kron A_k) decouples in the eigenvectors of S = V diag(lambda) V^-1:
+    # the step X (2n, P) of an interval solves X - h A X S^T = R, i.e. (I - h lambda_c A) y_c = (R V^-T)_c
+    # for every point c, and X = Y V^T
+    eigenvalues, V = np.linalg.eig(S)
+    V_inv_T = np.linalg.inv(V).T
+    matrices = np.eye(2 * n) - (h[:, None] * eigenvalues[None, :])[:, :, None, None] * A[:, None]
     delta = np.zeros((2 * n, N, points))
     for _ in range(iterations):
         defect = delta - rate(delta) @ S.T * h[None, :, None]
-        step = np.empty_like(delta)
-        for chunk in np.array_split(np.arange(N), max(1, N * size**2 // _CHUNK_ENTRIES)):
-            hk = h[chunk, None, None, None, None]
-            jacobian = np.eye(size) - (
-                hk * S[None, :, None, :, None] * A_points[chunk].transpose(0, 2, 1, 3)[:, None]
-            ).reshape(chunk.size, size, size)
-            rhs = defect[:, chunk].transpose(1, 2, 0).reshape(chunk.size, size, 1)
-            step[:, chunk] = np.linalg.solve(jacobian, rhs).reshape(chunk.size, points, 2 * n).transpose(2, 0, 1)
-        delta = delta - step
+        rhs = (defect @ V_inv_T).transpose(1, 2, 0)[..., None]  # (N, P, 2n, 1)
+        Y = np.linalg.solve(matrices, rhs)[..., 0].transpose(2, 0, 1)  # (2n, N, P)
+        delta = delta - np.real(Y @ V.T)
     local = rate(delta) @ w * h[None, :]
     # the jump of the interpolant at each node (end of interval k against the start of k + 1, or the
     # last node's value)
