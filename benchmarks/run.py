@@ -18,8 +18,8 @@ Every measurement runs in a fresh Python subprocess (``--worker``), so that
 
 Timings: ``build`` is the library's ``stats["build_time_s"]`` (transcription, initial guess,
 tracing and scaling); ``solve`` is ``stats["wall_time_s"]`` (for CasADi: creating ``nlpsol`` and
-the IPOPT run). For IPOPT the backend is instrumented (``casadi_backend.build`` wrapped, no library
-change) to read ``nlpsol.stats()``: time per iteration is IPOPT's ``t_wall_total / iter_count``,
+the IPOPT run). For IPOPT the solver interface's record (``stats["timings"]``: the nlpsol's build and
+call; ``stats["solver_stats"]``: CasADi's ``stats()``) gives time per iteration as ``t_wall_total / iter_count``,
 and the split between CasADi's function evaluations (``t_wall_nlp_*``) and IPOPT's own work
 (linear algebra, mostly MUMPS) is kept in the JSON. For SciPy time per iteration is solve / nit.
 Each configuration is the median of ``--repeats`` runs (``--scipy-repeats`` for the slow SciPy
@@ -78,77 +78,24 @@ def _maxrss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def _instrument_casadi():
-    """Wrap casadi_backend.build to keep the nlpsol it creates and time its creation."""
-    from dynopt_lite.solvers import casadi_backend
-
-    record = {}
-    original = casadi_backend.build
-
-    class TimedSolver:
-        """The nlpsol, with its call timed (wall and CPU); ``run`` only calls it and reads stats()."""
-
-        def __init__(self, solver):
-            self.solver = solver
-
-        def __call__(self, **kwargs):
-            wall, cpu = time.perf_counter(), time.process_time()
-            try:
-                return self.solver(**kwargs)
-            finally:
-                record["t_wall_total"] = time.perf_counter() - wall
-                record["t_proc_total"] = time.process_time() - cpu
-
-        def stats(self):
-            return self.solver.stats()
-
-    def build(*args, **kwargs):
-        start = time.perf_counter()
-        solver = original(*args, **kwargs)
-        record["nlpsol_create_s"] = time.perf_counter() - start
-        record["nlpsol"] = solver
-        return TimedSolver(solver)
-
-    casadi_backend.build = build
-    return record
-
-
-def _ipopt_stats(record) -> dict:
-    solver = record.get("nlpsol")
-    if solver is None:
+def _ipopt_stats(stats) -> dict:
+    """IPOPT's split of the solve from the Solution's ``stats["timings"]`` and ``stats["solver_stats"]``
+    (the solver interface's record of the nlpsol build and call and of CasADi's ``stats()``)."""
+    timings, solver_stats = stats.get("timings", {}), stats.get("solver_stats", {})
+    if not any(key.startswith("t_wall_nlp") for key in timings):
         return {}
-    stats = solver.stats()
-    out = {k: record[k] for k in ("nlpsol_create_s", "t_wall_total", "t_proc_total") if k in record}
-    for key, value in stats.items():
+    out = {
+        "nlpsol_create_s": timings.get("build_s"),
+        "t_wall_total": timings.get("run_s"),
+        "t_proc_total": timings.get("run_cpu_s"),
+    }
+    for key, value in {**timings, **solver_stats}.items():
         if key.startswith(("t_wall_nlp", "t_proc_nlp", "n_call_nlp")) or key in ("iter_count", "return_status"):
             out[key] = value if isinstance(value, str) else float(value)
-    total = out.get("t_wall_total")
-    if total is not None:
-        callbacks = sum(v for k, v in out.items() if k.startswith("t_wall_nlp_"))
-        out["callbacks_s"] = callbacks
-        out["ipopt_internal_s"] = total - callbacks
+    callbacks = sum(v for k, v in out.items() if k.startswith("t_wall_nlp_"))
+    out["callbacks_s"] = callbacks
+    out["ipopt_internal_s"] = out["t_wall_total"] - callbacks
     return out
-
-
-def _instrument_backend_cpu():
-    """Wrap the backends' solve functions to measure their process (CPU) time."""
-    from dynopt_lite.solvers import casadi_backend, scipy_backend
-
-    record = {"solve_cpu_s": 0.0}
-
-    def timed(fn):
-        def wrapper(*args, **kwargs):
-            start = time.process_time()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                record["solve_cpu_s"] += time.process_time() - start
-
-        return wrapper
-
-    casadi_backend.solve = timed(casadi_backend.solve)
-    scipy_backend.solve = timed(scipy_backend.solve)
-    return record
 
 
 def _library(spec) -> dict:
@@ -158,8 +105,6 @@ def _library(spec) -> dict:
     from dynopt_lite.examples.suspension import suspension_problem
 
     problem = suspension_problem()
-    record = _instrument_casadi() if spec["backend"] == "casadi" else {}
-    cpu = _instrument_backend_cpu()
     cpu_start = time.process_time()
     profiler = None
     if spec.get("profile"):
@@ -172,6 +117,8 @@ def _library(spec) -> dict:
     if profiler is not None:
         profiler.disable()
     stats = sol.stats
+    timings = stats.get("timings", {})
+    solve_cpu = timings.get("build_cpu_s", 0.0) + timings.get("run_cpu_s", 0.0)
     out = {
         "status": sol.status,
         "success": bool(sol.success),
@@ -184,10 +131,10 @@ def _library(spec) -> dict:
         "n_equality": int(stats["n_equality"]),
         "n_inequality": int(stats["n_inequality"]),
         "jac_nnz": int(stats["jac_nnz"]),
-        "solve_cpu_s": cpu["solve_cpu_s"],
-        "build_cpu_s": cpu_total - cpu["solve_cpu_s"],
+        "solve_cpu_s": solve_cpu,
+        "build_cpu_s": cpu_total - solve_cpu,
     }
-    ipopt = _ipopt_stats(record)
+    ipopt = _ipopt_stats(stats)
     if ipopt:
         out["ipopt"] = ipopt
     if spec.get("verify"):

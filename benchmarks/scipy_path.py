@@ -12,8 +12,8 @@ Every trust-constr solve is profiled: the time spent in the derivative engine (t
 factorizations of the augmented system and in the solves with it
 (:mod:`dynopt_lite.solvers.augmented_system`; the solves include the pivoted factorizations made for
 solves whose refinement stalled, counted in ``pivoted``), and the rest (SciPy's own Python: the
-barrier bookkeeping, projected CG, the trust-region logic, assembling its matrices). Methods are
-wrapped with timers for the run and restored afterwards; no library change.
+barrier bookkeeping, projected CG, the trust-region logic, assembling its matrices). The times and counts
+are the solver interface's record of the run (``stats["timings"]``, ``stats["solver_stats"]``).
 
 Usage (from the repository root; one BLAS thread is set below)::
 
@@ -34,81 +34,20 @@ import argparse
 import json
 import platform
 import time
-from contextlib import contextmanager
 
 SIMULTANEOUS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 EXAMPLES = {"arm": "hs", "gait": "hs"}
 DERIVATIVE_METHODS = ("cost", "constraints", "cost_gradient", "constraint_jacobian", "lagrangian_hessian")
 
 
-@contextmanager
-def timed_methods(targets):
-    """Wrap ``(cls, name)`` methods with timers: ``totals[label] = [calls, seconds]``; restored on exit."""
-    totals, originals = {}, []
-    for cls, name, label in targets:
-        method = getattr(cls, name)
-        originals.append((cls, name, method))
-        totals.setdefault(label, [0, 0.0])
-
-        def timed(*args, _method=method, _label=label, **kwargs):
-            start = time.perf_counter()
-            try:
-                return _method(*args, **kwargs)
-            finally:
-                totals[_label][0] += 1
-                totals[_label][1] += time.perf_counter() - start
-
-        setattr(cls, name, timed)
-    try:
-        yield totals
-    finally:
-        for cls, name, method in originals:
-            setattr(cls, name, method)
-
-
-@contextmanager
-def recorded(cls, instances: list):
-    """Append every instance of ``cls`` made within the block to ``instances`` (``__init__`` restored
-    on exit)."""
-    original = cls.__init__
-
-    def init(self, *args, **kwargs):
-        original(self, *args, **kwargs)
-        instances.append(self)
-
-    cls.__init__ = init
-    try:
-        yield instances
-    finally:
-        cls.__init__ = original
-
-
-def _profile_targets():
-    from dynopt_lite.nlp import NumericNLP
-    from dynopt_lite.solvers import augmented_system
-
-    targets = [(NumericNLP, name, "derivatives") for name in DERIVATIVE_METHODS]
-    targets += [
-        (augmented_system.Projections, "__call__", "factorization"),
-        (augmented_system.QuasiDefiniteAugmentedSystem, "solve", "augmented solves"),
-    ]
-    return targets
-
-
 def measure(problem: str, formulation: str, nodes: int | None, budget: float) -> list[dict]:
     """IPOPT then trust-constr on one configuration; two rows."""
     from dynopt_lite.compare import solve_row
-    from dynopt_lite.solvers import augmented_system
 
     rows = []
     for backend in ("casadi", "scipy"):
         options = {"max_wall_time": budget} if backend == "scipy" else {}
-        made = []
-        with (
-            timed_methods(_profile_targets() if backend == "scipy" else []) as totals,
-            recorded(augmented_system.Projections, made),
-        ):
-            row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
+        row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
         record = {
             "problem": problem,
             "formulation": formulation,
@@ -133,13 +72,20 @@ def measure(problem: str, formulation: str, nodes: int | None, budget: float) ->
                 }
             )
             if backend == "scipy":
-                record["profile_s"] = {label: spent for label, (calls, spent) in totals.items()}
-                record["profile_calls"] = {label: calls for label, (calls, spent) in totals.items()}
-                record["profile_s"]["rest (SciPy)"] = seconds - sum(record["profile_s"].values())
-                record["pivoted"] = {
-                    key: sum(p.counts[key] for p in made) for key in ("pivoted_factorizations", "pivoted_solves")
+                timings, counts = stats.get("timings", {}), stats.get("solver_stats", {})
+                record["profile_s"] = {
+                    "derivatives": sum(timings.get(f"{name}_s", 0.0) for name in DERIVATIVE_METHODS),
+                    "factorization": timings.get("factorization_s", 0.0),
+                    "augmented solves": timings.get("augmented_solves_s", 0.0),
                 }
-                record["factorizations"] = sum(p.factorizations for p in made)
+                record["profile_calls"] = {
+                    "derivatives": sum(counts.get(f"{name}_calls", 0) for name in DERIVATIVE_METHODS),
+                    "factorization": counts.get("factorizations", 0),
+                    "augmented solves": counts.get("augmented_solves_calls", 0),
+                }
+                record["profile_s"]["rest (SciPy)"] = seconds - sum(record["profile_s"].values())
+                record["pivoted"] = {key: counts.get(key, 0) for key in ("pivoted_factorizations", "pivoted_solves")}
+                record["factorizations"] = counts.get("factorizations", 0)
         rows.append(record)
     ipopt, trust = rows
     if "cost" in ipopt and "cost" in trust:

@@ -63,7 +63,7 @@ from .report import (
     write_json,
     write_report,
 )
-from .solvers import SOLVERS
+from .solvers import SOLVER_OPTIONS, SOLVERS
 from .validation import check_choice, check_nodes
 
 #: Keys of every row, in table order (besides ``problem``, ``parameters``, ``message``, ``build_time_s``,
@@ -86,9 +86,8 @@ ROW_KEYS = (
     "verification",
 )
 BACKENDS = tuple(SOLVERS)
-#: Options given to every solve with that solver (override with ``options``; an example's record may
-#: replace them).
-SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 0.0}}
+# SOLVER_OPTIONS (imported above): the solver classes' defaults, given to every solve with that solver
+# and recorded in the rows (override with ``options``; an example's record may replace them).
 #: A row is unverified when a group's re-simulated violation exceeds this fraction of the group's limit.
 #: Chosen from the measured default-grid rows (benchmarks/README.md, "Verification tolerance"): well
 #: above the worst of every formulation there, well below what an under-resolved grid gives.

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 
 from . import xp
-from .validation import check_nodes
+from .validation import caller_stacklevel, check_nodes
 
 
 def available_memory() -> float:
@@ -118,7 +118,7 @@ def check_resolution(problem, entry, nodes: int) -> None:
         f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
         f"at least {needed} nodes resolve it",
         UserWarning,
-        stacklevel=4,
+        stacklevel=caller_stacklevel(),
     )
 
 

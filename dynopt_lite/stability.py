@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from .api import simulate_formulation
-from .formulations import SIMULTANEOUS
+from .formulations import step_map_formulation
 from .models.oscillator import Oscillator
 from .problem import Problem
 from .validation import check_finite_scalar
@@ -108,8 +108,7 @@ def step_limit(formulation: str, samples=SAMPLES, tolerance: float = 1e-6, **opt
     limit (Hermite's, for one) do not count: every mode of a model must be stable at once. The
     conventional formulation has the limit of its Newmark integrator.
     """
-    if formulation not in SIMULTANEOUS:  # the nested formulation integrates by Newmark's method
-        formulation = "newmark"
+    formulation = step_map_formulation(formulation)  # the nested formulation: its integrator's
     samples = np.asarray(samples, dtype=float)
     if samples.ndim != 1 or samples.size == 0 or np.any(samples <= 0) or np.any(np.diff(samples) <= 0):
         raise ValueError("samples must be a non-empty increasing sequence of omega h values > 0")

@@ -29,6 +29,7 @@ from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.models import Oscillator
 from dynopt_lite.models.suspension import Suspension
+from dynopt_lite.resolve import Resolver
 from dynopt_lite.solvers import RawResult
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "bad_inputs.md"
@@ -75,6 +76,9 @@ CASES = {
     "unknown-formulation": lambda tmp: dl.solve(isolator_problem(), "rk4"),
     "unknown-backend": lambda tmp: dl.solve(isolator_problem(), "tr", backend="matlab"),
     "unknown-solver": lambda tmp: dl.solve(isolator_problem(), "tr", backend="scipy", solver="ipopt"),
+    "parameters-of-the-conventional-formulation": lambda tmp: Resolver(
+        isolator_problem(), "conventional", 21, parameters=["F0"]
+    ),
     "unknown-design-variable": lambda tmp: isolator_problem().replace(
         design=[dl.DesignVariable("spring", 1.0, 2.0, 1.5)]
     ),

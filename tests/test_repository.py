@@ -110,3 +110,58 @@ def test_ci_lints_and_checks_the_format_after_installing():
     install = script.index(quickstart_commands()[1])
     assert any(line.startswith("ruff check .") for line in script[install:])
     assert any(line.startswith("ruff format --check .") for line in script[install:])
+
+
+def test_no_import_cycle_in_the_package():
+    """The module-level imports of dynopt_lite (``from . import``, ``from .x import``, ``import
+    dynopt_lite.x``; not those inside functions) form no cycle."""
+    import ast
+
+    package = ROOT / "dynopt_lite"
+    modules = {}
+    for path in package.rglob("*.py"):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        modules[name] = path
+
+    def imported(name, path):
+        tree = ast.parse(path.read_text())
+        base = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found = set()
+        for node in tree.body:
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    anchor = base.rsplit(".", node.level - 1)[0] if node.level > 1 else base
+                    target = f"{anchor}.{node.module}" if node.module else anchor
+                else:
+                    target = node.module or ""
+                # a name that is a submodule depends on that submodule, another name on the module
+                submodules = [f"{target}.{alias.name}" for alias in node.names]
+                candidates = [c for c in submodules if c in modules]
+                if len(candidates) < len(submodules):
+                    candidates.append(target)
+            elif isinstance(node, ast.Import):
+                candidates = [alias.name for alias in node.names]
+            else:
+                continue
+            found.update(c for c in candidates if c in modules and c != name)
+        return found
+
+    graph = {name: imported(name, path) for name, path in modules.items()}
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == "open":
+                cycle = stack[stack.index(nxt) :] + [nxt]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node)

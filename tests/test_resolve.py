@@ -49,7 +49,7 @@ def test_a_rebound_nlp_of_another_structure_is_refused_by_the_sqp():
         transcription, transcription.initial_guess(*_trajectory_source(isolator_problem(), "simulation"))
     )
     with pytest.raises(ValueError, match="variables and equality rows of the one it was built for"):
-        resolver._nlpsol.run(other, other.to_scaled(other.z0))
+        resolver.built.run(other.to_scaled(other.z0), nlp=other)
 
 
 def test_parameters_must_be_model_parameters_not_design_variables():

@@ -73,11 +73,12 @@ EFFORT_REFERENCE_UNCERTAINTY = 0.002
 #: Formulation options of the command line and the harness (as in the tests): TR and HS with the
 #: accelerations as variables.
 FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"accelerations": "variables"}}
-#: IPOPT options of the command line and the harness: none (IPOPT's defaults). With the foot-clearance
-#: rows at t = 0 and T left out (see above), the harness's ``ipopt.bound_relax_factor = 0``
-#: (:data:`dynopt_lite.compare.SOLVER_OPTIONS`) reaches the same optimum in as many iterations; with
-#: those dependent rows it does not (benchmarks/README.md, the SciPy section, measures both).
-SOLVER_OPTIONS = {"ipopt": {}}
+#: IPOPT options of the command line and the harness: IPOPT's own bound relaxation (1e-8, IPOPT's
+#: default) in place of the solver class's ``ipopt.bound_relax_factor = 0``
+#: (:data:`dynopt_lite.solvers.SOLVER_OPTIONS`). With the foot-clearance rows at t = 0 and T left out
+#: (see above), the bounds as given reach the same optimum in as many iterations; with those dependent
+#: rows they do not (benchmarks/README.md, the SciPy section, measures both).
+SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 1e-8}}
 #: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
 #: (module docstring); this start leads every formulation to the admissible one on the grids of the
 #: tests and lessons (21 to 81 nodes; benchmarks/README.md lists the grids and speeds checked).

@@ -19,7 +19,10 @@ subclass for a simultaneous formulation, :class:`~dynopt_lite.formulations.conve
 for the nested one. Every entry offers
 
 * class attributes ``exact_hessian`` (the SciPy path can use exact Lagrangian Hessians),
-  ``trajectory_guess`` (a trajectory can start it; otherwise only a design can),
+  ``trajectory_guess`` (a trajectory can start it; otherwise only a design can), ``simultaneous``
+  (the state is a variable and the equations of motion are defect rows: it can be transcribed and
+  simulated as a square system), ``step_map_formulation`` (the formulation whose one-step map is its
+  stability, None: its own),
   ``resolution_limit`` (the largest h omega_max that resolves the model's fastest mode) and
   ``memory_per_grid_scalar`` (bytes per variable or row of the build, per backend);
 * class methods ``applies_to(problem)``, ``solver_defaults(backend, solver)`` (option defaults under
@@ -27,7 +30,7 @@ for the nested one. Every entry offers
   symbolic build, for the memory estimate) and ``stored_interpolant(solution, problem)``;
 * built as ``entry(problem, nodes, **options)`` (the options are the constructor's keyword
   arguments): ``initial_guess(trajectory, design)`` (the starting decision vector),
-  ``make_nlp(z0, scaling)`` (the NLP-like object the backends solve), and what the Solution builder
+  ``make_nlp(z0, scaling, parameters)`` (the NLP-like object the backends solve), and what the Solution builder
   reads: ``name``, ``nodes``, ``t``, ``layout`` (blocks ``design`` and, with a peak cost, ``peak``),
   ``groups``, ``numeric_node_values(z)``, ``interpolant(z)``, ``solution_stats()``, and
   ``jacobian_structure()``.
@@ -36,9 +39,10 @@ for the nested one. Every entry offers
 from __future__ import annotations
 
 import inspect
+from collections.abc import Mapping
 from importlib import import_module
 
-from ..validation import check_choice
+from ..validation import check_choice, check_keys
 
 FORMULATIONS = ("conventional", "tr", "hs", "cd", "newmark", "hermite", "spline")
 _CLASSES = {
@@ -59,6 +63,31 @@ def formulation_entry(name: str):
     """The registry entry (class) of formulation ``name`` (see the module docstring)."""
     check_choice("formulation", name, FORMULATIONS)
     return getattr(import_module(f"{__name__}.{name}"), _CLASSES[name])
+
+
+def formulations_with(capability: str) -> tuple[str, ...]:
+    """The formulations whose registry entry has the capability ``capability`` (a true class
+    attribute such as ``"simultaneous"`` or ``"trajectory_guess"``), in table order."""
+    return tuple(name for name in FORMULATIONS if getattr(formulation_entry(name), capability))
+
+
+def step_map_formulation(name: str) -> str:
+    """The formulation whose one-step map on the free oscillator is the stability of formulation
+    ``name`` (itself for a simultaneous formulation; the integrator of the nested one)."""
+    return formulation_entry(name).step_map_formulation or name
+
+
+def check_formulation_options(formulation: str, options) -> dict:
+    """``options`` as a dict, if a mapping holding only options of ``formulation`` (None: {})."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(
+            f"formulation_options must be a mapping (dict) of option name to value; got "
+            f"{type(options).__name__} {options!r}"
+        )
+    check_keys("formulation option", options, option_names(formulation), f" of formulation {formulation!r}")
+    return dict(options)
 
 
 def get_formulation(name: str):
@@ -91,7 +120,7 @@ def default_solver(formulation: str, backend: str) -> str:
     (every simultaneous formulation), otherwise ``slsqp`` (the conventional formulation: few
     variables and no exact Hessian, where trust-constr would need a quasi-Newton update).
     """
-    from ..solvers import DEFAULT_SOLVER, SOLVERS
+    from ..solvers.registry import DEFAULT_SOLVER, SOLVERS
 
     entry = formulation_entry(formulation)
     check_choice("backend", backend, SOLVERS)

@@ -138,6 +138,11 @@ class Transcription:
     exact_hessian = True
     #: a trajectory (a callable t -> (q, qd, qdd, u)) can start the formulation
     trajectory_guess = True
+    #: the state is a variable and the equations of motion are defect rows (a square system when
+    #: the design and forces are held: simulation by optimization)
+    simultaneous = True
+    #: the formulation whose one-step map is this one's stability (None: its own)
+    step_map_formulation = None
     #: largest h omega_max that resolves the model's fastest mode: four grid points per period,
     #: omega h <= 2 pi / 4, unless a formulation says otherwise (more points per interval, or a
     #: stability limit)
@@ -194,11 +199,12 @@ class Transcription:
             return None
         return cls(problem, solution.nodes, **solution.formulation_options).interpolant(solution.z)
 
-    def make_nlp(self, z0, scaling: bool = True):
-        """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve."""
+    def make_nlp(self, z0, scaling: bool = True, parameters=()):
+        """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve, with the model
+        parameters ``parameters`` kept symbolic (NLP parameters)."""
         from ..nlp import NLP
 
-        return NLP(self, z0, scaling=scaling)
+        return NLP(self, z0, scaling=scaling, parameters=parameters)
 
     def solution_stats(self) -> dict:
         """Formulation-specific entries of ``Solution.stats`` (none here)."""
@@ -224,6 +230,11 @@ class Transcription:
     def defects(self, z, p) -> list[tuple[str, object, np.ndarray]]:
         """Equality constraints of the formulation: (group name, flat vector, times of its rows)."""
         raise NotImplementedError
+
+    def imposed_boundary_conditions(self) -> list:
+        """The boundary conditions imposed as constraint rows: all of the problem's (initial and final
+        state included), unless a formulation imposes some otherwise."""
+        return self.problem.all_boundary_conditions
 
     def trajectory_variables(self, trajectory) -> dict:
         """Formulation blocks that represent ``trajectory`` (a callable t -> (q, qd, qdd, u)).
@@ -284,7 +295,7 @@ class Transcription:
         parts = [vec for _, vec, _ in self.defects(z, p)]
         q, qd, qdd, u = self.node_values(z, p)
         response = Response(self.t, q, qd, qdd, u, p)
-        for bc in problem.all_boundary_conditions:
+        for bc in self.imposed_boundary_conditions():
             parts.append(xp.concat([bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], p)]))
         for dc in problem.design_constraints:
             parts.append(xp.concat(list(dc.fn(p))))
@@ -334,7 +345,7 @@ class Transcription:
 
         for name, vec, times in self.defects(z, p):
             add(name, np.size(vec), 0.0, 0.0, times, "dynamics")
-        for bc in problem.all_boundary_conditions:
+        for bc in self.imposed_boundary_conditions():
             add(bc.name, bc.size, bc.lower, bc.upper, None, "boundary")
         for dc in problem.design_constraints:
             add(dc.name, dc.size, dc.lower, dc.upper, None, "design")

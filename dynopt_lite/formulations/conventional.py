@@ -133,6 +133,10 @@ class Conventional:
     exact_hessian = False
     #: only a design starts it: every evaluation simulates, so a trajectory has no place
     trajectory_guess = False
+    #: the state is the recursion's expression, not a variable: no defects, no square system
+    simultaneous = False
+    #: its stability is that of its integrator
+    step_map_formulation = "newmark"
     #: Newmark's average acceleration: four grid points per period of the fastest mode
     resolution_limit = np.pi / 2
     #: bytes per scalar of the recursion (q, qd, qdd at the nodes) or constraint row: the CasADi path
@@ -223,8 +227,14 @@ class Conventional:
         """z at ``design`` (a trajectory has no place here: see :attr:`trajectory_guess`)."""
         return self.start(design)
 
-    def make_nlp(self, z0, scaling: bool = True) -> ConventionalNLP:
-        """The NLP-like object the backends solve (needs at least one design variable)."""
+    def make_nlp(self, z0, scaling: bool = True, parameters=()) -> ConventionalNLP:
+        """The NLP-like object the backends solve (needs at least one design variable; the model
+        parameters are numbers here, so ``parameters`` must be empty)."""
+        if tuple(parameters):
+            raise ValueError(
+                "the conventional formulation keeps the model parameters numeric: NLP parameters "
+                f"{tuple(parameters)!r} do not apply; re-solve with a new problem instead"
+            )
         if not self.nb:
             raise ValueError(
                 f"the conventional formulation optimizes design variables only, and problem "

@@ -43,6 +43,7 @@ operators).
 
 from __future__ import annotations
 
+import time
 from contextlib import contextmanager
 
 import casadi as ca
@@ -230,8 +231,27 @@ class Projections:
         self.factorizations = 0
         #: over the solve: pivoted factorizations made and solves that used them (see the module docstring)
         self.counts = {"pivoted_factorizations": 0, "pivoted_solves": 0}
+        #: over the solve: seconds in the calls (pattern analysis and factorization) and in the solves
+        #: with the factors, and the number of solves
+        self.seconds = {"factorization": 0.0, "augmented_solves": 0.0}
+        self.solves = 0
 
     def __call__(self, A, m, n, orth_tol, max_refin, tol):
+        start = time.perf_counter()
+        try:
+            return self._operators(A, m, n, orth_tol)
+        finally:
+            self.seconds["factorization"] += time.perf_counter() - start
+
+    def _timed_solve(self, system, rhs):
+        start = time.perf_counter()
+        try:
+            return system.solve(rhs)
+        finally:
+            self.solves += 1
+            self.seconds["augmented_solves"] += time.perf_counter() - start
+
+    def _operators(self, A, m, n, orth_tol):
         A = sp.csc_matrix(A, dtype=float)
         A.sort_indices()
         key = _pattern_key(A)
@@ -245,15 +265,15 @@ class Projections:
 
         def null_space(x):
             # [I A^T; A 0] [z; aux] = [x; 0]: z = x - A^T (A A^T)^-1 A x
-            return system.solve(np.concatenate([x, np.zeros(m)]))[:n]
+            return self._timed_solve(system, np.concatenate([x, np.zeros(m)]))[:n]
 
         def least_squares(x):
             # [I A^T; A 0] [aux; z] = [x; 0]: z = (A A^T)^-1 A x
-            return system.solve(np.concatenate([x, np.zeros(m)]))[n : n + m]
+            return self._timed_solve(system, np.concatenate([x, np.zeros(m)]))[n : n + m]
 
         def row_space(x):
             # [I A^T; A 0] [z; aux] = [0; x]: z = A^T (A A^T)^-1 x
-            return system.solve(np.concatenate([np.zeros(n), x]))[:n]
+            return self._timed_solve(system, np.concatenate([np.zeros(n), x]))[:n]
 
         return null_space, least_squares, row_space
 

@@ -7,17 +7,18 @@ where K(p) q is bilinear) the exact Hessian is convexified by clipping its eigen
 (``convexify_strategy="eigen-clip"``) by default; ``hessian_approximation="limited-memory"`` is the
 other option. Both are practical on small problems only. A formulation may supply other defaults
 (the conventional one: the QP solver ipqp), merged under the caller's options by
-:func:`dynopt_lite.api.solve`.
+:class:`dynopt_lite.session.Session`. The solver classes are :class:`IPOPT` and :class:`SQPMethod`.
 """
 
 from __future__ import annotations
 
 import re
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
-from . import RawResult
+from .base import Built, RawResult, Solver, WarmStart
 
 IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "ipopt.tol": 1e-8, "ipopt.max_iter": 3000}
 SQP_DEFAULTS = {
@@ -31,71 +32,186 @@ SQP_DEFAULTS = {
     "max_iter": 500,
     "error_on_fail": False,
 }
+#: IPOPT's initial barrier parameter for a warm start from a successful Solution (unless given): a
+#: good primal start is wasted if the barrier starts large (benchmarks/README.md has the measurement)
+WARM_START_MU_INIT = 1e-4
 
 
-def build(nlp, solver: str, options: dict, verbose: bool = False):
-    """CasADi ``nlpsol`` over the scaled NLP (with its parameters as ``p``); for ``solver="sqp"`` the
-    library's own SQP built over the same CasADi functions (:class:`dynopt_lite.solvers.sqp.BuiltSQP`)."""
-    if solver == "sqp":
-        from .sqp import BuiltSQP
+class CasadiSolver(Solver):
+    """A solver of CasADi's ``nlpsol`` over the scaled NLP (with its parameters as ``p``): the
+    settings :attr:`base_options` (output off, tolerances), then :attr:`verbose_options` when
+    verbose, then the caller's options over :attr:`~dynopt_lite.solvers.base.Solver.defaults`, then
+    :attr:`fallback_options` where the caller has not chosen."""
 
-        return BuiltSQP(nlp, {**options, "verbose": bool(verbose or options.get("verbose", False))})
-    y, f, g = nlp.casadi_problem()
-    opts = dict(IPOPT_DEFAULTS if solver == "ipopt" else SQP_DEFAULTS)
-    if verbose:
-        opts.update(
-            {"ipopt.print_level": 5, "print_time": 1}
-            if solver == "ipopt"
-            else {"print_iteration": True, "print_status": True}
+    backend = "casadi"
+    plugin: ClassVar[str] = ""
+    base_options: ClassVar[dict] = {}
+    verbose_options: ClassVar[dict] = {}
+    fallback_options: ClassVar[dict] = {}
+    records_iterations: ClassVar[bool] = False
+    #: the prefix of the solver's own option names in CasADi's options (none: CasADi's names only)
+    option_prefix: ClassVar[str] = ""
+    option_prefix_hint: ClassVar[str] = ""
+
+    def build(self, nlp) -> CasadiBuilt:
+        return CasadiBuilt(self, nlp)
+
+    def nlpsol_options(self, extra: dict | None = None, over: bool = False) -> dict:
+        """The options of one ``nlpsol``: ``extra`` (a warm start's) under the caller's options, or
+        over them when ``over``."""
+        opts = {key: dict(value) if isinstance(value, dict) else value for key, value in self.base_options.items()}
+        if self.verbose:
+            opts.update(self.verbose_options)
+        options = {**(extra or {}), **self.options} if not over else {**self.options, **(extra or {})}
+        opts.update(options)
+        for key, value in self.fallback_options.items():
+            opts.setdefault(key, value)
+        return opts
+
+
+class IPOPT(CasadiSolver):
+    """IPOPT (interior point, filter line search, MUMPS) with CasADi's exact sparse derivatives.
+
+    ``ipopt.bound_relax_factor = 0`` by default: IPOPT otherwise relaxes each bound by a small amount
+    in the solver's scaled units, which with the automatic scaling of :mod:`dynopt_lite.nlp` lets the
+    min-max bound slip below the peak at the grid points on fine grids. MUMPS without its scaling
+    and with the QAMD ordering (made for quasi-dense rows: the design and beta columns touch every
+    grid point), unless given."""
+
+    name = plugin = "ipopt"
+    summary = "IPOPT, interior point with exact sparse derivatives (default)"
+    defaults = {"ipopt.bound_relax_factor": 0.0}
+    base_options = IPOPT_DEFAULTS
+    verbose_options = {"ipopt.print_level": 5, "print_time": 1}
+    fallback_options = {"ipopt.mumps_scaling": 0, "ipopt.mumps_pivot_order": 6}
+    option_prefix = "ipopt."
+    option_prefix_hint = "; IPOPT's own options take the prefix 'ipopt.' (e.g. 'ipopt.max_iter')"
+    warm_start_options = {"ipopt.mu_init": WARM_START_MU_INIT}
+    dual_warm_start_options = {
+        "ipopt.warm_start_init_point": "yes",
+        "ipopt.mu_init": WARM_START_MU_INIT,
+        "ipopt.warm_start_bound_push": 1e-6,
+        "ipopt.warm_start_mult_bound_push": 1e-6,
+    }
+
+    def build(self, nlp) -> CasadiBuilt:
+        # the caller who sets warm_start_init_point decides the warm start: no second nlpsol
+        built = CasadiBuilt(self, nlp)
+        if "ipopt.warm_start_init_point" in self.given:
+            built.dual_options = None
+        return built
+
+
+class SQPMethod(CasadiSolver):
+    """CasADi's sparse SQP ``sqpmethod`` with the QP solver qrqp and eigenvalue clipping of an
+    indefinite Hessian (``convexify_strategy="eigen-clip"``); its iterations are recorded by an
+    ``iteration_callback`` (unless the caller gives one)."""
+
+    name = plugin = "sqpmethod"
+    summary = "CasADi's sqpmethod with qrqp (small problems)"
+    base_options = SQP_DEFAULTS
+    verbose_options = {"print_iteration": True, "print_status": True}
+    records_iterations = True
+
+
+class CasadiBuilt(Built):
+    """The ``nlpsol`` of a :class:`CasadiSolver` over one NLP, created at the first run that needs it
+    (cold, or with a warm start's options: one ``nlpsol`` per kind, kept)."""
+
+    def __init__(self, solver: CasadiSolver, nlp):
+        super().__init__(solver, nlp)
+        self.dual_options = solver.dual_warm_start_options or None
+        self._nlpsols = {}
+        self.last = None
+
+    def nlpsol(self, kind: str = "cold"):
+        """The ``nlpsol`` for a cold start, a primal (``"primal"``) or a primal-dual (``"dual"``) warm start."""
+        if kind not in self._nlpsols:
+            solver = self.solver
+            if kind == "dual":
+                options = solver.nlpsol_options(self.dual_options, over=True)
+            else:
+                options = solver.nlpsol_options(solver.warm_start_options if kind == "primal" else None)
+            with self.building():
+                self._nlpsols[kind] = _nlpsol(self.nlp, solver, options)
+        return self._nlpsols[kind]
+
+    def stats(self) -> dict:
+        """``stats()`` of the last ``nlpsol`` that ran (CasADi's dict, IPOPT's iteration table included)."""
+        return self.last.stats() if self.last is not None else {}
+
+    def run(self, y0, warm: WarmStart | None = None, nlp=None) -> RawResult:
+        if warm is None:
+            kind = "cold"
+        elif warm.multipliers is None:
+            kind = "primal" if self.solver.warm_start_options else "cold"
+        else:
+            kind = "dual" if self.dual_options else "cold"
+        multipliers = warm.multipliers if warm is not None else None
+        return self.timed(lambda: self._run(self.nlpsol(kind), nlp or self.nlp, y0, multipliers))
+
+    def _run(self, nlpsol, nlp, y0, multipliers) -> RawResult:
+        self.last = nlpsol
+        lby, uby, lbg, ubg = nlp.scaled_bounds()
+        args = {"x0": y0, "lbx": lby, "ubx": uby, "lbg": lbg, "ubg": ubg}
+        if len(nlp.parameter_names):
+            args["p"] = nlp.parameter_values()
+        if multipliers is not None:
+            args["lam_x0"], args["lam_g0"] = multipliers
+        recorder = getattr(nlpsol, "history_recorder", None)
+        if recorder is not None:
+            recorder.start(args)
+        try:
+            out = nlpsol(**args)
+        except RuntimeError as err:
+            return RawResult(np.asarray(y0, dtype=float), False, "solver_error", _short(err), 0)
+        stats = nlpsol.stats()
+        status = str(stats.get("return_status", "unknown"))
+        raw = RawResult(
+            np.ravel(np.array(out["x"])),
+            bool(stats.get("success", False)),
+            status,
+            status,
+            int(stats.get("iter_count", 0)),
         )
-    opts.update(options)
-    if solver == "ipopt":
-        opts.setdefault("ipopt.mumps_scaling", 0)
-        # MUMPS ordering QAMD, made for quasi-dense rows: the design and beta columns touch every grid
-        # point (benchmarks/README.md has the measurement)
-        opts.setdefault("ipopt.mumps_pivot_order", 6)
+        raw.multipliers = (np.ravel(np.array(out["lam_x"])), np.ravel(np.array(out["lam_g"])))
+        raw.history = recorder.records if recorder is not None else _ipopt_history(stats)
+        raw.stats = {key: value for key, value in stats.items() if isinstance(value, (bool, int, float, str))}
+        raw.timings = {key: float(value) for key, value in raw.stats.items() if key.startswith(("t_wall_", "t_proc_"))}
+        return raw
+
+
+def _nlpsol(nlp, solver: CasadiSolver, opts: dict):
+    """CasADi ``nlpsol`` of ``solver`` over the scaled NLP, with the options ``opts``."""
+    y, f, g = nlp.casadi_problem()
     problem = {"x": y, "f": f, "g": g}
     if len(nlp.parameter_names):
         problem["p"] = nlp.parameter_symbols()
     recorder = None
-    if solver == "sqpmethod" and "iteration_callback" not in opts:
+    if solver.records_iterations and "iteration_callback" not in opts:
         recorder = opts["iteration_callback"] = _SqpRecorder(problem)
     try:
-        nlpsol = ca.nlpsol("dynopt", solver, problem, opts)
+        nlpsol = ca.nlpsol("dynopt", solver.plugin, problem, opts)
     except RuntimeError as err:
-        raise ValueError(f"CasADi rejected the options for {solver}: {_option_error(err, solver, options)}") from None
+        raise ValueError(
+            f"CasADi rejected the options for {solver.name}: {_option_error(err, solver, solver.given)}"
+        ) from None
     nlpsol.history_recorder = recorder  # kept alive with the solver, read by run()
     return nlpsol
 
 
-def run(nlpsol, nlp, y0, multipliers=None) -> RawResult:
-    """Call a built ``nlpsol`` with the NLP's current bounds and parameter values.
+def build(nlp, solver: str, options: dict, verbose: bool = False) -> Built:
+    """The registered CasADi-backend solver ``solver`` built over the scaled NLP
+    (:mod:`dynopt_lite.solvers.registry`)."""
+    from .registry import solver_class
 
-    ``multipliers`` : optional (lam_x, lam_g) of a previous solve of the same NLP (warm start).
-    """
-    if not isinstance(nlpsol, ca.Function):  # the library's SQP (build with solver="sqp")
-        return nlpsol.run(nlp, y0, multipliers)
-    lby, uby, lbg, ubg = nlp.scaled_bounds()
-    args = {"x0": y0, "lbx": lby, "ubx": uby, "lbg": lbg, "ubg": ubg}
-    if len(nlp.parameter_names):
-        args["p"] = nlp.parameter_values()
-    if multipliers is not None:
-        args["lam_x0"], args["lam_g0"] = multipliers
-    recorder = getattr(nlpsol, "history_recorder", None)
-    if recorder is not None:
-        recorder.start(args)
-    try:
-        out = nlpsol(**args)
-    except RuntimeError as err:
-        return RawResult(np.asarray(y0, dtype=float), False, "solver_error", _short(err), 0)
-    stats = nlpsol.stats()
-    status = str(stats.get("return_status", "unknown"))
-    raw = RawResult(
-        np.ravel(np.array(out["x"])), bool(stats.get("success", False)), status, status, int(stats.get("iter_count", 0))
-    )
-    raw.multipliers = (np.ravel(np.array(out["lam_x"])), np.ravel(np.array(out["lam_g"])))
-    raw.history = recorder.records if recorder is not None else _ipopt_history(stats)
-    return raw
+    return solver_class(solver, "casadi")(options, verbose).build(nlp)
+
+
+def run(built: Built, nlp, y0, multipliers=None) -> RawResult:
+    """Run a solver built by :func:`build` on ``nlp`` (the built NLP or a rebinding) from ``y0``;
+    ``multipliers`` (lam_x, lam_g) of a previous solve warm-start it."""
+    return built.run(y0, None if multipliers is None else WarmStart(multipliers), nlp=nlp)
 
 
 def _ipopt_history(stats) -> list[dict] | None:
@@ -188,9 +304,8 @@ class _SqpRecorder(ca.Callback):
 
 
 def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
-    """Build and solve the scaled NLP with CasADi's ``nlpsol`` (``solver="sqp"``: the library's own SQP
-    of :mod:`dynopt_lite.solvers.sqp` over the same CasADi functions)."""
-    return run(build(nlp, solver, options, verbose), nlp, y0)
+    """Build and run the CasADi-backend solver ``solver`` over the scaled NLP from ``y0``."""
+    return build(nlp, solver, options, verbose).run(y0)
 
 
 _SOURCE = re.compile(r"^\.\.\./\S+:\d+:\s*")
@@ -198,7 +313,7 @@ _UNKNOWN = re.compile(r"Unknown option: (\S+)")
 _SUGGESTION = re.compile(r'^> "([^"]+)"')
 
 
-def _option_error(err: Exception, solver: str, options: dict) -> str:
+def _option_error(err: Exception, solver: CasadiSolver, options: dict) -> str:
     """CasADi's complaint about the options in one line: the line naming the option (its "Unknown
     option: ..." or IPOPT's "No such IPOPT option: ...") and CasADi's close names, without its source
     locations and option descriptions; otherwise its message and the options the caller gave."""
@@ -210,8 +325,8 @@ def _option_error(err: Exception, solver: str, options: dict) -> str:
         text = f"unknown option {unknown!r}"
         if close:
             text += f"; close names: {', '.join(close)}"
-        if solver == "ipopt" and not unknown.startswith("ipopt."):
-            text += "; IPOPT's own options take the prefix 'ipopt.' (e.g. 'ipopt.max_iter')"
+        if solver.option_prefix and not unknown.startswith(solver.option_prefix):
+            text += solver.option_prefix_hint
         return text
     ipopt = next((line for line in lines if line.startswith("No such IPOPT option")), None)
     if ipopt is not None:

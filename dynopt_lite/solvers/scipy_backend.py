@@ -19,15 +19,17 @@ import math
 import time
 import warnings
 from contextlib import nullcontext
+from importlib import import_module
+from typing import ClassVar
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
 
 from ..feasibility import FEASIBILITY_TOLERANCE
-from ..validation import check_choice, check_keys
-from . import RawResult
+from ..validation import caller_stacklevel, check_choice, check_keys
 from .augmented_system import using_projections
+from .base import Built, RawResult, Solver, WarmStart
 
 SLSQP_WARN_SIZE = 1000
 #: trust-constr defaults with quasi-Newton (BFGS) Hessians: the barrier starts at the final tolerance
@@ -47,14 +49,10 @@ _MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hess
 def solver_options(solver: str) -> tuple[str, ...] | None:
     """The names ``scipy.optimize.minimize(method=solver, options=...)`` accepts, read from the
     signature of the installed SciPy's method function (None if that private function moved)."""
+    module, function = METHOD_FUNCTIONS[solver]
     try:
-        if solver == "slsqp":
-            from scipy.optimize._slsqp_py import _minimize_slsqp as method
-        else:
-            from scipy.optimize._trustregion_constr.minimize_trustregion_constr import (
-                _minimize_trustregion_constr as method,
-            )
-    except ImportError:
+        method = getattr(import_module(module), function)
+    except (ImportError, AttributeError):
         return None
     kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
     return tuple(
@@ -62,6 +60,17 @@ def solver_options(solver: str) -> tuple[str, ...] | None:
         for p in inspect.signature(method).parameters.values()
         if p.kind in kinds and p.name not in _MINIMIZE_ARGUMENTS
     )
+
+
+#: the function behind each method of ``scipy.optimize.minimize`` (module, name): its signature
+#: lists the method's options
+METHOD_FUNCTIONS = {
+    "slsqp": ("scipy.optimize._slsqp_py", "_minimize_slsqp"),
+    "trust-constr": (
+        "scipy.optimize._trustregion_constr.minimize_trustregion_constr",
+        "_minimize_trustregion_constr",
+    ),
+}
 
 
 def check_options(solver: str, options) -> None:
@@ -130,24 +139,94 @@ def minimize_within(options: dict, recorder=None, **arguments):
     return result, timeout
 
 
-def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
-    """Solve the scaled NLP with scipy.optimize.minimize."""
-    check_options(solver, options)
-    options = dict(options)
-    engine = options.pop(DERIVATIVES_OPTION, None)
-    # the simultaneous formulations' default engine; an NLP without exact Hessians (the conventional
-    # formulation) has gradients of its own and takes an engine only to refuse it
-    if engine is None and nlp.exact_hessian:
-        engine = DEFAULT_DERIVATIVES
-    numeric = nlp.numeric(engine)
-    lby, uby, lbg, ubg = nlp.scaled_bounds()
-    bounds = Bounds(lby, uby)
-    if solver == "slsqp":
+class SciPySolver(Solver):
+    """A method of ``scipy.optimize.minimize`` over the NLP's numeric evaluation
+    (:meth:`dynopt_lite.nlp.NLP.numeric`, derivative engine by the option ``derivatives``). Its
+    runs count and time the evaluations (``stats[<name>_calls]``, ``timings[<name>_s]`` for
+    ``cost``, ``constraints``, ``cost_gradient``, ``constraint_jacobian``, ``lagrangian_hessian``)."""
+
+    backend = "scipy"
+    method: ClassVar[str] = ""
+
+    @classmethod
+    def check_options(cls, options: dict) -> None:
+        check_options(cls.name, options)
+
+    def build(self, nlp) -> SciPyBuilt:
+        return SciPyBuilt(self, nlp)
+
+    def minimize(self, nlp, numeric, y0, options: dict) -> RawResult:
+        """One solve from ``y0`` with the evaluation ``numeric`` and the options left for SciPy."""
+        raise NotImplementedError
+
+
+class SciPyBuilt(Built):
+    """A SciPy method over one NLP: the numeric evaluation is made once (kept by the NLP)."""
+
+    def __init__(self, solver: SciPySolver, nlp):
+        super().__init__(solver, nlp)
+        self.options = dict(solver.options)
+        engine = self.options.pop(DERIVATIVES_OPTION, None)
+        # the simultaneous formulations' default engine; an NLP without exact Hessians (the conventional
+        # formulation) has gradients of its own and takes an engine only to refuse it
+        if engine is None and nlp.exact_hessian:
+            engine = DEFAULT_DERIVATIVES
+        self.engine = engine
+
+    def run(self, y0, warm: WarmStart | None = None, nlp=None) -> RawResult:
+        nlp = nlp or self.nlp
+        counted = CountedEvaluation(nlp.numeric(self.engine))
+        raw = self.timed(lambda: self.solver.minimize(nlp, counted, y0, self.options))
+        raw.stats.update({f"{name}_calls": calls for name, (calls, _) in counted.totals.items()})
+        raw.timings.update({f"{name}_s": seconds for name, (_, seconds) in counted.totals.items()})
+        return raw
+
+
+class CountedEvaluation:
+    """A numeric evaluation whose methods :data:`EVALUATIONS` count their calls and add up their
+    time (``totals``: name -> [calls, seconds])."""
+
+    def __init__(self, numeric):
+        self.numeric = numeric
+        self.totals = {name: [0, 0.0] for name in EVALUATIONS}
+        for name in EVALUATIONS:
+            if hasattr(numeric, name):
+                setattr(self, name, self._counted(name, getattr(numeric, name)))
+
+    def _counted(self, name, method):
+        totals = self.totals[name]
+
+        def counted(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                totals[0] += 1
+                totals[1] += time.perf_counter() - start
+
+        return counted
+
+
+#: the evaluations of the SciPy path that a run counts and times
+EVALUATIONS = ("cost", "constraints", "cost_gradient", "constraint_jacobian", "lagrangian_hessian")
+
+
+class SLSQP(SciPySolver):
+    """SciPy's dense SQP ``SLSQP`` (BFGS Hessian): for few variables; warns above
+    :data:`SLSQP_WARN_SIZE`."""
+
+    name = method = "slsqp"
+    summary = "SciPy's dense SLSQP (few variables: the conventional formulation, small grids)"
+
+    def minimize(self, nlp, numeric, y0, options: dict) -> RawResult:
+        lby, uby, lbg, ubg = nlp.scaled_bounds()
+        bounds = Bounds(lby, uby)
+        verbose = self.verbose
         if nlp.n_z > SLSQP_WARN_SIZE:
             warnings.warn(
                 f"SLSQP is dense: {nlp.n_z} variables means O(n^2) memory and O(n^3) work per "
                 "iteration; use solver='trust-constr' or the casadi backend",
-                stacklevel=3,
+                stacklevel=caller_stacklevel(),
             )
         equality = lbg == ubg
         constraints = []
@@ -188,67 +267,102 @@ def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResu
             result, numeric.cost_gradient, numeric.constraint_jacobian, (lby, uby, lbg, ubg)
         )
         return raw
-    opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
-    if nlp.exact_hessian:
-        zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
-        cost_hess = (
-            (lambda y: zero)
-            if nlp.cost_is_linear
-            else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g)))
+
+
+class TrustConstr(SciPySolver):
+    """SciPy's ``trust-constr`` (interior point, trust-region SQP steps) with exact sparse Lagrangian
+    Hessians where the NLP has them, BFGS updates and :data:`QUASI_NEWTON_OPTIONS` otherwise."""
+
+    name = method = "trust-constr"
+    summary = "SciPy's trust-constr with exact sparse derivatives (default on SciPy)"
+
+    def minimize(self, nlp, numeric, y0, options: dict) -> RawResult:
+        lby, uby, lbg, ubg = nlp.scaled_bounds()
+        bounds = Bounds(lby, uby)
+        verbose = self.verbose
+        opts = {"maxiter": 3000, "gtol": 1e-8, "xtol": 1e-12, "verbose": 2 if verbose else 0}
+        if nlp.exact_hessian:
+            zero = sp.csr_matrix((nlp.n_z, nlp.n_z))
+            cost_hess = (
+                (lambda y: zero)
+                if nlp.cost_is_linear
+                else (lambda y: numeric.lagrangian_hessian(y, 1.0, np.zeros(nlp.n_g)))
+            )
+            constraint_hess = lambda y, v: numeric.lagrangian_hessian(y, 0.0, v)  # noqa: E731
+        else:
+            cost_hess, constraint_hess = BFGS(), BFGS()
+            opts.update(QUASI_NEWTON_OPTIONS)
+        constraint = NonlinearConstraint(
+            numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian, hess=constraint_hess
         )
-        constraint_hess = lambda y, v: numeric.lagrangian_hessian(y, 0.0, v)  # noqa: E731
-    else:
-        cost_hess, constraint_hess = BFGS(), BFGS()
-        opts.update(QUASI_NEWTON_OPTIONS)
-    constraint = NonlinearConstraint(
-        numeric.constraints, lbg, ubg, jac=numeric.constraint_jacobian, hess=constraint_hess
-    )
-    opts.update(options)
-    # SciPy's own factorization of the augmented system only if asked for by name (factorization_method);
-    # by default the library's AMD-ordered quasi-definite one (see augmented_system)
-    projections = nullcontext() if "factorization_method" in opts else using_projections()
-    with warnings.catch_warnings(), projections:
-        warnings.filterwarnings("ignore", message="delta_grad == 0.0")
-        warnings.filterwarnings("ignore", message="Singular Jacobian")
-        history = History(
-            numeric.cost,
-            numeric.constraints,
-            (lby, uby, lbg, ubg),
-            y0,
-            start={
-                "dual_infeasibility": float(np.max(np.abs(numeric.cost_gradient(y0)))),
-                "barrier_parameter": opts.get("initial_barrier_parameter", 0.1),
-                "trust_radius": opts.get("initial_tr_radius", 1.0),
-            },
+        opts.update(options)
+        # SciPy's own factorization of the augmented system only if asked for by name (factorization_method);
+        # by default the library's AMD-ordered quasi-definite one (see augmented_system)
+        projections = nullcontext() if "factorization_method" in opts else using_projections()
+        with warnings.catch_warnings(), projections as augmented:
+            warnings.filterwarnings("ignore", message="delta_grad == 0.0")
+            warnings.filterwarnings("ignore", message="Singular Jacobian")
+            history = History(
+                numeric.cost,
+                numeric.constraints,
+                (lby, uby, lbg, ubg),
+                y0,
+                start={
+                    "dual_infeasibility": float(np.max(np.abs(numeric.cost_gradient(y0)))),
+                    "barrier_parameter": opts.get("initial_barrier_parameter", 0.1),
+                    "trust_radius": opts.get("initial_tr_radius", 1.0),
+                },
+            )
+            result, timeout = minimize_within(
+                opts,
+                recorder=history,
+                fun=numeric.cost,
+                x0=y0,
+                jac=numeric.cost_gradient,
+                hess=cost_hess,
+                bounds=bounds,
+                constraints=[constraint],
+                method="trust-constr",
+            )
+        record = _augmented_record(augmented)
+        if timeout is not None:
+            timeout.timings, timeout.stats = record
+            return timeout
+        success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
+        status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
+            result.status, str(result.status)
         )
-        result, timeout = minimize_within(
-            opts,
-            recorder=history,
-            fun=numeric.cost,
-            x0=y0,
-            jac=numeric.cost_gradient,
-            hess=cost_hess,
-            bounds=bounds,
-            constraints=[constraint],
-            method="trust-constr",
+        if result.status in (1, 2) and not success:
+            status = "infeasible"
+        return RawResult(
+            result.x,
+            success,
+            status,
+            str(result.message),
+            int(result.nit),
+            multipliers=trust_constr_multipliers(result),
+            history=history.records,
+            timings=record[0],
+            stats=record[1],
         )
-    if timeout is not None:
-        return timeout
-    success = result.status in (1, 2) and result.constr_violation < FEASIBILITY_TOLERANCE
-    status = {0: "iteration_limit", 1: "converged_gradient", 2: "converged_step", 3: "callback_stop"}.get(
-        result.status, str(result.status)
-    )
-    if result.status in (1, 2) and not success:
-        status = "infeasible"
-    return RawResult(
-        result.x,
-        success,
-        status,
-        str(result.message),
-        int(result.nit),
-        multipliers=trust_constr_multipliers(result),
-        history=history.records,
-    )
+
+
+def _augmented_record(projections) -> tuple[dict, dict]:
+    """(timings, stats) of the library's augmented-system factorizations of one trust-constr run
+    (empty with SciPy's own): seconds in the factorizations and in the solves, their numbers and the
+    pivoted fallbacks (:class:`dynopt_lite.solvers.augmented_system.Projections`)."""
+    if projections is None:
+        return {}, {}
+    timings = {f"{name}_s": seconds for name, seconds in projections.seconds.items()}
+    stats = {"factorizations": projections.factorizations, "augmented_solves_calls": projections.solves}
+    return timings, {**stats, **projections.counts}
+
+
+def solve(nlp, solver: str, y0, options: dict, verbose: bool = False) -> RawResult:
+    """Build and run the SciPy-backend solver ``solver`` over the scaled NLP from ``y0``."""
+    from .registry import solver_class
+
+    return solver_class(solver, "scipy")(options, verbose).build(nlp).run(y0)
 
 
 class History:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..api import simulate_formulation
 from ..examples.oscillator import isolator_problem, simulation_problem
-from ..formulations import SIMULTANEOUS, jacobian_structure
+from ..formulations import formulations_with, jacobian_structure
 from ..formulations.conventional import design_gradients
 from ..models.oscillator import Oscillator, oscillator_exact
 from ..plotting import plot_sparsity
@@ -308,7 +308,7 @@ def transcription_panel(
     """
     formulations = list(formulations)
     for name in formulations:
-        check_choice("formulations", name, SIMULTANEOUS)
+        check_choice("formulations", name, formulations_with("simultaneous"))
     formulation = formulations[0] if formulation is None else formulation
     check_choice("formulation", formulation, formulations)
     problem = simulation_problem() if problem is None else problem
@@ -418,7 +418,7 @@ class StabilityPanel(Panel):
 
 
 def stability_panel(
-    formulations=SIMULTANEOUS, omega_h: float = 1.0, omega_h_range: tuple = (0.1, 4.0, 0.05), periods: float = 3.0
+    formulations=None, omega_h: float = 1.0, omega_h_range: tuple = (0.1, 4.0, 0.05), periods: float = 3.0
 ) -> StabilityPanel:
     """Every formulation's stability against the step: an omega h slider.
 
@@ -431,7 +431,8 @@ def stability_panel(
     Parameters
     ----------
     formulations : sequence of str
-        Simultaneous formulations to compare (default: all six).
+        Simultaneous formulations to compare (default: all six, the formulations with the
+        ``simultaneous`` capability).
     omega_h, omega_h_range : float, (min, max, step)
         Starting value and slider range (dimensionless).
     periods : float
@@ -442,9 +443,9 @@ def stability_panel(
     StabilityPanel
         ``result`` is a :class:`StabilityView`; ``history`` maps formulation -> omega h -> rho.
     """
-    formulations = list(formulations)
+    formulations = list(formulations_with("simultaneous") if formulations is None else formulations)
     for name in formulations:
-        check_choice("formulations", name, SIMULTANEOUS)
+        check_choice("formulations", name, formulations_with("simultaneous"))
     low, high, _ = omega_h_range
     if not 0.0 < low <= omega_h <= high:
         raise ValueError(f"stability_panel: omega_h {omega_h!r} must lie in the slider range [{low}, {high}], low > 0")

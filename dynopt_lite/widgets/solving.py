@@ -23,13 +23,11 @@ from ..examples.suspension import suspension_problem
 from ..formulations import applicable_formulations
 from ..problem import Problem
 from ..results import Solution, Verification
-from ..solvers import SOLVERS
+from ..solvers import BACKEND_OF
 from ..validation import check_choice
 from .base import LABEL_STYLE, Panel, solve_status
 
 __all__ = ["FormulationPanel", "FormulationRun", "ScalingPanel", "formulation_panel", "scaling_panel"]
-
-_BACKEND_OF = {solver: backend for backend, solvers in SOLVERS.items() for solver in solvers}
 
 
 # -- lesson 08: scaling and solvers --------------------------------------------------------------------
@@ -65,7 +63,7 @@ class ScalingPanel(Panel):
                     self.problem,
                     self.formulation_name,
                     self.nodes,
-                    _BACKEND_OF[key[0]],
+                    BACKEND_OF[key[0]],
                     key[0],
                     scaling=key[1],
                     initial_guess=self.initial_guess,
@@ -128,7 +126,7 @@ def scaling_panel(
     formulation, nodes : str, int
         The formulation and grid of every run.
     solvers : sequence of str
-        The dropdown's solvers; each runs on its own backend (``dynopt_lite.solvers.SOLVERS``).
+        The dropdown's solvers; each runs on its own backend (``dynopt_lite.solvers.BACKEND_OF``, from the registry).
     solver, scaling : str, bool
         The first run.
     initial_guess, **options
@@ -141,7 +139,7 @@ def scaling_panel(
     """
     solvers = list(solvers)
     for name in solvers:
-        check_choice("solvers", name, list(_BACKEND_OF))
+        check_choice("solvers", name, list(BACKEND_OF))
     check_choice("solver", solver, solvers)
     if not isinstance(scaling, bool):
         raise TypeError(f"scaling_panel: scaling must be a bool; got {type(scaling).__name__}")
