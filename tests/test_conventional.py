@@ -231,3 +231,32 @@ def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
     np.testing.assert_array_equal(nested.s_z[: conv.nb], np.maximum(np.abs(design.lower), np.abs(design.upper)))
     assert nested.s_z[conv.nb] == nested.z0[conv.nb] > 0
     assert simultaneous.s_z[peak.slice][0] == simultaneous.z0[peak.slice][0]
+
+
+def test_the_conventional_formulation_is_a_transcription_whose_node_values_are_the_recursion():
+    """No trajectory blocks and no defect rows; the node values of a numeric z are the Newmark
+    response at its design, and the symbolic recursion's functions equal the numeric ones."""
+    import casadi as ca
+
+    from dynopt_lite.formulations import formulations_with, step_map_formulation
+    from dynopt_lite.formulations.base import Transcription
+
+    problem = isolator_problem()
+    conv = Conventional(problem, 41)
+    assert isinstance(conv, Transcription)
+    assert list(conv.layout.blocks) == ["design", "peak"]
+    assert all(group.kind != "dynamics" for group in conv.groups)
+    assert "initial_state" not in [group.name for group in conv.groups]
+    assert "conventional" not in formulations_with("simultaneous") and step_map_formulation("conventional") == "newmark"
+    z = conv.start()
+    q, qd, qdd, _ = conv.node_values(z, conv.design_values(z))
+    response = newmark_response(problem, z[: conv.nb], 41)
+    np.testing.assert_allclose(q, response.q, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(qdd, response.qdd, rtol=0, atol=1e-12)
+    cost, g = conv.values(z)
+    z_sym = ca.SX.sym("z", conv.nz)
+    f_sym, g_sym = conv.symbolic(z_sym, conv.newton_steps())
+    numbers = ca.Function("functions", [z_sym], [f_sym, g_sym])(z)
+    assert abs(float(numbers[0]) - cost) < 1e-12 * max(1.0, abs(cost))
+    np.testing.assert_allclose(np.ravel(np.array(numbers[1])), g, rtol=1e-10, atol=1e-10)
+    assert set(conv.constraint_values(z)) == {group.name for group in conv.groups}

@@ -14,9 +14,9 @@ Everything outside this package that needs to know something about a formulation
 functions below or the formulation's registry entry (:func:`formulation_entry`); nothing outside it
 asks which formulation it holds.
 
-The registry entry of a formulation is its class: a :class:`~dynopt_lite.formulations.base.Transcription`
-subclass for a simultaneous formulation, :class:`~dynopt_lite.formulations.conventional.Conventional`
-for the nested one. Every entry offers
+The registry entry of a formulation is its class, a :class:`~dynopt_lite.formulations.base.Transcription`
+subclass: the nested one (:class:`~dynopt_lite.formulations.conventional.Conventional`) too, with no
+trajectory blocks and no defect rows (its node values are the Newmark recursion's). Every entry offers
 
 * class attributes ``exact_hessian`` (the SciPy path can use exact Lagrangian Hessians),
   ``trajectory_guess`` (a trajectory can start it; otherwise only a design can), ``simultaneous``

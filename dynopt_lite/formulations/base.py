@@ -120,7 +120,8 @@ class Layout:
 
 
 class Transcription:
-    """Base of the simultaneous formulations (see the module docstring), and their registry entry
+    """Base of every formulation (the simultaneous ones; the nested one with no blocks and no defects
+    of its own), and their registry entry
     (see :mod:`dynopt_lite.formulations`).
 
     Parameters

@@ -37,22 +37,30 @@ psi(b) = G(y_0..y_N, b) of the nodal response (the cost and every constraint of 
   dpsi/db = G_b - sum_k R_b,k^T lambda_k: one recursion with one column per function.
 
 The direct method costs a recursion per design variable, the adjoint method one per function; both
-reuse the same factorizable matrices S_k. Array shapes: K = N + 1 nodes, n coordinates, nb design
+reuse the same factorizable matrices S_k. The lessons' helpers :func:`newmark_response` (the response
+of a design) and :func:`design_gradients` (the conventional formulation's gradients by either method
+or central differences) close the module. Array shapes: K = N + 1 nodes, n coordinates, nb design
 variables, m functions; per-node partials are stacked as (K, n, n), (K, n, nb), (K, n, m).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import xp
-from ..problem import Response
-from ..solvers import EvaluationError
+from ..problem import Problem, Response
+from ..solvers.base import EvaluationError
+from ..validation import check_choice, check_finite_scalar, check_nodes
 from .newmark import newmark_relations
 
 COMPLEX_STEP = 1e-30
+#: the design sensitivity analyses ("auto": the one with fewer recursions)
+GRADIENT_METHODS = ("auto", "direct", "adjoint")
+#: relative step of the central differences that check them
+FD_STEP = 1e-6
 
 
 class NewmarkConvergenceError(EvaluationError):
@@ -277,3 +285,127 @@ def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, be
             for j, target in enumerate((q_bar, qd_bar, qdd_bar)):  # (A2)
                 target[k - 1] += P[0, j] * q_pred_bar[k] + P[1, j] * qd_pred_bar[k]
     return lam, q_pred_bar, qd_pred_bar
+
+
+# -- the lessons' helpers: the response and the gradients of the conventional formulation ----------------
+def newmark_response(
+    problem: Problem, design=None, nodes: int = 101, beta: float = 0.25, gamma: float = 0.5
+) -> NewmarkResponse:
+    """Nodal response of Newmark's method (N1)-(N3) for a design (default: the problem's start).
+
+    Returns a :class:`~dynopt_lite.formulations.sensitivity.NewmarkResponse` (t, q, qd, qdd, u, p,
+    newton_iterations) on the uniform grid of ``nodes`` points; forces fixed at ``force_start``.
+    """
+    if problem.initial_state is None:
+        raise ValueError(f"newmark_response: problem {problem.name!r} has no initial_state")
+    nodes = check_nodes(nodes)
+    t = np.linspace(0.0, problem.horizon, nodes)
+    design = problem.design_start() if design is None else np.asarray(design, dtype=float)
+    if design.shape != (len(problem.design),):
+        raise ValueError(
+            f"design must have {len(problem.design)} entries "
+            f"({', '.join(problem.design_names)}); got shape {design.shape}"
+        )
+    u = np.tile(problem.force_start[:, None], (1, nodes)) if problem.model.nu else None
+    q0, qd0 = problem.initial_state
+    return integrate_newmark(problem.model, t, q0, qd0, u, problem.parameters(design), beta, gamma)
+
+
+@dataclass
+class DesignGradients:
+    """Values and dense gradients of the conventional formulation's functions at z = (b, beta).
+
+    Attributes
+    ----------
+    z : ndarray (nz,)
+    cost : float
+    constraints : ndarray (n_g,)
+    cost_gradient : ndarray (nz,)
+    constraint_jacobian : ndarray (n_g, nz)
+    method : str
+        "fd", "direct" or "adjoint".
+    time_s : float
+        Wall time of the evaluation (values and gradients), s.
+    simulations : int
+        Newmark integrations it took (1 for direct and adjoint, 1 + 2 nz for central differences).
+    groups : list of (name, slice)
+        Constraint group rows.
+    """
+
+    z: np.ndarray
+    cost: float
+    constraints: np.ndarray
+    cost_gradient: np.ndarray
+    constraint_jacobian: np.ndarray
+    method: str
+    time_s: float
+    simulations: int
+    groups: list
+
+
+def design_gradients(
+    problem: Problem,
+    design=None,
+    nodes: int = 101,
+    method: str = "direct",
+    peak_bound: float | None = None,
+    beta: float = 0.25,
+    gamma: float = 0.5,
+    fd_step: float = FD_STEP,
+) -> DesignGradients:
+    """Cost, constraints and their gradients with respect to z = (b, beta) by ``method``.
+
+    Parameters
+    ----------
+    problem : Problem
+    design : array (nb,), optional
+        Default: the problem's starting design.
+    nodes : int
+    method : {"direct", "adjoint", "fd", "auto"}
+        Direct differentiation or adjoint method of the Newmark recursion, or central differences
+        (relative step ``fd_step``).
+    peak_bound : float, optional
+        The artificial variable beta of a peak cost (default: max_j |r(t_j)| at the design).
+    """
+    from .conventional import Conventional  # the formulation imports this module's recursion
+
+    check_choice("method", method, ("fd",) + GRADIENT_METHODS)
+    conv = Conventional(problem, nodes, beta=beta, gamma=gamma)
+    z = conv.start(design)
+    if peak_bound is not None and conv.has_peak:
+        z[conv.nb] = check_finite_scalar("peak_bound", peak_bound)
+    conv.trace_functions()  # one-off set-up, left out of the timing
+    conv.counts["simulations"] = 0
+    start = time.perf_counter()
+    if method == "fd":
+        cost, g, df, dg = finite_differences(conv, z, fd_step)
+    else:
+        method = conv.choose_method(method)
+        cost, g, df, dg = conv.gradients(z, method)
+    elapsed = time.perf_counter() - start
+    groups = [(group.name, group.slice) for group in conv.functions.groups]
+    return DesignGradients(z, cost, g, df, dg, method, elapsed, conv.counts["simulations"], groups)
+
+
+def finite_differences(conv, z, step: float = FD_STEP):
+    """(cost, g, dcost/dz, dg/dz) of the conventional formulation ``conv`` by central differences,
+    step ``step * max(1, |z_i|)``.
+
+    Only the design entries need new simulations (1 + 2 nb in all): beta does not enter the
+    response, so its differences re-evaluate the functions on the response at z.
+    """
+    z = np.asarray(z, dtype=float)
+    cost, g = conv.values(z)
+    response = conv.evaluated(z)["response"]
+    dz = np.zeros((1 + conv.n_g, conv.nz))
+    for i in range(conv.nz):
+        delta = step * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += delta
+        minus[i] -= delta
+        if i < conv.nb:
+            (fp, gp), (fm, gm) = conv.values(plus), conv.values(minus)
+        else:
+            (fp, gp), (fm, gm) = conv.functions_on(response, plus), conv.functions_on(response, minus)
+        dz[:, i] = (np.concatenate([[fp], gp]) - np.concatenate([[fm], gm])) / (2 * delta)
+    return cost, g, dz[0], dz[1:]
