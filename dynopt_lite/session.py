@@ -35,7 +35,8 @@ from .guesses import starting_point
 from .multipliers import kkt_outputs
 from .problem import Problem
 from .results import Solution
-from .solvers import EvaluationError, RawResult, WarmStart, solver_class
+from .solvers import SOLVERS, EvaluationError, RawResult, WarmStart, solver_class
+from .validation import check_choice
 
 
 class Session:
@@ -89,9 +90,6 @@ class Session:
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
         self.entry = entry = formulation_entry(formulation)
         if solver is None:
-            from .solvers import SOLVERS
-            from .validation import check_choice
-
             check_choice("backend", backend, SOLVERS)
             solver = default_solver(formulation, backend)
         solver_type = solver_class(solver, backend, kind)
