@@ -57,13 +57,12 @@ from .rows import (
     judge_verification,
     verification_entry,
 )
-from .solvers import SOLVERS
+from .solvers import SOLVER_OPTIONS, SOLVERS
 from .validation import check_choice, check_nodes
 
 BACKENDS = tuple(SOLVERS)
-#: Options given to every solve with that solver (override with ``options``; an example's record may
-#: replace them).
-SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 0.0}}
+# SOLVER_OPTIONS (imported above): the solver classes' defaults, given to every solve with that solver
+# and recorded in the rows (override with ``options``; an example's record may replace them).
 
 __all__ = [
     "ROW_KEYS",
