@@ -16,10 +16,10 @@ plus ``problem``, ``parameters`` (the builder keywords the problem was made with
   forces) re-simulated with a tight-tolerance integrator, its true peak and the worst violation of
   each constraint group between the grid points (0 when satisfied). A registered example may give its
   own check instead (its record's ``verification``, e.g. the arm's windowed re-simulation).
-* ``verified`` judges that check against the example's group limits (:func:`judge_verification`):
-  False when some group's re-simulated violation exceeds :data:`VERIFICATION_TOLERANCE` times its
-  limit (a grid too coarse for the dynamics, say), True when none does, None when there is nothing to
-  judge (no limits, or no re-simulation); ``verification_reason`` says which group and by how much.
+* ``verified`` is the verdict of :meth:`Solution.verify` (:mod:`dynopt_lite.verdict`): False when a
+  constraint group, a boundary condition or the cost of the re-simulation misses by more than
+  :data:`VERIFICATION_TOLERANCE` of its scale (a grid too coarse for the dynamics, say), True when
+  none does, None when not re-simulated; ``verification_reason`` says which, by how much and when.
 * ``diagnostics`` lists, for a failed solve, the worst-violated constraint groups at the grid points:
   ``[{"group", "time_s", "violation"}]`` (SI; time None for untimed groups), largest first
   (:func:`diagnostics_entry`; empty for a successful solve).
@@ -65,6 +65,7 @@ from .report import (
 )
 from .solvers import SOLVERS
 from .validation import check_choice, check_nodes
+from .verdict import VERIFICATION_TOLERANCE, judge_limits
 
 #: Keys of every row, in table order (besides ``problem``, ``parameters``, ``message``, ``build_time_s``,
 #: ``diagnostics``, ``verified`` and ``verification_reason``).
@@ -89,10 +90,6 @@ BACKENDS = tuple(SOLVERS)
 #: Options given to every solve with that solver (override with ``options``; an example's record may
 #: replace them).
 SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 0.0}}
-#: A row is unverified when a group's re-simulated violation exceeds this fraction of the group's limit.
-#: Chosen from the measured default-grid rows (benchmarks/README.md, "Verification tolerance"): well
-#: above the worst of every formulation there, well below what an under-resolved grid gives.
-VERIFICATION_TOLERANCE = 0.05
 #: Format tag of the stored rows of a checkpoint directory.
 ROW_FORMAT = "dynopt_lite.row/1"
 
@@ -197,34 +194,18 @@ def verification_entry(solution, peak_key: str = "peak") -> dict:
 def judge_verification(
     verification: Mapping | None, limits: Mapping | None, tolerance: float = VERIFICATION_TOLERANCE
 ) -> tuple[bool | None, str]:
-    """The verdict on a row's re-simulation: ``(verified, reason)``.
+    """The verdict of :mod:`dynopt_lite.verdict` on a row's reported numbers: ``(verified, reason)``.
 
     ``verified`` is False when a group of ``limits`` (group -> limit, SI) has a re-simulated violation
     above ``tolerance`` times its limit, True when none has, None when there is nothing to judge (no
     limits or no verification). ``reason`` names the worst group and its violation in per cent of
-    its limit."""
+    its limit. (A row's own ``verified`` comes from :meth:`Solution.verify`, which judges boundary
+    conditions and the cost as well.)"""
     if not verification:
         return None, "not re-simulated"
     if not limits:
         return None, "no group limits to judge the re-simulation against"
-    violations = verification.get("max_violation") or {}
-    fractions = {
-        group: (violations.get(group) or 0.0) / limit
-        for group, limit in limits.items()
-        if limit and math.isfinite(limit) and group in violations
-    }
-    if not fractions:
-        return None, "the re-simulation reports none of the limited groups"
-    worst = max(fractions, key=fractions.get)
-    share = f"{worst} by {100 * fractions[worst]:.3g} % of its limit (tolerance {100 * tolerance:g} %)"
-    if fractions[worst] > tolerance:
-        over = sum(fraction > tolerance for fraction in fractions.values())
-        return False, (
-            f"the re-simulation violates {share}" + (f"; {over} groups beyond the tolerance" if over > 1 else "")
-        )
-    if fractions[worst] == 0:
-        return True, "the re-simulation violates no limited group"
-    return True, f"the re-simulation violates at worst {share}"
+    return judge_limits(verification.get("max_violation") or {}, limits, tolerance)
 
 
 def row_from_solution(
@@ -270,8 +251,8 @@ def row_from_solution(
                 row.update(example.verification(solution))
             else:
                 row["verification"] = verification_entry(solution, example.peak_key if example else "peak")
-            limits = example.group_limits(solution.problem) if example and example.group_limits else None
-            verified, reason = judge_verification(row["verification"], limits)
+            check = solution.verify()
+            verified, reason = check.verified, check.reason
         except Exception as err:  # noqa: BLE001 - a failed re-simulation is reported, not raised
             row["message"] += f"; verification failed: {type(err).__name__}: {err}"
             verified, reason = False, f"the re-simulation failed: {type(err).__name__}: {err}"

@@ -1,13 +1,21 @@
-"""Solution: what a solve returns, and its a-posteriori verification by re-simulation."""
+"""Solution: what a solve returns, and its a-posteriori verification by re-simulation.
+
+:meth:`Solution.verify` re-simulates the optimal design and forces with a tight-tolerance integrator
+(in windows started from the grid states when the motion is open-loop unstable: see
+:mod:`dynopt_lite.simulation`), checks every constraint group between the grid points, the boundary
+conditions and the cost, and gives a verdict by the one rule of :mod:`dynopt_lite.verdict`.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import verdict
 from .problem import Problem, Response
-from .simulation import simulate
+from .simulation import WINDOW_GROWTH, growth_rates, simulate, simulate_windows, window_starts
 from .validation import check_array, check_finite_scalar, check_int
 
 
@@ -27,6 +35,23 @@ class Verification:
         The re-simulated trajectory.
     times : ndarray
         The fine time grid the checks used.
+    verified : bool or None
+        The verdict (:func:`dynopt_lite.verdict.judge`): False when a path or design constraint, a
+        boundary condition or the cost misses by more than
+        :data:`~dynopt_lite.verdict.VERIFICATION_TOLERANCE` of its scale; None when there is nothing
+        to judge.
+    reason : str
+        Which quantity decides the verdict, by how much and when.
+    misses : dict
+        Name -> :class:`~dynopt_lite.verdict.Miss` of every judged quantity (``"cost"`` for the cost).
+    cost : float or None
+        The cost of the re-simulated motion (None without a cost or without the solver's cost to
+        judge it against).
+    window : float
+        Length of the re-simulation windows, s (inf: one replay over [0, T]).
+    growth_rate : float or None
+        Largest real part of the eigenvalues of the linearized dynamics along the solution, 1/s,
+        from which ``window`` was chosen (None when the window was given).
     """
 
     peak: float | None
@@ -34,6 +59,12 @@ class Verification:
     worst_time: dict
     trajectory: object
     times: np.ndarray
+    verified: bool | None = None
+    reason: str = ""
+    misses: dict = field(default_factory=dict)
+    cost: float | None = None
+    window: float = math.inf
+    growth_rate: float | None = None
 
     def worst(self, count: int = 3) -> list[tuple[str, float]]:
         """The ``count`` most violated groups, largest first."""
@@ -112,37 +143,74 @@ class Solution:
         """The solution at the grid points as a Response (what the problem's functions receive)."""
         return Response(self.t, self.q, self.qd, self.qdd, self.u, self.problem.parameters(self.design_vector))
 
-    def verify(self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12) -> Verification:
-        """Re-simulate the optimal design (and forces) and check every constraint group between grid
-        points (see :func:`check_design`); the result is cached on the Solution per set of arguments.
+    def growth_rate(self) -> float:
+        """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed) over
+        the grid points, 1/s (:func:`dynopt_lite.simulation.growth_rates`)."""
+        return float(np.max(growth_rates(self.problem, self.design_vector, self.t, self.q, self.qd, self.u)))
+
+    def verify(
+        self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12, window="auto"
+    ) -> Verification:
+        """Re-simulate the optimal design (and forces), check every constraint group between grid
+        points, the boundary conditions and the cost (see :func:`check_design`), and judge them
+        (``verified``, ``reason``); the result is cached on the Solution per set of arguments.
 
         ``samples_per_interval`` : int >= 1, check times per grid interval; ``rtol``, ``atol`` :
-        finite positive tolerances of the integrator."""
+        finite positive tolerances of the integrator; ``window`` : ``"auto"`` (default), a number of
+        seconds, or ``math.inf`` for one open-loop replay over [0, T]. Each window starts from the
+        solution's grid state at its first point and ends at the farthest grid point at most
+        ``window`` s later (at least one interval). ``"auto"`` takes
+        :data:`~dynopt_lite.simulation.WINDOW_GROWTH` / lambda for the largest growth rate lambda
+        along the solution (:meth:`growth_rate`), one replay when lambda T is below that."""
         samples_per_interval = check_int(
             "samples_per_interval (check times per grid interval)", samples_per_interval, 1
         )
         rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
         atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
-        key = (samples_per_interval, rtol, atol)
+        if isinstance(window, str):
+            if window != "auto":
+                raise ValueError(f"window must be 'auto', a number of seconds > 0 or math.inf; got {window!r}")
+        elif isinstance(window, bool) or not isinstance(window, (int, float, np.integer, np.floating)):
+            raise TypeError(
+                f"window must be 'auto', a number of seconds > 0 or math.inf; got {type(window).__name__} {window!r}"
+            )
+        elif not (window > 0):
+            raise ValueError(f"window must be 'auto', a number of seconds > 0 or math.inf; got {window!r}")
+        key = (samples_per_interval, rtol, atol, window)
         if key not in self._verifications:
             problem = self.problem
             force = (lambda t: self.interpolant(t)[3]) if problem.model.nu else None
-            state = problem.initial_state if problem.initial_state is not None else (self.q[:, 0], self.qd[:, 0])
             bound = (
                 self.z[self.stats["peak_index"]]
                 if self.z is not None and self.stats.get("peak_index") is not None
                 else self.cost
             )
-            self._verifications[key] = check_design(
+            rate = None
+            if window == "auto":
+                rate = self.growth_rate()
+                window = WINDOW_GROWTH / rate if rate * problem.horizon > WINDOW_GROWTH else math.inf
+            trajectory = simulate_windows(
                 problem,
                 self.design_vector,
-                force=force,
-                initial_state=state,
-                peak_bound=float(bound),
-                samples=(self.nodes - 1) * samples_per_interval + 1,
+                force,
+                self.t,
+                self.q,
+                self.qd,
+                window_starts(self.t, float(window)),
                 rtol=rtol,
                 atol=atol,
             )
+            check = _check_trajectory(
+                problem,
+                self.design_vector,
+                trajectory,
+                peak_bound=float(bound),
+                samples=(self.nodes - 1) * samples_per_interval + 1,
+                solver_cost=self.cost,
+                grid=(self.t, self.q, self.qd),
+            )
+            check.window, check.growth_rate = float(window), rate
+            self._verifications[key] = check
         return self._verifications[key]
 
     def summary(self) -> str:
@@ -178,8 +246,10 @@ def check_design(
     samples: int = 2001,
     rtol: float = 1e-10,
     atol: float = 1e-12,
+    solver_cost: float | None = None,
 ) -> Verification:
-    """Simulate a design with a tight-tolerance integrator and check every constraint group.
+    """Simulate a design with a tight-tolerance integrator, check every constraint group and judge
+    the checks (:mod:`dynopt_lite.verdict`).
 
     Parameters
     ----------
@@ -198,12 +268,15 @@ def check_design(
         constraint with ``ends=False`` is checked at those inside (0, T) only.
     rtol, atol : float
         Finite positive tolerances of the integrator.
+    solver_cost : float, optional
+        The cost a solver reports for this design; given, the re-simulated cost is judged against it.
 
     Returns
     -------
     Verification
         The true peak of the min-max response and the worst violation of each group (SI), with the
-        time it occurs.
+        time it occurs, and the verdict on the limits, the boundary conditions and (with
+        ``solver_cost``) the cost.
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
@@ -224,34 +297,89 @@ def check_design(
     samples = check_int("samples (check times on [0, T])", samples, 2)
     rtol = check_finite_scalar("rtol (relative tolerance of the re-simulation)", rtol, positive=True)
     atol = check_finite_scalar("atol (absolute tolerance of the re-simulation)", atol, positive=True)
+    if solver_cost is not None:
+        solver_cost = check_finite_scalar("solver_cost (the cost the solver reports)", solver_cost)
     trajectory = simulate(problem, design, force=force, initial_state=initial_state, rtol=rtol, atol=atol)
+    return _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_cost)
+
+
+def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_cost, grid=None) -> Verification:
+    """The checks and the verdict of :func:`check_design` on a re-simulated ``trajectory``; with the
+    solution's ``grid`` = (t, q, qd) and a trajectory in windows, the state defects at the window
+    ends too (:func:`dynopt_lite.verdict.defect_miss`)."""
     times = np.linspace(0.0, problem.horizon, samples)
     q, qd, qdd, u = trajectory(times)
     params = problem.parameters(design)
     response = Response(times, q, qd, qdd, u, params)
-    violation, worst_time = {}, {}
+    violation, worst_time, misses = {}, {}, {}
     for pc in problem.path_constraints:
         values = np.atleast_2d(np.real(pc.fn(response)))
-        excess = _excess(
-            values, np.broadcast_to(pc.lower, (pc.size,))[:, None], np.broadcast_to(pc.upper, (pc.size,))[:, None]
-        ).max(axis=0)
+        lower = np.broadcast_to(pc.lower, (pc.size,)).astype(float)
+        upper = np.broadcast_to(pc.upper, (pc.size,)).astype(float)
         # where the problem imposes it: without t = 0 and T for ends=False (the boundary groups check those)
         imposed = pc.imposed(times, problem.horizon)
-        excess, at = excess[imposed], times[imposed]
+        rows = _excess(values, lower[:, None], upper[:, None])[:, imposed]
+        excess, at = rows.max(axis=0), times[imposed]
         violation[pc.name] = float(excess.max()) if excess.size else 0.0
         worst_time[pc.name] = float(at[int(np.argmax(excess))]) if excess.size else None
+        if np.any(np.isfinite(lower) | np.isfinite(upper)):
+            scales = verdict.limit_scales(lower, upper, values[:, imposed])
+            misses[pc.name] = verdict.limit_miss(pc.name, rows, scales, at)
     for dc in problem.design_constraints:
         values = np.real(np.ravel(np.array(dc.fn(params), dtype=complex)))
-        violation[dc.name] = float(_excess(values, dc.lower, dc.upper).max())
+        lower = np.broadcast_to(dc.lower, (dc.size,)).astype(float)
+        upper = np.broadcast_to(dc.upper, (dc.size,)).astype(float)
+        excess = _excess(values, lower, upper)
+        violation[dc.name] = float(excess.max())
         worst_time[dc.name] = None
+        if np.any(np.isfinite(lower) | np.isfinite(upper)):
+            scales = verdict.limit_scales(lower, upper, values[:, None])
+            misses[dc.name] = verdict.limit_miss(dc.name, excess[:, None], scales)
+    scales = verdict.state_scales(problem.model, q, qd)
+    start, end = (q[:, 0], qd[:, 0]), (q[:, -1], qd[:, -1])
     for bc in problem.all_boundary_conditions:
         values = np.real(np.ravel(bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], params)))
-        violation[bc.name] = float(_excess(values, bc.lower, bc.upper).max())
+        excess = _excess(values, bc.lower, bc.upper)
+        violation[bc.name] = float(excess.max())
         worst_time[bc.name] = None
-    peak = None
+        misses[bc.name] = verdict.boundary_miss(bc.name, excess, verdict.boundary_scales(bc, start, end, params, scales))
+    peak, simulated_cost = None, None
     if problem.cost is not None and problem.cost.peak is not None:
         r = np.abs(np.real(np.ravel(problem.cost.peak(response))))
         peak = float(r.max())
         violation[problem.cost.peak_name] = max(0.0, peak - peak_bound) if peak_bound is not None else 0.0
         worst_time[problem.cost.peak_name] = float(times[int(np.argmax(r))])
-    return Verification(peak, violation, worst_time, trajectory, times)
+    if problem.cost is not None and solver_cost is not None:
+        simulated_cost = _simulated_cost(problem.cost, response, peak)
+        misses["cost"] = verdict.cost_miss(simulated_cost, solver_cost)
+    segments = getattr(trajectory, "segments", None)
+    if grid is not None and segments is not None:
+        misses["state_defect"] = _window_defects(problem, segments, grid, scales)
+    verified, reason = verdict.judge(list(misses.values()))
+    return Verification(peak, violation, worst_time, trajectory, times, verified, reason, misses, simulated_cost)
+
+
+def _window_defects(problem, segments, grid, scales):
+    """The state defect at the ends of the re-simulation windows (see :mod:`dynopt_lite.verdict`)."""
+    t, q, qd = grid
+    ends = np.array([segment.t_end for segment in segments])
+    index = np.searchsorted(t, ends - 1e-12 * problem.horizon)
+    simulated = np.hstack([np.vstack(segment(np.array([segment.t_end]))[:2]) for segment in segments])
+    names = problem.model.coordinate_names
+    labels = list(names) + [f"d{name}/dt" for name in names]
+    return verdict.defect_miss(ends, simulated, np.vstack([q[:, index], qd[:, index]]), scales, labels)
+
+
+def _simulated_cost(cost, response: Response, peak: float | None) -> float:
+    """The cost of a re-simulated motion: the integral by the trapezoidal rule on the check times, the
+    terminal term at the last one, the peak over them."""
+    total = 0.0
+    if cost.integral is not None:
+        values = np.real(np.ravel(np.asarray(cost.integral(response), dtype=complex)))
+        total += float(np.trapezoid(values, response.t))
+    if cost.terminal is not None:
+        end = cost.terminal(response.q[:, -1], response.qd[:, -1], response.p)
+        total += float(np.real(np.ravel(np.asarray(end, dtype=complex))).sum())
+    if peak is not None:
+        total += peak
+    return total

@@ -3,6 +3,18 @@
 This is the a-posteriori check of every optimum (re-simulate the optimal design and forces) and the
 default source of initial guesses (simulate the starting design). It uses only NumPy/SciPy and the
 model residual, through :meth:`Model.forward_dynamics`.
+
+An open-loop unstable motion (a pole balanced upright, an arm whose forearm rotation diverges with
+the torques held fixed) amplifies every error of a replay over [0, T], the integrator's included, like
+exp(lambda t), lambda the largest real part of the eigenvalues of the linearized dynamics
+
+    d(delta x)/dt = A delta x,   A = [[0, I], [d qdd / d q, d qdd / d qd]],   x = (q, qd),
+
+with d qdd / d(q, qd) = -M^-1 dR/d(q, qd) from the residual R = M qdd + ... (:func:`growth_rates`).
+Such a motion is re-simulated in windows (:func:`window_starts`, :func:`simulate_windows`): each
+window starts from the solution's own grid state and lasts about :data:`WINDOW_GROWTH` / lambda, so
+the re-simulation measures the transcription's defects, amplified by at most about
+exp(:data:`WINDOW_GROWTH`), and not the instability of the replay.
 """
 
 from __future__ import annotations
@@ -12,16 +24,24 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 
+#: Exponent of the error amplification allowed in one re-simulation window: a window lasts
+#: WINDOW_GROWTH / lambda s for the largest growth rate lambda (1/s) along the motion (e^2 = 7.4).
+WINDOW_GROWTH = 2.0
+
+
 class Trajectory:
-    """A simulated trajectory: callable t -> (q, qd, qdd, u) blocks, plus the raw ODE solution."""
+    """A simulated trajectory: callable t -> (q, qd, qdd, u) blocks, plus the raw ODE solution.
+
+    ``windows`` holds the start times (s) of its re-simulation windows: ``[0.0]`` for one replay."""
 
     def __init__(self, problem, params, force, ode_solution):
         self.problem, self.params, self.force, self.ode = problem, params, force, ode_solution
-        self.t_end = ode_solution.t[-1]
+        self.t_start, self.t_end = ode_solution.t[0], ode_solution.t[-1]
+        self.windows = np.array([self.t_start])
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        x = self.ode.sol(np.clip(t, 0.0, self.t_end))
+        x = self.ode.sol(np.clip(t, self.t_start, self.t_end))
         n = self.problem.model.n
         q, qd = x[:n], x[n:]
         u = self.force(t) if self.force is not None else None
@@ -44,8 +64,9 @@ def simulate(
     rtol: float = 1e-10,
     atol: float = 1e-12,
     max_step: float | None = None,
+    t_start: float = 0.0,
 ) -> Trajectory:
-    """Integrate the equations of motion of ``problem.model`` over [0, T].
+    """Integrate the equations of motion of ``problem.model`` over [t_start, T] (default [0, T]).
 
     Parameters
     ----------
@@ -55,12 +76,16 @@ def simulate(
     force : callable t -> (nu, K), optional
         Force history (default: the problem's constant starting forces).
     initial_state : (q0, qd0), optional
-        Default: the problem's ``initial_state``.
+        The state at ``t_start``. Default: the problem's ``initial_state``.
+    t_end : float, optional
+        End time, s (default the horizon T).
     rtol, atol : float
         Tolerances of the DOP853 integrator.
     max_step : float, optional
         Largest step in s (default T / 200, so that short input features such as a road bump are
         not stepped over; accuracy itself is left to the error control).
+    t_start : float
+        Start time, s (a window of :func:`simulate_windows`).
     """
     model = problem.model
     design = problem.design_start() if design is None else np.asarray(design, dtype=float)
@@ -70,11 +95,15 @@ def simulate(
     state = initial_state if initial_state is not None else problem.initial_state
     if state is None:
         raise ValueError(f"simulate: problem {problem.name!r} has no initial_state; pass initial_state=(q0, qd0)")
-    x0 = np.concatenate([np.ravel(state[0]), np.ravel(state[1])]).astype(float)
-    n = model.n
     T = problem.horizon if t_end is None else t_end
-
     accelerations = _compiled_accelerations(model, params, T)
+    return _integrate(problem, params, force, state, (float(t_start), T), accelerations, rtol, atol, max_step)
+
+
+def _integrate(problem, params, force, state, span, accelerations, rtol, atol, max_step) -> Trajectory:
+    """DOP853 from ``state`` over ``span`` with the forward dynamics ``accelerations``."""
+    n = problem.model.n
+    x0 = np.concatenate([np.ravel(state[0]), np.ravel(state[1])]).astype(float)
 
     def rhs(t, x):
         tt = np.array([t])
@@ -84,17 +113,141 @@ def simulate(
 
     ode = solve_ivp(
         rhs,
-        (0.0, T),
+        span,
         x0,
         method="DOP853",
         rtol=rtol,
         atol=atol,
         dense_output=True,
-        max_step=max_step if max_step is not None else T / 200,
+        max_step=max_step if max_step is not None else problem.horizon / 200,
     )
     if not ode.success:
         raise RuntimeError(f"simulate: the integrator failed: {ode.message}")
     return Trajectory(problem, params, force, ode)
+
+
+class WindowedTrajectory:
+    """Re-simulation windows joined into one trajectory: callable t -> (q, qd, qdd, u) blocks, each
+    time taken from the window that contains it (window k covers [t_k, t_k+1), the last one [t_k, T]).
+
+    Attributes: ``segments`` (one :class:`Trajectory` per window), ``windows`` (their start times, s),
+    ``t_end`` (T, s)."""
+
+    def __init__(self, segments):
+        self.segments = list(segments)
+        self.windows = np.array([segment.t_start for segment in self.segments])
+        self.t_end = self.segments[-1].t_end
+        self.problem, self.params, self.force = (self.segments[0].problem, self.segments[0].params, self.segments[0].force)
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        owner = np.clip(np.searchsorted(self.windows, t, side="right") - 1, 0, len(self.segments) - 1)
+        blocks = None
+        for k in np.unique(owner):
+            at = owner == k
+            values = self.segments[k](t[at])
+            if blocks is None:
+                blocks = [None if v is None else np.zeros((v.shape[0], t.size)) for v in values]
+            for block, value in zip(blocks, values):
+                if block is not None:
+                    block[:, at] = value
+        return tuple(blocks)
+
+
+def window_starts(grid_times, window: float) -> np.ndarray:
+    """Indices of the grid points where re-simulation windows start: from point 0, each window runs
+    to the farthest grid point at most ``window`` s later (at least one interval). ``window`` >= T
+    (or inf) gives the single window [0]."""
+    grid_times = np.asarray(grid_times, dtype=float)
+    starts, k, last = [0], 0, grid_times.size - 1
+    if not window > 0:
+        raise ValueError(f"window must be a number of seconds > 0 (inf: one window); got {window!r}")
+    while True:
+        reach = int(np.searchsorted(grid_times, grid_times[k] + window * (1 + 1e-9), side="right") - 1)
+        k = max(reach, k + 1)
+        if k >= last:
+            return np.array(starts)
+        starts.append(k)
+
+
+def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts, rtol=1e-10, atol=1e-12):
+    """Re-simulate in windows, each started from the grid state at the window's first point.
+
+    ``grid_times`` (K,), ``grid_q``, ``grid_qd`` (n, K): the solution at its grid points; ``starts``:
+    indices of the window starts (:func:`window_starts`), the first 0. The first window starts from
+    the problem's initial state when it has one. Returns a :class:`WindowedTrajectory` (or the
+    :class:`Trajectory` itself for one window)."""
+    ends = list(starts[1:]) + [len(grid_times) - 1]
+    params = problem.parameters(np.asarray(design, dtype=float))
+    accelerations = _compiled_accelerations(problem.model, params, problem.horizon)
+    segments = []
+    for first, last in zip(starts, ends):
+        state = (grid_q[:, first], grid_qd[:, first])
+        if first == 0 and problem.initial_state is not None:
+            state = problem.initial_state
+        span = (float(grid_times[first]), float(grid_times[last]))
+        segments.append(_integrate(problem, params, force, state, span, accelerations, rtol, atol, None))
+    return segments[0] if len(segments) == 1 else WindowedTrajectory(segments)
+
+
+def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
+    """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed), 1/s, at
+    each of the K points ``t`` (K,), ``q``, ``qd`` (n, K), ``u`` (nu, K): see the module docstring.
+
+    The partial derivatives of the residual come from CasADi (exact); a residual that cannot take
+    symbols falls back to central differences of :meth:`Model.forward_dynamics`."""
+    model = problem.model
+    params = problem.parameters(np.asarray(design, dtype=float))
+    n, nu = model.n, model.nu
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    q, qd = np.asarray(q, dtype=float).reshape(n, -1), np.asarray(qd, dtype=float).reshape(n, -1)
+    u = np.asarray(u, dtype=float).reshape(nu, -1) if nu else None
+    try:
+        partials = _residual_partials(model, params)
+    except Exception:  # noqa: BLE001 - the residual needs numeric time: differences instead
+        partials = None
+    rates = np.empty(t.size)
+    for k in range(t.size):
+        uk = u[:, k : k + 1] if nu else None
+        if partials is not None:
+            args = [float(t[k]), q[:, k], qd[:, k], np.zeros(n)] + ([uk] if nu else [])
+            mass, bias = (m.full() for m in partials(*args)[:2])
+            qdd = np.linalg.solve(mass, -bias)
+            d_q, d_qd = (m.full() for m in partials(*(args[:3] + [qdd] + args[4:]))[2:])
+            d_q, d_qd = -np.linalg.solve(mass, d_q), -np.linalg.solve(mass, d_qd)
+        else:
+            d_q, d_qd = _difference_partials(model, params, t[k : k + 1], q[:, k], qd[:, k], uk)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [d_q, d_qd]])
+        rates[k] = float(np.max(np.linalg.eigvals(A).real))
+    return rates
+
+
+def _residual_partials(model, params):
+    """CasADi Function (t, q, qd, qdd[, u]) -> (dR/dqdd, R(qdd = 0), dR/dq, dR/dqd)."""
+    n, nu = model.n, model.nu
+    t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", n, 1), ca.SX.sym("qd", n, 1), ca.SX.sym("qdd", n, 1)
+    u = ca.SX.sym("u", nu, 1) if nu else None
+    r = model.residual(t, q, qd, qdd, u, params)
+    outputs = [ca.jacobian(r, qdd), ca.substitute(r, qdd, ca.DM.zeros(n, 1)), ca.jacobian(r, q), ca.jacobian(r, qd)]
+    return ca.Function("residual_partials", [t, q, qd, qdd] + ([u] if nu else []), outputs)
+
+
+def _difference_partials(model, params, t, q, qd, u):
+    """(d qdd / d q, d qdd / d qd) at one point by central differences of the forward dynamics."""
+    n = model.n
+    columns = []
+    for block in (q, qd):
+        for i in range(n):
+            step = 1e-6 * (1.0 + abs(block[i]))
+            plus, minus = block.copy(), block.copy()
+            plus[i] += step
+            minus[i] -= step
+            args = lambda b: (b, qd) if block is q else (q, b)  # noqa: E731
+            high = model.forward_dynamics(t, *(x[:, None] for x in args(plus)), u, params)
+            low = model.forward_dynamics(t, *(x[:, None] for x in args(minus)), u, params)
+            columns.append(np.ravel(np.real(high - low)) / (2 * step))
+    jac = np.array(columns).T
+    return jac[:, :n], jac[:, n:]
 
 
 def _compiled_accelerations(model, params, horizon):

@@ -42,6 +42,7 @@ amplification about e^2.5), which measures the transcription's own defects; at 2
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi as ca
@@ -184,7 +185,8 @@ def initial_guess(problem: Problem, q_final=None):
 
 
 def grip_error(solution: Solution) -> dict:
-    """Final grip-point errors of a solution, m, through :meth:`Solution.verify` (open loop).
+    """Final grip-point errors of a solution, m, through :meth:`Solution.verify` with one open-loop
+    window (``window=math.inf``).
 
     Returns the Euclidean distance to the target at the grid (``"grid"``) and after the open-loop
     re-simulation (``"simulated"``), the worst component after it (``"simulated_component"``, the
@@ -195,7 +197,7 @@ def grip_error(solution: Solution) -> dict:
     transcription.
     """
     arm, target = solution.problem.model, target_grip(solution.problem)
-    verification = solution.verify()
+    verification = solution.verify(window=math.inf)
     q_end = verification.trajectory(np.array([solution.problem.horizon]))[0][:, 0]
     simulated = grip_position(q_end, model=arm)
     return {
@@ -332,7 +334,7 @@ def verification_report(solution: Solution, window: float = WINDOW_S) -> dict:
     windows = window_count(intervals, problem.horizon, window)
     windowed = resimulate_windows(solution, windows=windows)
     open_loop = grip_error(solution)
-    check = solution.verify()
+    check = solution.verify(window=math.inf)
     grip = windowed["grip_position"]
     verification = {
         "final_grip_error_m": windowed["grip_distance"],
