@@ -342,7 +342,8 @@ def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_c
         excess = _excess(values, bc.lower, bc.upper)
         violation[bc.name] = float(excess.max())
         worst_time[bc.name] = None
-        misses[bc.name] = verdict.boundary_miss(bc.name, excess, verdict.boundary_scales(bc, start, end, params, scales))
+        bc_scales = verdict.boundary_scales(bc, start, end, params, scales)
+        misses[bc.name] = verdict.boundary_miss(bc.name, excess, bc_scales)
     peak, simulated_cost = None, None
     if problem.cost is not None and problem.cost.peak is not None:
         r = np.abs(np.real(np.ravel(problem.cost.peak(response))))

@@ -23,7 +23,6 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-
 #: Exponent of the error amplification allowed in one re-simulation window: a window lasts
 #: WINDOW_GROWTH / lambda s for the largest growth rate lambda (1/s) along the motion (e^2 = 7.4).
 WINDOW_GROWTH = 2.0
@@ -137,7 +136,8 @@ class WindowedTrajectory:
         self.segments = list(segments)
         self.windows = np.array([segment.t_start for segment in self.segments])
         self.t_end = self.segments[-1].t_end
-        self.problem, self.params, self.force = (self.segments[0].problem, self.segments[0].params, self.segments[0].force)
+        first = self.segments[0]
+        self.problem, self.params, self.force = first.problem, first.params, first.force
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -235,17 +235,16 @@ def _residual_partials(model, params):
 def _difference_partials(model, params, t, q, qd, u):
     """(d qdd / d q, d qdd / d qd) at one point by central differences of the forward dynamics."""
     n = model.n
+    x = np.concatenate([q, qd]).astype(float)
     columns = []
-    for block in (q, qd):
-        for i in range(n):
-            step = 1e-6 * (1.0 + abs(block[i]))
-            plus, minus = block.copy(), block.copy()
-            plus[i] += step
-            minus[i] -= step
-            args = lambda b: (b, qd) if block is q else (q, b)  # noqa: E731
-            high = model.forward_dynamics(t, *(x[:, None] for x in args(plus)), u, params)
-            low = model.forward_dynamics(t, *(x[:, None] for x in args(minus)), u, params)
-            columns.append(np.ravel(np.real(high - low)) / (2 * step))
+    for i in range(2 * n):
+        step = 1e-6 * (1.0 + abs(x[i]))
+        plus, minus = x.copy(), x.copy()
+        plus[i] += step
+        minus[i] -= step
+        high = model.forward_dynamics(t, plus[:n, None], plus[n:, None], u, params)
+        low = model.forward_dynamics(t, minus[:n, None], minus[n:, None], u, params)
+        columns.append(np.ravel(np.real(high - low)) / (2 * step))
     jac = np.array(columns).T
     return jac[:, :n], jac[:, n:]
 

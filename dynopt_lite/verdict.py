@@ -197,7 +197,8 @@ def cost_miss(simulated: float, claimed: float) -> Miss:
     """The re-simulated cost against the solver's, relative to the solver's |cost|."""
     amount = float(simulated) - float(claimed)
     scale = abs(float(claimed))
-    return Miss("cost", "cost", float(_fraction(abs(amount), scale)), amount, scale, simulated=simulated, claimed=claimed)
+    fraction = float(_fraction(abs(amount), scale))
+    return Miss("cost", "cost", fraction, amount, scale, simulated=simulated, claimed=claimed)
 
 
 def judge(misses: Sequence[Miss], tolerance: float = VERIFICATION_TOLERANCE) -> tuple[bool | None, str]:

@@ -147,6 +147,10 @@ CASES = {
     "zero-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=0),
     "non-integer-samples-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(samples_per_interval=2.5),
     "negative-rtol-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(rtol=-1e-10),
+    "unknown-window-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(window="open"),
+    "non-positive-window-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(window=0.0),
+    "non-number-window-verify": lambda tmp: dl.solve(isolator_problem(), "tr", 11).verify(window=[0.1]),
+    "nan-solver-cost-check-design": lambda tmp: dl.check_design(isolator_problem(), solver_cost=math.nan),
     "one-sample-check-design": lambda tmp: dl.check_design(isolator_problem(), samples=1),
     "wrong-shape-design-check-design": lambda tmp: dl.check_design(isolator_problem(), design=[4.0, 0.4, 1.0]),
     # NaN and infinities

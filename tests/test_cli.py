@@ -24,6 +24,9 @@ from dynopt_lite.io import load_solution
 ROOT = Path(__file__).resolve().parent.parent
 #: a small grid where CD and Spline solve the suspension in well under a second
 NODES = "101"
+#: the default grid, where every formulation's re-simulation verifies (on 101 nodes the grid points
+#: miss the peak seat acceleration by up to 16 %, so the verdict refutes the cost: exit status 3)
+VERIFIED_NODES = "401"
 
 
 def run(capsys, *argv):
@@ -43,12 +46,12 @@ def check_row(row):
 # -- the JSON document and the tables ---------------------------------------------------------------
 def test_solve_json(capsys):
     code, out, err = run(
-        capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi", "--nodes", NODES, "--json"
+        capsys, "solve", "suspension", "--formulation", "cd", "--backend", "casadi", "--nodes", VERIFIED_NODES, "--json"
     )
     assert code == 0, err
     row = json.loads(out)  # exactly one JSON document
     check_row(row)
-    assert (row["formulation"], row["backend"], row["solver"], row["nodes"]) == ("cd", "casadi", "ipopt", 101)
+    assert (row["formulation"], row["backend"], row["solver"], row["nodes"]) == ("cd", "casadi", "ipopt", 401)
     assert row["success"] is True and row["status"] == "Solve_Succeeded"
     assert row["n_variables"] > 0 and row["jac_nnz"] > 0 and row["iterations"] > 0
     assert row["problem"] == "suspension" and row["parameters"] == {}
@@ -57,13 +60,13 @@ def test_solve_json(capsys):
 
 
 def test_solve_table(capsys):
-    code, out, err = run(capsys, "solve", "suspension", "-f", "spline", "--nodes", NODES)
+    code, out, err = run(capsys, "solve", "suspension", "-f", "spline", "--nodes", VERIFIED_NODES)
     assert code == 0, err
     lines = out.splitlines()
     header = lines[0].split()
     assert header[:6] == ["formulation", "backend", "solver", "nodes", "status", "cost"]
     assert lines[1].startswith("-----------")
-    assert lines[2].split()[:4] == ["spline", "casadi", "ipopt", "101"]
+    assert lines[2].split()[:4] == ["spline", "casadi", "ipopt", VERIFIED_NODES]
 
 
 # -- the verdict of the re-simulation and the exit status --------------------------------------------
@@ -138,7 +141,7 @@ def test_compare_json_and_out(capsys, tmp_path):
         "compare",
         "suspension",
         "--nodes",
-        NODES,
+        VERIFIED_NODES,
         "--formulations",
         "cd,spline",
         "--backends",
@@ -186,7 +189,7 @@ def test_python_dash_m(tmp_path):
             "--backend",
             "casadi",
             "--nodes",
-            NODES,
+            VERIFIED_NODES,
             "--json",
         ],
         capture_output=True,
