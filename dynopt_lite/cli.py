@@ -17,10 +17,10 @@ conventional one on a problem without design variables) and a name repeated in `
 
 Progress goes to stderr; stdout gets the aligned tables, or with ``--json`` exactly one JSON document
 (a row object for ``solve``, a list of rows for ``compare``; keys in :mod:`dynopt_lite.compare`).
-``verification`` is the example's a-posteriori check by re-simulation; ``verified`` is the verdict on
-it: false when a constraint group's re-simulated violation exceeds
-:data:`dynopt_lite.compare.VERIFICATION_TOLERANCE` of its limit (``verification_reason`` names the
-group), null when the example gives no limits to judge against. A failed solve prints after the table
+``verification`` is the example's a-posteriori check by re-simulation; ``verified`` is the verdict of
+:meth:`dynopt_lite.Solution.verify`: false when a constraint group, a boundary condition or the cost
+of the re-simulation misses by more than :data:`dynopt_lite.compare.VERIFICATION_TOLERANCE` of its
+scale (``verification_reason`` names it), null when not re-simulated. A failed solve prints after the table
 the worst-violated constraint groups at the grid points (``diagnostics`` in the JSON row).
 
 ``--out DIR`` writes the table (CSV, JSON, text), each Solution (``solution_<formulation>_<backend>.npz``,

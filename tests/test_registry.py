@@ -1,12 +1,7 @@
-"""Registering a new worked example: a cart-pole swing-up, written as a model residual, a problem and
+"""Registering a new worked example: a cart-pole swing-up (the model residual, problem and guess of
+:mod:`dynopt_lite.examples.cartpole`, written as a user writes a new problem) joins the registry with
 one :class:`~dynopt_lite.examples.registry.Example` record, then ``dynopt-lite solve`` and ``compare``
 on it in-process; and the registry's own rules.
-
-The cart (mass mc, position x) carries a pole of length l with a point mass mp at its tip (angle
-theta from hanging down); a horizontal force F on the cart swings the pole up:
-
-    (mc + mp) xdd + mp l cos(theta) thetadd - mp l sin(theta) thetad^2 = F
-    mp l cos(theta) xdd + mp l^2 thetadd + mp g l sin(theta) = 0
 
     minimize integral_0^T F^2 dt  from rest hanging at x = 0 to rest upright at x = d,
     |F| <= 20 N, |x(t_j)| <= 2 m.
@@ -17,63 +12,15 @@ import json
 import numpy as np
 import pytest
 
-from dynopt_lite import xp
 from dynopt_lite.cli import main
 from dynopt_lite.compare import default_nodes, registered_name, solve_row
 from dynopt_lite.examples import EXAMPLES, Example, Parameter, example_of, register, unregister
-from dynopt_lite.models import Model
-from dynopt_lite.problem import Cost, PathConstraint, Problem
+from dynopt_lite.examples.cartpole import CART_LIMIT, CartPole, swing_up_guess, swing_up_problem
 
 NODES = "21"
-CART_LIMIT = 2.0  # m
-
-
-class CartPole(Model):
-    """Cart with a pendulum (point mass at the tip); q = (x m, theta rad), one force F (N) on the cart."""
-
-    name = "cartpole"
-    coordinate_names = ("x", "theta")
-    coordinate_units = ("m", "rad")
-    force_names = ("F",)
-    parameter_units = {"mc": "kg", "mp": "kg", "l": "m", "g": "m/s^2"}
-
-    def __init__(self, cart_mass: float = 1.0, pole_mass: float = 0.3, pole_length: float = 0.5, gravity: float = 9.81):
-        self.parameters = {"mc": cart_mass, "mp": pole_mass, "l": pole_length, "g": gravity}
-        self.validate()
-
-    def residual(self, t, q, qd, qdd, u, p):
-        sin, cos = xp.sin(q[1, :]), xp.cos(q[1, :])
-        moment = p["mp"] * p["l"]
-        cart = (p["mc"] + p["mp"]) * qdd[0, :] + moment * cos * qdd[1, :] - moment * sin * qd[1, :] ** 2 - u[0, :]
-        pole = moment * cos * qdd[0, :] + moment * p["l"] * qdd[1, :] + moment * p["g"] * sin
-        return xp.stack([cart, pole], like=q)
-
-
-def swing_up_problem(pole_length: float = 0.5, horizon: float = 2.0, distance: float = 1.0) -> Problem:
-    """Rest hanging at x = 0 to rest upright at x = distance (m) in ``horizon`` s, least integral of F^2."""
-    return Problem(
-        CartPole(pole_length=pole_length),
-        horizon,
-        force_bounds=([-20.0], [20.0]),
-        initial_state=([0.0, 0.0], [0.0, 0.0]),
-        final_state=([distance, np.pi], [0.0, 0.0]),
-        path_constraints=[PathConstraint("cart_position", lambda r: r.q[0, :], -CART_LIMIT, CART_LIMIT)],
-        cost=Cost(integral=lambda r: r.u[0, :] ** 2),
-        name="cartpole_swing_up",
-    )
-
-
-def swing_up_guess(problem: Problem):
-    """Straight line in (x, theta) from the start to the end state, no force."""
-    end, horizon = np.asarray(problem.final_state[0], dtype=float), problem.horizon
-
-    def at(t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        q = end[:, None] * (t / horizon)[None, :]
-        qd = np.repeat(end[:, None] / horizon, t.size, axis=1)
-        return q, qd, np.zeros_like(q), np.zeros((1, t.size))
-
-    return at
+#: the grid of the compare test: on 21 points CD's quadrature of F^2 is 5.3 % above the integral along
+#: its own force interpolant, so the verdict refutes its cost there; on 41 points TR and CD verify
+COMPARE_NODES = "41"
 
 
 CARTPOLE = Example(
@@ -132,7 +79,7 @@ def test_solve_the_registered_example(cartpole, capsys):
     check = row["verification"]  # re-simulated
     assert {"cart_position", "final_state"} <= set(check["max_violation"])
     assert all(np.isfinite(v) for v in check["max_violation"].values())
-    assert row["verified"] is True, row["verification_reason"]  # judged on the record's limits
+    assert row["verified"] is True, row["verification_reason"]  # judged by Solution.verify
     code, out, err = run(capsys, "solve", "cartpole", "-f", "hs", "--nodes", NODES, "--pole-length", "0.8")
     assert code == 0, err
     assert "cartpole (pole_length = 0.8 m)" in err
@@ -146,7 +93,7 @@ def test_solve_the_registered_example(cartpole, capsys):
 
 
 def test_compare_the_registered_example(cartpole, capsys):
-    code, out, err = run(capsys, "compare", "cartpole", "--formulations", "tr,cd", "--nodes", NODES, "--json")
+    code, out, err = run(capsys, "compare", "cartpole", "--formulations", "tr,cd", "--nodes", COMPARE_NODES, "--json")
     assert code == 0, err
     rows = json.loads(out)
     assert [row["formulation"] for row in rows] == ["tr", "cd"]

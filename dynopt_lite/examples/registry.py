@@ -9,8 +9,8 @@ table of its own:
 * the default grid, the initial guess (one kind: ``initial_guess(problem)`` returns a callable
   t -> (q, qd, qdd, u), as :func:`dynopt_lite.solve` accepts), formulation and solver options;
 * the a-posteriori check of a solution as row entries (``verification``), the row keys it adds, the
-  verification entry and footnote of the table, and the group limits that the per-cent column and the
-  ``verified`` verdict of a row are measured against;
+  verification entry and footnote of the table, and the group limits that the per-cent column of the
+  table is measured against (a row's ``verified`` verdict is :meth:`dynopt_lite.Solution.verify`'s);
 * the command-line parameters: builder keyword, flag, SI unit, default and allowed range.
 
 Adding an example is one module that defines its record and one :func:`register` line (see
@@ -111,8 +111,8 @@ class Example:
     table_note : str
         Footnote of the table (units of the cost and the checks).
     group_limits : callable(problem) -> {group: limit, SI}, optional
-        Limits of the constraint groups that the re-simulation is judged against (per-cent column
-        and the ``verified`` verdict). None: the example's checks are reported, not judged.
+        Limits of the constraint groups for the table's per-cent column (the ``verified`` verdict
+        of a row comes from :meth:`dynopt_lite.Solution.verify`, for every problem). None: no column.
     parameters : tuple of Parameter
         Builder keywords exposed on the command line.
     """
