@@ -46,9 +46,14 @@ Verification
 re-simulation grows about 25-fold per 0.1 s late in the step), so the landing error depends on the
 accuracy of the torque interpolant far more than the cost does: within 2 cm only for the
 fourth-order trajectories (HS from 81 nodes, Hermite from 41) and for TR/Newmark from 321 nodes.
+The verdict of a row (:meth:`Solution.verify`) re-simulates in windows instead, started from the grid
+states and sized from the walker's largest growth rate along the step (about 58 1/s with the torques
+held fixed: windows of about 0.035 s), which judges the transcription rather than the instability.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -352,8 +357,10 @@ def admissibility(solution: Solution, samples_per_interval: int = 10) -> dict:
 
 
 def resimulation_check(solution: Solution) -> dict:
-    """The step re-simulated (:meth:`Solution.verify`: forward dynamics from the solution's own initial
-    state with its torque interpolant, stopped at T) against the two things the step must achieve.
+    """The step re-simulated open loop (:meth:`Solution.verify` with ``window=math.inf``: forward
+    dynamics from the solution's own initial state with its torque interpolant, stopped at T) against
+    the two things the step must achieve. The walker is open-loop unstable, so these numbers grow
+    with every error of the replay; the verdict of a row re-simulates in windows instead.
 
     Returns
     -------
@@ -366,7 +373,7 @@ def resimulation_check(solution: Solution) -> dict:
     """
     problem = solution.problem
     model: Gait = problem.model
-    trajectory = solution.verify().trajectory
+    trajectory = solution.verify(window=math.inf).trajectory
     q, qd, _, _ = trajectory(np.array([problem.horizon]))
     foot = np.asarray(model.swing_foot_position(q))[:, 0]
     error = foot - [_step_length_of(problem), 0.0]
@@ -395,7 +402,8 @@ def verification_report(solution: Solution) -> dict:
     (heel_strike of the re-simulated end state minus the solution's initial state),
     ``grid_periodicity_residual`` (the same at the grid), ``admissible`` and ``admissibility`` (name ->
     bool, :data:`ADMISSIBILITY_CHECKS`), and ``max_violation`` (worst violation of each constraint group
-    in the re-simulation, SI).
+    in the re-simulation of :meth:`Solution.verify`, in windows sized from the walker's growth rate,
+    the one the row's verdict judges; SI).
     """
     check = resimulation_check(solution)
     report = admissibility(solution)
