@@ -8,7 +8,10 @@ Grids and what the assertions rest on (IPOPT from the examples' initial guesses,
   21 nodes; lesson 10 allows 8 % at 11 nodes). The optimal torques re-simulated in 0.1 s windows from
   the grid states end 1.6 mm from the target (CD: 4.7 mm at 11 nodes), well inside the task's 1 cm;
   the open-loop replay of the whole second ends 0.58 m off (errors grow like exp(20 t)), which the row
-  reports separately. With a 5 kg load the effort is 0.0960 s (2.5 times the 2 kg effort).
+  reports separately. With a 5 kg load the effort is 0.0960 s (2.5 times the 2 kg effort). The verdict
+  of ``verify()`` (windows of 2 / lambda from the growth rate lambda of about 25 1/s: one 0.1 s interval
+  each) refutes both: the re-simulated state at the window ends misses the grid state by 41 % (2 kg)
+  and 78 % (5 kg) of the range of the joint velocities, so the rows are "not verified", exit status 3.
 - gait, HS at 21 nodes: 38 iterations, J = 1206.9 at V = 1.2 m/s and 2040.6 N^2 m^2 s at 1.5 m/s.
 - failed solves: --max-iter 3 (suspension CD at 101 nodes, the gait HS at 21 nodes): the equations of
   motion are the worst-violated group.
@@ -53,7 +56,7 @@ def arm_row():
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main(["solve", "arm", "--formulation", "tr", "--nodes", ARM_NODES, "--json"])
-    assert code == 0, err.getvalue()
+    assert code == 3, err.getvalue()  # solved, not verified (see the module docstring)
     assert "arm: tr on casadi (ipopt), 11 nodes" in err.getvalue()
     return json.loads(out.getvalue())
 
@@ -70,6 +73,7 @@ def test_solve_arm_json(arm_row):
         11,
     )
     assert row["success"] and row["design"] == {} and row["diagnostics"] == []
+    assert row["verified"] is False and "state_defect" in row["verification_reason"]
     assert row["cost"] == pytest.approx(EFFORT_LIMIT, rel=EFFORT_RTOL_TR_11)
     grip = row["final_grip_position"]
     assert len(grip) == 3 and all(math.isfinite(v) for v in grip)
@@ -92,7 +96,7 @@ def test_load_changes_the_effort_and_table(capsys, arm_row):
     """``--load 5`` in the human output: the table's cost and windowed grip error, and the note on the
     open loop."""
     code, out, err = run(capsys, "solve", "arm", "-f", "tr", "--nodes", ARM_NODES, "--load", "5")
-    assert code == 0, err
+    assert code == 3, err  # solved, not verified
     assert "arm (load_mass = 5 kg)" in err
     lines = out.splitlines()
     assert lines[0].split()[:6] == ["formulation", "backend", "solver", "nodes", "status", "cost"]

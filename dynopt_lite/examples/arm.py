@@ -54,6 +54,7 @@ from .. import xp
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
+from ..simulation import growth_rates
 from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
@@ -209,30 +210,15 @@ def grip_error(solution: Solution) -> dict:
 
 
 # -- re-simulation in windows (the arm is open-loop unstable: see the module docstring) ---------
-@lru_cache(maxsize=4)
-def _linearization_function(data: ArmData) -> ca.Function:
-    """(q, qd, tau, load_mass) -> (d qdd / d q, d qdd / d qd) of the forward dynamics."""
-    q, qd, tau = (ca.SX.sym(name, N_JOINTS) for name in ("q", "qd", "tau"))
-    load = ca.SX.sym("load_mass")
-    qdd = forward_dynamics(q, qd, tau, load, model=data)
-    return ca.Function("arm_linearization", [q, qd, tau, load], [ca.jacobian(qdd, q), ca.jacobian(qdd, qd)])
-
-
 def open_loop_growth_rates(solution: Solution) -> np.ndarray:
     """Largest real part of the eigenvalues of the open-loop linearization (torques held fixed),
-    1/s, at every grid point: x = (q, qd), d(delta x)/dt = [[0, I], [dqdd/dq, dqdd/dqd]] delta x.
+    1/s, at every grid point: x = (q, qd), d(delta x)/dt = [[0, I], [dqdd/dq, dqdd/dqd]] delta x
+    (:func:`dynopt_lite.simulation.growth_rates`, from which :meth:`Solution.verify` sizes its windows).
 
     Positive values mean that small errors grow like exp(rate t) when the optimal torques are
-    replayed without feedback (what :meth:`Solution.verify` does).
+    replayed without feedback (``verify(window=math.inf)``).
     """
-    arm = solution.problem.model
-    jac, load = _linearization_function(arm.data), float(arm.parameters["load_mass"])
-    rates = []
-    for k in range(solution.nodes):
-        d_q, d_qd = (m.full() for m in jac(solution.q[:, k], solution.qd[:, k], solution.u[:, k], load))
-        A = np.block([[np.zeros((N_JOINTS, N_JOINTS)), np.eye(N_JOINTS)], [d_q, d_qd]])
-        rates.append(np.max(np.linalg.eigvals(A).real))
-    return np.array(rates)
+    return growth_rates(solution.problem, solution.design_vector, solution.t, solution.q, solution.qd, solution.u)
 
 
 @lru_cache(maxsize=4)
