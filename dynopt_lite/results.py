@@ -145,8 +145,11 @@ class Solution:
 
     def growth_rate(self) -> float:
         """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed) over
-        the grid points, 1/s (:func:`dynopt_lite.simulation.growth_rates`)."""
-        return float(np.max(growth_rates(self.problem, self.design_vector, self.t, self.q, self.qd, self.u)))
+        the grid points, 1/s (:func:`dynopt_lite.simulation.growth_rates`); NaN when no point has a
+        finite linearization (then ``verify`` replays in one window)."""
+        rates = growth_rates(self.problem, self.design_vector, self.t, self.q, self.qd, self.u)
+        finite = rates[np.isfinite(rates)]
+        return float(finite.max()) if finite.size else math.nan
 
     def verify(
         self, samples_per_interval: int = 20, rtol: float = 1e-10, atol: float = 1e-12, window="auto"

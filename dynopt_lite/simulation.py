@@ -192,7 +192,8 @@ def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts
 
 def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
     """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed), 1/s, at
-    each of the K points ``t`` (K,), ``q``, ``qd`` (n, K), ``u`` (nu, K): see the module docstring.
+    each of the K points ``t`` (K,), ``q``, ``qd`` (n, K), ``u`` (nu, K): see the module docstring;
+    NaN at a point whose state or linearization is not finite.
 
     The partial derivatives of the residual come from CasADi (exact); a residual that cannot take
     symbols falls back to central differences of :meth:`Model.forward_dynamics`."""
@@ -206,9 +207,11 @@ def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
         partials = _residual_partials(model, params)
     except Exception:  # noqa: BLE001 - the residual needs numeric time: differences instead
         partials = None
-    rates = np.empty(t.size)
+    rates = np.full(t.size, np.nan)
     for k in range(t.size):
         uk = u[:, k : k + 1] if nu else None
+        if not (np.all(np.isfinite(q[:, k])) and np.all(np.isfinite(qd[:, k]))):
+            continue
         if partials is not None:
             args = [float(t[k]), q[:, k], qd[:, k], np.zeros(n)] + ([uk] if nu else [])
             mass, bias = (m.full() for m in partials(*args)[:2])
@@ -218,7 +221,8 @@ def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
         else:
             d_q, d_qd = _difference_partials(model, params, t[k : k + 1], q[:, k], qd[:, k], uk)
         A = np.block([[np.zeros((n, n)), np.eye(n)], [d_q, d_qd]])
-        rates[k] = float(np.max(np.linalg.eigvals(A).real))
+        if np.all(np.isfinite(A)):
+            rates[k] = float(np.max(np.linalg.eigvals(A).real))
     return rates
 
 
