@@ -212,14 +212,17 @@ def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
         uk = u[:, k : k + 1] if nu else None
         if not (np.all(np.isfinite(q[:, k])) and np.all(np.isfinite(qd[:, k]))):
             continue
-        if partials is not None:
-            args = [float(t[k]), q[:, k], qd[:, k], np.zeros(n)] + ([uk] if nu else [])
-            mass, bias = (m.full() for m in partials(*args)[:2])
-            qdd = np.linalg.solve(mass, -bias)
-            d_q, d_qd = (m.full() for m in partials(*(args[:3] + [qdd] + args[4:]))[2:])
-            d_q, d_qd = -np.linalg.solve(mass, d_q), -np.linalg.solve(mass, d_qd)
-        else:
-            d_q, d_qd = _difference_partials(model, params, t[k : k + 1], q[:, k], qd[:, k], uk)
+        try:
+            if partials is not None:
+                args = [float(t[k]), q[:, k], qd[:, k], np.zeros(n)] + ([uk] if nu else [])
+                mass, bias = (m.full() for m in partials(*args)[:2])
+                qdd = np.linalg.solve(mass, -bias)
+                d_q, d_qd = (m.full() for m in partials(*(args[:3] + [qdd] + args[4:]))[2:])
+                d_q, d_qd = -np.linalg.solve(mass, d_q), -np.linalg.solve(mass, d_qd)
+            else:
+                d_q, d_qd = _difference_partials(model, params, t[k : k + 1], q[:, k], qd[:, k], uk)
+        except np.linalg.LinAlgError:  # a singular mass matrix: no linearization at this point
+            continue
         A = np.block([[np.zeros((n, n)), np.eye(n)], [d_q, d_qd]])
         if np.all(np.isfinite(A)):
             rates[k] = float(np.max(np.linalg.eigvals(A).real))
