@@ -25,9 +25,9 @@ is divided by a *scale* of that quantity, and the optimum is verified when no su
   the dynamics shows.
 
 A row whose scale is zero (it does not move with the motion and has no non-zero bound) is judged in
-its own SI unit. :func:`judge` turns the misses into ``(verified, reason)``; the reason names every
-quantity beyond the tolerance (constraint groups and boundary conditions first, largest first, then
-the cost), by how much and when.
+its own SI unit. :func:`judge` turns the misses into ``(verified, reason)``; the reason names the
+quantities beyond the tolerance (constraint groups, boundary conditions and the state defect first,
+largest first, then the cost; three at most, and how many more), by how much and when.
 """
 
 from __future__ import annotations
