@@ -46,11 +46,30 @@ def test_quickstart_has_exactly_two_commands():
     assert "pytest" in commands[1] and "[test]" in commands[1]
 
 
+#: what .ci/run may export before the README's test command: nothing that changes what runs or computes
+HARMLESS_VARIABLES = {"CI", "PIP_DISABLE_PIP_VERSION_CHECK", "MPLBACKEND"}
+
+
 def test_ci_runs_the_readme_test_command_in_a_fresh_venv():
     script = (ROOT / ".ci" / "run").read_text()
-    assert quickstart_commands()[1] in script.splitlines()
+    lines = script.splitlines()
+    assert quickstart_commands()[1] in lines  # the README's line, character for character
     assert "python3 -m venv" in script
-    assert "exit 1" in script.split("-eq 5", 1)[1].split("fi", 1)[0]
+    assert "-eq 5" in script and "echo 1" in script.split("-eq 5", 1)[1].split("fi", 1)[0]
+
+
+def test_ci_sets_nothing_before_the_readme_command_that_changes_the_run():
+    """Before the README's test command .ci/run exports only variables that change no result, and
+    prefixes no command with an assignment: CI tests what a student runs."""
+    lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    before = lines[: lines.index(quickstart_commands()[1])]
+    for line in before:
+        code = line.split("#", 1)[0].strip()
+        if code.startswith("export "):
+            names = {word.split("=", 1)[0] for word in code.split()[1:]}
+            assert names <= HARMLESS_VARIABLES, f".ci/run exports {names - HARMLESS_VARIABLES} before the test command"
+        assert not re.match(r"^(DYNOPT_LITE_\w+|OPENBLAS_\w+|OMP_\w+|MKL_\w+)=", code), line
+    assert not any("DYNOPT_LITE" in line or "OPENBLAS" in line for line in before if not line.lstrip().startswith("#"))
 
 
 def test_notebooks_are_stored_without_outputs():
@@ -110,3 +129,42 @@ def test_ci_lints_and_checks_the_format_after_installing():
     install = script.index(quickstart_commands()[1])
     assert any(line.startswith("ruff check .") for line in script[install:])
     assert any(line.startswith("ruff format --check .") for line in script[install:])
+
+
+#: The line that stamps a measurement in benchmarks/README.md: the commit and the date it ran at.
+MEASUREMENT_STAMP = re.compile(r"^Measured at commits? [0-9a-f]{7,40}\b.*\(\d{4}-\d{2}-\d{2}")
+TABLE_SEPARATOR = re.compile(r"^\|(\s*:?-+:?\s*\|)+\s*$")
+
+
+def unstamped_tables(text: str) -> list[str]:
+    """The Markdown tables of ``text`` (outside fenced code) with no stamp line between the heading
+    before them and the table, each as ``"line N: heading"``."""
+    lines, fenced, heading, since_heading, missing = text.splitlines(), False, "(no heading)", [], []
+    for number, line in enumerate(lines, 1):
+        if line.startswith("```"):
+            fenced = not fenced
+            continue
+        if fenced:
+            continue
+        if line.startswith("#"):
+            heading, since_heading = line, []
+            continue
+        is_table = line.startswith("|") and number < len(lines) and TABLE_SEPARATOR.match(lines[number])
+        if is_table and not (since_heading and since_heading[-1].startswith("|")):
+            if not any(MEASUREMENT_STAMP.match(previous) for previous in since_heading):
+                missing.append(f"line {number}: {heading}")
+        since_heading.append(line)
+    return missing
+
+
+def test_unstamped_tables_finds_a_table_without_its_commit():
+    stamped = "## A\n\nMeasured at commit abc1234 (2026-12-18), by `python benchmarks/x.py`:\n\n| a |\n|---|\n| 1 |\n"
+    assert unstamped_tables(stamped) == []
+    assert unstamped_tables("## B\n\ntext\n\n| a |\n|---|\n| 1 |\n") == ["line 5: ## B"]
+    assert unstamped_tables(stamped + "\n## C\n\n| b |\n|---|\n") == ["line 11: ## C"]
+    assert unstamped_tables("## D\n\n```\n| a |\n|---|\n```\n") == []
+
+
+def test_every_benchmark_table_names_the_commit_it_was_measured_at():
+    missing = unstamped_tables((ROOT / "benchmarks" / "README.md").read_text())
+    assert not missing, "tables of benchmarks/README.md without a 'Measured at commit' line:\n" + "\n".join(missing)
