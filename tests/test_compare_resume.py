@@ -137,7 +137,8 @@ def test_killed_process_keeps_its_finished_rows(tmp_path):
         text=True,
         timeout=900,
     )
-    assert done.returncode == 0, done.stderr
+    # 3: every solve succeeds, but 101 points under-resolve the suspension, so some rows are not verified
+    assert done.returncode in (0, 3), done.stderr
     assert f"reused {len(kept)} finished row(s)" in done.stderr
     assert all(name in done.stderr for name in kept)
     assert [row["formulation"] for row in json.loads(done.stdout)] == ["cd", "spline", "hs"]
