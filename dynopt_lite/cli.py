@@ -4,6 +4,8 @@
                               [--max-iter K] [--json] [--out DIR] [--quiet]
     dynopt-lite compare PROBLEM [--nodes N] [--formulations F1,F2,...] [--backends B1,B2] [PROBLEM OPTIONS]
                                 [--max-iter K] [--json] [--out DIR] [--quiet]
+    dynopt-lite sweep PROBLEM --param NAME=START:STOP:COUNT [--param ...] [--starts K] [--continuation NAME]
+                              [--out DIR] [--scheduler ADDRESS] [--workers N] [--json]  (dynopt_lite.studies.command)
     dynopt-lite list
 
 The problems are the registered examples (:mod:`dynopt_lite.examples.registry`; ``dynopt-lite list``
@@ -94,7 +96,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Optimization-based formulations for dynamic response "
         "optimization (Wang & Arora): solve and compare the worked examples.",
     )
-    commands = parser.add_subparsers(dest="command", metavar="{solve,compare,list}", parser_class=_Parser)
+    commands = parser.add_subparsers(dest="command", metavar="{solve,compare,sweep,list}", parser_class=_Parser)
     commands.required = True
     problems = ", ".join(EXAMPLES)
 
@@ -141,6 +143,9 @@ def _build_parser() -> argparse.ArgumentParser:
                 ),
             )
 
+    from .studies.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(commands)
     commands.add_parser("list", help="list problems, problem options, formulations, backends and solvers")
     return parser
 
@@ -220,6 +225,13 @@ def _list() -> int:
     return EXIT_OK
 
 
+def _sweep(args) -> int:
+    """``dynopt-lite sweep``: a parameter study (:mod:`dynopt_lite.studies.command`)."""
+    from .studies.command import run
+
+    return run(args)
+
+
 def _run(args) -> int:
     from . import compare as harness
     from .examples import get_example
@@ -227,6 +239,8 @@ def _run(args) -> int:
 
     if args.command == "list":
         return _list()
+    if args.command == "sweep":
+        return _sweep(args)
     example = get_example(args.problem)
     parameters, given = _problem_parameters(args, example)
     nodes = _positive_int("--nodes", args.nodes)

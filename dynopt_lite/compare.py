@@ -105,6 +105,8 @@ __all__ = [
     "solve_row",
     "row_from_solution",
     "row_key",
+    "error_row",
+    "Checkpoint",
     "get_problem",
     "registered_name",
     "default_nodes",
@@ -482,6 +484,12 @@ class _Checkpoint:
         text = json.dumps({"key": key, "row": row}, indent=1, allow_nan=False)
         _write_atomically(path, lambda temporary: temporary.write_text(text))
         return path
+
+
+#: Public names of the row builder of a raised solve and of the checkpoint folder, for the parameter
+#: studies (:mod:`dynopt_lite.studies`), which store their rows the same way.
+error_row = _error_row
+Checkpoint = _Checkpoint
 
 
 def compare(
