@@ -16,6 +16,15 @@ from .solvers import SOLVERS
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    """``dl.sweep``: the parameter studies (:mod:`dynopt_lite.studies`), imported when first used."""
+    if name == "sweep":
+        from .studies import sweep
+
+        return sweep
+    raise AttributeError(f"module 'dynopt_lite' has no attribute {name!r}")
+
 __all__ = [
     "solve",
     "simulate_formulation",
@@ -35,4 +44,5 @@ __all__ = [
     "Verification",
     "FORMULATIONS",
     "SOLVERS",
+    "sweep",
 ]

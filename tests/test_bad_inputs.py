@@ -320,3 +320,18 @@ def test_failure_message_leaves_out_round_off():
     success, status, message = verdict(raw, {"defect_qd": 5e-10}, {"defect_qd": 0.5}, False)
     assert (success, status) == (False, "infeasible_at_grid")
     assert "worst violated groups: defect_qd by 5e-10 at t = 0.5 s" in message
+
+
+CASES.update(
+    {
+        # the parameter studies (dynopt_lite.studies): the grid is refused before any worker starts
+        "cli-sweep-unknown-parameter": lambda tmp: _cli("sweep", "isolator", "--param", "stiffness=1:2:3"),
+        "cli-sweep-bad-range": lambda tmp: _cli("sweep", "isolator", "--param", "displacement_limit=0.4:0.5"),
+        "cli-sweep-count-below-one": lambda tmp: _cli("sweep", "isolator", "--param", "displacement_limit=0.4:0.5:0"),
+        "cli-sweep-unknown-problem": lambda tmp: _cli("sweep", "nosuch", "--param", "speed=1:2:3"),
+        "cli-sweep-out-of-range": lambda tmp: _cli("sweep", "gait", "--param", "speed=0.1:1:3"),
+        "cli-sweep-unknown-continuation": lambda tmp: _cli(
+            "sweep", "isolator", "--param", "displacement_limit=0.4:0.5:2", "--continuation", "speed"
+        ),
+    }
+)

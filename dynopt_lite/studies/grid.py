@@ -114,7 +114,7 @@ def _builder_keywords(build) -> tuple[str, ...] | None:
 def check_parameters(problem: str, parameters: Mapping) -> dict:
     """The study's parameter grid as ``{name: [float, ...]}``, each name and value checked.
 
-    Names must be builder keywords of the example; values of a command-line parameter of the
+    Names must be numeric builder keywords of the example; values of a command-line parameter of the
     example must lie in its range. The problem is built once at the first value of each name, so
     that a builder with ``**keywords`` (the suspension's limits) rejects unknown names here."""
     example = get_example(problem)

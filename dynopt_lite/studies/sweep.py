@@ -42,7 +42,7 @@ from .grid import Point, check_parameters, expand_grid
 from .starts import start_specs
 from .task import point_problem, solution_from_bytes, solve_point
 
-__all__ = ["sweep", "SweepResult", "Progress", "format_sweep_table"]
+__all__ = ["sweep", "SweepResult", "Progress", "format_sweep_table", "admissible"]
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,7 @@ class SweepResult:
                 "cost": group[0]["cost"],
                 "count": len(group),
                 "starts": [row["start"].get("index", 0) for row in group],
-                "admissible": [_admissible(row) for row in group],
+                "admissible": [admissible(row) for row in group],
             }
             for group in groups
         ]
@@ -165,7 +165,9 @@ class SweepResult:
         return format_sweep_table(self.rows)
 
 
-def _admissible(row: Mapping) -> bool | None:
+def admissible(row: Mapping) -> bool | None:
+    """The verdict on a row's optimum: the example's ``admissible`` entry of its verification when it
+    gives one (the gait's), else the row's ``verified``."""
     verification = row.get("verification") or {}
     if isinstance(verification, Mapping) and "admissible" in verification:
         return bool(verification["admissible"])
@@ -325,6 +327,18 @@ def sweep(
         return _run(dask_client, points, keys, store, solver_options, verify, retries, solutions, progress)
 
 
+def _stored(store, key, point):
+    """The stored ``(row, solution)`` of a point, or None (no store, not stored, or a point whose
+    problem cannot be built, which its task reports as a failed row)."""
+    if store is None:
+        return None
+    try:
+        problem = point_problem(point)[0]
+    except (TypeError, ValueError):
+        return None
+    return store.load(key, problem)
+
+
 def _run(client, points, keys, store, solver_options, verify, retries, keep, progress) -> SweepResult:
     from distributed import as_completed
 
@@ -334,7 +348,7 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
     futures = {}
     pending = []
     for point, key in zip(points, keys):
-        stored = store.load(key, point_problem(point)[0]) if store is not None else None
+        stored = _stored(store, key, point)
         if stored is not None:
             row, solution = stored
             path = store.path(key)
@@ -397,8 +411,9 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
             point = futures[future.key]
             result = future.result()
             row = result["row"]
-            problem = point_problem(point)[0]
-            solution = solution_from_bytes(result["solution"], problem) if result["solution"] is not None else None
+            solution = None
+            if result["solution"] is not None:
+                solution = solution_from_bytes(result["solution"], point_problem(point)[0])
             if store is not None:
                 store.save(keys[point.index], row, solution)
             rows[point.index] = row
