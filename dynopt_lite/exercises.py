@@ -692,3 +692,7 @@ def _ex_12_3():
     transcription = transcribe(suspension_problem(), "cd", DEFAULT_NODES)
     lower, upper = transcription.constraint_bounds()
     return (transcription.layout.size, int(np.sum(lower == upper)), int(np.sum(lower != upper)))
+
+
+# lesson 13 (parameter studies): its exercises are registered by a module of their own
+from . import exercises_studies  # noqa: E402, F401
