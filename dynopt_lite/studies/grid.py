@@ -69,7 +69,8 @@ class Point:
 
 
 def parse_range(text: str) -> tuple[str, list[float]]:
-    """``NAME=START:STOP:COUNT`` (COUNT evenly spaced values from START to STOP, ends included) or
+    """``NAME=START:STOP:COUNT`` (COUNT evenly spaced values from START to STOP, ends included, rounded
+    to 12 significant digits) or
     ``NAME=VALUE``, as ``(name, values)``; a ValueError names what is wrong."""
     if not isinstance(text, str) or "=" not in text:
         raise ValueError(f"--param must be NAME=START:STOP:COUNT or NAME=VALUE; got {text!r}")
@@ -95,7 +96,8 @@ def parse_range(text: str) -> tuple[str, list[float]]:
         raise ValueError(f"--param {name}: COUNT must be an integer >= 1; got {count}")
     if count == 1:
         return name, [numbers[0]]
-    return name, [float(v) for v in np.linspace(numbers[0], numbers[1], count)]
+    # 12 significant digits: 0.35:0.5:4 gives 0.4, not 0.39999999999999997, as typed values would be
+    return name, [float(f"{v:.12g}") for v in np.linspace(numbers[0], numbers[1], count)]
 
 
 def _builder_keywords(build) -> tuple[str, ...] | None:
