@@ -86,7 +86,7 @@ def test_isolator_front_is_monotone_and_its_multiplier_slopes_match_the_differen
     assert compared, result.table()
     for entry in compared:
         assert entry["slope"] < 0
-        assert entry["relative_difference"] < 0.05, entry
+        assert entry["agrees"], entry
     assert "active set" in result.table().splitlines()[0]
 
 
@@ -216,3 +216,35 @@ def test_without_dask_the_command_exits_2_naming_the_extra():
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and 'pip install "dynopt-lite[sweep]"' in lines[0], done.stderr
+
+
+@pytest.mark.slow
+def test_the_suspension_front_on_two_workers_from_the_command_line():
+    """Issue 24's acceptance: ``dynopt-lite sweep suspension --param suspension_stroke=...`` with 8
+    points on 2 workers: every point succeeds and verifies, the front is monotone, and each point's
+    multiplier slope agrees with the central difference of its neighbours within 5 % wherever the
+    active set is the same at the three points (the table marks where it changes)."""
+    from dynopt_lite.studies import SweepResult
+
+    code, out, err = _cli(
+        "sweep",
+        "suspension",
+        "--param",
+        "suspension_stroke=0.046:0.053:8",
+        "--formulations",
+        "hs",
+        "--nodes",
+        "101",
+        "--workers",
+        "2",
+        "--json",
+    )
+    assert code == 0, err
+    rows = json.loads(out)
+    assert len(rows) == 8 and all(row["success"] and row["verified"] for row in rows)
+    front = SweepResult(rows=rows, points=[]).front("suspension_stroke")
+    costs = [entry["cost"] for entry in front]
+    assert all(later <= earlier * (1 + 1e-6) for earlier, later in zip(costs, costs[1:])), costs
+    for entry in front:
+        if entry["same_active_set"]:
+            assert entry["agrees"], entry

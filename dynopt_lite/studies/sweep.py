@@ -90,13 +90,15 @@ class SweepResult:
     wall_time_s: float = 0.0
     reused_points: list[int] = field(default_factory=list)
 
-    def front(self, parameter: str, **where) -> list[dict]:
+    def front(self, parameter: str, rtol: float = 0.05, **where) -> list[dict]:
         """The optimal cost along ``parameter`` for the rows matching ``where`` (row keys or
         parameter names, e.g. ``formulation="hs"``), sorted by the parameter: ``{value, cost, slope,
         central_difference, same_active_set, relative_difference, success}`` per point.
         ``central_difference`` is (J(i+1) - J(i-1)) / (p(i+1) - p(i-1)) at interior points;
         ``same_active_set`` says whether the three points have the same active set;
-        ``relative_difference`` is |slope - central difference| / |central difference|."""
+        ``relative_difference`` is |slope - central difference| / |central difference|, and
+        ``agrees`` says whether |slope - central difference| <= ``rtol`` |central difference| +
+        1e-6 |J*| / (p(i+1) - p(i-1)) (the second term for a flat front, where both are round-off)."""
         rows = [
             row
             for row in self.rows
@@ -115,6 +117,7 @@ class SweepResult:
                 "central_difference": None,
                 "same_active_set": None,
                 "relative_difference": None,
+                "agrees": None,
             }
             if 0 < i < len(rows) - 1:
                 before, after = rows[i - 1], rows[i + 1]
@@ -126,8 +129,10 @@ class SweepResult:
                         before.get("active_set") == row.get("active_set") == after.get("active_set")
                     )
                     cd, slope = entry["central_difference"], entry["slope"]
-                    if cd is not None and slope is not None and cd != 0:
-                        entry["relative_difference"] = abs(slope - cd) / abs(cd)
+                    if cd is not None and slope is not None:
+                        if cd != 0:
+                            entry["relative_difference"] = abs(slope - cd) / abs(cd)
+                        entry["agrees"] = bool(abs(slope - cd) <= rtol * abs(cd) + 1e-6 * abs(row["cost"]) / abs(dp))
             out.append(entry)
         return out
 

@@ -44,10 +44,10 @@ from ..formulations import SIMULTANEOUS, formulation_entry
 from .grid import Point
 from .starts import perturbed_start
 
-#: A group is active when the sum of |mu| over its rows exceeds this fraction of max(1, |J*|).
-ACTIVE_MULTIPLIER = 1e-6
+#: An arc of a constraint group is active when its weight (:func:`active_set`) exceeds this fraction of |J*|.
+ACTIVE_WEIGHT = 1e-4
 
-__all__ = ["ACTIVE_MULTIPLIER", "solve_point", "study_row", "multiplier_slope", "active_set"]
+__all__ = ["ACTIVE_WEIGHT", "solve_point", "study_row", "multiplier_slope", "active_set"]
 
 
 def study_row(point: Point, solution=None, error: BaseException | None = None, verify: bool = True, **study) -> dict:
@@ -77,30 +77,57 @@ def study_row(point: Point, solution=None, error: BaseException | None = None, v
     return row
 
 
-def active_set(solution) -> list[str]:
-    """The active set of an optimum by constraint episode: ``"group x runs"`` for every inequality
-    group (and variable-bound block) with non-negligible multipliers (:data:`ACTIVE_MULTIPLIER`),
-    ``runs`` the number of separate stretches of the grid where its rows are active (rows at most
-    one grid point apart are one stretch). Two optima with the same active set have the same groups
-    active over the same number of arcs, the condition under which J* is smooth in a bound between
-    them; which grid points an arc covers may move."""
-    threshold = ACTIVE_MULTIPLIER * max(1.0, abs(solution.cost or 0.0))
+def _bound_scale(lower, upper) -> float:
+    """The size of a group's bounds (the largest finite |bound|), 1 when every bound is 0 or infinite."""
+    values = np.abs(
+        np.concatenate([np.ravel(np.asarray(lower, dtype=float)), np.ravel(np.asarray(upper, dtype=float))])
+    )
+    values = values[np.isfinite(values) & (values > 0)]
+    return float(values.max()) if values.size else 1.0
+
+
+def _group_scales(solution) -> dict:
+    """Bound size of every inequality group and bound block of the solution's problem (cost units
+    for the min-max group, whose multipliers sum to 1)."""
     problem = solution.problem
-    inequality = {g.name for g in problem.path_constraints} | {g.name for g in problem.design_constraints}
-    inequality |= {b.name for b in problem.boundary_conditions if np.any(np.asarray(b.lower) != np.asarray(b.upper))}
-    if getattr(problem.cost, "peak_name", None):
-        inequality.add(problem.cost.peak_name)
+    scales = {
+        g.name: _bound_scale(g.lower, g.upper)
+        for g in [*problem.path_constraints, *problem.design_constraints, *problem.boundary_conditions]
+        if not np.all(np.asarray(g.lower, dtype=float) == np.asarray(g.upper, dtype=float))
+    }
+    if problem.design:
+        scales["bounds:design"] = _bound_scale([d.lower for d in problem.design], [d.upper for d in problem.design])
+    if problem.model.nu and problem.force_bounds is not None:
+        scales["bounds:u"] = _bound_scale(*problem.force_bounds)
+    if getattr(problem.cost, "peak", None) is not None:
+        scales[problem.cost.peak_name] = max(abs(float(solution.cost or 0.0)), 1e-300)
+    return scales
+
+
+def active_set(solution) -> list[str]:
+    """The active set of an optimum by constraint arc: ``"group xK"`` for every inequality group (and
+    bound block) active on K separate stretches of the grid (rows at most one grid point apart are one
+    stretch). A stretch counts when its weight, the sum of |mu| over its rows times the size of the
+    group's bounds (about the change of J* if those bounds were relaxed fully), exceeds
+    :data:`ACTIVE_WEIGHT` |J*|, so that the interior-point method's near-zero multipliers of inactive rows
+    do not count. Two optima with the same active set have the same groups active over the same
+    number of arcs, the condition under which J* is smooth in a bound between them; which grid points
+    an arc covers may move."""
+    scales = _group_scales(solution)
+    threshold = ACTIVE_WEIGHT * max(abs(float(solution.cost or 0.0)), 1e-12)
     out = []
     for name, mu in solution.multipliers.items():
-        if name not in inequality and not name.startswith("bounds:"):
+        if name not in scales:
             continue
-        mu = np.asarray(mu, dtype=float).ravel()
-        rows = np.flatnonzero(np.abs(mu) > threshold)
+        mu = np.abs(np.asarray(mu, dtype=float).ravel())
+        rows = np.flatnonzero(mu * scales[name] > threshold * 1e-3)
         if rows.size == 0:
             continue
         per_node = max(1, mu.size // int(solution.nodes))
-        runs = 1 + int(np.sum(np.diff(rows) > 2 * per_node))
-        out.append(f"{name} x{runs}")
+        arcs = np.split(rows, np.flatnonzero(np.diff(rows) > 2 * per_node) + 1)
+        count = sum(float(np.sum(mu[arc])) * scales[name] > threshold for arc in arcs)
+        if count:
+            out.append(f"{name} x{count}")
     return sorted(out)
 
 
