@@ -3,8 +3,8 @@
 1. The suspension's Pareto front (8 values of the suspension-stroke limit, HS, 101 nodes) on a
    LocalCluster of 2 workers against 1 worker: wall time of the same study.
 2. Continuation against independent cold starts along the gait's speed (0.8 to 1.6 m/s, 9 points,
-   HS at the default grid): total iterations, and the largest cost difference where both reach the
-   same optimum (costs within 1e-4 relative are taken as the same optimum).
+   HS at the default grid, no re-simulation): total iterations, and the largest cost difference where
+   both reach the same optimum (costs within 1e-4 relative are taken as the same optimum).
 3. A multi-start on the gait (HS, 16 seeded random starts): the distinct optima, their admissibility,
    and the best admissible optimum against the default start's.
 
@@ -62,13 +62,10 @@ def workers_speedup(limits, nodes):
 
 
 def continuation_against_cold(speeds, client):
-    chained = sweep("gait", {"speed": speeds}, formulations="hs", continuation="speed", client=client)
-    cold = sweep("gait", {"speed": speeds}, formulations="hs", client=client)
-    print(
-        "| speed (m/s) | J* continuation | iterations | start | J* cold | iterations | same optimum "
-        "| admissible (cont., cold) |"
-    )
-    print("|---|---|---|---|---|---|---|---|")
+    chained = sweep("gait", {"speed": speeds}, formulations="hs", continuation="speed", client=client, verify=False)
+    cold = sweep("gait", {"speed": speeds}, formulations="hs", client=client, verify=False)
+    print("| speed (m/s) | J* continuation | iterations | start | J* cold | iterations | same optimum |")
+    print("|---|---|---|---|---|---|---|")
     worst, totals = 0.0, [0, 0]
     for a, b in zip(chained.rows, cold.rows):
         same = a["success"] and b["success"] and abs(a["cost"] - b["cost"]) <= 1e-4 * abs(b["cost"])
@@ -77,10 +74,9 @@ def continuation_against_cold(speeds, client):
         totals[0] += a["iterations"] or 0
         totals[1] += b["iterations"] or 0
         fmt = lambda v: "-" if v is None else f"{v:.7g}"
-        adm = (a.get("verification") or {}).get("admissible"), (b.get("verification") or {}).get("admissible")
         print(
             f"| {a['parameters']['speed']:.2f} | {fmt(a['cost'])} | {a['iterations']} | {a['warm_start']} "
-            f"| {fmt(b['cost'])} | {b['iterations']} | {same} | {adm} |"
+            f"| {fmt(b['cost'])} | {b['iterations']} | {same} |"
         )
     print(
         f"\ntotal iterations: continuation {totals[0]}, independent cold starts {totals[1]}; largest relative "

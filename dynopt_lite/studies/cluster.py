@@ -87,7 +87,7 @@ def open_client(client=None, scheduler: str | None = None, workers: int | None =
             threads_per_worker=1,
             processes=True,
             env=dict(ONE_BLAS_THREAD),
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: several studies may run on one machine
             silence_logs=logging.ERROR,
         )
     try:
