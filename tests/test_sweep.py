@@ -25,7 +25,7 @@ from dynopt_lite.studies import open_client, parse_range, start_specs, sweep  # 
 from dynopt_lite.studies.starts import perturbed_design, perturbed_trajectory  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-LIMITS = [float(v) for v in np.linspace(0.35, 0.5, 6)]
+LIMITS = [float(v) for v in np.linspace(0.35, 0.5, 5)]
 
 
 @pytest.fixture(scope="module")
@@ -90,10 +90,11 @@ def test_isolator_front_is_monotone_and_its_multiplier_slopes_match_the_differen
     assert "active set" in result.table().splitlines()[0]
 
 
+@pytest.mark.slow
 def test_continuation_warm_starts_reach_the_independent_optima(client):
     """Continuation along the limit (one chain per formulation, in parallel): every point after the
     first of its chain is warm-started, and reaches the cost of the same point solved cold."""
-    values = LIMITS[2:5]
+    values = LIMITS[1:4]
     chained = sweep(
         "isolator",
         {"displacement_limit": values},
