@@ -17,7 +17,8 @@ Two ways of running the points (:mod:`dynopt_lite.studies.task` solves one):
 
 The points run on a ``dask.distributed`` client (:mod:`dynopt_lite.studies.cluster`): a LocalCluster
 by default, or ``client=`` / ``scheduler=``. A task lost with a dead worker is rescheduled by Dask;
-a task that raises is retried ``retries`` times. With ``out=DIR`` each finished point is stored
+a task that raises is retried ``retries`` times, and a task lost beyond Dask's retries (a worker that
+keeps dying on it) is a failed row naming the exception, like a point whose solve raises. With ``out=DIR`` each finished point is stored
 atomically as it arrives (the comparison harness's :class:`dynopt_lite.compare.Checkpoint`: its
 row and its Solution, under a hash of what the point depends on), and a rerun with the same
 arguments takes the stored points instead of solving them again (``result.reused``).
@@ -40,7 +41,7 @@ from ..validation import check_choice, check_int, check_nodes
 from .cluster import open_client, require_dask
 from .grid import Point, check_parameters, expand_grid
 from .starts import start_specs
-from .task import point_problem, solution_from_bytes, solve_point
+from .task import point_problem, solution_from_bytes, solve_point, study_row
 
 __all__ = ["sweep", "SweepResult", "Progress", "format_sweep_table", "admissible"]
 
@@ -414,7 +415,10 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
     try:
         for future in as_completed(pending):
             point = futures[future.key]
-            result = future.result()
+            try:
+                result = future.result()
+            except Exception as err:  # noqa: BLE001 - a task lost beyond Dask's retries is a failed row
+                result = {"row": study_row(point, error=err, verify=verify, warm_start=None), "solution": None}
             row = result["row"]
             solution = None
             if result["solution"] is not None:
