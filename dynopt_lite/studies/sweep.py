@@ -18,10 +18,11 @@ Two ways of running the points (:mod:`dynopt_lite.studies.task` solves one):
 The points run on a ``dask.distributed`` client (:mod:`dynopt_lite.studies.cluster`): a LocalCluster
 by default, or ``client=`` / ``scheduler=``. A task lost with a dead worker is rescheduled by Dask;
 a task that raises is retried ``retries`` times, and a task lost beyond Dask's retries (a worker that
-keeps dying on it) is a failed row naming the exception, like a point whose solve raises. With ``out=DIR`` each finished point is stored
-atomically as it arrives (the comparison harness's :class:`dynopt_lite.compare.Checkpoint`: its
-row and its Solution, under a hash of what the point depends on), and a rerun with the same
-arguments takes the stored points instead of solving them again (``result.reused``).
+keeps dying on it) is a failed row naming the exception, like a point whose solve raises. With
+``out=DIR`` each finished point is stored atomically as it arrives (the comparison harness's
+:class:`dynopt_lite.compare.Checkpoint`: its row and its Solution, under a hash of what the point
+depends on), and a rerun with the same arguments takes the stored points instead of solving them
+again (``result.reused``).
 """
 
 from __future__ import annotations
