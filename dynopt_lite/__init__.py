@@ -25,6 +25,7 @@ def __getattr__(name: str):
         return sweep
     raise AttributeError(f"module 'dynopt_lite' has no attribute {name!r}")
 
+
 __all__ = [
     "solve",
     "simulate_formulation",
