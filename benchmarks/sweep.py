@@ -84,8 +84,8 @@ def continuation_against_cold(speeds, client):
     )
 
 
-def multistart(starts, client):
-    result = sweep("gait", {}, formulations="hs", starts=starts, seed=0, spread=0.2, client=client)
+def multistart(starts, client, spread=0.2):
+    result = sweep("gait", {}, formulations="hs", starts=starts, seed=0, spread=spread, client=client)
     default = next(r for r in result.rows if r["start"]["index"] == 0)
     optima = result.optima()
     print("| J* (N^2 m^2 s) | starts that reach it | admissible |")
@@ -108,6 +108,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer points (a smoke run)")
     parser.add_argument("--parts", default="1,2,3")
+    parser.add_argument("--spread", type=float, default=0.2, help="size of the multi-start's perturbations, rad")
     args = parser.parse_args()
     parts = set(args.parts.split(","))
     print(f"Measured at {_stamp()}\n")
@@ -120,8 +121,8 @@ def main():
             print("### Continuation against independent cold starts along the gait's speed\n")
             continuation_against_cold([float(v) for v in np.linspace(0.8, 1.6, 3 if args.quick else 9)], client)
         if "3" in parts:
-            print("### Multi-start on the gait\n")
-            multistart(4 if args.quick else 16, client)
+            print(f"### Multi-start on the gait (spread {args.spread:g} rad)\n")
+            multistart(4 if args.quick else 16, client, args.spread)
     print(f"Finished at {_stamp()}")
 
 
