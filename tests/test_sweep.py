@@ -249,3 +249,37 @@ def test_the_suspension_front_on_two_workers_from_the_command_line():
     for entry in front:
         if entry["same_active_set"]:
             assert entry["agrees"], entry
+
+
+def test_the_figures_draw_what_the_rows_hold():
+    """The study figures from rows alone: the front with one tangent per point of known slope, the
+    effort per metre at every speed, and a histogram counting every successful start."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from dynopt_lite.studies import SweepResult
+    from dynopt_lite.studies.plots import plot_cost_of_transport, plot_front, plot_multistart
+
+    def row(index, parameters, cost, slope=None, admissible=True, active=("displacement x1",)):
+        return {
+            "point": index,
+            "parameters": parameters,
+            "formulation": "hs",
+            "nodes": 41,
+            "success": True,
+            "cost": cost,
+            "slopes": {name: slope for name in parameters},
+            "active_set": list(active),
+            "start": {"kind": "default" if index == 0 else "random", "index": index},
+            "verification": {"admissible": admissible},
+        }
+
+    front = SweepResult([row(i, {"limit": 0.1 * (i + 1)}, 1.0 / (i + 1), -1.0) for i in range(4)], points=[])
+    ax = plot_front(front, "limit").axes[0]
+    assert len(ax.lines) == 1 + 4  # the front and one tangent per point
+    speeds = SweepResult([row(i, {"speed": 1.0 + 0.1 * i}, 100.0 * (i + 1)) for i in range(3)], points=[])
+    line = plot_cost_of_transport(speeds).axes[0].lines[0]
+    assert np.allclose(line.get_xdata(), [1.0, 1.1, 1.2])
+    starts = SweepResult([row(i, {}, 10.0 + (i % 2), admissible=i % 2 == 0) for i in range(6)], points=[])
+    patches = plot_multistart(starts, bins=4).axes[0].patches
+    assert sum(p.get_height() for p in patches) == 6
