@@ -29,7 +29,7 @@ from dynopt_lite.studies import open_client, sweep
 def _stamp() -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    return f"commit {commit}, {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; load: {load}"
+    return f"commit {commit} ({datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC); load: {load}"
 
 
 def workers_speedup(limits, nodes):
