@@ -20,7 +20,7 @@ by default, or ``client=`` / ``scheduler=``. A task lost with a dead worker is r
 a task that raises is retried ``retries`` times, and a task lost beyond Dask's retries (a worker that
 keeps dying on it) is a failed row naming the exception, like a point whose solve raises. With
 ``out=DIR`` each finished point is stored atomically as it arrives (the comparison harness's
-:class:`dynopt_lite.compare.Checkpoint`: its row and its Solution, under a hash of what the point
+:class:`dynopt_lite.checkpoint.Checkpoint`: its row and its Solution, under a hash of what the point
 depends on), and a rerun with the same arguments takes the stored points instead of solving them
 again (``result.reused``).
 """
@@ -35,8 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import compare
+from ..checkpoint import Checkpoint
 from ..examples import get_example
 from ..formulations import FORMULATIONS, applicable_formulations, default_solver
+from ..rows import Row
 from ..solvers import SOLVERS
 from ..validation import check_choice, check_int, check_nodes
 from .cluster import open_client, require_dask
@@ -328,7 +330,7 @@ def sweep(
         continuation,
     )
     solver_options = {solver: options for solver in set(solvers.values())}
-    store = compare.Checkpoint(out) if out is not None else None
+    store = Checkpoint(out) if out is not None else None
     keys = [_point_key(p, solver_options.get(p.solver), verify, continuation) for p in points]
     with open_client(client, scheduler, workers) as dask_client:
         return _run(dask_client, points, keys, store, solver_options, verify, retries, solutions, progress)
@@ -358,6 +360,7 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
         stored = _stored(store, key, point)
         if stored is not None:
             row, solution = stored
+            row = row.to_json()
             path = store.path(key)
             npz = path.with_suffix(".npz")
             data = npz.read_bytes() if npz.is_file() else None
@@ -425,7 +428,7 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
             if result["solution"] is not None:
                 solution = solution_from_bytes(result["solution"], point_problem(point)[0])
             if store is not None:
-                store.save(keys[point.index], row, solution)
+                store.save(keys[point.index], Row.from_json(row), solution)
             rows[point.index] = row
             kept[point.index] = solution if keep else None
             done += 1

@@ -11,8 +11,8 @@ solved again from its own cold start. Whatever a point's solve raises becomes a 
 exception as its message, never a failed study.
 
 :func:`study_row` is the single place where a study depends on the comparison harness's row type
-(:func:`dynopt_lite.compare.row_from_solution` and :func:`dynopt_lite.compare.error_row`); it adds
-the study's keys:
+(:meth:`dynopt_lite.rows.Row.from_solution` and :meth:`~dynopt_lite.rows.Row.from_error`); a study's
+row is that row's JSON (:meth:`~dynopt_lite.rows.Row.to_json`) with the study's keys added:
 
     point, start, warm_start, chain, link,
     slopes: {parameter: dJ*/d parameter from the multipliers, or None},
@@ -41,6 +41,7 @@ import numpy as np
 from .. import compare
 from ..examples import get_example
 from ..formulations import SIMULTANEOUS, formulation_entry
+from ..rows import Row
 from .grid import Point
 from .starts import perturbed_start
 
@@ -54,11 +55,11 @@ def study_row(point: Point, solution=None, error: BaseException | None = None, v
     """The row of a study's point: the harness's row of ``solution`` (or of the exception ``error``)
     with the point's parameters and the study's keys (module docstring) added."""
     if solution is not None:
-        row = compare.row_from_solution(solution, point.problem, verify=verify, parameters=point.parameters)
+        row = Row.from_solution(solution, point.problem, verify=verify, parameters=point.parameters).to_json()
     else:
-        row = compare.error_row(
-            point.problem, point.parameters, point.formulation, point.backend, point.solver, point.nodes, error
-        )
+        row = Row.from_error(
+            error, point.problem, point.formulation, point.backend, point.solver, point.nodes, point.parameters
+        ).to_json()
     slopes = {name: None for name in point.parameters}
     active = None
     if solution is not None and solution.multipliers:
