@@ -6,8 +6,11 @@ notebooks check every exercise's worked answer against its reference when nbval 
 
 from __future__ import annotations
 
+import ast
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +50,7 @@ def test_a_wrong_answer_is_wrong_with_a_hint_and_no_answer(name):
         wrong = tuple(1.5 * np.ravel(reference) + 1) if np.ndim(reference) else 1.5 * reference + 1
     result = course.check(name, wrong)
     assert not result.correct and not bool(result)
-    assert "Hint:" in result.message and course.EXERCISES[name].hint in result.message
+    assert "Hint:" in result.message and course.REGISTRY.lookup(name).hint in result.message
     for text in _spellings(reference):
         if isinstance(reference, str) or len(text) > 1:
             assert text not in result.message.replace(name, ""), (name, text)
@@ -62,7 +65,7 @@ def test_tolerances_decide():
 def test_an_answer_of_the_wrong_shape_is_wrong_and_says_what_is_asked():
     result = course.check("09.1", 0.01)  # three sags asked, one given
     assert not result.correct
-    assert course.EXERCISES["09.1"].asks in result.message
+    assert course.describe("09.1") in result.message
 
 
 def test_non_numbers_and_non_finite_answers_are_wrong():
@@ -80,9 +83,38 @@ def test_an_unknown_exercise_is_a_value_error_listing_the_names():
         assert name in message
 
 
+def test_the_checker_knows_no_lesson_and_importing_the_course_loads_none():
+    # dependencies in one direction: lesson_NN -> checker; the registry reads a lesson on first use
+    checker = ast.parse((ROOT / "dynopt_lite" / "course" / "checker.py").read_text())
+    imported = [node for node in ast.walk(checker) if isinstance(node, (ast.Import, ast.ImportFrom))]
+    assert imported and not [ast.unparse(n) for n in imported if isinstance(n, ast.ImportFrom) and n.level]
+    assert not [ast.unparse(n) for n in imported if "dynopt_lite" in ast.unparse(n)]
+    code = (
+        "import sys, dynopt_lite.course as c; "
+        "assert not [m for m in sys.modules if m.startswith('dynopt_lite.course.lesson_')]; "
+        "c.describe('04.3'); "
+        "assert [m for m in sys.modules if m.startswith('dynopt_lite.course.lesson_')] == "
+        "['dynopt_lite.course.lesson_04']"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_every_lesson_module_imports_at_the_top_only():
+    for path in sorted((ROOT / "dynopt_lite" / "course").glob("*.py")):
+        nested = [
+            node
+            for function in ast.walk(ast.parse(path.read_text()))
+            if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef))
+            for node in ast.walk(function)
+            if isinstance(node, (ast.Import, ast.ImportFrom))
+        ]
+        assert not nested, (path.name, [ast.unparse(node) for node in nested])
+        assert len(path.read_text().splitlines()) < 400, path.name
+
+
 def test_registering_twice_or_a_bad_name_is_a_value_error():
     with pytest.raises(ValueError, match="registered twice"):
-        course.exercise("06.3", "x", "y")(lambda: 0)
+        course.register(course.exercise("06.3", "x", "y")(lambda: 0))
     with pytest.raises(ValueError, match="NN.k"):
         course.exercise("four", "x", "y")
     with pytest.raises(ValueError, match="rtol"):
@@ -92,7 +124,7 @@ def test_registering_twice_or_a_bad_name_is_a_value_error():
 def test_every_exercise_has_a_hint_and_a_lesson():
     lessons = {path.name[:2] for path in (ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")}
     for name in course.exercise_names():
-        entry = course.EXERCISES[name]
+        entry = course.REGISTRY.lookup(name)
         assert entry.hint and entry.asks, name
         assert name.split(".")[0] in lessons, name
 

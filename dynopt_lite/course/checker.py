@@ -1,0 +1,237 @@
+"""The exercise checker of the lessons: :class:`Exercise`, the fast-mode switch :func:`grid`, :func:`check`.
+
+This module knows no lesson. The references live in one module per lesson
+(:mod:`dynopt_lite.course.lesson_00` ... ``lesson_12``), each listing its exercises in ``EXERCISES``;
+:class:`Registry` imports a lesson's module only when an exercise of that lesson is first asked for, so
+importing the course (for :func:`grid` in every lesson's first cell) solves nothing.
+
+Every lesson sizes its sweeps with :func:`grid`, so the whole course can be re-run quickly under test:
+
+    DYNOPT_LITE_FAST=1 python -m pytest --nbval-lax lessons
+
+Under the flag a sweep keeps only the values the lesson's assertions need (for example the two
+finest grids of a convergence study); without it the lesson runs the full sweep. Numbers that a
+lesson asserts must hold in both modes.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pkgutil
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+T = TypeVar("T")
+
+#: True when the environment variable ``DYNOPT_LITE_FAST`` is exactly ``"1"`` (read at import).
+FAST: bool = os.environ.get("DYNOPT_LITE_FAST") == "1"
+
+NAME = re.compile(r"^(\d\d)\.(\d+)$")
+
+
+def grid(full: T, fast: T) -> T:
+    """``fast`` when the lessons run in fast mode (:data:`FAST`), otherwise ``full``.
+
+    Parameters
+    ----------
+    full : any
+        The value for an ordinary run (e.g. the node counts ``(51, 101, 201, 401)`` of a sweep).
+    fast : any
+        The value under ``DYNOPT_LITE_FAST=1`` (e.g. ``(101, 201)``).
+
+    Examples
+    --------
+    >>> from dynopt_lite.course import grid
+    >>> nodes = grid(full=(51, 101, 201, 401), fast=(101, 201))
+    """
+    return fast if FAST else full
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """One exercise: what to pass, how to compute the reference, how close is right.
+
+    Attributes
+    ----------
+    name : str
+        ``"NN.k"``: lesson NN, exercise k.
+    asks : str
+        What the student passes to :func:`check` (the quantity, its unit and its form).
+    reference : callable
+        No arguments; returns the reference answer computed by the library.
+    rtol, atol : float
+        A numeric answer is right when ``|answer - reference| <= atol + rtol |reference|``, entry by
+        entry; strings compare without case, booleans and integers exactly when both tolerances are 0.
+    hint : str
+        Shown with a wrong answer; never contains the reference value.
+    """
+
+    name: str
+    asks: str
+    reference: Callable[[], Any]
+    rtol: float
+    atol: float
+    hint: str
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not NAME.match(self.name):
+            raise ValueError(f"exercise name must look like 'NN.k'; got {self.name!r}")
+        if self.rtol < 0 or self.atol < 0:
+            raise ValueError(f"rtol and atol of exercise {self.name} must be >= 0; got {self.rtol}, {self.atol}")
+
+
+def exercise(name: str, asks: str, hint: str, rtol: float = 0.0, atol: float = 0.0):
+    """Decorator: make the decorated reference function an :class:`Exercise` (registering nothing).
+
+    Parameters
+    ----------
+    name : str
+        ``"NN.k"``; anything else is a ValueError.
+    asks : str
+        What the student passes (shown by ``describe`` and with an answer of the wrong shape).
+    hint : str
+        Shown with a wrong answer; it must not contain the answer.
+    rtol, atol : float
+        Relative and absolute tolerances (see :class:`Exercise`); negative is a ValueError.
+    """
+    Exercise(name, asks, lambda: None, float(rtol), float(atol), hint)  # validates the fields now
+
+    def make(function: Callable[[], Any]) -> Exercise:
+        return Exercise(name, asks, function, float(rtol), float(atol), hint)
+
+    return make
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The verdict of :func:`check`: ``correct`` and a ``message`` that never shows the reference."""
+
+    name: str
+    correct: bool
+    message: str
+
+    def __bool__(self) -> bool:
+        return self.correct
+
+    def __repr__(self) -> str:
+        return self.message
+
+    def _repr_html_(self) -> str:
+        colour = "#1a7f37" if self.correct else "#b35900"
+        return f'<span style="color:{colour}">{self.message}</span>'
+
+
+class Registry:
+    """The exercises by name, read lazily from the modules ``<package>.lesson_NN``.
+
+    Parameters
+    ----------
+    package : str
+        The package whose ``lesson_NN`` modules each hold a tuple ``EXERCISES`` of :class:`Exercise`.
+    """
+
+    def __init__(self, package: str):
+        self.package = package
+        self.exercises: dict[str, Exercise] = {}
+        self.references: dict[str, Any] = {}
+        self._loaded: set[str] = set()
+
+    def lessons(self) -> list[str]:
+        """The lesson numbers ``"NN"`` that have a reference module."""
+        path = importlib.import_module(self.package).__path__
+        return sorted(m.name[7:] for m in pkgutil.iter_modules(path) if re.fullmatch(r"lesson_\d\d", m.name))
+
+    def load(self, lesson: str) -> None:
+        """Register the exercises of lesson ``"NN"`` (once; a lesson without a module has none)."""
+        if lesson in self._loaded or lesson not in self.lessons():
+            return
+        self._loaded.add(lesson)
+        module = importlib.import_module(f"{self.package}.lesson_{lesson}")
+        self.register(module.EXERCISES)
+
+    def register(self, exercises: Iterable[Exercise]) -> None:
+        """Add exercises; a name registered twice (or not ``"NN.k"``) is a ValueError."""
+        for entry in exercises:
+            if not isinstance(entry, Exercise):
+                raise TypeError(f"register takes Exercise objects; got {type(entry).__name__}")
+            self.load(entry.name[:2])
+            if entry.name in self.exercises:
+                raise ValueError(f"exercise {entry.name} is registered twice")
+            self.exercises[entry.name] = entry
+
+    def names(self) -> list[str]:
+        """The names of all exercises, in lesson order."""
+        for lesson in self.lessons():
+            self.load(lesson)
+        return sorted(self.exercises, key=lambda name: tuple(int(part) for part in name.split(".")))
+
+    def lookup(self, name: str) -> Exercise:
+        """The exercise ``name``; an unknown name is a ValueError that lists the registered names."""
+        if isinstance(name, str) and NAME.match(name):
+            self.load(name[:2])
+        if name not in self.exercises:
+            raise ValueError(f"unknown exercise {name!r}; the registered exercises are: {', '.join(self.names())}")
+        return self.exercises[name]
+
+    def reference(self, name: str):
+        """The reference answer of exercise ``name``, computed once per session."""
+        if name not in self.references:
+            self.references[name] = self.lookup(name).reference()
+        return self.references[name]
+
+    def check(self, name: str, answer) -> CheckResult:
+        """See :func:`dynopt_lite.course.check`."""
+        entry = self.lookup(name)
+        if answer is None or answer is Ellipsis:
+            return CheckResult(name, False, f"{name}: replace ... by {entry.asks}.")
+        return verdict(entry, answer, self.reference(name))
+
+
+def flatten(value, path=()):
+    """(path, leaf) pairs of numbers, strings and booleans from scalars, sequences, arrays and dicts."""
+    if isinstance(value, dict):
+        return [pair for key in sorted(value, key=str) for pair in flatten(value[key], path + (str(key),))]
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [pair for i, item in enumerate(value) for pair in flatten(item, path + (i,))]
+    return [(path, value)]
+
+
+def leaf_matches(answer, expected, rtol: float, atol: float) -> bool:
+    """One leaf: strings without case, booleans exactly, numbers within ``atol + rtol |expected|``."""
+    if isinstance(expected, str):
+        return isinstance(answer, str) and answer.strip().lower() == expected.strip().lower()
+    if isinstance(expected, (bool, np.bool_)):
+        return isinstance(answer, (bool, np.bool_)) and bool(answer) == bool(expected)
+    if isinstance(answer, (str, bool, np.bool_)):
+        return False
+    try:
+        a, e = float(answer), float(expected)
+    except (TypeError, ValueError):
+        return False
+    return bool(np.isfinite(a)) and abs(a - e) <= atol + rtol * abs(e)
+
+
+def verdict(entry: Exercise, answer, reference) -> CheckResult:
+    """Compare ``answer`` with ``reference`` leaf by leaf; the message never shows the reference."""
+    expected, given = flatten(reference), flatten(answer)
+    name = entry.name
+    if len(given) != len(expected):
+        return CheckResult(
+            name,
+            False,
+            f"{name}: not yet: expected {entry.asks} ({len(expected)} value(s)); got {len(given)} value(s).",
+        )
+    correct = all(
+        path_a == path_e and leaf_matches(a, e, entry.rtol, entry.atol)
+        for (path_a, a), (path_e, e) in zip(given, expected)
+    )
+    if correct:
+        return CheckResult(name, True, f"{name}: right.")
+    return CheckResult(name, False, f"{name}: not yet. Hint: {entry.hint}")

@@ -1,0 +1,67 @@
+"""Reference answers of lesson 08 (sparsity and solvers) for :func:`dynopt_lite.course.check`.
+
+Each ``@exercise`` turns its function into an :class:`~dynopt_lite.course.checker.Exercise`; the
+registry of :mod:`dynopt_lite.course` reads :data:`EXERCISES` when an exercise of the lesson is
+first checked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .. import api
+from ..api import transcribe
+from ..examples.oscillator import isolator_problem
+from ..examples.suspension import suspension_problem
+from ..nlp import NLP
+from .checker import exercise
+
+
+@exercise(
+    "08.1",
+    "trust-constr's cost with gtol=1e-10 relative to IPOPT's, minus one (TR, 51 nodes, the lesson's start)",
+    "pass gtol through dl.solve(..., 'scipy', 'trust-constr', gtol=1e-10); the gap shrinks but stays positive.",
+    rtol=0.2,
+)
+def _ex_08_1():
+    problem = isolator_problem()
+    start = api.simulate(problem, problem.design_start(), rtol=1e-8, atol=1e-10)
+    ipopt = api.solve(problem, "tr", 51, "casadi", "ipopt", initial_guess=start)
+    tight = api.solve(problem, "tr", 51, "scipy", "trust-constr", initial_guess=start, gtol=1e-10)
+    return tight.cost / ipopt.cost - 1
+
+
+def _suspension_nlp(formulation: str, nodes: int):
+    transcription = transcribe(suspension_problem(), formulation, nodes)
+    z = np.ones(transcription.layout.size)
+    design = transcription.layout.blocks["design"]
+    z[design.slice] = transcription.problem.design_start()
+    return NLP(transcription, z, scaling=False)
+
+
+@exercise(
+    "08.2",
+    "the number of Jacobian colours of the suspension's CD transcription at 41 nodes",
+    "the widest row is a lower bound; greedy_colouring(nlp.jac_pattern) gives the library's count.",
+)
+def _ex_08_2():
+    return int(_suspension_nlp("cd", 41).numeric().jacobian_unscaled.n_colours)
+
+
+@exercise(
+    "08.3",
+    "the number of nonzeros of the full (symmetric) pattern of the Lagrangian Hessian "
+    "(NLP.hess_pattern plus its transpose) of the suspension with CD on 11 points",
+    "count the blocks of (q, qd, design) that a nonlinear term couples; a linear term adds nothing.",
+)
+def _ex_08_3():
+    pattern = sp.csr_matrix(_suspension_nlp("cd", 11).hess_pattern, dtype=bool)
+    return int((pattern + pattern.T).nnz)
+
+
+EXERCISES = (
+    _ex_08_1,
+    _ex_08_2,
+    _ex_08_3,
+)
