@@ -23,6 +23,7 @@ the square system, so that a change of a formulation changes its measured stabil
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -68,7 +69,9 @@ def two_step_map(formulation: str, omega_h: float, **formulation_options) -> np.
             initial_state=([state[0]], [state[1]]),
             name="free_vibration",
         )
-        result = simulate_formulation(free, formulation, _NODES, **formulation_options)
+        with warnings.catch_warnings():  # two steps of any omega h is the measurement, not a coarse grid
+            warnings.filterwarnings("ignore", message=r"nodes = \d+ is too coarse", category=UserWarning)
+            result = simulate_formulation(free, formulation, _NODES, **formulation_options)
         if not result.success:
             raise ValueError(
                 f"two_step_map: the {formulation} simulation at omega h = {omega_h} failed: {result.message}"

@@ -182,3 +182,91 @@ def test_the_suspension_animation_shows_both_designs_with_a_labelled_factor():
         animate_suspension(problem, {"start": design}, exaggeration=0.0)
     with pytest.raises(ValueError, match="designs"):
         animate_suspension(problem, {})
+
+
+PREDICTED = re.compile(r'check\(\s*"(\d\d\.p\d+)"')
+SHOWS = re.compile(r"shows: (\d\d\.p\d+)")
+
+
+def prediction_order_errors(cells):
+    """What is wrong with the predictions of one notebook's (source, kind) cells, as messages.
+
+    A prediction ``check("NN.pk", ...)`` must come before every cell marked ``shows: NN.pk``; at least
+    one marked cell must reveal it (``reveal("NN.pk", ...)``); a marker must name a prediction.
+    """
+    predicted = {
+        name: i for i, (source, kind) in enumerate(cells) if kind == "code" for name in PREDICTED.findall(source)
+    }
+    shown = {}
+    for i, (source, _) in enumerate(cells):
+        for name in SHOWS.findall(source):
+            shown.setdefault(name, []).append(i)
+    errors = [f"{name}: marked as shown but never predicted" for name in shown if name not in predicted]
+    for name, i in predicted.items():
+        if not shown.get(name):
+            errors.append(f"{name}: no cell shows its answer")
+        elif i > min(shown[name]):
+            errors.append(f"{name}: predicted in cell {i}, after cell {min(shown[name])} shows its answer")
+        elif not any(f'reveal("{name}"' in cells[j][0] for j in shown[name]):
+            errors.append(f"{name}: never revealed")
+    return errors
+
+
+def test_every_prediction_comes_before_every_cell_that_shows_its_answer():
+    predictions = 0
+    for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
+        cells = _sources(lesson)
+        assert prediction_order_errors(cells) == [], lesson.name
+        names = {name for source, kind in cells if kind == "code" for name in PREDICTED.findall(source)}
+        assert all(name[:2] == lesson.name[:2] for name in names), lesson.name
+        predictions += len(names)
+    assert predictions >= 3
+
+
+def test_the_order_test_catches_a_prediction_after_its_answer():
+    good = [('check("07.p1", ...)', "code"), ('# shows: 07.p1\nreveal("07.p1", 1)', "code")]
+    assert prediction_order_errors(good) == []
+    late = [("<!-- shows: 07.p1 --> CD is stable below 2", "markdown"), *good]
+    assert prediction_order_errors(late) == ["07.p1: predicted in cell 1, after cell 0 shows its answer"]
+    assert prediction_order_errors([good[0]]) == ["07.p1: no cell shows its answer"]
+
+
+def test_a_prediction_is_recorded_then_revealed_beside_the_measurement():
+    assert "replace ..." in course.check("99.p1", ...).message
+    assert "99.p1" not in course.PREDICTIONS.recorded
+    assert "recorded" in course.check("99.p1", 0.5).message
+    assert "you predicted 0.5; measured 0.44" in repr(course.reveal("99.p1", 0.44))
+    assert "no prediction recorded" in repr(course.reveal("99.p2", 1.0))
+    with pytest.raises(ValueError, match="NN.pk"):
+        course.reveal("99.1", 1.0)
+
+
+def test_every_lesson_watches_its_warnings_and_fails_on_a_stray_one():
+    for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
+        code = [source for source, kind in _sources(lesson) if kind == "code"]
+        assert "watch_warnings()" in code[1], lesson.name  # right after the first cell's imports
+        assert "assert stray_warnings() == []" in code[-1], lesson.name
+
+
+def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
+    import warnings
+
+    from dynopt_lite.course.warnings_watch import WarningWatch
+
+    watch = WarningWatch()
+    original = warnings.showwarning
+    try:
+        warnings.showwarning = lambda *args, **kwargs: None  # the watch shows through this: silent here
+        watch.install()
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            with watch.expect("too coarse"):
+                warnings.warn("nodes = 3 is too coarse for the fastest mode", UserWarning, stacklevel=1)
+            warnings.warn("something else", UserWarning, stacklevel=1)
+    finally:
+        warnings.showwarning = original
+    assert watch.intended == ["UserWarning: nodes = 3 is too coarse for the fastest mode"]
+    assert watch.stray == ["UserWarning: something else"]
+    with pytest.raises(ValueError, match="regular expression"):
+        with watch.expect(""):
+            pass

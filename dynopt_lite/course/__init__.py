@@ -17,23 +17,33 @@ reference once per session.
 from __future__ import annotations
 
 from .checker import FAST, CheckResult, Exercise, Registry, exercise, grid
+from .predictions import Predictions, Revealed
+from .warnings_watch import intended_warnings, stray_warnings, watch_warnings
 
 __all__ = [
     "FAST",
     "CheckResult",
     "Exercise",
+    "PREDICTIONS",
     "REGISTRY",
     "check",
     "describe",
     "exercise",
     "exercise_names",
     "grid",
+    "intended_warnings",
     "reference_answer",
+    "reveal",
     "register",
+    "stray_warnings",
+    "watch_warnings",
 ]
 
 #: The exercises of the lessons of this package, loaded lesson by lesson on first use.
 REGISTRY = Registry(__name__)
+
+#: The predictions recorded in this session (``check("NN.pk", value)``).
+PREDICTIONS = Predictions()
 
 
 def register(*exercises: Exercise) -> None:
@@ -63,7 +73,8 @@ def check(name: str, answer) -> CheckResult:
     ----------
     name : str
         The exercise, ``"NN.k"`` (lesson NN, exercise k); an unknown name is a ValueError that lists
-        the registered names.
+        the registered names. A prediction, ``"NN.pk"``, is recorded instead of checked: it is
+        compared with the measurement by :func:`reveal`, after the lesson measures it.
     answer : number, str, bool, sequence, array or dict
         Of the form the exercise asks for (:func:`describe`). ``...`` (or None) only says what to
         pass, without computing the reference: the lessons' check cells start that way.
@@ -73,4 +84,19 @@ def check(name: str, answer) -> CheckResult:
     CheckResult
         ``bool(result)`` is the verdict; it displays its message in a notebook.
     """
+    if Predictions.is_prediction(name):
+        return CheckResult(name, False, PREDICTIONS.record(name, answer))
     return REGISTRY.check(name, answer)
+
+
+def reveal(name: str, measured) -> Revealed:
+    """Show the prediction ``name`` recorded by :func:`check` beside the ``measured`` value.
+
+    Parameters
+    ----------
+    name : str
+        ``"NN.pk"``: lesson NN, prediction k; anything else is a ValueError.
+    measured : any
+        What the lesson measured; the lesson's own assert cells check it.
+    """
+    return PREDICTIONS.reveal(name, measured)

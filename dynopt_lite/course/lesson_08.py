@@ -15,7 +15,7 @@ from ..api import transcribe
 from ..examples.oscillator import isolator_problem
 from ..examples.suspension import suspension_problem
 from ..nlp import NLP
-from .checker import exercise
+from .checker import exercise, grid
 
 
 @exercise(
@@ -60,8 +60,20 @@ def _ex_08_3():
     return int((pattern + pattern.T).nnz)
 
 
+@exercise(
+    "08.4",
+    "the cost (N) of the library's SQP (solver='sqp') on the isolator, TR on the lesson's SQP grid, "
+    "with second_order_correction=False",
+    "pass second_order_correction=False through dl.solve(..., solver='sqp'); compare with IPOPT's cost.",
+    rtol=1e-4,
+)
+def _ex_08_4():
+    return api.solve(isolator_problem(), "tr", grid(51, 31), solver="sqp", second_order_correction=False).cost
+
+
 EXERCISES = (
     _ex_08_1,
     _ex_08_2,
     _ex_08_3,
+    _ex_08_4,
 )
