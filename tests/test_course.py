@@ -270,3 +270,20 @@ def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
     with pytest.raises(ValueError, match="regular expression"):
         with watch.expect(""):
             pass
+
+
+FUNCTION_EXERCISES = ("02.3", "02.4", "04.4", "06.4")
+
+
+@pytest.mark.parametrize("name", FUNCTION_EXERCISES)
+def test_a_function_exercise_checks_the_students_function_not_a_library_result(name):
+    entry = course.REGISTRY.lookup(name)
+    library = course.reference_answer(name)
+    assert entry.inputs is not None and callable(library)
+    assert course.check(name, library)  # a function that computes the library's rows is right
+    arguments = entry.inputs(np.random.default_rng(0))
+    result = library(*arguments)  # a library call's result, in place of the function
+    assert not course.check(name, result)
+    assert not course.check(name, lambda *args: result)  # right at one point, wrong at random others
+    assert not course.check(name, lambda *args: 2 * library(*args))
+    assert "raised" in course.check(name, lambda *args: 1 / 0).message

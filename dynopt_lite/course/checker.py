@@ -69,6 +69,13 @@ class Exercise:
         entry; strings compare without case, booleans and integers exactly when both tolerances are 0.
     hint : str
         Shown with a wrong answer; never contains the reference value.
+    inputs : callable, optional
+        For an exercise whose answer is a *function* the student writes: ``inputs(rng)`` draws one
+        random argument tuple, and ``reference()`` returns the library's own function of the same
+        arguments; the check calls both on ``trials`` draws and compares their results entry by entry.
+        A value in place of a function is wrong, whatever it is.
+    trials : int
+        How many random argument tuples a function answer is tried on.
     """
 
     name: str
@@ -77,6 +84,8 @@ class Exercise:
     rtol: float
     atol: float
     hint: str
+    inputs: Callable[[np.random.Generator], tuple] | None = None
+    trials: int = 5
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not NAME.match(self.name):
@@ -85,7 +94,7 @@ class Exercise:
             raise ValueError(f"rtol and atol of exercise {self.name} must be >= 0; got {self.rtol}, {self.atol}")
 
 
-def exercise(name: str, asks: str, hint: str, rtol: float = 0.0, atol: float = 0.0):
+def exercise(name: str, asks: str, hint: str, rtol: float = 0.0, atol: float = 0.0, inputs=None, trials: int = 5):
     """Decorator: make the decorated reference function an :class:`Exercise` (registering nothing).
 
     Parameters
@@ -98,11 +107,13 @@ def exercise(name: str, asks: str, hint: str, rtol: float = 0.0, atol: float = 0
         Shown with a wrong answer; it must not contain the answer.
     rtol, atol : float
         Relative and absolute tolerances (see :class:`Exercise`); negative is a ValueError.
+    inputs, trials
+        For a function answer (see :class:`Exercise`).
     """
-    Exercise(name, asks, lambda: None, float(rtol), float(atol), hint)  # validates the fields now
+    Exercise(name, asks, lambda: None, float(rtol), float(atol), hint, inputs, trials)  # validates now
 
     def make(function: Callable[[], Any]) -> Exercise:
-        return Exercise(name, asks, function, float(rtol), float(atol), hint)
+        return Exercise(name, asks, function, float(rtol), float(atol), hint, inputs, trials)
 
     return make
 
@@ -189,6 +200,8 @@ class Registry:
         entry = self.lookup(name)
         if answer is None or answer is Ellipsis:
             return CheckResult(name, False, f"{name}: replace ... by {entry.asks}.")
+        if entry.inputs is not None:
+            return function_verdict(entry, answer, self.reference(name))
         return verdict(entry, answer, self.reference(name))
 
 
@@ -235,3 +248,37 @@ def verdict(entry: Exercise, answer, reference) -> CheckResult:
     if correct:
         return CheckResult(name, True, f"{name}: right.")
     return CheckResult(name, False, f"{name}: not yet. Hint: {entry.hint}")
+
+
+def function_verdict(entry: Exercise, answer, library_function, rng=None) -> CheckResult:
+    """Call the student's function and the library's on the same random arguments and compare.
+
+    Parameters
+    ----------
+    entry : Exercise
+        With ``inputs`` set.
+    answer : callable
+        The student's function; anything else (a value computed once, say) is wrong.
+    library_function : callable
+        The library's own rows or recursion for the same arguments.
+    rng : numpy.random.Generator, optional
+        Default: a fresh generator, so every check draws new points.
+    """
+    name = entry.name
+    if not callable(answer):
+        return CheckResult(name, False, f"{name}: not yet: pass your function itself ({entry.asks}), not a value.")
+    rng = np.random.default_rng() if rng is None else rng
+    for _ in range(entry.trials):
+        arguments = entry.inputs(rng)
+        expected = np.ravel(np.asarray(library_function(*arguments), dtype=float))
+        try:
+            given = np.ravel(np.asarray(answer(*arguments), dtype=float))
+        except Exception as error:  # the student's code: report, do not raise
+            return CheckResult(name, False, f"{name}: not yet: your function raised {type(error).__name__}: {error}")
+        if given.shape != expected.shape:
+            return CheckResult(
+                name, False, f"{name}: not yet: your function returned {given.size} values, expected {expected.size}."
+            )
+        if not np.all(np.isfinite(given)) or not np.allclose(given, expected, rtol=entry.rtol, atol=entry.atol):
+            return CheckResult(name, False, f"{name}: not yet (on random inputs). Hint: {entry.hint}")
+    return CheckResult(name, True, f"{name}: right, on {entry.trials} random inputs.")

@@ -12,6 +12,7 @@ import numpy as np
 from ..api import solve
 from ..examples.oscillator import isolator_problem
 from ..formulations.conventional import design_gradients
+from ..formulations.sensitivity import ResidualPartials, adjoint_gradients, direct_sensitivities
 from .checker import exercise
 from .shared import isolator_solution
 
@@ -57,7 +58,62 @@ def _ex_02_2():
     )
 
 
+def _partials(rng):
+    # random residual partials at K nodes (n DOF, nb design variables), R_qdd well conditioned
+    K, n, nb = int(rng.integers(3, 9)), int(rng.integers(1, 4)), int(rng.integers(1, 4))
+    R_q, R_qd, R_b = rng.normal(size=(K, n, n)), rng.normal(size=(K, n, n)), rng.normal(size=(K, n, nb))
+    R_qdd = rng.normal(scale=0.1, size=(K, n, n)) + np.eye(n)
+    h, beta, gamma = float(rng.uniform(0.01, 0.1)), float(rng.uniform(0.2, 0.3)), float(rng.uniform(0.5, 0.6))
+    return R_q, R_qd, R_qdd, R_b, h, beta, gamma
+
+
+def _adjoint_inputs(rng):
+    R_q, R_qd, R_qdd, R_b, h, beta, gamma = _partials(rng)
+    K, n, _ = R_b.shape
+    m = int(rng.integers(1, 5))
+    G_q, G_qd, G_qdd = rng.normal(size=(3, K, n, m))
+    return R_q, R_qd, R_qdd, R_b, G_q, G_qd, G_qdd, h, beta, gamma
+
+
+@exercise(
+    "02.3",
+    "your function direct(R_q, R_qd, R_qdd, R_b, h, beta, gamma) -> (dq, dqd, dqdd), each (K, n, nb): "
+    "the direct-differentiation recursion of the Newmark response",
+    "start with R_qdd,0 dqdd_0 = -R_b,0 (q_0, qd_0 fixed); each step: the Newmark predictors of dq, dqd from "
+    "step k, then S = R_qdd + gamma h R_qd + beta h^2 R_q at k + 1 solves for dqdd, then the correctors.",
+    rtol=1e-9,
+    atol=1e-12,
+    inputs=_partials,
+)
+def _ex_02_3():
+    def library_recursion(R_q, R_qd, R_qdd, R_b, h, beta, gamma):
+        partials = ResidualPartials(R_q, R_qd, R_qdd, R_b)
+        return np.concatenate([np.ravel(x) for x in direct_sensitivities(partials, h, beta, gamma)])
+
+    return library_recursion
+
+
+@exercise(
+    "02.4",
+    "your function adjoint(R_q, R_qd, R_qdd, R_b, G_q, G_qd, G_qdd, h, beta, gamma) -> (m, nb): the implicit "
+    "part of the m functions' gradients, sum_k (dpsi/dy_k)(dy_k/db), by the adjoint recursion",
+    "run backwards: at node k solve S_k^T lambda_k = (the loads on qdd_k, plus beta h^2 and gamma h times those "
+    "on q_k, qd_k for k >= 1), pass the predictor loads back to node k - 1; the result is -sum_k R_b,k^T lambda_k.",
+    rtol=1e-9,
+    atol=1e-12,
+    inputs=_adjoint_inputs,
+)
+def _ex_02_4():
+    def library_recursion(R_q, R_qd, R_qdd, R_b, G_q, G_qd, G_qdd, h, beta, gamma):
+        partials = ResidualPartials(R_q, R_qd, R_qdd, R_b)
+        return adjoint_gradients(partials, G_q, G_qd, G_qdd, h, beta, gamma)
+
+    return library_recursion
+
+
 EXERCISES = (
     _ex_02_1,
     _ex_02_2,
+    _ex_02_3,
+    _ex_02_4,
 )

@@ -48,8 +48,37 @@ def _ex_04_3():
     return int(NLP(transcription, transcription.layout.pack({}), scaling=False).constraint_jacobian_pattern().nnz)
 
 
+def _tr_inputs(rng):
+    # a grid of 15 to 30 points on the oscillator's horizon and random nodal q, qd, qdd (1 DOF)
+    nodes = int(rng.integers(15, 31))
+    t = np.linspace(0.0, simulation_problem().horizon, nodes)
+    return (t, *rng.normal(size=(3, nodes)))
+
+
+@exercise(
+    "04.4",
+    "your function tr_defects(t, q, qd, qdd) -> (defect_q, defect_qd), each of length N, for nodal values "
+    "of one DOF on the grid t",
+    "one row per interval k: the change of the state over the interval minus h/2 times the sum of its "
+    "derivatives at the two ends.",
+    rtol=1e-10,
+    atol=1e-12,
+    inputs=_tr_inputs,
+)
+def _ex_04_4():
+    def library_rows(t, q, qd, qdd):
+        # the library's TR defect rows (accelerations as variables) at the point z holding q, qd, qdd
+        transcription = transcribe(simulation_problem(), "tr", len(t), accelerations="variables")
+        z = transcription.layout.pack({"q": q[None], "qd": qd[None], "qdd": qdd[None]})
+        rows = {name: values for name, values, _ in transcription.defects(z, transcription.design_values(z))}
+        return np.concatenate([np.ravel(rows["defect_q"]), np.ravel(rows["defect_qd"])])
+
+    return library_rows
+
+
 EXERCISES = (
     _ex_04_1,
     _ex_04_2,
     _ex_04_3,
+    _ex_04_4,
 )

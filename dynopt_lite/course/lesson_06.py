@@ -7,6 +7,8 @@ first checked.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..api import simulate_formulation, transcribe
 from ..examples.oscillator import isolator_problem, simulation_problem
 from .checker import exercise
@@ -47,8 +49,37 @@ def _ex_06_3():
     return min(sizes, key=sizes.get)
 
 
+def _cd_inputs(rng):
+    # a grid of 15 to 30 points, random displacements at its N + 3 CD nodes, the oscillator's parameters
+    problem = simulation_problem()
+    nodes = int(rng.integers(15, 31))
+    t = np.linspace(0.0, problem.horizon, nodes)
+    return t, rng.normal(size=nodes + 2), problem.parameters(problem.design_start())
+
+
+@exercise(
+    "06.4",
+    "your function cd_defects(t, Q, p) -> the N + 1 residuals R(t_j, q_j, qd_j, qdd_j) of the oscillator "
+    "(model.residual with parameters p), Q the displacements at t_{-1}, t_0, ..., t_N, t_{N+1}",
+    "the grid point t_j sits between Q[j] and Q[j + 2]; central differences of first and second order there.",
+    rtol=1e-10,
+    atol=1e-12,
+    inputs=_cd_inputs,
+)
+def _ex_06_4():
+    def library_rows(t, Q, p):
+        # the library's CD rows: the equations of motion at every grid point, at the z holding Q
+        transcription = transcribe(simulation_problem(), "cd", len(t))
+        z = transcription.layout.pack({"q": Q[None]})
+        (_, rows, _), *_ = transcription.defects(z, transcription.design_values(z))
+        return np.ravel(rows)
+
+    return library_rows
+
+
 EXERCISES = (
     _ex_06_1,
     _ex_06_2,
     _ex_06_3,
+    _ex_06_4,
 )
