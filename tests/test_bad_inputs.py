@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 import dynopt_lite as dl
-from dynopt_lite import validation
+from dynopt_lite import course, validation
 from dynopt_lite.cli import main
 from dynopt_lite.compare import compare
 from dynopt_lite.datafiles import load_data
@@ -81,6 +81,9 @@ CASES = {
     "unknown-model-parameter": lambda tmp: Oscillator().with_parameters(mass=2.0),
     "unknown-override": lambda tmp: suspension_problem(speed=12.0),
     "unknown-initial-guess": lambda tmp: dl.solve(isolator_problem(), "tr", initial_guess="random"),
+    "course-prediction-name": lambda tmp: course.reveal("03.1", 1.0),
+    "course-intended-warning-pattern": lambda tmp: course.intended_warnings("").__enter__(),
+    "course-register-not-an-exercise": lambda tmp: course.register("06.3"),
     "unknown-formulation-option": lambda tmp: dl.solve(
         isolator_problem(), "tr", formulation_options={"accelerations": "implicit"}
     ),

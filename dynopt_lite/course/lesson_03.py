@@ -8,10 +8,14 @@ first checked.
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cache
+
+import numpy as np
 
 from .. import api
 from ..examples.oscillator import isolator_problem
 from ..multipliers import multiplier_sum
+from ..nlp import NLP
 from .checker import exercise
 from .shared import isolator_solution
 
@@ -56,8 +60,40 @@ def _ex_03_3():
     return tuple(multiplier_sum(isolator_solution(name, 101), "displacement") for name in ("tr", "hs", "cd"))
 
 
+@cache
+def _isolator_nlp(formulation: str, nodes: int) -> NLP:
+    transcription = api.transcribe(isolator_problem(), formulation, nodes)
+    return NLP(transcription, transcription.layout.pack({}), scaling=False)
+
+
+def _kkt_inputs(rng):
+    # a random point, random multipliers: the formulation and grid of the lesson's NLP vary too
+    nlp = _isolator_nlp(str(rng.choice(["tr", "hs"])), int(rng.choice([11, 21])))
+    z = rng.normal(size=nlp.n_z)
+    return nlp, z, rng.normal(size=nlp.transcription.n_constraints), rng.normal(size=nlp.n_z)
+
+
+@exercise(
+    "03.4",
+    "your function stationarity(nlp, z, mu, nu) -> the gradient of the Lagrangian in z (length n_z), for an "
+    "unscaled NLP as in section 1, mu one multiplier per constraint row, nu one per variable",
+    "the rows of nlp.numeric().jacobian_unscaled(z) are the cost's terms, then the constraints: sum the first "
+    "nlp.n_f rows for the cost gradient, and mind that the constraint rows are weighted by mu.",
+    rtol=1e-10,
+    atol=1e-10,
+    inputs=_kkt_inputs,
+)
+def _ex_03_4():
+    def library_rows(nlp, z, mu, nu):
+        stacked = nlp.numeric().jacobian_unscaled(z).tocsr()
+        return np.asarray(stacked[: nlp.n_f].sum(axis=0)).ravel() + stacked[nlp.n_f :].T @ mu + nu
+
+    return library_rows
+
+
 EXERCISES = (
     _ex_03_1,
     _ex_03_2,
     _ex_03_3,
+    _ex_03_4,
 )
