@@ -16,7 +16,10 @@ reference once per session.
 
 from __future__ import annotations
 
-from .checker import FAST, CheckResult, Exercise, Registry, exercise, grid
+import os
+from typing import TypeVar
+
+from .checker import CheckResult, Exercise, Registry, exercise
 from .predictions import Predictions, Revealed
 from .warnings_watch import intended_warnings, stray_warnings, watch_warnings
 
@@ -38,6 +41,35 @@ __all__ = [
     "stray_warnings",
     "watch_warnings",
 ]
+
+T = TypeVar("T")
+
+#: True when the environment variable ``DYNOPT_LITE_FAST`` is exactly ``"1"`` (read at import).
+FAST: bool = os.environ.get("DYNOPT_LITE_FAST") == "1"
+
+
+def grid(full: T, fast: T) -> T:
+    """``fast`` when the lessons run in fast mode (:data:`FAST`), otherwise ``full``.
+
+    Every lesson sizes its sweeps with it, so the whole course can be re-run quickly under test
+    (``DYNOPT_LITE_FAST=1 python -m pytest --nbval-lax lessons``): under the flag a sweep keeps only
+    the values the lesson's assertions need; without it the lesson runs the full sweep. Numbers that
+    a lesson asserts must hold in both modes.
+
+    Parameters
+    ----------
+    full : any
+        The value for an ordinary run (e.g. the node counts ``(51, 101, 201, 401)`` of a sweep).
+    fast : any
+        The value under ``DYNOPT_LITE_FAST=1`` (e.g. ``(101, 201)``).
+
+    Examples
+    --------
+    >>> from dynopt_lite.course import grid
+    >>> nodes = grid(full=(51, 101, 201, 401), fast=(101, 201))
+    """
+    return fast if FAST else full
+
 
 #: The exercises of the lessons of this package, loaded lesson by lesson on first use.
 REGISTRY = Registry(__name__)

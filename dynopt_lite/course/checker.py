@@ -1,55 +1,23 @@
-"""The exercise checker of the lessons: :class:`Exercise`, the fast-mode switch :func:`grid`, :func:`check`.
+"""The exercise checker of the lessons: :class:`Exercise`, the :class:`Registry` and the verdicts of a check.
 
 This module knows no lesson. The references live in one module per lesson
 (:mod:`dynopt_lite.course.lesson_00` ... ``lesson_12``), each listing its exercises in ``EXERCISES``;
 :class:`Registry` imports a lesson's module only when an exercise of that lesson is first asked for, so
-importing the course (for :func:`grid` in every lesson's first cell) solves nothing.
-
-Every lesson sizes its sweeps with :func:`grid`, so the whole course can be re-run quickly under test:
-
-    DYNOPT_LITE_FAST=1 python -m pytest --nbval-lax lessons
-
-Under the flag a sweep keeps only the values the lesson's assertions need (for example the two
-finest grids of a convergence study); without it the lesson runs the full sweep. Numbers that a
-lesson asserts must hold in both modes.
+importing the course (for ``grid`` in every lesson's first cell) solves nothing.
 """
 
 from __future__ import annotations
 
 import importlib
-import os
 import pkgutil
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-T = TypeVar("T")
-
-#: True when the environment variable ``DYNOPT_LITE_FAST`` is exactly ``"1"`` (read at import).
-FAST: bool = os.environ.get("DYNOPT_LITE_FAST") == "1"
-
 NAME = re.compile(r"^(\d\d)\.(\d+)$")
-
-
-def grid(full: T, fast: T) -> T:
-    """``fast`` when the lessons run in fast mode (:data:`FAST`), otherwise ``full``.
-
-    Parameters
-    ----------
-    full : any
-        The value for an ordinary run (e.g. the node counts ``(51, 101, 201, 401)`` of a sweep).
-    fast : any
-        The value under ``DYNOPT_LITE_FAST=1`` (e.g. ``(101, 201)``).
-
-    Examples
-    --------
-    >>> from dynopt_lite.course import grid
-    >>> nodes = grid(full=(51, 101, 201, 401), fast=(101, 201))
-    """
-    return fast if FAST else full
 
 
 @dataclass(frozen=True)

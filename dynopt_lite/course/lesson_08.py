@@ -15,7 +15,8 @@ from ..api import transcribe
 from ..examples.oscillator import isolator_problem
 from ..examples.suspension import suspension_problem
 from ..nlp import NLP
-from .checker import exercise, grid
+from . import grid
+from .checker import exercise
 
 
 @exercise(

@@ -15,7 +15,8 @@ from .. import api
 from ..examples.arm import initial_guess, lifting_problem
 from ..guesses import time_scaled_guess
 from ..models.arm import mass_matrix
-from .checker import exercise, grid
+from . import grid
+from .checker import exercise
 
 
 @cache

@@ -13,7 +13,8 @@ import numpy as np
 
 from .. import api
 from ..examples.gait import initial_guess, resimulation_check, step_problem
-from .checker import exercise, grid
+from . import grid
+from .checker import exercise
 
 
 @cache

@@ -13,7 +13,8 @@ from .. import api
 from ..api import transcribe
 from ..examples.gait import CLEARANCE_KNEE, initial_guess, step_problem
 from ..examples.suspension import DEFAULT_NODES, suspension_problem
-from .checker import exercise, grid
+from . import grid
+from .checker import exercise
 
 
 @exercise(
