@@ -6,8 +6,11 @@ notebooks check every exercise's worked answer against its reference when nbval 
 
 from __future__ import annotations
 
+import ast
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +50,7 @@ def test_a_wrong_answer_is_wrong_with_a_hint_and_no_answer(name):
         wrong = tuple(1.5 * np.ravel(reference) + 1) if np.ndim(reference) else 1.5 * reference + 1
     result = course.check(name, wrong)
     assert not result.correct and not bool(result)
-    assert "Hint:" in result.message and course.EXERCISES[name].hint in result.message
+    assert "Hint:" in result.message and course.REGISTRY.lookup(name).hint in result.message
     for text in _spellings(reference):
         if isinstance(reference, str) or len(text) > 1:
             assert text not in result.message.replace(name, ""), (name, text)
@@ -62,7 +65,7 @@ def test_tolerances_decide():
 def test_an_answer_of_the_wrong_shape_is_wrong_and_says_what_is_asked():
     result = course.check("09.1", 0.01)  # three sags asked, one given
     assert not result.correct
-    assert course.EXERCISES["09.1"].asks in result.message
+    assert course.describe("09.1") in result.message
 
 
 def test_non_numbers_and_non_finite_answers_are_wrong():
@@ -80,9 +83,38 @@ def test_an_unknown_exercise_is_a_value_error_listing_the_names():
         assert name in message
 
 
+def test_the_checker_knows_no_lesson_and_importing_the_course_loads_none():
+    # dependencies in one direction: lesson_NN -> checker; the registry reads a lesson on first use
+    checker = ast.parse((ROOT / "dynopt_lite" / "course" / "checker.py").read_text())
+    imported = [node for node in ast.walk(checker) if isinstance(node, (ast.Import, ast.ImportFrom))]
+    assert imported and not [ast.unparse(n) for n in imported if isinstance(n, ast.ImportFrom) and n.level]
+    assert not [ast.unparse(n) for n in imported if "dynopt_lite" in ast.unparse(n)]
+    code = (
+        "import sys, dynopt_lite.course as c; "
+        "assert not [m for m in sys.modules if m.startswith('dynopt_lite.course.lesson_')]; "
+        "c.describe('04.3'); "
+        "assert [m for m in sys.modules if m.startswith('dynopt_lite.course.lesson_')] == "
+        "['dynopt_lite.course.lesson_04']"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_every_lesson_module_imports_at_the_top_only():
+    for path in sorted((ROOT / "dynopt_lite" / "course").glob("*.py")):
+        nested = [
+            node
+            for function in ast.walk(ast.parse(path.read_text()))
+            if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef))
+            for node in ast.walk(function)
+            if isinstance(node, (ast.Import, ast.ImportFrom))
+        ]
+        assert not nested, (path.name, [ast.unparse(node) for node in nested])
+        assert len(path.read_text().splitlines()) < 400, path.name
+
+
 def test_registering_twice_or_a_bad_name_is_a_value_error():
     with pytest.raises(ValueError, match="registered twice"):
-        course.exercise("06.3", "x", "y")(lambda: 0)
+        course.register(course.exercise("06.3", "x", "y")(lambda: 0))
     with pytest.raises(ValueError, match="NN.k"):
         course.exercise("four", "x", "y")
     with pytest.raises(ValueError, match="rtol"):
@@ -92,7 +124,7 @@ def test_registering_twice_or_a_bad_name_is_a_value_error():
 def test_every_exercise_has_a_hint_and_a_lesson():
     lessons = {path.name[:2] for path in (ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")}
     for name in course.exercise_names():
-        entry = course.EXERCISES[name]
+        entry = course.REGISTRY.lookup(name)
         assert entry.hint and entry.asks, name
         assert name.split(".")[0] in lessons, name
 
@@ -150,3 +182,108 @@ def test_the_suspension_animation_shows_both_designs_with_a_labelled_factor():
         animate_suspension(problem, {"start": design}, exaggeration=0.0)
     with pytest.raises(ValueError, match="designs"):
         animate_suspension(problem, {})
+
+
+PREDICTED = re.compile(r'check\(\s*"(\d\d\.p\d+)"')
+SHOWS = re.compile(r"shows: (\d\d\.p\d+)")
+
+
+def prediction_order_errors(cells):
+    """What is wrong with the predictions of one notebook's (source, kind) cells, as messages.
+
+    A prediction ``check("NN.pk", ...)`` must come before every cell marked ``shows: NN.pk``; at least
+    one marked cell must reveal it (``reveal("NN.pk", ...)``); a marker must name a prediction.
+    """
+    predicted = {
+        name: i for i, (source, kind) in enumerate(cells) if kind == "code" for name in PREDICTED.findall(source)
+    }
+    shown = {}
+    for i, (source, _) in enumerate(cells):
+        for name in SHOWS.findall(source):
+            shown.setdefault(name, []).append(i)
+    errors = [f"{name}: marked as shown but never predicted" for name in shown if name not in predicted]
+    for name, i in predicted.items():
+        if not shown.get(name):
+            errors.append(f"{name}: no cell shows its answer")
+        elif i > min(shown[name]):
+            errors.append(f"{name}: predicted in cell {i}, after cell {min(shown[name])} shows its answer")
+        elif not any(f'reveal("{name}"' in cells[j][0] for j in shown[name]):
+            errors.append(f"{name}: never revealed")
+    return errors
+
+
+def test_every_prediction_comes_before_every_cell_that_shows_its_answer():
+    predictions = 0
+    for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
+        cells = _sources(lesson)
+        assert prediction_order_errors(cells) == [], lesson.name
+        names = {name for source, kind in cells if kind == "code" for name in PREDICTED.findall(source)}
+        assert all(name[:2] == lesson.name[:2] for name in names), lesson.name
+        predictions += len(names)
+    assert predictions >= 3
+
+
+def test_the_order_test_catches_a_prediction_after_its_answer():
+    good = [('check("07.p1", ...)', "code"), ('# shows: 07.p1\nreveal("07.p1", 1)', "code")]
+    assert prediction_order_errors(good) == []
+    late = [("<!-- shows: 07.p1 --> CD is stable below 2", "markdown"), *good]
+    assert prediction_order_errors(late) == ["07.p1: predicted in cell 1, after cell 0 shows its answer"]
+    assert prediction_order_errors([good[0]]) == ["07.p1: no cell shows its answer"]
+
+
+def test_a_prediction_is_recorded_then_revealed_beside_the_measurement():
+    assert "replace ..." in course.check("99.p1", ...).message
+    assert "99.p1" not in course.PREDICTIONS.recorded
+    assert "recorded" in course.check("99.p1", 0.5).message
+    assert "you predicted 0.5; measured 0.44" in repr(course.reveal("99.p1", 0.44))
+    assert "no prediction recorded" in repr(course.reveal("99.p2", 1.0))
+    with pytest.raises(ValueError, match="NN.pk"):
+        course.reveal("99.1", 1.0)
+
+
+def test_every_lesson_watches_its_warnings_and_fails_on_a_stray_one():
+    for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
+        code = [source for source, kind in _sources(lesson) if kind == "code"]
+        assert "watch_warnings()" in code[1], lesson.name  # right after the first cell's imports
+        assert "assert stray_warnings() == []" in code[-1], lesson.name
+
+
+def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
+    import warnings
+
+    from dynopt_lite.course.warnings_watch import WarningWatch
+
+    watch = WarningWatch()
+    original = warnings.showwarning
+    try:
+        warnings.showwarning = lambda *args, **kwargs: None  # the watch shows through this: silent here
+        watch.install()
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            with watch.expect("too coarse"):
+                warnings.warn("nodes = 3 is too coarse for the fastest mode", UserWarning, stacklevel=1)
+            warnings.warn("something else", UserWarning, stacklevel=1)
+    finally:
+        warnings.showwarning = original
+    assert watch.intended == ["UserWarning: nodes = 3 is too coarse for the fastest mode"]
+    assert watch.stray == ["UserWarning: something else"]
+    with pytest.raises(ValueError, match="regular expression"):
+        with watch.expect(""):
+            pass
+
+
+FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4")
+
+
+@pytest.mark.parametrize("name", FUNCTION_EXERCISES)
+def test_a_function_exercise_checks_the_students_function_not_a_library_result(name):
+    entry = course.REGISTRY.lookup(name)
+    library = course.reference_answer(name)
+    assert entry.inputs is not None and callable(library)
+    assert course.check(name, library)  # a function that computes the library's rows is right
+    arguments = entry.inputs(np.random.default_rng(0))
+    result = library(*arguments)  # a library call's result, in place of the function
+    assert not course.check(name, result)
+    assert not course.check(name, lambda *args: result)  # right at one point, wrong at random others
+    assert not course.check(name, lambda *args: 2 * library(*args))
+    assert "raised" in course.check(name, lambda *args: 1 / 0).message

@@ -1,12 +1,18 @@
-"""Reference answers of lesson 13's exercises (parameter studies), for :func:`dynopt_lite.course.check`.
+"""Reference answers of lesson 13 (parameter studies) for :func:`dynopt_lite.course.check`.
 
-Registered with :func:`dynopt_lite.course.exercise` when :mod:`dynopt_lite.exercises` is imported;
-each reference is one solve with the library on the lesson's grid, no Dask needed.
+Each reference is one solve with the library on the lesson's grid (no Dask needed); the registry of
+:mod:`dynopt_lite.course` reads :data:`EXERCISES` when an exercise of the lesson is first checked.
 """
 
 from __future__ import annotations
 
-from .course import exercise, grid
+from ..api import solve
+from ..examples.gait import FORMULATION_OPTIONS, STEP_LENGTH, initial_guess, step_problem
+from ..examples.oscillator import isolator_problem
+from ..studies.grid import Point
+from ..studies.task import multiplier_slope
+from . import grid
+from .checker import exercise
 
 #: The isolator's rattle-space limit of exercise 13.1, m, and the lesson's grid for it.
 ISOLATOR_LIMIT = 0.45
@@ -21,11 +27,6 @@ ISOLATOR_NODES = 101
     rtol=0.05,
 )
 def _ex_13_1():
-    from .api import solve
-    from .examples.oscillator import isolator_problem
-    from .studies.grid import Point
-    from .studies.task import multiplier_slope
-
     solution = solve(isolator_problem(displacement_limit=ISOLATOR_LIMIT), "hs", ISOLATOR_NODES)
     point = Point(0, "isolator", {"displacement_limit": ISOLATOR_LIMIT}, "hs", "casadi", "ipopt", ISOLATOR_NODES)
     return multiplier_slope(point, solution, "displacement_limit")
@@ -39,9 +40,6 @@ def _ex_13_1():
     rtol=1e-3,
 )
 def _ex_13_2():
-    from .api import solve
-    from .examples.gait import FORMULATION_OPTIONS, STEP_LENGTH, initial_guess, step_problem
-
     problem = step_problem(speed=1.2)
     solution = solve(
         problem,
@@ -51,3 +49,9 @@ def _ex_13_2():
         formulation_options=FORMULATION_OPTIONS["hs"],
     )
     return solution.cost / STEP_LENGTH
+
+
+EXERCISES = (
+    _ex_13_1,
+    _ex_13_2,
+)
