@@ -40,8 +40,9 @@ import numpy as np
 
 from .. import compare
 from ..examples import get_example
-from ..formulations import SIMULTANEOUS, formulation_entry
+from ..formulations import formulation_entry
 from ..rows import Row
+from ..solvers.registry import solver_class
 from .grid import Point
 from .starts import perturbed_start
 
@@ -143,7 +144,7 @@ def _bounds(point: Point, parameters: Mapping, formulation_options: Mapping):
 def multiplier_slope(point: Point, solution, name: str, relative_step: float = 1e-6) -> float | None:
     """dJ*/d ``name`` at the solution from its multipliers (module docstring), or None when the
     parameter moves more than bounds or the formulation has no per-row multipliers."""
-    if point.formulation not in SIMULTANEOUS or solution.z is None:
+    if not formulation_entry(point.formulation).simultaneous or solution.z is None:
         return None
     value = float(point.parameters[name])
     step = relative_step * max(1.0, abs(value))
@@ -215,9 +216,8 @@ def warm_start(problem, previous) -> dict:
     On the same horizon: ``initial_guess=previous``. On another horizon (a speed that changes the
     step time) the previous motion is stretched to the new horizon, t -> previous(t T_old / T_new),
     its velocities and accelerations scaled by T_old / T_new and its square, the design kept, and
-    IPOPT started with the warm start's small barrier parameter
-    (:data:`dynopt_lite.api.WARM_START_MU_INIT`)."""
-    from ..api import WARM_START_MU_INIT
+    the solver started with its own warm-start options (:attr:`dynopt_lite.solvers.base.Solver.warm_start_options`:
+    IPOPT's small barrier parameter)."""
 
     old, new = float(previous.problem.horizon), float(problem.horizon)
     if np.isclose(old, new, rtol=1e-12, atol=0.0) or not formulation_entry(previous.formulation).trajectory_guess:
@@ -228,7 +228,7 @@ def warm_start(problem, previous) -> dict:
         q, qd, qdd, u = previous.interpolant(np.atleast_1d(np.asarray(t, dtype=float)) * ratio)
         return q, qd * ratio, qdd * ratio**2, u
 
-    extra = {"ipopt.mu_init": WARM_START_MU_INIT} if previous.success and previous.solver == "ipopt" else {}
+    extra = dict(solver_class(previous.solver, previous.backend).warm_start_options) if previous.success else {}
     return {"initial_guess": stretched, **extra}
 
 
