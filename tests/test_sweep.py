@@ -235,7 +235,7 @@ def test_the_suspension_front_on_two_workers_from_the_command_line():
         "--formulations",
         "hs",
         "--nodes",
-        "101",
+        "201",  # the coarsest of 101, 121, 161 and 201 points on which every point of the front verifies
         "--workers",
         "2",
         "--json",

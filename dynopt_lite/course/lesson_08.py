@@ -15,6 +15,7 @@ from ..api import transcribe
 from ..examples.oscillator import isolator_problem
 from ..examples.suspension import suspension_problem
 from ..nlp import NLP
+from ..simulation import simulate
 from . import grid
 from .checker import exercise
 
@@ -27,7 +28,7 @@ from .checker import exercise
 )
 def _ex_08_1():
     problem = isolator_problem()
-    start = api.simulate(problem, problem.design_start(), rtol=1e-8, atol=1e-10)
+    start = simulate(problem, problem.design_start(), rtol=1e-8, atol=1e-10)
     ipopt = api.solve(problem, "tr", 51, "casadi", "ipopt", initial_guess=start)
     tight = api.solve(problem, "tr", 51, "scipy", "trust-constr", initial_guess=start, gtol=1e-10)
     return tight.cost / ipopt.cost - 1
