@@ -210,6 +210,7 @@ CASES = {
         isolator_problem(), "conventional", 11, "scipy", max_wall_time=1e-9
     ),
     "bad-wall-time-limit-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 51, "scipy", max_wall_time=-1),
+    "bad-blas-threads-scipy": lambda tmp: dl.solve(isolator_problem(), "tr", 21, "scipy", "slsqp", blas_threads=0),
     # stopped by a limit with every group met: the message says so (the cost may not be optimal)
     "iteration-limit-conventional": lambda tmp: dl.solve(
         isolator_problem(), "conventional", 11, **{"ipopt.max_iter": 1}

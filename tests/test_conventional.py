@@ -243,14 +243,18 @@ def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
 SLSQP_SCRIPT = """
 import dynopt_lite as dl
 from dynopt_lite.examples.suspension import suspension_problem
-s = dl.solve(suspension_problem(horizon=0.6), "conventional", 33, backend="scipy", solver="slsqp")
+s = dl.solve(
+    suspension_problem(horizon=0.6), "conventional", 33, backend="scipy", solver="slsqp",
+    options={"blas_threads": None},
+)
 print(s.success, s.status, repr(s.cost))
 """
 
 
 def test_conventional_slsqp_gives_one_optimum_whatever_the_blas_threads():
-    """The short suspension by SLSQP, in fresh processes with 1, 2 and 4 OpenBLAS threads: converged,
-    one cost (the summation order of BLAS changes round-off only)."""
+    """The short suspension by SLSQP, in fresh processes with 1, 2 and 4 OpenBLAS threads and the
+    library's own limit of SLSQP's BLAS threads lifted (``blas_threads=None``): converged, one cost
+    (the summation order of BLAS changes round-off only)."""
     costs = []
     for threads in ("1", "2", "4"):
         env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}

@@ -25,6 +25,7 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
+from threadpoolctl import threadpool_limits
 
 from ..callers import outside_stacklevel
 from ..feasibility import FEASIBILITY_TOLERANCE
@@ -43,6 +44,12 @@ TIME_LIMIT_OPTION = "max_wall_time"
 #: "compiled" (default: CasADi functions of the traced formulation) or "complex-step" (the NumPy engine)
 DERIVATIVES_OPTION = "derivatives"
 DEFAULT_DERIVATIVES = "compiled"
+#: the library's option of the SciPy path limiting the BLAS threads during the solve (an int >= 1, or
+#: None for the BLAS library's own count). SLSQP's dense linear algebra works on small matrices, where
+#: OpenBLAS threads cost more than they give, and far more once the threads outnumber the free cores
+#: (``pytest -n 2``, a parameter sweep, a busy laptop): its default is one thread. The numbers do not
+#: depend on the count (the solve is the same with 1, 2 or 4 threads); benchmarks/README.md measures it.
+BLAS_THREADS_OPTION = "blas_threads"
 #: arguments of SciPy's method functions that ``minimize`` passes itself (not through ``options``)
 _MINIMIZE_ARGUMENTS = {"fun", "func", "x0", "args", "jac", "grad", "hess", "hessp", "bounds", "constraints", "callback"}
 
@@ -77,13 +84,13 @@ METHOD_FUNCTIONS = {
 def check_options(solver: str, options) -> None:
     """Raise a ValueError naming an option that SciPy's ``solver`` does not take (trust-constr would
     raise a bare TypeError, SLSQP would ignore it with a warning), with the allowed names
-    (SciPy's, plus the library's ``max_wall_time`` and ``derivatives``)."""
+    (SciPy's, plus the library's ``max_wall_time``, ``derivatives`` and ``blas_threads``)."""
     allowed = solver_options(solver)
     if allowed is not None:
         check_keys(
             "solver option",
             options,
-            sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION],
+            sorted(allowed) + [TIME_LIMIT_OPTION, DERIVATIVES_OPTION, BLAS_THREADS_OPTION],
             f" for SciPy's {solver}",
         )
     if DERIVATIVES_OPTION in options:
@@ -93,6 +100,12 @@ def check_options(solver: str, options) -> None:
             f"solver option {DERIVATIVES_OPTION} (the SciPy path's derivative engine)",
             options[DERIVATIVES_OPTION],
             DERIVATIVES,
+        )
+    threads = options.get(BLAS_THREADS_OPTION)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ValueError(
+            f"solver option {BLAS_THREADS_OPTION} (BLAS threads during the solve) must be an int >= 1 or None; "
+            f"got {threads!r}"
         )
     if TIME_LIMIT_OPTION in options:
         limit = options[TIME_LIMIT_OPTION]
@@ -118,8 +131,9 @@ class _Clock:
 
 
 def minimize_within(options: dict, recorder=None, **arguments):
-    """``scipy.optimize.minimize(**arguments, options=...)`` with the library's ``max_wall_time``
-    taken out of ``options``; returns ``(result, timeout)``, where ``timeout`` is a RawResult with
+    """``scipy.optimize.minimize(**arguments, options=...)`` with the library's ``max_wall_time`` and
+    ``blas_threads`` taken out of ``options`` (at most ``blas_threads`` BLAS threads during the solve
+    when it is given); returns ``(result, timeout)``, where ``timeout`` is a RawResult with
     status ``"time_limit"`` when the clock stopped the solve, else None. ``recorder`` (optional) gets
     every iterate (SciPy's ``intermediate_result``)."""
     options = dict(options)
@@ -127,7 +141,9 @@ def minimize_within(options: dict, recorder=None, **arguments):
     # the derivative engine is the caller's choice (solve below; the conventional formulation's
     # gradients come from its sensitivity analysis): not SciPy's option
     options.pop(DERIVATIVES_OPTION, None)
-    result = minimize(**arguments, options=options, callback=clock)
+    threads = options.pop(BLAS_THREADS_OPTION, None)
+    with nullcontext() if threads is None else threadpool_limits(threads, user_api="blas"):
+        result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
         timeout = RawResult(
@@ -241,7 +257,7 @@ class SLSQP(SciPySolver):
                         jac=lambda y, rows=rows: numeric.constraint_jacobian(y)[rows].toarray(),
                     )
                 )
-        opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose}
+        opts = {"maxiter": 1000, "ftol": 1e-10, "disp": verbose, BLAS_THREADS_OPTION: 1}
         opts.update(options)
         history = History(numeric.cost, numeric.constraints, (lby, uby, lbg, ubg), y0)
         result, timeout = minimize_within(
