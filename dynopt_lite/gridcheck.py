@@ -79,16 +79,21 @@ def fastest_mode(problem):
     """``(omega_max, dof)`` of the model linearized at the initial state and starting design:
     rad/s, and the index of the largest entry of its eigenvector; None without a positive mode."""
     model, n = problem.model, problem.model.n
+    if n == 0:
+        return None
     if problem.initial_state is not None:
-        q0, qd0 = (np.asarray(v, dtype=float).reshape(n, 1) for v in problem.initial_state)
+        q0, qd0 = (np.asarray(v, dtype=float).reshape(n, 1) for v in problem.initial_state[:2])
     else:
         q0 = qd0 = np.zeros((n, 1))
+    x0 = problem.initial_states if problem.initial_states is not None else np.zeros(model.nx)
+    x0 = x0.reshape(-1, 1) if model.nx else None
     p = problem.parameters(problem.design_start())
     u0 = np.asarray(problem.force_start, dtype=float).reshape(-1, 1) if model.nu else None
     t0 = np.zeros(1)
-    qdd0 = np.real(np.asarray(model.forward_dynamics(t0, q0, qd0, u0, p), dtype=float)).reshape(n, 1)
+    qdd0 = np.real(np.asarray(model.accelerations(t0, q0, qd0, u0, p, x0), dtype=float)).reshape(n, 1)
     q, qd, qdd = (ca.SX.sym(name, n, 1) for name in ("q", "qd", "qdd"))
-    residual = model.residual(t0, q, qd, qdd, xp.constant(u0, q) if u0 is not None else None, p)
+    u_sym = xp.constant(u0, q) if u0 is not None else None
+    residual = model.equations(t0, q, qd, qdd, u_sym, p, xp.constant(x0, q) if x0 is not None else None)
     linear = ca.Function("linearized", [q, qd, qdd], [ca.jacobian(residual, qdd), ca.jacobian(residual, q)])
     M, K = (np.array(value) for value in linear(q0, qd0, qdd0))
     with np.errstate(all="ignore"):

@@ -19,7 +19,7 @@ import numpy as np
 
 from .results import Solution
 
-_ARRAYS = ("t", "q", "qd", "qdd", "u", "z")
+_ARRAYS = ("t", "q", "qd", "qdd", "u", "z", "x")
 _SCALARS = (
     "formulation",
     "backend",

@@ -1,8 +1,9 @@
 """The continuous dynamic response optimization problem (Wang & Arora, Section 2).
 
-    find     design b (bounds), forces u(t) (bounds), trajectory q(t)
+    find     design b (bounds), forces u(t) (bounds), trajectory q(t), first-order states x(t) (bounds)
     minimize J = integral_0^T L(t, q, qd, qdd, u, b) dt + Phi(q(T), qd(T), b) + max_t |r(t, ...)|
     subject  R(t, q, qd, qdd, u, b) = 0                          equations of motion (the model)
+             x' = g(t, q, qd, x, u, b)                           first-order states (if the model has any)
              boundary conditions  e_lo <= e(q(0), qd(0), q(T), qd(T), b) <= e_hi
              time-independent     g_lo <= g(b) <= g_hi                       (Eq. 2.2.2)
              point-wise           c_lo <= c(t, q, qd, qdd, u, b) <= c_hi   for all t (Eq. 2.2.3-2.2.8)
@@ -11,9 +12,16 @@ The max term is handled with an artificial variable beta (minimize beta, -beta <
 every grid point). Point-wise constraints are imposed at the grid points in every formulation (at the
 interior ones only for a :class:`PathConstraint` with ``ends=False``).
 
-User functions receive a :class:`Response` (times, trajectory blocks of shape (n, K), forces, and the
-parameter mapping ``p`` with design values) and return a row (K,) or a block (m, K), written with
-:mod:`dynopt_lite.xp` so that they also work on CasADi symbols.
+User functions receive a :class:`Response` (times, trajectory blocks of shape (n, K), forces, the
+parameter mapping ``p`` with design values, and the first-order states ``x`` (nx, K) of a model that
+has them) and return a row (K,) or a block (m, K), written with :mod:`dynopt_lite.xp` so that they
+also work on CasADi symbols.
+
+First-order states are posed like the coordinates: their initial values are the third entry of
+``initial_state`` = (q0, qd0, x0) (required whenever the initial state is fixed; an array (nx,) or a
+mapping state name -> value), final values the optional third entry of ``final_state``, box bounds
+``state_bounds`` = (lower, upper), and a boundary condition with ``states=True`` receives x(0) and
+x(T) as well.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ class Response:
     qdd: object
     u: object
     p: Mapping
+    x: object = None
 
 
 @dataclass
@@ -128,6 +137,8 @@ class BoundaryCondition:
     ``fn`` receives the initial and final states as flat vectors (length n) and returns a list of
     scalars (or a flat vector) of length ``size``. Covers given initial or final values, final
     functions (an end-effector position), periodicity and periodicity through a map (an impact).
+    With ``states=True`` it also receives the first-order states, ``fn(q0, qd0, qT, qdT, p, x0, xT)``
+    (flat vectors of length nx).
     """
 
     name: str
@@ -135,6 +146,14 @@ class BoundaryCondition:
     size: int
     lower: object = 0.0
     upper: object = 0.0
+    states: bool = False
+
+    def evaluate(self, start, end, p):
+        """``fn`` at the states ``start`` = (q0, qd0, x0) and ``end`` = (qT, qdT, xT) (x entries only
+        read with ``states=True``)."""
+        if self.states:
+            return self.fn(start[0], start[1], end[0], end[1], p, start[2], end[2])
+        return self.fn(start[0], start[1], end[0], end[1], p)
 
 
 @dataclass
@@ -167,10 +186,14 @@ class Problem:
         optimal-control problem).
     force_bounds : (lower, upper), arrays of length nu
         Bounds of the discretized forces (only for models with forces).
-    initial_state : (q0, qd0) or None
-        Shortcut for a boundary condition fixing the initial state.
-    final_state : (qT, qdT) or None
+    initial_state : (q0, qd0), (q0, qd0, x0) or None
+        Shortcut for a boundary condition fixing the initial state; for a model with first-order
+        states the third entry x0 (an array (nx,) or a mapping state name -> value) is required. For a
+        model without coordinates (n = 0), q0 and qd0 may be None.
+    final_state : (qT, qdT), (qT, qdT, xT) or None
         Shortcut fixing the final state (use None entries inside to leave a part free).
+    state_bounds : (lower, upper), arrays of length nx, or None
+        Bounds of the first-order states at every point where the formulation represents them.
     boundary_conditions, design_constraints, path_constraints : sequences
     cost : Cost or None
         None: a feasibility problem (with no design variables, a simulation).
@@ -189,6 +212,7 @@ class Problem:
     cost: Cost | None = None
     name: str = "problem"
     force_start: object = None
+    state_bounds: tuple | None = None
     _bcs: list = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self):
@@ -223,20 +247,40 @@ class Problem:
             self.force_start = np.clip(check_array("force_start", start, (nu,)), *self.force_bounds)
         elif self.force_bounds is not None:
             raise ValueError(f"force_bounds given, but model {self.model.name!r} has no forces")
+        nx = self.model.nx
+        if nx:
+            lower, upper = (
+                _pair("state_bounds", self.state_bounds, "(lower, upper)")
+                if self.state_bounds is not None
+                else (-np.inf, np.inf)
+            )
+            self.state_bounds = check_bounds("state_bounds", lower, upper, (nx,))
+        elif self.state_bounds is not None:
+            raise ValueError(f"state_bounds given, but model {self.model.name!r} has no first-order states")
         bcs = []
         if self.initial_state is not None:
-            q0, v0 = _pair("initial_state", self.initial_state, "(q0, qd0)")
-            q0, v0 = check_array("initial_state q0", q0, (n,)), check_array("initial_state qd0", v0, (n,))
-            self.initial_state = (q0, v0)
-            bcs.append(BoundaryCondition("initial_state", _fix_state(q0, v0, final=False), 2 * n))
+            q0, v0, x0 = _state_entries(self.model, "initial_state", self.initial_state, ("q0", "qd0", "x0"))
+            if nx and x0 is None:
+                raise ValueError(
+                    f"initial_state: model {self.model.name!r} has first-order states "
+                    f"({', '.join(self.model.state_names)}); give their initial values as the third entry, "
+                    f"initial_state=(q0, qd0, x0)"
+                )
+            q0 = np.zeros(0) if n == 0 and q0 is None else check_array("initial_state q0", q0, (n,))
+            v0 = np.zeros(0) if n == 0 and v0 is None else check_array("initial_state qd0", v0, (n,))
+            self.initial_state = (q0, v0, x0) if nx else (q0, v0)
+            parts = [("q", q0), ("qd", v0)] + ([("x", x0)] if nx else [])
+            bcs.append(_fix_parts("initial_state", parts, final=False))
         if self.final_state is not None:
-            qT, vT = _pair("final_state", self.final_state, "(qT, qdT)")
+            qT, vT, xT = _state_entries(self.model, "final_state", self.final_state, ("qT", "qdT", "xT"))
             parts = []
             if qT is not None:
                 parts.append(("q", check_array("final_state qT", qT, (n,))))
             if vT is not None:
                 parts.append(("qd", check_array("final_state qdT", vT, (n,))))
-            bcs.append(BoundaryCondition("final_state", _fix_final(parts), n * len(parts)))
+            if xT is not None:
+                parts.append(("x", xT))
+            bcs.append(_fix_parts("final_state", parts, final=True))
         bcs.extend(self.boundary_conditions)
         self._bcs = bcs
         seen = set()
@@ -273,7 +317,8 @@ class Problem:
         zeros = np.zeros((n, K))
         u = np.repeat(self.force_start[:, None], K, axis=1) if self.model.nu else None
         p = self.parameters(self.design_start())
-        response = Response(times, zeros, zeros.copy(), zeros.copy(), u, p)
+        x = np.zeros((self.model.nx, K)) if self.model.nx else None
+        response = Response(times, zeros, zeros.copy(), zeros.copy(), u, p, x)
 
         def rows_of(fn, *args):
             try:
@@ -308,7 +353,8 @@ class Problem:
                 f"its size is {dc.size}: fn must return {dc.size} value(s)",
             )
         for bc in self._bcs:
-            shape = rows_of(bc.fn, zeros[:, 0], zeros[:, 0], zeros[:, -1], zeros[:, -1], p)
+            ends = (zeros[:, 0], zeros[:, 0], np.zeros(self.model.nx))
+            shape = rows_of(bc.evaluate, ends, ends, p)
             shape = (int(np.prod(shape)),) if shape is not None else None
             expect(
                 "boundary condition",
@@ -334,6 +380,13 @@ class Problem:
     @property
     def design_names(self) -> list[str]:
         return [d.name for d in self.design]
+
+    @property
+    def initial_states(self) -> np.ndarray | None:
+        """x0, the initial values of the first-order states (None when not fixed or none exist)."""
+        if self.initial_state is None or len(self.initial_state) < 3:
+            return None
+        return self.initial_state[2]
 
     def design_start(self) -> np.ndarray:
         return np.array([d.start for d in self.design], dtype=float)
@@ -374,6 +427,7 @@ class Problem:
                 "cost",
                 "name",
                 "force_start",
+                "state_bounds",
             )
         }
         fields.update(changes)
@@ -398,26 +452,42 @@ def _pair(field_name: str, value, what: str) -> tuple:
     return tuple(value)
 
 
-def _fix_state(q0, v0, final: bool):
-    target = np.concatenate([q0, v0])
+def _state_entries(model, field_name: str, value, names) -> tuple:
+    """(q, qd, x) of an ``initial_state`` or ``final_state`` pair or triple; x as an array (nx,) (from
+    an array or a mapping state name -> value), or None when not given."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) not in (2, 3):
+        raise TypeError(f"{field_name} must be a pair ({names[0]}, {names[1]}) or a triple ({', '.join(names)}); got {value!r}")
+    q, qd, x = (*value, None) if len(value) == 2 else tuple(value)
+    if x is None:
+        return q, qd, None
+    if not model.nx:
+        raise ValueError(f"{field_name}: {names[2]} given, but model {model.name!r} has no first-order states")
+    if isinstance(value[2], Mapping):
+        unknown = [key for key in x if key not in model.state_names]
+        if unknown:
+            raise ValueError(
+                f"{field_name} {names[2]}: unknown first-order state {unknown[0]!r}; allowed: {', '.join(model.state_names)}"
+            )
+        missing = [name for name in model.state_names if name not in x]
+        if missing:
+            raise ValueError(
+                f"{field_name} {names[2]}: no value for the first-order state {missing[0]!r} of model "
+                f"{model.name!r} (a mapping needs every one of {', '.join(model.state_names)})"
+            )
+        x = [x[name] for name in model.state_names]
+    return q, qd, check_array(f"{field_name} {names[2]}", x, (model.nx,))
 
-    def fn(q_start, v_start, q_end, v_end, p):
+
+def _fix_parts(name: str, parts, final: bool) -> BoundaryCondition:
+    """The boundary condition ``name`` fixing the parts ("q", "qd" or "x", target) of the initial or
+    final state."""
+    states = any(kind == "x" for kind, _ in parts)
+
+    def fn(q_start, v_start, q_end, v_end, p, x_start=None, x_end=None):
         from . import xp
 
-        q, v = (q_end, v_end) if final else (q_start, v_start)
-        return xp.concat([q, v]) - xp.vector(target, like=q)
-
-    return fn
-
-
-def _fix_final(parts):
-    def fn(q_start, v_start, q_end, v_end, p):
-        from . import xp
-
-        values = []
-        for kind, target in parts:
-            actual = q_end if kind == "q" else v_end
-            values.append(actual - xp.vector(target, like=actual))
+        chosen = dict(zip(("q", "qd", "x"), (q_end, v_end, x_end) if final else (q_start, v_start, x_start)))
+        values = [chosen[kind] - xp.vector(target, like=chosen[kind]) for kind, target in parts]
         return xp.concat(values)
 
-    return fn
+    return BoundaryCondition(name, fn, sum(np.size(target) for _, target in parts), states=states)

@@ -96,6 +96,9 @@ class Solution:
         reports them, ``dual_infeasibility``, ``barrier_parameter`` (IPOPT, trust-constr),
         ``step_length`` (IPOPT), ``step_norm`` (IPOPT, sqpmethod), ``trust_radius`` (trust-constr).
         Empty when not recorded.
+    x : ndarray (nx, N+1) or None
+        The first-order states at the grid points (None for a model without them); between the
+        points, :meth:`states` (the formulation's rule for them, :mod:`dynopt_lite.formulations.first_order`).
     """
 
     problem: object
@@ -121,6 +124,7 @@ class Solution:
     formulation_options: dict = field(default_factory=dict)
     multipliers: dict = field(default_factory=dict)
     history: list = field(default_factory=list)
+    x: np.ndarray | None = None
     _verifications: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -130,6 +134,12 @@ class Solution:
     def __call__(self, t):
         """Formulation-consistent interpolant: t -> (q, qd, qdd, u)."""
         return self.interpolant(t)
+
+    def states(self, t) -> np.ndarray:
+        """The first-order states x at the times ``t`` (nx, K), consistent with the formulation's rule."""
+        if not self.problem.model.nx:
+            raise ValueError(f"model {self.problem.model.name!r} has no first-order states")
+        return self.interpolant.states(t)
 
     def worst_violations(self, count: int = 3) -> list[tuple[str, float, float | None]]:
         """The most violated constraint groups at the grid points: (name, amount, time), largest first;
@@ -141,13 +151,14 @@ class Solution:
 
     def response(self) -> Response:
         """The solution at the grid points as a Response (what the problem's functions receive)."""
-        return Response(self.t, self.q, self.qd, self.qdd, self.u, self.problem.parameters(self.design_vector))
+        params = self.problem.parameters(self.design_vector)
+        return Response(self.t, self.q, self.qd, self.qdd, self.u, params, self.x)
 
     def growth_rate(self) -> float:
         """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed) over
         the grid points, 1/s (:func:`dynopt_lite.simulation.growth_rates`); NaN when no point has a
         finite linearization (then ``verify`` replays in one window)."""
-        rates = growth_rates(self.problem, self.design_vector, self.t, self.q, self.qd, self.u)
+        rates = growth_rates(self.problem, self.design_vector, self.t, self.q, self.qd, self.u, self.x)
         finite = rates[np.isfinite(rates)]
         return float(finite.max()) if finite.size else math.nan
 
@@ -202,6 +213,7 @@ class Solution:
                 window_starts(self.t, float(window)),
                 rtol=rtol,
                 atol=atol,
+                grid_x=self.x,
             )
             check = _check_trajectory(
                 problem,
@@ -210,7 +222,7 @@ class Solution:
                 peak_bound=float(bound),
                 samples=(self.nodes - 1) * samples_per_interval + 1,
                 solver_cost=self.cost,
-                grid=(self.t, self.q, self.qd),
+                grid=(self.t, self.q, self.qd, self.x),
             )
             check.window, check.growth_rate = float(window), rate
             self._verifications[key] = check
@@ -319,8 +331,9 @@ def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_c
     ends too (:func:`dynopt_lite.verdict.defect_miss`)."""
     times = np.linspace(0.0, problem.horizon, samples)
     q, qd, qdd, u = trajectory(times)
+    x = trajectory.states(times) if problem.model.nx else None
     params = problem.parameters(design)
-    response = Response(times, q, qd, qdd, u, params)
+    response = Response(times, q, qd, qdd, u, params, x)
     violation, worst_time, misses = {}, {}, {}
     for pc in problem.path_constraints:
         values = np.atleast_2d(np.real(pc.fn(response)))
@@ -345,10 +358,18 @@ def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_c
         if np.any(np.isfinite(lower) | np.isfinite(upper)):
             scales = verdict.limit_scales(lower, upper, values[:, None])
             misses[dc.name] = verdict.limit_miss(dc.name, excess[:, None], scales)
-    scales = verdict.state_scales(problem.model, q, qd)
-    start, end = (q[:, 0], qd[:, 0]), (q[:, -1], qd[:, -1])
+    if problem.model.nx:
+        lower, upper = problem.state_bounds
+        excess = _excess(x, lower[:, None], upper[:, None])
+        violation["state_bounds"] = float(excess.max())
+        worst_time["state_bounds"] = float(times[int(np.argmax(excess.max(axis=0)))])
+        if np.any(np.isfinite(lower) | np.isfinite(upper)):
+            misses["state_bounds"] = verdict.limit_miss("state_bounds", excess, verdict.limit_scales(lower, upper, x), times)
+    scales = verdict.state_scales(problem.model, q, qd, x)
+    ends = [None, None] if x is None else [x[:, 0], x[:, -1]]
+    start, end = (q[:, 0], qd[:, 0], ends[0]), (q[:, -1], qd[:, -1], ends[1])
     for bc in problem.all_boundary_conditions:
-        values = np.real(np.ravel(bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], params)))
+        values = np.real(np.ravel(bc.evaluate(start, end, params)))
         excess = _excess(values, bc.lower, bc.upper)
         violation[bc.name] = float(excess.max())
         worst_time[bc.name] = None
@@ -372,13 +393,20 @@ def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_c
 
 def _window_defects(problem, segments, grid, scales):
     """The state defect at the ends of the re-simulation windows (see :mod:`dynopt_lite.verdict`)."""
-    t, q, qd = grid
+    t, q, qd, x = grid
     ends = np.array([segment.t_end for segment in segments])
     index = np.searchsorted(t, ends - 1e-12 * problem.horizon)
-    simulated = np.hstack([np.vstack(segment(np.array([segment.t_end]))[:2]) for segment in segments])
+    nx = problem.model.nx
+
+    def end_state(segment):
+        at = np.array([segment.t_end])
+        return np.vstack(list(segment(at)[:2]) + ([segment.states(at)] if nx else []))
+
+    simulated = np.hstack([end_state(segment) for segment in segments])
     names = problem.model.coordinate_names
-    labels = list(names) + [f"d{name}/dt" for name in names]
-    return verdict.defect_miss(ends, simulated, np.vstack([q[:, index], qd[:, index]]), scales, labels)
+    labels = list(names) + [f"d{name}/dt" for name in names] + list(problem.model.state_names)
+    grid_states = np.vstack([q[:, index], qd[:, index]] + ([x[:, index]] if nx else []))
+    return verdict.defect_miss(ends, simulated, grid_states, scales, labels)
 
 
 def _simulated_cost(cost, response: Response, peak: float | None) -> float:

@@ -30,6 +30,7 @@ import numpy as np
 
 from .feasibility import grid_violations, is_feasible, verdict
 from .formulations import check_formulation_options, default_solver, formulation_entry
+from .formulations.first_order import numeric_states
 from .gridcheck import check_grid
 from .guesses import starting_point
 from .multipliers import kkt_outputs
@@ -230,7 +231,8 @@ def solution_of(
         stats=stats,
         violations=amounts,
         violation_times=times,
-        interpolant=transcription.interpolant(z),
+        interpolant=transcription.solution_interpolant(z),
+        x=numeric_states(transcription, z),
         z=z,
         formulation_options=dict(formulation_options),
         **kkt_outputs(nlp, raw),

@@ -2,7 +2,9 @@
 
 This is the a-posteriori check of every optimum (re-simulate the optimal design and forces) and the
 default source of initial guesses (simulate the starting design). It uses only NumPy/SciPy and the
-model residual, through :meth:`Model.forward_dynamics`.
+model residual, through :meth:`Model.forward_dynamics`. A model's first-order states x are integrated
+with the coordinates: the ODE state is (q, qd, x), with x' = g(t, q, qd, x, u) from
+:meth:`Model.state_derivative`.
 
 An open-loop unstable motion (a pole balanced upright, an arm whose forearm rotation diverges with
 the torques held fixed) amplifies every error of a replay over [0, T], the integrator's included, like
@@ -29,7 +31,8 @@ WINDOW_GROWTH = 2.0
 
 
 class Trajectory:
-    """A simulated trajectory: callable t -> (q, qd, qdd, u) blocks, plus the raw ODE solution.
+    """A simulated trajectory: callable t -> (q, qd, qdd, u) blocks, plus the raw ODE solution;
+    ``states(t)`` gives the first-order states x (nx, K) (empty rows for a model without them).
 
     ``windows`` holds the start times (s) of its re-simulation windows: ``[0.0]`` for one replay."""
 
@@ -40,12 +43,18 @@ class Trajectory:
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        x = self.ode.sol(np.clip(t, self.t_start, self.t_end))
-        n = self.problem.model.n
-        q, qd = x[:n], x[n:]
+        y = self.ode.sol(np.clip(t, self.t_start, self.t_end))
+        model = self.problem.model
+        n = model.n
+        q, qd, x = y[:n], y[n : 2 * n], y[2 * n :]
         u = self.force(t) if self.force is not None else None
-        qdd = self.problem.model.forward_dynamics(t, q, qd, u, self.params)
+        qdd = model.accelerations(t, q, qd, u, self.params, x)
         return q, qd, qdd, u
+
+    def states(self, t) -> np.ndarray:
+        """The first-order states x at the times ``t``, (nx, K)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return self.ode.sol(np.clip(t, self.t_start, self.t_end))[2 * self.problem.model.n :]
 
 
 def constant_force(values):
@@ -74,8 +83,9 @@ def simulate(
         Design variable values (default: the problem's starting design).
     force : callable t -> (nu, K), optional
         Force history (default: the problem's constant starting forces).
-    initial_state : (q0, qd0), optional
-        The state at ``t_start``. Default: the problem's ``initial_state``.
+    initial_state : (q0, qd0) or (q0, qd0, x0), optional
+        The state at ``t_start`` (x0 for a model with first-order states). Default: the problem's
+        ``initial_state``.
     t_end : float, optional
         End time, s (default the horizon T).
     rtol, atol : float
@@ -101,19 +111,28 @@ def simulate(
 
 def _integrate(problem, params, force, state, span, accelerations, rtol, atol, max_step) -> Trajectory:
     """DOP853 from ``state`` over ``span`` with the forward dynamics ``accelerations``."""
-    n = problem.model.n
-    x0 = np.concatenate([np.ravel(state[0]), np.ravel(state[1])]).astype(float)
+    model = problem.model
+    n, nx = model.n, model.nx
+    if nx and (len(state) < 3 or state[2] is None):
+        raise ValueError(
+            f"simulate: model {model.name!r} has first-order states ({', '.join(model.state_names)}); "
+            "the initial state must be (q0, qd0, x0)"
+        )
+    parts = [state[0], state[1]] + ([state[2]] if nx else [])
+    y0 = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in parts])
 
-    def rhs(t, x):
+    def rhs(t, y):
         tt = np.array([t])
         u = force(tt) if force is not None else None
-        qdd = accelerations(tt, x[:n, None], x[n:, None], u)
-        return np.concatenate([x[n:], np.ravel(qdd)])
+        q, qd, x = y[:n, None], y[n : 2 * n, None], y[2 * n :, None]
+        qdd = accelerations(tt, q, qd, u, x)
+        rates = [np.ravel(np.real(model.state_derivative(tt, q, qd, x, u, params)))] if nx else []
+        return np.concatenate([y[n : 2 * n], np.ravel(qdd), *rates])
 
     ode = solve_ivp(
         rhs,
         span,
-        x0,
+        y0,
         method="DOP853",
         rtol=rtol,
         atol=atol,
@@ -153,6 +172,15 @@ class WindowedTrajectory:
                     block[:, at] = value
         return tuple(blocks)
 
+    def states(self, t) -> np.ndarray:
+        """The first-order states x at the times ``t``, (nx, K), each from the window that contains it."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        owner = np.clip(np.searchsorted(self.windows, t, side="right") - 1, 0, len(self.segments) - 1)
+        block = np.zeros((self.problem.model.nx, t.size))
+        for k in np.unique(owner):
+            block[:, owner == k] = self.segments[k].states(t[owner == k])
+        return block
+
 
 def window_starts(grid_times, window: float) -> np.ndarray:
     """Indices of the grid points where re-simulation windows start: from point 0, each window runs
@@ -170,10 +198,13 @@ def window_starts(grid_times, window: float) -> np.ndarray:
         starts.append(k)
 
 
-def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts, rtol=1e-10, atol=1e-12):
+def simulate_windows(
+    problem, design, force, grid_times, grid_q, grid_qd, starts, rtol=1e-10, atol=1e-12, grid_x=None
+):
     """Re-simulate in windows, each started from the grid state at the window's first point.
 
-    ``grid_times`` (K,), ``grid_q``, ``grid_qd`` (n, K): the solution at its grid points; ``starts``:
+    ``grid_times`` (K,), ``grid_q``, ``grid_qd`` (n, K), ``grid_x`` (nx, K, for a model with
+    first-order states): the solution at its grid points; ``starts``:
     indices of the window starts (:func:`window_starts`), the first 0. The first window starts from
     the problem's initial state when it has one. Returns a :class:`WindowedTrajectory` (or the
     :class:`Trajectory` itself for one window)."""
@@ -182,7 +213,7 @@ def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts
     accelerations = _compiled_accelerations(problem.model, params, problem.horizon)
     segments = []
     for first, last in zip(starts, ends):
-        state = (grid_q[:, first], grid_qd[:, first])
+        state = (grid_q[:, first], grid_qd[:, first]) + ((grid_x[:, first],) if problem.model.nx else ())
         if first == 0 and problem.initial_state is not None:
             state = problem.initial_state
         span = (float(grid_times[first]), float(grid_times[last]))
@@ -190,15 +221,18 @@ def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts
     return segments[0] if len(segments) == 1 else WindowedTrajectory(segments)
 
 
-def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
+def growth_rates(problem, design, t, q, qd, u=None, x=None) -> np.ndarray:
     """Largest real part of the eigenvalues of the linearized dynamics (forces held fixed), 1/s, at
     each of the K points ``t`` (K,), ``q``, ``qd`` (n, K), ``u`` (nu, K): see the module docstring;
-    NaN at a point whose state or linearization is not finite.
+    NaN at a point whose state or linearization is not finite. For a model with first-order states
+    (``x`` (nx, K)) the linearization is that of the whole state (q, qd, x).
 
     The partial derivatives of the residual come from CasADi (exact); a residual that cannot take
     symbols falls back to central differences of :meth:`Model.forward_dynamics`."""
     model = problem.model
     params = problem.parameters(np.asarray(design, dtype=float))
+    if model.nx:
+        return _full_state_growth_rates(model, params, t, q, qd, u, x)
     n, nu = model.n, model.nu
     t = np.atleast_1d(np.asarray(t, dtype=float))
     q, qd = np.asarray(q, dtype=float).reshape(n, -1), np.asarray(qd, dtype=float).reshape(n, -1)
@@ -224,6 +258,32 @@ def growth_rates(problem, design, t, q, qd, u=None) -> np.ndarray:
         except np.linalg.LinAlgError:  # a singular mass matrix: no linearization at this point
             continue
         A = np.block([[np.zeros((n, n)), np.eye(n)], [d_q, d_qd]])
+        if np.all(np.isfinite(A)):
+            rates[k] = float(np.max(np.linalg.eigvals(A).real))
+    return rates
+
+
+def _full_state_growth_rates(model, params, t, q, qd, u, x) -> np.ndarray:
+    """:func:`growth_rates` of a model with first-order states: eigenvalues of d(qd, qdd, g)/d(q, qd, x)
+    by CasADi (NaN everywhere when the model cannot take symbols)."""
+    n, nu, nx = model.n, model.nu, model.nx
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    rates = np.full(t.size, np.nan)
+    try:
+        tt, qs, qds, xs = ca.SX.sym("t"), ca.SX.sym("q", n, 1), ca.SX.sym("qd", n, 1), ca.SX.sym("x", nx, 1)
+        us = ca.SX.sym("u", nu, 1) if nu else None
+        y = ca.vertcat(qs, qds, xs)
+        qdd = model.accelerations(tt, qs, qds, us, params, xs)
+        flow = ca.vertcat(qds, qdd, model.state_derivative(tt, qs, qds, xs, us, params))
+        jacobian = ca.Function("flow_jacobian", [tt, y] + ([us] if nu else []), [ca.jacobian(flow, y)])
+    except Exception:  # noqa: BLE001 - not traceable: no linearization
+        return rates
+    states = np.vstack([np.asarray(v, dtype=float).reshape(-1, t.size) for v in (q, qd, x)])
+    for k in range(t.size):
+        if not np.all(np.isfinite(states[:, k])):
+            continue
+        args = [float(t[k]), states[:, k]] + ([np.asarray(u, dtype=float).reshape(nu, -1)[:, k]] if nu else [])
+        A = jacobian(*args).full()
         if np.all(np.isfinite(A)):
             rates[k] = float(np.max(np.linalg.eigvals(A).real))
     return rates
@@ -258,24 +318,28 @@ def _difference_partials(model, params, t, q, qd, u):
 
 def _compiled_accelerations(model, params, horizon):
     """Forward dynamics for one time point, fast: M and R(qdd = 0) from the model residual compiled
-    once into a CasADi Function, then a NumPy solve. Falls back to the model's NumPy
+    once into a CasADi Function, then a NumPy solve; a callable (t, q, qd, u, x) -> qdd (x: the
+    first-order states, ignored by a model without them). Falls back to the model's NumPy
     ``forward_dynamics`` when the residual cannot take a symbolic time (e.g. tabulated inputs) or
     the compiled version disagrees with it at a test point."""
-    n, nu = model.n, model.nu
-    numeric = lambda t, q, qd, u: model.forward_dynamics(t, q, qd, u, params)  # noqa: E731
+    n, nu, nx = model.n, model.nu, model.nx
+    numeric = lambda t, q, qd, u, x: model.accelerations(t, q, qd, u, params, x)  # noqa: E731
+    if n == 0:
+        return lambda t, q, qd, u, x: np.zeros((0, 1))
     try:
         t, q, qd, qdd = ca.SX.sym("t"), ca.SX.sym("q", n, 1), ca.SX.sym("qd", n, 1), ca.SX.sym("qdd", n, 1)
         u = ca.SX.sym("u", nu, 1) if nu else None
-        r = model.residual(t, q, qd, qdd, u, params)
+        x = ca.SX.sym("x", nx, 1) if nx else None
+        r = model.equations(t, q, qd, qdd, u, params, x)
         M = ca.jacobian(r, qdd)
         r0 = ca.substitute(r, qdd, ca.DM.zeros(n, 1))
-        inputs = [t, q, qd] + ([u] if nu else [])
+        inputs = [t, q, qd] + ([u] if nu else []) + ([x] if nx else [])
         fn = ca.Function("mass_and_bias", inputs, [M, r0])
     except Exception:  # the residual needs numeric time: keep the NumPy path
         return numeric
 
-    def compiled(t, q, qd, u):
-        args = [float(t[0]), q, qd] + ([u] if nu else [])
+    def compiled(t, q, qd, u, x):
+        args = [float(t[0]), q, qd] + ([u] if nu else []) + ([x] if nx else [])
         M_value, r0_value = fn(*args)
         return np.linalg.solve(M_value.full(), -r0_value.full())
 
@@ -283,9 +347,10 @@ def _compiled_accelerations(model, params, horizon):
     t_test = np.array([0.37 * horizon])
     q_test, qd_test = 0.1 * rng.standard_normal((n, 1)), 0.1 * rng.standard_normal((n, 1))
     u_test = rng.standard_normal((nu, 1)) if nu else None
-    expected = np.asarray(numeric(t_test, q_test, qd_test, u_test), dtype=float)
+    x_test = rng.standard_normal((nx, 1)) if nx else None
+    expected = np.asarray(numeric(t_test, q_test, qd_test, u_test, x_test), dtype=float)
     try:
-        got = compiled(t_test, q_test, qd_test, u_test)
+        got = compiled(t_test, q_test, qd_test, u_test, x_test)
     except Exception:
         return numeric
     if not np.allclose(got, expected, rtol=1e-9, atol=1e-9 * max(1.0, np.max(np.abs(expected)))):

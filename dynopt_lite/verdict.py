@@ -124,10 +124,10 @@ def limit_miss(name: str, excess, scales, times=None) -> Miss:
     )
 
 
-def state_scales(model, q, qd) -> np.ndarray:
+def state_scales(model, q, qd, x=None) -> np.ndarray:
     """Scale of each state (2n,): coordinates, then velocities, of the re-simulated ``q``, ``qd``
     (n, K), each the largest range (max - min) among the states of its unit (see the module
-    docstring)."""
+    docstring); with the first-order states ``x`` (nx, K), their ranges follow (2n + nx,)."""
     units = tuple(getattr(model, "coordinate_units", ()) or ())
     n = np.shape(q)[0]
     groups = units if len(units) == n else tuple(range(n))
@@ -135,20 +135,29 @@ def state_scales(model, q, qd) -> np.ndarray:
     for block in (np.asarray(q, dtype=float), np.asarray(qd, dtype=float)):
         ranges = block.max(axis=1) - block.min(axis=1)
         scales.append(np.array([max(ranges[j] for j in range(n) if groups[j] == groups[i]) for i in range(n)]))
+    if x is not None:
+        x = np.asarray(x, dtype=float)
+        scales.append(x.max(axis=1) - x.min(axis=1))
     return np.concatenate(scales)
 
 
 def boundary_scales(bc, start, end, params, scales) -> np.ndarray:
     """Scale of each row of the boundary condition ``bc`` (m,) at the re-simulated ``start`` and
-    ``end`` states (each a pair of flat vectors (n,)): sum_i |de / dx_i| ``scales``_i over the 4n
-    state entries of its arguments, by central differences."""
-    x = np.concatenate([np.ravel(v) for v in (*start, *end)]).astype(float)
-    n = x.size // 4
+    ``end`` states (each (q, qd) or (q, qd, x) of flat vectors; an x entry None when the model has no
+    first-order states): sum_i |de / dx_i| ``scales``_i over the state entries of its arguments
+    (``scales`` as :func:`state_scales`), by central differences."""
+    start = [np.ravel(v) for v in start if v is not None]
+    end = [np.ravel(v) for v in end if v is not None]
+    sizes = [v.size for v in start]
+    x = np.concatenate(start + end).astype(float)
     weights = np.tile(np.asarray(scales, dtype=float), 2)
+    cuts = np.cumsum(sizes * 2)[:-1]
 
     def value(y):
-        parts = [y[k * n : (k + 1) * n] for k in range(4)]
-        return np.real(np.ravel(np.asarray(bc.fn(*parts, params), dtype=complex)))
+        parts = np.split(y, cuts)
+        half = len(parts) // 2
+        first, last = list(parts[:half]) + [None], list(parts[half:]) + [None]
+        return np.real(np.ravel(np.asarray(bc.evaluate(first, last, params), dtype=complex)))
 
     total = np.zeros(np.size(value(x)))
     for i in np.flatnonzero(weights > 0):

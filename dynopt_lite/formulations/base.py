@@ -11,7 +11,8 @@ and this base class adds, identically for every formulation (so they compare lik
 boundary conditions on the grid's end states, time-independent design constraints, point-wise
 constraints at the grid points (the interior ones only for ``PathConstraint(ends=False)``), the min-max
 bound ``-beta <= r(t_j) <= beta`` at the grid points, and the cost (integral by the formulation's
-quadrature, terminal term, beta).
+quadrature, terminal term, beta). First-order states of the model are discretized by the rule the
+formulation names in ``state_rule`` (:mod:`.first_order`).
 
 Decision vector z (blocks in this order; each block flattened column by column):
     formulation blocks (see each module) | design b (nb) | beta (1, only with a peak cost)
@@ -29,6 +30,7 @@ import numpy as np
 from .. import xp
 from ..problem import Problem, Response
 from ..validation import check_nodes
+from . import first_order
 
 
 @dataclass
@@ -151,6 +153,8 @@ class Transcription:
     #: bytes per scalar variable or constraint row of the traced NLP and the solver, per backend
     #: (measured: see :mod:`dynopt_lite.gridcheck`)
     memory_per_grid_scalar: ClassVar[dict[str, float]] = {"casadi": 3500.0, "scipy": 13000.0}
+    #: the discretization of first-order states (:data:`.first_order.RULES`), of the formulation's order
+    state_rule = "trapezoidal"
 
     def __init__(self, problem: Problem, nodes: int):
         if not isinstance(problem, Problem):
@@ -198,7 +202,12 @@ class Transcription:
         problem or the vector)."""
         if problem is None or solution.z is None:
             return None
-        return cls(problem, solution.nodes, **solution.formulation_options).interpolant(solution.z)
+        return cls(problem, solution.nodes, **solution.formulation_options).solution_interpolant(solution.z)
+
+    def solution_interpolant(self, z):
+        """:meth:`interpolant`, with the first-order states attached when the model has them
+        (:func:`.first_order.with_states`): what a Solution holds."""
+        return first_order.with_states(self, z, self.interpolant(z))
 
     def make_nlp(self, z0, scaling: bool = True, parameters=()):
         """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve, with the model
@@ -253,16 +262,17 @@ class Transcription:
         """Quadrature of ``fn(response)`` over [0, T] as a vector of weighted terms (their sum is the
         integral). Default: trapezoidal rule at the grid points."""
         q, qd, qdd, u = self.node_values(z, p)
-        values = fn(Response(self.t, q, qd, qdd, u, p))
+        values = fn(Response(self.t, q, qd, qdd, u, p, first_order.states(self, z)))
         weights = np.full(self.nodes, self.h)
         weights[[0, -1]] = self.h / 2
         return xp.flatten(values * xp.constant(weights, values))
 
     # -- shared machinery ------------------------------------------------------------------
-    def equations_of_motion(self, t, q, qd, qdd, u, p, name: str = "eom"):
-        """The defect group ``name``: the residual R(t, q, qd, qdd, u; p) = 0 at the points ``t``,
-        flattened point by point, with the time of each row."""
-        return name, xp.flatten(self.model.residual(t, q, qd, qdd, u, p)), np.repeat(t, self.n)
+    def equations_of_motion(self, t, q, qd, qdd, u, p, name: str = "eom", x=None):
+        """The defect group ``name``: the residual R(t, q, qd, qdd, u; p) = 0 (with the first-order
+        states ``x`` of a model that has them) at the points ``t``, flattened point by point, with the
+        time of each row."""
+        return name, xp.flatten(self.model.equations(t, q, qd, qdd, u, p, x)), np.repeat(t, self.n)
 
     def force_block(self, cols: int, name: str = "u") -> None:
         """Declare a force block (nu, cols) with the problem's force bounds (nothing if nu = 0)."""
@@ -295,9 +305,11 @@ class Transcription:
         problem, p = self.problem, self.design_values(z)
         parts = [vec for _, vec, _ in self.defects(z, p)]
         q, qd, qdd, u = self.node_values(z, p)
-        response = Response(self.t, q, qd, qdd, u, p)
+        x = first_order.states(self, z)
+        response = Response(self.t, q, qd, qdd, u, p, x)
+        start, end = (q[:, 0], qd[:, 0], None if x is None else x[:, 0]), (q[:, -1], qd[:, -1], None if x is None else x[:, -1])
         for bc in self.imposed_boundary_conditions():
-            parts.append(xp.concat([bc.fn(q[:, 0], qd[:, 0], q[:, -1], qd[:, -1], p)]))
+            parts.append(xp.concat([bc.evaluate(start, end, p)]))
         for dc in problem.design_constraints:
             parts.append(xp.concat(list(dc.fn(p))))
         for pc in problem.path_constraints:
@@ -371,12 +383,13 @@ class Transcription:
     def initial_guess(self, trajectory, design) -> np.ndarray:
         """Decision vector representing ``trajectory`` with design ``design``."""
         values = self.trajectory_variables(trajectory)
+        values.update(first_order.guess(self, trajectory))
         values["design"] = np.asarray(design, dtype=float)
         z = self.layout.pack(values)
         if self.has_peak:
             p = self.design_values(z)
             q, qd, qdd, u = self.node_values(z, p)
-            r = np.asarray(self.problem.cost.peak(Response(self.t, q, qd, qdd, u, p)))
+            r = np.asarray(self.problem.cost.peak(Response(self.t, q, qd, qdd, u, p, first_order.states(self, z))))
             z[self.layout.blocks["peak"].slice] = np.max(np.abs(r))
         return z
 

@@ -8,10 +8,12 @@ after t_N, so that every grid point j = 0..N has the second-order central differ
 
 and the equations of motion R(t_j, q_j, qd_j, qdd_j, u_j) = 0 are imposed at all N + 1 grid points
 (t_0 included). Velocities at the ends use the fictitious nodes, so the method stays second order
-throughout; with the 2n initial conditions the system is square in simulation mode.
+throughout; with the 2n initial conditions the system is square in simulation mode. First-order
+states x' = g of the model: the trapezoidal rule x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0 at the grid
+points (:func:`.first_order.trapezoidal`), second order like the central differences.
 
-Decision vector (blocks): q (n, N+3) at t_{-1}, t_0, ..., t_N, t_{N+1} | u (nu, N+1)
-Constraints: eom (n (N+1))
+Decision vector (blocks): q (n, N+3) at t_{-1}, t_0, ..., t_N, t_{N+1} | u (nu, N+1) | [x (nx, N+1)]
+Constraints: eom (n (N+1)) | [state_trapezoid (nx N)]
 Interpolant: cubic Hermite through (q_j, qd_j); qdd and u piecewise linear.
 """
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import first_order
 from .base import Transcription
 from .interpolation import cubic_hermite
 
@@ -34,6 +37,7 @@ class CD(Transcription):
     def declare(self):
         self.layout.add("q", self.n, self.nodes + 2)
         self.force_block(self.nodes)
+        first_order.declare(self)
 
     def node_values(self, z, p):
         Q, h = self.layout.view(z, "q"), self.h
@@ -44,7 +48,8 @@ class CD(Transcription):
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
-        return [self.equations_of_motion(self.t, q, qd, qdd, u, p)]
+        eom = self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z))
+        return [eom] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def trajectory_variables(self, trajectory):
         """The nodal q, extended to the fictitious nodes by Taylor expansion."""

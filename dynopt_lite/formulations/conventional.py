@@ -48,6 +48,7 @@ from .. import xp
 from ..derivatives import ComplexStepJacobian
 from ..problem import Problem
 from ..validation import check_choice, check_finite_scalar, check_nodes
+from . import first_order
 from .base import Transcription
 from .conventional_nlp import ConventionalNLP
 from .interpolation import cubic_hermite
@@ -129,6 +130,7 @@ class Conventional(Transcription):
     ):
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
+        first_order.refuse(self.name, problem)
         if problem.initial_state is None:
             raise ValueError(
                 f"the conventional formulation integrates from problem.initial_state, but "

@@ -31,6 +31,13 @@ Interpolant: the cubic Hermite q and its derivatives qd (quadratic) and qdd (lin
 at the nodes); it satisfies R = 0 exactly at the Gauss points (u there is the same linear
 interpolant). u piecewise linear.
 
+First-order states x' = g of the model: the Hermite-Simpson rule (:func:`.first_order.hermite_simpson`),
+fourth order like the nodal q, with x_m as variables and g_m at the midpoint values of the cubic q,
+its derivative and the linear forces (:func:`.first_order.cubic_midpoint`). At the Gauss points the
+equations of motion and the cost take x from the cubic through (x_k, g_k), (x_{k+1}, g_{k+1})
+(:func:`.first_order.cubic_points`), the interpolant of that rule.
+Blocks and rows they add: x (nx, N+1), x_mid (nx, N) | state_midpoint, state_simpson (nx N each).
+
 Order: this is collocation of the second-order equations by C1 piecewise cubics at the Gauss points
 (a collocation Runge-Kutta-Nystrom method); like Gauss collocation of first-order systems it
 superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature (tests/test_orders.py
@@ -53,6 +60,7 @@ import scipy.sparse as sp
 
 from .. import xp
 from ..problem import Response
+from . import first_order
 from .base import Transcription
 from .interpolation import cubic_hermite, hermite_basis
 
@@ -83,12 +91,14 @@ class Hermite(Transcription):
     order = 4
     #: its stability limit omega h < 3 (see the module docstring)
     resolution_limit = 3.0
+    state_rule = "hermite-simpson"
 
     def declare(self):
         n, K, N, h = self.n, self.nodes, self.N, self.h
         self.layout.add("q", n, K)
         self.layout.add("qd", n, K)
         self.force_block(K)
+        first_order.declare(self, midpoints=True)
         # d-th time derivative at the Gauss points = q @ from_q[d] + qd @ from_qd[d] (Section 6.3):
         # the basis in s with d/dt = (1/h) d/ds, and the velocity coefficients h qd_k, h qd_{k+1}
         B = HERMITE_BASIS
@@ -108,18 +118,36 @@ class Hermite(Transcription):
     def node_values(self, z, p):
         """Nodal q and qd (variables) and the forward-dynamics qdd (see the module docstring)."""
         q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
-        return q, qd, self.model.forward_dynamics(self.t, q, qd, u, p), u
+        return q, qd, self.model.accelerations(self.t, q, qd, u, p, first_order.states(self, z)), u
+
+    def collocation_states(self, z, p):
+        """x at the 2N Gauss points (nx, 2N), from the cubic of the first-order rule (None without
+        first-order states)."""
+        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
+        x, g = first_order.node_rates(self, z, p, q, qd, u)
+        return None if x is None else first_order.cubic_points(self.t, x, g, GAUSS_POINTS)
 
     def defects(self, z, p):
         """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""
         q, qd, qdd, u = self.collocation_values(z)
-        return [self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p)]
+        eom = self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p, x=self.collocation_states(z, p))
+        return [eom] + self.state_defects(z, p)
+
+    def state_defects(self, z, p) -> list:
+        """The Hermite-Simpson rows of the first-order states (none without them)."""
+        if not self.model.nx:
+            return []
+        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
+        q_m, qd_m = first_order.cubic_midpoint(self.t, q, qd)
+        u_m = (u[:, :-1] + u[:, 1:]) / 2 if u is not None else None
+        t_m = (self.t[:-1] + self.t[1:]) / 2
+        return first_order.hermite_simpson(self, z, p, (q, qd, None, u), (t_m, q_m, qd_m, u_m))
 
     def integral_terms(self, z, p, fn):
         """Two-point Gauss quadrature at the collocation points, h/2 (L(g1) + L(g2)) per interval:
         fourth order like the trajectory (the grid-point trapezoid rule would be second order)."""
         q, qd, qdd, u = self.collocation_values(z)
-        values = fn(Response(self.t_collocation, q, qd, qdd, u, p))
+        values = fn(Response(self.t_collocation, q, qd, qdd, u, p, self.collocation_states(z, p)))
         return xp.flatten(values * (self.h / 2))
 
     def interpolant(self, z):

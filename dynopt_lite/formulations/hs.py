@@ -8,11 +8,14 @@ With x = (q, qd), f = (qd, qdd), nodes k = 0..N and midpoints m = k + 1/2 as var
 qdd at nodes and midpoints comes from forward dynamics (``accelerations="eliminated"``) or is a
 variable with the residual R = 0 imposed there (``accelerations="variables"``). Forces are variables
 at nodes and midpoints (piecewise quadratic). Fourth order in q at the nodes. Integral costs use
-Simpson's rule with the midpoints, so they stay fourth order too.
+Simpson's rule with the midpoints, so they stay fourth order too. First-order states x' = g of the
+model: the same Hermite-Simpson rule with midpoint values x_m as variables (:func:`.first_order.hermite_simpson`),
+fourth order too.
 
 Decision vector (blocks): q, qd (n, N+1) | q_mid, qd_mid (n, N) | [qdd (n, N+1), qdd_mid (n, N)]
-    | u (nu, N+1) | u_mid (nu, N)
+    | u (nu, N+1) | u_mid (nu, N) | [x (nx, N+1), x_mid (nx, N)]
 Constraints: midpoint_q, midpoint_qd, simpson_q, simpson_qd (n N each) | [eom (n(N+1)), eom_mid (n N)]
+    | [state_midpoint, state_simpson (nx N each)]
 Interpolant: q, qd cubic on each interval (the Hermite-Simpson polynomial), qdd and u quadratic.
 """
 
@@ -23,6 +26,7 @@ import numpy as np
 from .. import xp
 from ..problem import Response
 from ..validation import check_choice
+from . import first_order
 from .base import Transcription
 from .interpolation import hermite_simpson
 
@@ -34,6 +38,7 @@ class HS(Transcription):
     order = 4
     #: two collocation points per interval (node and midpoint): four per period at omega h = pi
     resolution_limit = np.pi
+    state_rule = "hermite-simpson"
 
     def __init__(self, problem, nodes, accelerations: str = "eliminated"):
         self.accelerations = check_choice("accelerations", accelerations, ("eliminated", "variables"))
@@ -51,6 +56,7 @@ class HS(Transcription):
             self.layout.add("qdd_mid", n, K - 1)
         self.force_block(K)
         self.force_block(K - 1, "u_mid")
+        first_order.declare(self, midpoints=True)
 
     def _values(self, z, p, where: str):
         suffix = "" if where == "node" else "_mid"
@@ -60,7 +66,7 @@ class HS(Transcription):
         if self.accelerations == "variables":
             qdd = self.layout.view(z, "qdd" + suffix)
         else:
-            qdd = self.model.forward_dynamics(t, q, qd, u, p)
+            qdd = self.model.accelerations(t, q, qd, u, p, first_order.states(self, z, "x" + suffix))
         return t, q, qd, qdd, u
 
     def node_values(self, z, p):
@@ -81,17 +87,18 @@ class HS(Transcription):
             ("simpson_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 6 * (qd[:, :-1] + 4 * qd_m + qd[:, 1:])), times),
             ("simpson_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 6 * (qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:])), times),
         ]
+        x, x_m = first_order.states(self, z), first_order.states(self, z, "x_mid")
         if self.accelerations == "variables":
-            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
-            out.append(self.equations_of_motion(t_m, q_m, qd_m, qdd_m, u_m, p, "eom_mid"))
-        return out
+            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p, x=x))
+            out.append(self.equations_of_motion(t_m, q_m, qd_m, qdd_m, u_m, p, "eom_mid", x=x_m))
+        return out + first_order.hermite_simpson(self, z, p, (q, qd, qdd, u), (t_m, q_m, qd_m, u_m))
 
     def integral_terms(self, z, p, fn):
         """Simpson's rule with the midpoints: h/6 (L_k + 4 L_m + L_{k+1})."""
         t, q, qd, qdd, u = self._values(z, p, "node")
         t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
-        at_nodes = fn(Response(t, q, qd, qdd, u, p))
-        at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p))
+        at_nodes = fn(Response(t, q, qd, qdd, u, p, first_order.states(self, z)))
+        at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p, first_order.states(self, z, "x_mid")))
         w_nodes = np.full(self.nodes, self.h / 3)
         w_nodes[[0, -1]] = self.h / 6
         return xp.concat(

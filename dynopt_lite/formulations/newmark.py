@@ -8,10 +8,12 @@ Variables at every grid point j = 0..N: displacements, velocities and accelerati
 
 beta = 1/4, gamma = 1/2 (average acceleration, the default) is unconditionally stable and second order;
 it is exactly trapezoidal collocation with accelerations as variables (a test shows it). Other choices
-(gamma != 1/2) are first order.
+(gamma != 1/2) are first order. First-order states x' = g of the model: the trapezoidal rule
+x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0 (:func:`.first_order.trapezoidal`), second order like the
+average-acceleration method.
 
-Decision vector (blocks): q (n, N+1) | qd (n, N+1) | qdd (n, N+1) | u (nu, N+1)
-Constraints: eom (n (N+1)) | newmark_q (n N) | newmark_qd (n N)
+Decision vector (blocks): q (n, N+1) | qd (n, N+1) | qdd (n, N+1) | u (nu, N+1) | [x (nx, N+1)]
+Constraints: eom (n (N+1)) | newmark_q (n N) | newmark_qd (n N) | [state_trapezoid (nx N)]
 Interpolant: qdd and u piecewise linear, qd quadratic, q cubic (exact for average acceleration).
 """
 
@@ -21,6 +23,7 @@ import numpy as np
 
 from .. import xp
 from ..validation import check_finite_scalar
+from . import first_order
 from .base import Transcription
 from .interpolation import piecewise_polynomial_from_nodes
 
@@ -57,6 +60,7 @@ class Newmark(Transcription):
         for name in ("q", "qd", "qdd"):
             self.layout.add(name, self.n, self.nodes)
         self.force_block(self.nodes)
+        first_order.declare(self)
 
     def node_values(self, z, p):
         view = self.layout.view
@@ -67,10 +71,10 @@ class Newmark(Transcription):
         r_q, r_qd = newmark_relations(q, qd, qdd, self.h, self.beta, self.gamma)
         steps = np.repeat(self.t[1:], self.n)
         return [
-            self.equations_of_motion(self.t, q, qd, qdd, u, p),
+            self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z)),
             ("newmark_q", xp.flatten(r_q), steps),
             ("newmark_qd", xp.flatten(r_qd), steps),
-        ]
+        ] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def interpolant(self, z):
         return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))

@@ -17,8 +17,8 @@ written as sparse basis matrices (N+3, N+1) applied on the right, ``q = c @ B_q`
 motion R(t_j, q_j, qd_j, qdd_j, u_j; p) = 0 are imposed at the N + 1 grid points: with the 2n
 initial conditions, n (N+1) + 2n equations for n (N+3) unknowns, so simulation mode is square.
 
-Decision vector (blocks): c (n, N+3) | u (nu, N+1)
-Constraints: eom (n (N+1)) at the grid points
+Decision vector (blocks): c (n, N+3) | u (nu, N+1) | [x (nx, N+1)]
+Constraints: eom (n (N+1)) at the grid points | [state_trapezoid (nx N)]
 Interpolant: the spline and its first two derivatives (scipy.interpolate.BSpline); u piecewise
 linear. The accelerations at the nodes are the spline's, which satisfy R = 0 there.
 
@@ -29,6 +29,10 @@ formulation *is* Newmark's linear-acceleration method (beta = 1/6, gamma = 1/2),
 (a test checks this to round-off). It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46; its
 ``resolution_limit`` is the base class's pi / 2 (four grid points per period), inside that limit.
 tests/test_orders.py observes the order; benchmarks/README.md has the errors.
+
+First-order states x' = g of the model: the trapezoidal rule x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0
+at the grid points (:func:`.first_order.trapezoidal`), second order like the spline's Newmark
+relations.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import scipy.sparse.linalg as spla
 from scipy.interpolate import BSpline
 
 from .. import xp
+from . import first_order
 from .base import Transcription
 from .interpolation import linear
 
@@ -64,6 +69,7 @@ class Spline(Transcription):
     def declare(self):
         self.layout.add("c", self.n, self.nodes + 2)
         self.force_block(self.nodes)
+        first_order.declare(self)
         # the fixed maps control points -> q, qd, qdd at the nodes (built once)
         self.basis = basis_matrices(self.N, self.h)
         self.knots = self.h * np.arange(-3, self.N + 4)
@@ -77,7 +83,8 @@ class Spline(Transcription):
     def defects(self, z, p):
         """The equations of motion at the N + 1 grid points (Section 6.4)."""
         q, qd, qdd, u = self.node_values(z, p)
-        return [self.equations_of_motion(self.t, q, qd, qdd, u, p)]
+        eom = self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z))
+        return [eom] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def trajectory_variables(self, trajectory):
         """Control points whose spline interpolates q at the nodes and qd at t_0 and t_N.

@@ -9,9 +9,11 @@ where qdd_k either comes from forward dynamics of the model residual (``accelera
 the textbook first-order form) or is a variable with the residual R(t_k, q_k, qd_k, qdd_k, u_k) = 0
 imposed at every node (``accelerations="variables"``). The second variant is exactly Newmark's
 average-acceleration method (beta = 1/4, gamma = 1/2); both give the same solution. Second order.
+First-order states x' = g of the model: the same trapezoidal rule, x_{k+1} - x_k - h_k/2 (g_k + g_{k+1})
+= 0 (:func:`.first_order.trapezoidal`), so they stay second order too.
 
-Decision vector (blocks): q (n, N+1) | qd (n, N+1) | [qdd (n, N+1)] | u (nu, N+1)
-Constraints: defect_q (n N) | defect_qd (n N) | [eom (n (N+1))]
+Decision vector (blocks): q (n, N+1) | qd (n, N+1) | [qdd (n, N+1)] | u (nu, N+1) | [x (nx, N+1)]
+Constraints: defect_q (n N) | defect_qd (n N) | [eom (n (N+1))] | [state_trapezoid (nx N)]
 Interpolant: qdd and u piecewise linear, qd piecewise quadratic, q piecewise cubic (each the
 integral of the one below, matching the nodes exactly).
 """
@@ -22,6 +24,7 @@ import numpy as np
 
 from .. import xp
 from ..validation import check_choice
+from . import first_order
 from .base import Transcription
 from .interpolation import piecewise_polynomial_from_nodes
 
@@ -43,13 +46,14 @@ class TR(Transcription):
         if self.accelerations == "variables":
             self.layout.add("qdd", n, K)
         self.force_block(K)
+        first_order.declare(self)
 
     def node_values(self, z, p):
         q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
         if self.accelerations == "variables":
             qdd = self.layout.view(z, "qdd")
         else:
-            qdd = self.model.forward_dynamics(self.t, q, qd, u, p)
+            qdd = self.model.accelerations(self.t, q, qd, u, p, first_order.states(self, z))
         return q, qd, qdd, u
 
     def defects(self, z, p):
@@ -60,8 +64,8 @@ class TR(Transcription):
             ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times),
         ]
         if self.accelerations == "variables":
-            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
-        return out
+            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z)))
+        return out + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def interpolant(self, z):
         return piecewise_polynomial_from_nodes(self.t, *self.numeric_node_values(z))
