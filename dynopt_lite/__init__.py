@@ -9,6 +9,7 @@ second-order equations, solved by SciPy or CasADi.
 from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
 from .formulations.conventional import design_gradients, newmark_response
+from .models.activation import ForceActivation
 from .problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem, Response
 from .results import Solution, Verification, check_design
 from .simulation import simulate
@@ -43,6 +44,7 @@ __all__ = [
     "Response",
     "Solution",
     "Verification",
+    "ForceActivation",
     "FORMULATIONS",
     "SOLVERS",
     "sweep",

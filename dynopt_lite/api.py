@@ -146,7 +146,7 @@ def simulate_formulation(
         initial_guess="interpolation",
         scaling=False,
         formulation_options=formulation_options,
-        hold={"design": None, "u": problem.force_start if problem.model.nu else None},
+        hold={"design": None, **dict.fromkeys(("u", "u_mid"), problem.force_start if problem.model.nu else None)},
         kind="square",
         tolerance=tolerance,
         max_iterations=max_iterations,

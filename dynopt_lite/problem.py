@@ -456,7 +456,9 @@ def _state_entries(model, field_name: str, value, names) -> tuple:
     """(q, qd, x) of an ``initial_state`` or ``final_state`` pair or triple; x as an array (nx,) (from
     an array or a mapping state name -> value), or None when not given."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) not in (2, 3):
-        raise TypeError(f"{field_name} must be a pair ({names[0]}, {names[1]}) or a triple ({', '.join(names)}); got {value!r}")
+        raise TypeError(
+            f"{field_name} must be a pair ({names[0]}, {names[1]}) or a triple ({', '.join(names)}); got {value!r}"
+        )
     q, qd, x = (*value, None) if len(value) == 2 else tuple(value)
     if x is None:
         return q, qd, None
@@ -466,7 +468,8 @@ def _state_entries(model, field_name: str, value, names) -> tuple:
         unknown = [key for key in x if key not in model.state_names]
         if unknown:
             raise ValueError(
-                f"{field_name} {names[2]}: unknown first-order state {unknown[0]!r}; allowed: {', '.join(model.state_names)}"
+                f"{field_name} {names[2]}: unknown first-order state {unknown[0]!r}; "
+                f"allowed: {', '.join(model.state_names)}"
             )
         missing = [name for name in model.state_names if name not in x]
         if missing:

@@ -251,6 +251,11 @@ class Solution:
         interval): see :func:`dynopt_lite.error_estimate.estimate_error`."""
         from .error_estimate import estimate_error
 
+        if self.problem.model.nx:
+            raise ValueError(
+                f"error_estimate measures the second-order equations only; model {self.problem.model.name!r} has "
+                f"first-order states ({', '.join(self.problem.model.state_names)}), which it does not cover yet"
+            )
         return estimate_error(self, points)
 
 
@@ -364,7 +369,8 @@ def _check_trajectory(problem, design, trajectory, peak_bound, samples, solver_c
         violation["state_bounds"] = float(excess.max())
         worst_time["state_bounds"] = float(times[int(np.argmax(excess.max(axis=0)))])
         if np.any(np.isfinite(lower) | np.isfinite(upper)):
-            misses["state_bounds"] = verdict.limit_miss("state_bounds", excess, verdict.limit_scales(lower, upper, x), times)
+            scales = verdict.limit_scales(lower, upper, x)
+            misses["state_bounds"] = verdict.limit_miss("state_bounds", excess, scales, times)
     scales = verdict.state_scales(problem.model, q, qd, x)
     ends = [None, None] if x is None else [x[:, 0], x[:, -1]]
     start, end = (q[:, 0], qd[:, 0], ends[0]), (q[:, -1], qd[:, -1], ends[1])

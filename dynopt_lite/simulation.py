@@ -198,9 +198,7 @@ def window_starts(grid_times, window: float) -> np.ndarray:
         starts.append(k)
 
 
-def simulate_windows(
-    problem, design, force, grid_times, grid_q, grid_qd, starts, rtol=1e-10, atol=1e-12, grid_x=None
-):
+def simulate_windows(problem, design, force, grid_times, grid_q, grid_qd, starts, rtol=1e-10, atol=1e-12, grid_x=None):
     """Re-simulate in windows, each started from the grid state at the window's first point.
 
     ``grid_times`` (K,), ``grid_q``, ``grid_qd`` (n, K), ``grid_x`` (nx, K, for a model with

@@ -28,6 +28,7 @@ from dynopt_lite.examples.oscillator import isolator_problem, simulation_problem
 from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.feasibility import NEGLIGIBLE_VIOLATION, verdict
 from dynopt_lite.models import Oscillator
+from dynopt_lite.models.activation import ForceActivation
 from dynopt_lite.models.suspension import Suspension
 from dynopt_lite.resolve import Resolver
 from dynopt_lite.rows import Row
@@ -351,5 +352,34 @@ CASES.update(
         "cli-sweep-unknown-continuation": lambda tmp: _cli(
             "sweep", "isolator", "--param", "displacement_limit=0.4:0.5:2", "--continuation", "speed"
         ),
+    }
+)
+
+
+def _activated_oscillator_problem():
+    """The oscillator with first-order force activation and a design variable (for the nested formulation)."""
+    model = ForceActivation(Oscillator(actuated=True))
+    return dl.Problem(
+        model,
+        1.0,
+        design=[dl.DesignVariable("k", 1.0, 8.0, 4.0)],
+        initial_state=([0.0], [0.0], [0.0]),
+        cost=dl.Cost(integral=lambda r: r.q[0, :] ** 2),
+    )
+
+
+CASES.update(
+    {
+        # first-order states (dynopt_lite.formulations.first_order)
+        "first-order-state-without-initial-value": lambda tmp: dl.Problem(
+            ForceActivation(Oscillator(actuated=True)), 1.0, initial_state=([0.0], [0.0])
+        ),
+        "first-order-state-missing-in-mapping": lambda tmp: dl.Problem(
+            ForceActivation(Oscillator(actuated=True)), 1.0, initial_state=([0.0], [0.0], {})
+        ),
+        "state-bounds-without-first-order-states": lambda tmp: dl.Problem(
+            Oscillator(), 1.0, state_bounds=([0.0], [1.0])
+        ),
+        "first-order-states-in-conventional": lambda tmp: dl.solve(_activated_oscillator_problem(), "conventional", 11),
     }
 )

@@ -14,6 +14,22 @@ with w_a = 1e-4 s^4 (the spec's regularization: without it the light distal segm
 surface nearly flat). Everything user-written here goes through :mod:`dynopt_lite.xp` (or the arm's
 own functions, which do), so the same problem runs on the SciPy and the CasADi paths.
 
+Torque activation (``activation=tau_a``, s, e.g. 0.04): the joint torques become first-order states
+that follow their excitations e (the problem's forces, N m, within the same limits) with the time
+constant tau_a (:class:`dynopt_lite.models.activation.ForceActivation`),
+
+    tau' = (e - tau) / tau_a,       tau(0) = the static torques at q0 (the arm holds its posture),
+
+and the cost penalizes the torque rate as well as the effort:
+
+    integral_0^T  sum_i (tau_i / tau_max_i)^2 + w_r (tau'_i / tau_max_i)^2 + w_a qdd_i^2  dt
+
+with w_r = ``rate_weight`` (s^2, default :data:`RATE_WEIGHT`). The torques are bounded by the limits
+too (``state_bounds``). :func:`initial_guess` then starts the torques at the inverse dynamics of the
+minimum-jerk path and the excitations at tau + tau_a tau' of it, so that the activation dynamics hold
+along the guess. Such a problem is verified with :meth:`Solution.verify` (windows sized from the growth
+rates of the whole state, torques included); :func:`verification_report` judges the base task only.
+
 Initial guess
 -------------
 The built-in guesses are poor for this task: "simulation" lets the arm fall under gravity with zero
@@ -51,6 +67,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 from .. import xp
+from ..models.activation import ForceActivation
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
@@ -74,10 +91,18 @@ WINDOW_S = 0.1
 EFFORT_REFERENCE = 0.037013
 #: Spread of those three extrapolations (0.0370127 to 0.0370133), s: how well J* is known.
 EFFORT_REFERENCE_SPREAD = 6e-7
+#: Default weight w_r of the torque-rate term with torque activation, s^2 (per (tau'/tau_max)^2): the
+#: rate term then costs about as much as the effort for the torque changes of a one-second lift.
+RATE_WEIGHT = 1e-3
 
 
 def lifting_problem(
-    load_mass: float = 2.0, duration: float = 1.0, target=TARGET, acceleration_weight: float = 1e-4
+    load_mass: float = 2.0,
+    duration: float = 1.0,
+    target=TARGET,
+    acceleration_weight: float = 1e-4,
+    activation: float | None = None,
+    rate_weight: float = RATE_WEIGHT,
 ) -> Problem:
     """The spec's lifting task as a Problem (no design variables: an optimal-control problem).
 
@@ -92,6 +117,11 @@ def lifting_problem(
         joint), m.
     acceleration_weight : float
         Weight w_a of the acceleration term of the cost, s^4 (per (rad/s^2)^2).
+    activation : float or None
+        None: the torques are the forces. A time constant tau_a > 0 (s): first-order torque
+        activation (see the module docstring).
+    rate_weight : float
+        Weight w_r of the torque-rate term with activation, s^2 (>= 0).
     """
     arm = Arm(load_mass=load_mass)
     target = np.asarray(target, dtype=float)
@@ -114,16 +144,36 @@ def lifting_problem(
                 total = total + acceleration_weight * response.qdd[i, :] ** 2
         return total
 
+    model, initial_state, extra = arm, (q0, rest), {}
+    if activation is not None:
+        if not np.isfinite(rate_weight) or rate_weight < 0:
+            raise ValueError(f"rate_weight must be finite and >= 0 (s^2); got {rate_weight!r}")
+        model = ForceActivation(arm, activation)
+        hold = np.asarray(inverse_dynamics(q0, rest, rest, load_mass, model=arm), dtype=float).ravel()
+        initial_state, extra = (q0, rest, hold), {"state_bounds": (-limits, limits)}
+
+        def effort(response):  # noqa: F811 - the torques are the states x; their rate from the model
+            torque, p = response.x, response.p
+            rate = model.state_derivative(response.t, response.q, response.qd, torque, response.u, p)
+            total = 0.0
+            for i in range(arm.n):
+                scale = float(limits[i])
+                total = total + (torque[i, :] / scale) ** 2 + rate_weight * (rate[i, :] / scale) ** 2
+                if acceleration_weight:
+                    total = total + acceleration_weight * response.qdd[i, :] ** 2
+            return total
+
     return Problem(
-        arm,
+        model,
         duration,
         force_bounds=(-limits, limits),
-        initial_state=(q0, rest),
+        initial_state=initial_state,
+        **extra,
         final_state=(None, rest),
         boundary_conditions=[BoundaryCondition("final_grip_position", final_grip_position, 3)],
         path_constraints=[PathConstraint("joint_range", lambda r: r.q, arm.lower, arm.upper, arm.n)],
         cost=Cost(integral=effort),
-        name="arm_lifting",
+        name="arm_lifting" if activation is None else "arm_lifting_activation",
     )
 
 
@@ -171,7 +221,9 @@ def minimum_jerk(q_start, q_end, duration: float, load_mass: float, model=None):
 
 def initial_guess(problem: Problem, q_final=None):
     """The minimum-jerk guess toward :func:`target_posture` for ``initial_guess=`` of
-    :func:`dynopt_lite.solve`: a callable t -> (q, qd, qdd, u), torques clipped to the force bounds."""
+    :func:`dynopt_lite.solve`: a callable t -> (q, qd, qdd, u), torques clipped to the force bounds.
+    With torque activation the torques are the states (its ``states(t)``) and u the excitations
+    tau + tau_a tau' of the path (see the module docstring)."""
     arm = problem.model
     q_final = target_posture(problem) if q_final is None else np.asarray(q_final, dtype=float)
     path = minimum_jerk(problem.initial_state[0], q_final, problem.horizon, arm.parameters["load_mass"], model=arm)
@@ -181,7 +233,21 @@ def initial_guess(problem: Problem, q_final=None):
         q, qd, qdd, u = path(t)
         return q, qd, qdd, np.clip(u, lower[:, None], upper[:, None])
 
-    return trajectory
+    if not arm.nx:
+        return trajectory
+    tau_a, step = arm.parameters["activation_time_constant"], 1e-4 * problem.horizon
+
+    def torques(t):
+        return np.clip(path(t)[3], lower[:, None], upper[:, None])
+
+    def excited(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q, qd, qdd, u = path(t)
+        rate = (torques(t + step) - torques(t - step)) / (2 * step)
+        return q, qd, qdd, np.clip(torques(t) + tau_a * rate, lower[:, None], upper[:, None])
+
+    excited.states = torques
+    return excited
 
 
 def grip_error(solution: Solution) -> dict:

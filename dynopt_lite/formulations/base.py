@@ -307,7 +307,8 @@ class Transcription:
         q, qd, qdd, u = self.node_values(z, p)
         x = first_order.states(self, z)
         response = Response(self.t, q, qd, qdd, u, p, x)
-        start, end = (q[:, 0], qd[:, 0], None if x is None else x[:, 0]), (q[:, -1], qd[:, -1], None if x is None else x[:, -1])
+        x_ends = (None, None) if x is None else (x[:, 0], x[:, -1])
+        start, end = (q[:, 0], qd[:, 0], x_ends[0]), (q[:, -1], qd[:, -1], x_ends[1])
         for bc in self.imposed_boundary_conditions():
             parts.append(xp.concat([bc.evaluate(start, end, p)]))
         for dc in problem.design_constraints:
