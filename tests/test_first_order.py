@@ -23,7 +23,9 @@ import dynopt_lite as dl
 from dynopt_lite import xp
 from dynopt_lite.examples.arm import initial_guess, lifting_problem
 from dynopt_lite.examples.oscillator import isolator_problem
-from dynopt_lite.formulations import formulation_entry
+from dynopt_lite.formulations import first_order, formulation_entry
+from dynopt_lite.formulations.base import Layout
+from dynopt_lite.formulations.hermite import GAUSS_POINTS
 from dynopt_lite.models.activation import ForceActivation
 from dynopt_lite.models.arm import inverse_dynamics
 from dynopt_lite.models.base import Model
@@ -156,6 +158,62 @@ def test_coupled_orders_in_simulation_mode(formulation):
     print(f"{formulation}: errors {errors}, orders {orders}")
     expected = 2.0 if formulation in SECOND_ORDER else 4.0
     assert np.all(np.abs(orders - expected) < 0.2), (orders, errors)
+
+
+class Clock(Model):
+    """x' = d/dt t^power: a first-order state whose exact solution is x = t^power."""
+
+    name = "clock"
+    state_names = ("x",)
+    parameters = {}
+
+    def __init__(self, power):
+        self.power = power
+
+    def residual(self, t, q, qd, qdd, u, p, x=None):
+        return np.zeros((0, len(t)))
+
+    def state_derivative(self, t, q, qd, x, u, p):
+        return self.power * np.asarray(t, dtype=float)[None, :] ** (self.power - 1)
+
+
+def rule_on_grid(power, t):
+    """The two rules' defects for x = t^power on the grid ``t`` (given per-interval widths)."""
+    grid = type("Grid", (), {})()
+    grid.model, grid.t, grid.layout = Clock(power), np.asarray(t, dtype=float), Layout()
+    grid.layout.add("x", 1, len(t))
+    grid.layout.add("x_mid", 1, len(t) - 1)
+    t_mid = (grid.t[:-1] + grid.t[1:]) / 2
+    z = grid.layout.pack({"x": grid.t[None] ** power, "x_mid": t_mid[None] ** power})
+    empty, none = np.zeros((0, len(t))), None
+    node, mid = (empty, empty, empty, none), (t_mid, empty[:, 1:], empty[:, 1:], none)
+    trapezoid = first_order.trapezoidal(grid, z, {}, node)[0][1]
+    midpoint, simpson = (vec for _, vec, _ in first_order.hermite_simpson(grid, z, {}, node, mid))
+    return trapezoid, midpoint, simpson
+
+
+NON_UNIFORM = np.array([0.0, 0.1, 0.35, 0.4, 0.8, 1.0])
+
+
+def test_rules_on_a_non_uniform_grid():
+    """Each rule uses its own interval's width: trapezoidal exact for quadratics (defect -h_k^3 / 2 for
+    t^3), Hermite-Simpson exact for cubics (and no further); Hermite's cubic values exact for cubics."""
+    h = np.diff(NON_UNIFORM)
+    trapezoid, midpoint, simpson = rule_on_grid(2, NON_UNIFORM)
+    np.testing.assert_allclose(trapezoid, 0.0, atol=1e-15)
+    trapezoid, midpoint, simpson = rule_on_grid(3, NON_UNIFORM)
+    np.testing.assert_allclose(trapezoid, -(h**3) / 2, atol=1e-15)
+    np.testing.assert_allclose(midpoint, 0.0, atol=1e-15)
+    np.testing.assert_allclose(simpson, 0.0, atol=1e-15)
+    assert np.max(np.abs(rule_on_grid(4, NON_UNIFORM)[1])) > 1e-6  # the cubic Hermite midpoint
+    assert np.max(np.abs(rule_on_grid(5, NON_UNIFORM)[2])) > 1e-6  # Simpson's rule, exact to degree 3 in g
+    t, t_mid = NON_UNIFORM, (NON_UNIFORM[:-1] + NON_UNIFORM[1:]) / 2
+    q_m, qd_m = first_order.cubic_midpoint(t, t[None] ** 3, 3 * t[None] ** 2)
+    np.testing.assert_allclose(q_m[0], t_mid**3, atol=1e-15)
+    np.testing.assert_allclose(qd_m[0], 3 * t_mid**2, atol=1e-14)
+    points = (t[:-1, None] + h[:, None] * GAUSS_POINTS[None, :]).ravel()
+    cubic = first_order.cubic_points(t, t[None] ** 3, 3 * t[None] ** 2, GAUSS_POINTS)
+    np.testing.assert_allclose(cubic[0], points**3, atol=1e-15)
 
 
 def test_initial_values_by_name_and_simulation():
