@@ -11,7 +11,8 @@ by the first-order rule of its own order, on interval k = 0..N-1 of width h_k = 
 
 * Hermite-Simpson rule (fourth order: HS, Hermite), with the midpoint values x_m as variables and g_m
   = g at t_m = (t_k + t_{k+1}) / 2 from the formulation's midpoint values (HS: its midpoint variables;
-  Hermite: its cubic q, the cubic's derivative and its linear forces at t_m, :func:`cubic_midpoint`),
+  Hermite: its cubic q, the cubic's derivative and its linear forces at t_m, :func:`cubic_midpoint`,
+  :func:`cubic_hermite_simpson`),
 
       x_m - (x_k + x_{k+1}) / 2 - h_k / 8 (g_k - g_{k+1}) = 0                        ("state_midpoint")
       x_{k+1} - x_k - h_k / 6 (g_k + 4 g_m + g_{k+1}) = 0                            ("state_simpson")
@@ -20,7 +21,7 @@ Blocks (added by :func:`declare`): x (nx, N+1) [| x_mid (nx, N)], bounded by ``P
 Interpolants (:func:`state_interpolant`): trapezoidal, x' linear between g_k and g_{k+1} (x
 quadratic); Hermite-Simpson, the cubic through x_k, x_{k+1} with slopes g_k, g_{k+1} (it passes
 through x_m with slope g_m when the two defects hold). Where a formulation needs x inside an interval
-(Hermite's Gauss points) it takes the same cubic (:func:`cubic_points`).
+(Hermite's Gauss points) it takes the same cubic (:func:`cubic_points`, :func:`cubic_states`).
 
 Every function here does nothing (returns an empty list, None or the input) for a model without
 first-order states, so the formulations call them unconditionally.
@@ -130,12 +131,34 @@ def cubic_points(t, x, g, fractions):
     return xp.matmul_right(x, from_x) + xp.matmul_right(g, from_g)
 
 
-def node_rates(transcription, z, p, q, qd, u):
-    """(x, g) at the grid points from the nodal q, qd, u given (None, None without first-order states)."""
+def _nodal_cubic(transcription, z):
+    """(q, qd, u) of a formulation whose q is the cubic Hermite through its nodal blocks q and qd and
+    whose forces are linear between the nodes (Hermite)."""
+    view = transcription.layout.view
+    return view(z, "q"), view(z, "qd"), transcription.forces(z)
+
+
+def cubic_hermite_simpson(transcription, z, p) -> list:
+    """:func:`hermite_simpson` for a formulation with a cubic Hermite q through its nodal q, qd and
+    linear forces (Hermite): the midpoint values from :func:`cubic_midpoint`, u_m the nodal mean."""
     if not transcription.model.nx:
-        return None, None
+        return []
+    t = transcription.t
+    q, qd, u = _nodal_cubic(transcription, z)
+    q_m, qd_m = cubic_midpoint(t, q, qd)
+    u_m = (u[:, :-1] + u[:, 1:]) / 2 if u is not None else None
+    return hermite_simpson(transcription, z, p, (q, qd, None, u), ((t[:-1] + t[1:]) / 2, q_m, qd_m, u_m))
+
+
+def cubic_states(transcription, z, p, fractions):
+    """x at the fractions s_c of every interval (nx, P N) for such a formulation: the cubic through
+    (x_k, g_k), (x_{k+1}, g_{k+1}) (:func:`cubic_points`); None without first-order states."""
+    if not transcription.model.nx:
+        return None
+    q, qd, u = _nodal_cubic(transcription, z)
     x = states(transcription, z)
-    return x, rates(transcription.model, transcription.t, q, qd, x, u, p)
+    g = rates(transcription.model, transcription.t, q, qd, x, u, p)
+    return cubic_points(transcription.t, x, g, fractions)
 
 
 def numeric_states(transcription, z) -> np.ndarray | None:

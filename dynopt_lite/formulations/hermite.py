@@ -33,9 +33,9 @@ interpolant). u piecewise linear.
 
 First-order states x' = g of the model: the Hermite-Simpson rule (:func:`.first_order.hermite_simpson`),
 fourth order like the nodal q, with x_m as variables and g_m at the midpoint values of the cubic q,
-its derivative and the linear forces (:func:`.first_order.cubic_midpoint`). At the Gauss points the
+its derivative and the linear forces (:func:`.first_order.cubic_hermite_simpson`). At the Gauss points the
 equations of motion and the cost take x from the cubic through (x_k, g_k), (x_{k+1}, g_{k+1})
-(:func:`.first_order.cubic_points`), the interpolant of that rule.
+(:func:`.first_order.cubic_states`), the interpolant of that rule.
 Blocks and rows they add: x (nx, N+1), x_mid (nx, N) | state_midpoint, state_simpson (nx N each).
 
 Order: this is collocation of the second-order equations by C1 piecewise cubics at the Gauss points
@@ -120,34 +120,18 @@ class Hermite(Transcription):
         q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
         return q, qd, self.model.accelerations(self.t, q, qd, u, p, first_order.states(self, z)), u
 
-    def collocation_states(self, z, p):
-        """x at the 2N Gauss points (nx, 2N), from the cubic of the first-order rule (None without
-        first-order states)."""
-        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
-        x, g = first_order.node_rates(self, z, p, q, qd, u)
-        return None if x is None else first_order.cubic_points(self.t, x, g, GAUSS_POINTS)
-
     def defects(self, z, p):
         """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""
         q, qd, qdd, u = self.collocation_values(z)
-        eom = self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p, x=self.collocation_states(z, p))
-        return [eom] + self.state_defects(z, p)
-
-    def state_defects(self, z, p) -> list:
-        """The Hermite-Simpson rows of the first-order states (none without them)."""
-        if not self.model.nx:
-            return []
-        q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
-        q_m, qd_m = first_order.cubic_midpoint(self.t, q, qd)
-        u_m = (u[:, :-1] + u[:, 1:]) / 2 if u is not None else None
-        t_m = (self.t[:-1] + self.t[1:]) / 2
-        return first_order.hermite_simpson(self, z, p, (q, qd, None, u), (t_m, q_m, qd_m, u_m))
+        x = first_order.cubic_states(self, z, p, GAUSS_POINTS)
+        eom = self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p, x=x)
+        return [eom] + first_order.cubic_hermite_simpson(self, z, p)
 
     def integral_terms(self, z, p, fn):
         """Two-point Gauss quadrature at the collocation points, h/2 (L(g1) + L(g2)) per interval:
         fourth order like the trajectory (the grid-point trapezoid rule would be second order)."""
         q, qd, qdd, u = self.collocation_values(z)
-        values = fn(Response(self.t_collocation, q, qd, qdd, u, p, self.collocation_states(z, p)))
+        values = fn(Response(self.t_collocation, q, qd, qdd, u, p, first_order.cubic_states(self, z, p, GAUSS_POINTS)))
         return xp.flatten(values * (self.h / 2))
 
     def interpolant(self, z):
