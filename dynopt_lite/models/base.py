@@ -36,7 +36,10 @@ class Model:
     """Base class of all models.
 
     Subclasses set :attr:`name`, :attr:`coordinate_names`, :attr:`force_names` and
-    :attr:`parameters` (name to SI value) and implement :meth:`residual`.
+    :attr:`parameters` (name to SI value) and implement :meth:`residual`; a model with first-order
+    states also sets :attr:`state_names` (and :attr:`state_units`), implements
+    :meth:`state_derivative` and takes x as the seventh argument of :meth:`residual` (and of
+    :meth:`forward_dynamics`, if it overrides it).
     """
 
     name: str = "model"
