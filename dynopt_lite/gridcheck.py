@@ -90,7 +90,7 @@ def fastest_mode(problem):
     p = problem.parameters(problem.design_start())
     u0 = np.asarray(problem.force_start, dtype=float).reshape(-1, 1) if model.nu else None
     t0 = np.zeros(1)
-    qdd0 = np.real(np.asarray(model.accelerations(t0, q0, qd0, u0, p, x0), dtype=float)).reshape(n, 1)
+    qdd0 = np.real(np.asarray(model.solve_accelerations(t0, q0, qd0, u0, p, x0), dtype=float)).reshape(n, 1)
     q, qd, qdd = (ca.SX.sym(name, n, 1) for name in ("q", "qd", "qdd"))
     u_sym = xp.constant(u0, q) if u0 is not None else None
     residual = model.equations(t0, q, qd, qdd, u_sym, p, xp.constant(x0, q) if x0 is not None else None)

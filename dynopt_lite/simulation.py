@@ -48,7 +48,7 @@ class Trajectory:
         n = model.n
         q, qd, x = y[:n], y[n : 2 * n], y[2 * n :]
         u = self.force(t) if self.force is not None else None
-        qdd = model.accelerations(t, q, qd, u, self.params, x)
+        qdd = model.solve_accelerations(t, q, qd, u, self.params, x)
         return q, qd, qdd, u
 
     def states(self, t) -> np.ndarray:
@@ -271,7 +271,7 @@ def _full_state_growth_rates(model, params, t, q, qd, u, x) -> np.ndarray:
         tt, qs, qds, xs = ca.SX.sym("t"), ca.SX.sym("q", n, 1), ca.SX.sym("qd", n, 1), ca.SX.sym("x", nx, 1)
         us = ca.SX.sym("u", nu, 1) if nu else None
         y = ca.vertcat(qs, qds, xs)
-        qdd = model.accelerations(tt, qs, qds, us, params, xs)
+        qdd = model.solve_accelerations(tt, qs, qds, us, params, xs)
         flow = ca.vertcat(qds, qdd, model.state_derivative(tt, qs, qds, xs, us, params))
         jacobian = ca.Function("flow_jacobian", [tt, y] + ([us] if nu else []), [ca.jacobian(flow, y)])
     except Exception:  # noqa: BLE001 - not traceable: no linearization
@@ -321,7 +321,7 @@ def _compiled_accelerations(model, params, horizon):
     ``forward_dynamics`` when the residual cannot take a symbolic time (e.g. tabulated inputs) or
     the compiled version disagrees with it at a test point."""
     n, nu, nx = model.n, model.nu, model.nx
-    numeric = lambda t, q, qd, u, x: model.accelerations(t, q, qd, u, params, x)  # noqa: E731
+    numeric = lambda t, q, qd, u, x: model.solve_accelerations(t, q, qd, u, params, x)  # noqa: E731
     if n == 0:
         return lambda t, q, qd, u, x: np.zeros((0, 1))
     try:

@@ -118,7 +118,7 @@ class Hermite(Transcription):
     def node_values(self, z, p):
         """Nodal q and qd (variables) and the forward-dynamics qdd (see the module docstring)."""
         q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
-        return q, qd, self.model.accelerations(self.t, q, qd, u, p, first_order.states(self, z)), u
+        return q, qd, self.model.solve_accelerations(self.t, q, qd, u, p, first_order.states(self, z)), u
 
     def defects(self, z, p):
         """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""

@@ -66,7 +66,7 @@ class HS(Transcription):
         if self.accelerations == "variables":
             qdd = self.layout.view(z, "qdd" + suffix)
         else:
-            qdd = self.model.accelerations(t, q, qd, u, p, first_order.states(self, z, "x" + suffix))
+            qdd = self.model.solve_accelerations(t, q, qd, u, p, first_order.states(self, z, "x" + suffix))
         return t, q, qd, qdd, u
 
     def node_values(self, z, p):

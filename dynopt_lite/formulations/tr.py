@@ -53,7 +53,7 @@ class TR(Transcription):
         if self.accelerations == "variables":
             qdd = self.layout.view(z, "qdd")
         else:
-            qdd = self.model.accelerations(self.t, q, qd, u, p, first_order.states(self, z))
+            qdd = self.model.solve_accelerations(self.t, q, qd, u, p, first_order.states(self, z))
         return q, qd, qdd, u
 
     def defects(self, z, p):

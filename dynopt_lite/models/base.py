@@ -14,7 +14,7 @@ A model may also declare nx first-order states x (an actuator torque, a muscle a
 
 beside or instead of its coordinates (n = 0 is allowed). Its residual then takes x as a seventh
 argument, R(t, q, qd, qdd, u, p, x); callers go through :meth:`Model.equations` and
-:meth:`Model.accelerations`, which pass x exactly when the model has first-order states, so models
+:meth:`Model.solve_accelerations`, which pass x exactly when the model has first-order states, so models
 without them keep their six-argument residual.
 
 The residual is evaluated on trajectory blocks of shape (n, K) (one column per time point) through the
@@ -119,7 +119,7 @@ class Model:
             return self.residual(t, q, qd, qdd, u, p, x)
         return self.residual(t, q, qd, qdd, u, p)
 
-    def accelerations(self, t, q, qd, u, p: Mapping, x=None):
+    def solve_accelerations(self, t, q, qd, u, p: Mapping, x=None):
         """The forward dynamics qdd, block (n, K), with the first-order states ``x`` when the model
         has them."""
         if self.nx:
