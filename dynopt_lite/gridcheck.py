@@ -37,7 +37,7 @@ import scipy.linalg
 
 from . import xp
 from .callers import outside_stacklevel
-from .validation import check_nodes
+from .validation import check_nodes, node_times
 
 
 def available_memory() -> float:
@@ -101,13 +101,15 @@ def fastest_mode(problem):
     return float(np.sqrt(np.real(eigenvalues[k]))), int(np.argmax(np.abs(vectors[:, k])))
 
 
-def check_resolution(problem, entry, nodes: int) -> None:
-    """Warn (UserWarning) when h omega_max exceeds the formulation's ``resolution_limit``."""
+def check_resolution(problem, entry, nodes) -> None:
+    """Warn (UserWarning) when h omega_max exceeds the formulation's ``resolution_limit``, h the
+    widest interval of the grid ``nodes`` (a count or the node times)."""
     mode = fastest_mode(problem)
     if mode is None:
         return
     omega, dof = mode
-    h = problem.horizon / (nodes - 1)
+    h = float(np.max(np.diff(node_times(nodes, problem.horizon))))
+    nodes = check_nodes(nodes)
     limit = entry.resolution_limit
     if h * omega <= limit:
         return
@@ -127,6 +129,6 @@ def check_resolution(problem, entry, nodes: int) -> None:
 def check_grid(problem, entry, nodes: int, options=None, backend: str | None = None) -> None:
     """:func:`check_memory` and :func:`check_resolution` for a build of ``entry`` on ``nodes`` points
     to be solved on ``backend`` (None: built and traced, not solved)."""
-    nodes = check_nodes(nodes)
-    check_memory(problem, entry, nodes, options, backend)
+    count = check_nodes(nodes)
+    check_memory(problem, entry, count, options, backend)
     check_resolution(problem, entry, nodes)

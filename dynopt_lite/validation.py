@@ -61,13 +61,67 @@ def check_bounds(field: str, lower, upper, shape: tuple[int, ...]) -> tuple[np.n
     return lower, upper
 
 
+#: what ``nodes`` may be, for the messages of :func:`check_nodes` and :func:`node_times`
+NODES_ALLOWED = "an integer (number of grid points, N + 1) or an increasing array of times from 0 to T, s"
+
+
+def _grid_array(nodes, minimum: int) -> np.ndarray:
+    """``nodes`` as a 1-D float array of at least ``minimum`` distinct increasing finite times."""
+    try:
+        times = np.asarray(nodes, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"nodes must be {NODES_ALLOWED}; got {nodes!r}") from None
+    if times.ndim != 1:
+        raise ValueError(f"nodes must be {NODES_ALLOWED}; got an array of shape {times.shape}")
+    if times.size < minimum:
+        raise ValueError(f"nodes must hold >= {minimum} times (grid points, N + 1); got {times.size}")
+    if not np.all(np.isfinite(times)):
+        raise ValueError(f"nodes must be {NODES_ALLOWED}; got NaN or infinite times")
+    steps = np.diff(times)
+    if np.any(steps == 0):
+        k = int(np.flatnonzero(steps == 0)[0])
+        raise ValueError(
+            f"nodes must be {NODES_ALLOWED}; got the repeated time {times[k]:.6g} s (entries {k}, {k + 1})"
+        )
+    if np.any(steps < 0):
+        k = int(np.flatnonzero(steps < 0)[0])
+        raise ValueError(
+            f"nodes must be {NODES_ALLOWED}; got a decreasing step from {times[k]:.6g} to {times[k + 1]:.6g} s "
+            f"(entries {k}, {k + 1})"
+        )
+    return times
+
+
 def check_nodes(nodes, minimum: int = 3) -> int:
-    """Number of grid points N + 1; at least ``minimum``."""
-    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
-        raise TypeError(f"nodes must be an integer (number of grid points, N + 1); got {nodes!r}")
-    if nodes < minimum:
-        raise ValueError(f"nodes must be >= {minimum} (number of grid points, N + 1); got {nodes}")
-    return int(nodes)
+    """Number of grid points N + 1 of ``nodes`` (an integer, or an increasing array of times whose
+    ends :func:`node_times` checks against the horizon); at least ``minimum``."""
+    if isinstance(nodes, bool):
+        raise TypeError(f"nodes must be {NODES_ALLOWED}; got {nodes!r}")
+    if isinstance(nodes, (int, np.integer)):
+        if nodes < minimum:
+            raise ValueError(f"nodes must be >= {minimum} (number of grid points, N + 1); got {nodes}")
+        return int(nodes)
+    if np.ndim(nodes) == 0 or isinstance(nodes, str):
+        raise TypeError(f"nodes must be {NODES_ALLOWED}; got {nodes!r}")
+    return int(_grid_array(nodes, minimum).size)
+
+
+def node_times(nodes, horizon: float, minimum: int = 3) -> np.ndarray:
+    """The grid's times t_0 = 0 < t_1 < ... < t_N = T (s) from ``nodes``: ``nodes`` uniform points
+    for an integer, else the array itself, which must start at 0 and end at the horizon ``T``
+    (within 1e-12 T; the ends are then set exactly)."""
+    if isinstance(nodes, bool) or np.ndim(nodes) == 0 or isinstance(nodes, str):
+        return np.linspace(0.0, horizon, check_nodes(nodes, minimum))
+    times = _grid_array(nodes, minimum).copy()
+    slack = 1e-12 * horizon
+    if abs(times[0]) > slack:
+        raise ValueError(f"nodes must be {NODES_ALLOWED}; the first time is {times[0]:.6g} s, not 0")
+    if abs(times[-1] - horizon) > slack:
+        raise ValueError(f"nodes must be {NODES_ALLOWED}; the last time is {times[-1]:.6g} s, not T = {horizon:.6g} s")
+    times[0], times[-1] = 0.0, horizon
+    if times[1] <= 0.0 or times[-2] >= horizon:
+        raise ValueError(f"nodes must be {NODES_ALLOWED}; got repeated times at an end of the grid")
+    return times
 
 
 def check_int(field: str, value, minimum: int) -> int:

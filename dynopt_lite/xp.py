@@ -130,6 +130,19 @@ def matmul_right(block, matrix):
     return (matrix.T @ block.T).T if hasattr(matrix, "toarray") else block @ matrix
 
 
+def scale_columns(block, weights):
+    """``block`` with column j multiplied by ``weights[j]`` (a constant vector, or a scalar): per-interval
+    widths h_k times a block (rows, N) of interval quantities (CasADi has no broadcasting of rows)."""
+    weights = np.asarray(weights, dtype=float)
+    if weights.ndim == 0:
+        return block * float(weights)
+    if is_symbolic(block):
+        import scipy.sparse as sp
+
+        return ca.mtimes(block, _sparse_dm(sp.diags(weights)))
+    return block * weights
+
+
 def _sparse_dm(matrix):
     """A constant matrix as a CasADi DM, keeping SciPy sparsity (a dense DM would make tracing O(N^2))."""
     if not hasattr(matrix, "tocoo"):

@@ -139,6 +139,13 @@ CASES = {
     "grid-exceeds-memory": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=100_000_000),
     "grid-exceeds-memory-transcribe": lambda tmp: dl.transcribe(suspension_problem(), "hs", nodes=100_000_000),
     "grid-too-coarse-for-fastest-mode": lambda tmp: dl.solve(suspension_problem(), "tr", nodes=3),
+    # non-uniform grids (issue 22)
+    "grid-not-increasing": lambda tmp: dl.solve(isolator_problem(), "tr", nodes=[0.0, 2.0, 1.0, 4.0]),
+    "grid-not-starting-at-zero": lambda tmp: dl.solve(isolator_problem(), "hs", nodes=[0.5, 1.0, 2.0, 4.0]),
+    "grid-not-ending-at-horizon": lambda tmp: dl.solve(isolator_problem(), "cd", nodes=[0.0, 1.0, 2.0, 3.0]),
+    "grid-repeated-times": lambda tmp: dl.solve(isolator_problem(), "hermite", nodes=[0.0, 1.0, 1.0, 4.0]),
+    "grid-too-few-times": lambda tmp: dl.solve(isolator_problem(), "spline", nodes=[0.0, 4.0]),
+    "grid-nan": lambda tmp: dl.simulate_formulation(simulation_problem(), "newmark", nodes=[0.0, math.nan, 10.0]),
     "trajectory-guess-conventional": lambda tmp: dl.solve(
         isolator_problem(), "conventional", 11, initial_guess="interpolation"
     ),

@@ -79,7 +79,7 @@ def test_spline_basis_matrices_match_scipy_bspline():
     N, h = 7, 0.3
     knots = h * np.arange(-3, N + 4)
     t = h * np.arange(N + 1)
-    for d, B in enumerate(basis_matrices(N, h)):
+    for d, B in enumerate(basis_matrices(t)):
         for i in range(N + 3):
             coefficients = np.zeros(N + 3)
             coefficients[i] = 1.0

@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import xp
 from ..problem import Problem, Response
-from ..validation import check_nodes
+from ..validation import node_times
 
 
 @dataclass
@@ -127,8 +127,17 @@ class Transcription:
     Parameters
     ----------
     problem : Problem
-    nodes : int
-        Number of grid points N + 1 (N uniform intervals on [0, T]).
+    nodes : int or array
+        Number of grid points N + 1 (N uniform intervals on [0, T]), or the grid itself: increasing
+        times t_0 = 0 < ... < t_N = T, s (:func:`~dynopt_lite.validation.node_times`).
+
+    Attributes
+    ----------
+    t : ndarray (N + 1,)
+        The node times, s.
+    h : ndarray (N,)
+        The interval widths h_k = t_{k+1} - t_k, s (every formulation works on them, so uniform and
+        non-uniform grids take one code path).
     """
 
     name = "base"
@@ -157,11 +166,11 @@ class Transcription:
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
         self.problem = problem
         self.model = problem.model
-        self.nodes = check_nodes(nodes, self.min_nodes)
-        self.N = self.nodes - 1
         self.T = problem.horizon
-        self.t = np.linspace(0.0, self.T, self.nodes)
-        self.h = self.T / self.N
+        self.t = node_times(nodes, self.T, self.min_nodes)
+        self.nodes = self.t.size
+        self.N = self.nodes - 1
+        self.h = np.diff(self.t)
         self.n, self.nu, self.nb = self.model.n, self.model.nu, len(problem.design)
         self.layout = Layout()
         self.declare()
@@ -198,7 +207,7 @@ class Transcription:
         problem or the vector)."""
         if problem is None or solution.z is None:
             return None
-        return cls(problem, solution.nodes, **solution.formulation_options).interpolant(solution.z)
+        return cls(problem, np.asarray(solution.t, dtype=float), **solution.formulation_options).interpolant(solution.z)
 
     def make_nlp(self, z0, scaling: bool = True, parameters=()):
         """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve, with the model
@@ -254,9 +263,14 @@ class Transcription:
         integral). Default: trapezoidal rule at the grid points."""
         q, qd, qdd, u = self.node_values(z, p)
         values = fn(Response(self.t, q, qd, qdd, u, p))
-        weights = np.full(self.nodes, self.h)
-        weights[[0, -1]] = self.h / 2
-        return xp.flatten(values * xp.constant(weights, values))
+        return xp.flatten(values * xp.constant(self.trapezoid_weights(), values))
+
+    def trapezoid_weights(self) -> np.ndarray:
+        """Weights (N + 1,) of the trapezoidal rule on the grid: h_0 / 2, (h_{j-1} + h_j) / 2, h_{N-1} / 2."""
+        weights = np.zeros(self.nodes)
+        weights[:-1] += self.h / 2
+        weights[1:] += self.h / 2
+        return weights
 
     # -- shared machinery ------------------------------------------------------------------
     def equations_of_motion(self, t, q, qd, qdd, u, p, name: str = "eom"):

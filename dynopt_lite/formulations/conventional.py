@@ -47,7 +47,7 @@ import scipy.sparse as sp
 from .. import xp
 from ..derivatives import ComplexStepJacobian
 from ..problem import Problem
-from ..validation import check_choice, check_finite_scalar, check_nodes
+from ..validation import check_choice, check_finite_scalar
 from .base import Transcription
 from .conventional_nlp import ConventionalNLP
 from .interpolation import cubic_hermite
@@ -149,7 +149,7 @@ class Conventional(Transcription):
         self.newton_steps_setting = newton_steps
         # the functions of the nodal values: the problem without its initial-state group (the
         # integration imposes it)
-        self.functions = NodalFunctions(problem.replace(initial_state=None), check_nodes(nodes))
+        self.functions = NodalFunctions(problem.replace(initial_state=None), nodes)
         super().__init__(problem, nodes)
         self.nz = self.layout.size
         self.lbz, self.ubz = self.layout.lower(), self.layout.upper()

@@ -1,7 +1,8 @@
 """Hermite: piecewise cubic Hermite interpolation with Gauss collocation (Wang & Arora, Section 6.3).
 
 The nodal displacements q_k and velocities qd_k are the trajectory variables. On interval
-k = 0..N-1, with s = (t - t_k) / h in [0, 1], the displacement is the cubic Hermite polynomial
+k = 0..N-1 of width h = h_k = t_{k+1} - t_k, with s = (t - t_k) / h in [0, 1], the displacement is the
+cubic Hermite polynomial
 
     q(s)   =  H00(s) q_k + H10(s) h qd_k + H01(s) q_{k+1} + H11(s) h qd_{k+1}
     H00 = 2s^3 - 3s^2 + 1,  H10 = s^3 - 2s^2 + s,  H01 = -2s^3 + 3s^2,  H11 = s^3 - s^2
@@ -14,7 +15,8 @@ derivatives. The equations of motion
 are imposed at the two Gauss-Legendre points of every interval, with u(t_c) linear between the nodal
 forces. Every quantity at a collocation point is a fixed linear combination of the nodal blocks:
 ``q_c = q @ S_q + qd @ S_qd``, where the sparse stencils S (N+1, 2N) repeat the 2 x 4 matrix of
-basis values ``HERMITE_BASIS[d]`` (derivative d = 0, 1, 2 at the two Gauss points) on every interval.
+basis values ``HERMITE_BASIS[d]`` (derivative d = 0, 1, 2 at the two Gauss points) on every interval,
+its columns scaled by the interval's own h_k^-d (h_k^(1-d) for the velocities).
 Counting: 2n N collocation equations plus the 2n initial conditions for 2n (N+1) unknowns, so
 simulation mode is a square system.
 
@@ -35,7 +37,8 @@ Order: this is collocation of the second-order equations by C1 piecewise cubics 
 (a collocation Runge-Kutta-Nystrom method); like Gauss collocation of first-order systems it
 superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature (tests/test_orders.py
 observes it; benchmarks/README.md has the errors); between the nodes q is O(h^4) as well, while qdd of
-the interpolant is O(h^2).
+the interpolant is O(h^2). Each interval is one step of a one-step method, so on a non-uniform grid
+these orders hold in the widest interval, max h_k (tests/test_grids.py observes them on graded grids).
 
 Stability: unlike Gauss collocation of the first-order form, it is only conditionally stable. On
 qdd = -omega^2 q the one-step amplification has modulus 1 for omega h < 3, exceeds 1 for
@@ -85,17 +88,23 @@ class Hermite(Transcription):
     resolution_limit = 3.0
 
     def declare(self):
-        n, K, N, h = self.n, self.nodes, self.N, self.h
+        n, K, N = self.n, self.nodes, self.N
         self.layout.add("q", n, K)
         self.layout.add("qd", n, K)
         self.force_block(K)
         # d-th time derivative at the Gauss points = q @ from_q[d] + qd @ from_qd[d] (Section 6.3):
-        # the basis in s with d/dt = (1/h) d/ds, and the velocity coefficients h qd_k, h qd_{k+1}
+        # the basis in s with d/dt = (1/h_k) d/ds, and the velocity coefficients h_k qd_k, h_k qd_{k+1}
         B = HERMITE_BASIS
-        self.from_q = [interval_stencil(B[d][:, 0], B[d][:, 2], N) / h**d for d in range(3)]
-        self.from_qd = [interval_stencil(B[d][:, 1], B[d][:, 3], N) * h ** (1 - d) for d in range(3)]
+        h = np.repeat(self.h, GAUSS_POINTS.size)  # the width of the interval of every Gauss point
+
+        def scaled(stencil, power):
+            return sp.csr_matrix(stencil @ sp.diags(h**power))
+
+        self.from_q = [scaled(interval_stencil(B[d][:, 0], B[d][:, 2], N), -d) for d in range(3)]
+        self.from_qd = [scaled(interval_stencil(B[d][:, 1], B[d][:, 3], N), 1 - d) for d in range(3)]
         self.force_stencil = interval_stencil(1.0 - GAUSS_POINTS, GAUSS_POINTS, N)
-        self.t_collocation = (self.t[:-1, None] + h * GAUSS_POINTS[None, :]).ravel()
+        self.t_collocation = (self.t[:-1, None] + self.h[:, None] * GAUSS_POINTS[None, :]).ravel()
+        self.gauss_weights = h / 2
 
     def collocation_values(self, z):
         """(q, qd, qdd, u) at the 2N Gauss points: blocks (n, 2N) (u: (nu, 2N) or None)."""
@@ -116,11 +125,11 @@ class Hermite(Transcription):
         return [self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p)]
 
     def integral_terms(self, z, p, fn):
-        """Two-point Gauss quadrature at the collocation points, h/2 (L(g1) + L(g2)) per interval:
+        """Two-point Gauss quadrature at the collocation points, h_k/2 (L(g1) + L(g2)) per interval:
         fourth order like the trajectory (the grid-point trapezoid rule would be second order)."""
         q, qd, qdd, u = self.collocation_values(z)
         values = fn(Response(self.t_collocation, q, qd, qdd, u, p))
-        return xp.flatten(values * (self.h / 2))
+        return xp.flatten(xp.scale_columns(values, self.gauss_weights))
 
     def interpolant(self, z):
         """Cubic Hermite q through (q_k, qd_k) with its own derivatives; u linear."""

@@ -1,14 +1,17 @@
 """HS: Hermite-Simpson collocation of the first-order equations, separated form (Section 5.2).
 
-With x = (q, qd), f = (qd, qdd), nodes k = 0..N and midpoints m = k + 1/2 as variables:
+With x = (q, qd), f = (qd, qdd), nodes k = 0..N and midpoints m = k + 1/2 as variables, on
+intervals of width h_k = t_{k+1} - t_k:
 
-    x_m     - (x_k + x_{k+1}) / 2 - h/8 (f_k - f_{k+1})   = 0     (Hermite interpolation)
-    x_{k+1} -  x_k - h/6 (f_k + 4 f_m + f_{k+1})          = 0     (Simpson quadrature)
+    x_m     - (x_k + x_{k+1}) / 2 - h_k/8 (f_k - f_{k+1})   = 0     (Hermite interpolation)
+    x_{k+1} -  x_k - h_k/6 (f_k + 4 f_m + f_{k+1})          = 0     (Simpson quadrature)
 
 qdd at nodes and midpoints comes from forward dynamics (``accelerations="eliminated"``) or is a
 variable with the residual R = 0 imposed there (``accelerations="variables"``). Forces are variables
 at nodes and midpoints (piecewise quadratic). Fourth order in q at the nodes. Integral costs use
-Simpson's rule with the midpoints, so they stay fourth order too.
+Simpson's rule with the midpoints, so they stay fourth order too. Each interval is one step of a
+one-step method (the midpoint is the interval's own), so on a non-uniform grid the order stays four in
+the widest interval, max h_k (tests/test_grids.py observes it on graded grids).
 
 Decision vector (blocks): q, qd (n, N+1) | q_mid, qd_mid (n, N) | [qdd (n, N+1), qdd_mid (n, N)]
     | u (nu, N+1) | u_mid (nu, N)
@@ -69,17 +72,30 @@ class HS(Transcription):
     def defects(self, z, p):
         _, q, qd, qdd, u = self._values(z, p, "node")
         t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
-        h = self.h
+        eighth, sixth = self.h / 8, self.h / 6
+        scaled = xp.scale_columns
         times = np.repeat(self.t[1:], self.n)
         out = [
-            ("midpoint_q", xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - h / 8 * (qd[:, :-1] - qd[:, 1:])), times),
             (
-                "midpoint_qd",
-                xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - h / 8 * (qdd[:, :-1] - qdd[:, 1:])),
+                "midpoint_q",
+                xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - scaled(qd[:, :-1] - qd[:, 1:], eighth)),
                 times,
             ),
-            ("simpson_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 6 * (qd[:, :-1] + 4 * qd_m + qd[:, 1:])), times),
-            ("simpson_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 6 * (qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:])), times),
+            (
+                "midpoint_qd",
+                xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - scaled(qdd[:, :-1] - qdd[:, 1:], eighth)),
+                times,
+            ),
+            (
+                "simpson_q",
+                xp.flatten(q[:, 1:] - q[:, :-1] - scaled(qd[:, :-1] + 4 * qd_m + qd[:, 1:], sixth)),
+                times,
+            ),
+            (
+                "simpson_qd",
+                xp.flatten(qd[:, 1:] - qd[:, :-1] - scaled(qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:], sixth)),
+                times,
+            ),
         ]
         if self.accelerations == "variables":
             out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
@@ -87,15 +103,15 @@ class HS(Transcription):
         return out
 
     def integral_terms(self, z, p, fn):
-        """Simpson's rule with the midpoints: h/6 (L_k + 4 L_m + L_{k+1})."""
+        """Simpson's rule with the midpoints: h_k/6 (L_k + 4 L_m + L_{k+1}) on every interval."""
         t, q, qd, qdd, u = self._values(z, p, "node")
         t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
         at_nodes = fn(Response(t, q, qd, qdd, u, p))
         at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p))
-        w_nodes = np.full(self.nodes, self.h / 3)
-        w_nodes[[0, -1]] = self.h / 6
+        w_nodes = self.trapezoid_weights() / 3
+        w_mids = 4 * self.h / 6
         return xp.concat(
-            [xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)), xp.flatten(at_mids * (4 * self.h / 6))]
+            [xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)), xp.flatten(xp.scale_columns(at_mids, w_mids))]
         )
 
     def trajectory_variables(self, trajectory):

@@ -1,14 +1,16 @@
 """Newmark: the Newmark relations as constraints on nodal q, qd, qdd (Wang & Arora, Section 6.2).
 
-Variables at every grid point j = 0..N: displacements, velocities and accelerations. Constraints:
+Variables at every grid point j = 0..N: displacements, velocities and accelerations. Constraints,
+with the step h_k = t_{k+1} - t_k of each interval:
 
-    R(t_j, q_j, qd_j, qdd_j, u_j) = 0                                            (j = 0..N)
-    q_{k+1}  - q_k  - h qd_k - h^2/2 ((1 - 2 beta) qdd_k + 2 beta qdd_{k+1}) = 0   (k = 0..N-1)
-    qd_{k+1} - qd_k - h ((1 - gamma) qdd_k + gamma qdd_{k+1}) = 0
+    R(t_j, q_j, qd_j, qdd_j, u_j) = 0                                                  (j = 0..N)
+    q_{k+1}  - q_k  - h_k qd_k - h_k^2/2 ((1 - 2 beta) qdd_k + 2 beta qdd_{k+1}) = 0     (k = 0..N-1)
+    qd_{k+1} - qd_k - h_k ((1 - gamma) qdd_k + gamma qdd_{k+1}) = 0
 
 beta = 1/4, gamma = 1/2 (average acceleration, the default) is unconditionally stable and second order;
 it is exactly trapezoidal collocation with accelerations as variables (a test shows it). Other choices
-(gamma != 1/2) are first order.
+(gamma != 1/2) are first order. Newmark's method is one-step, so with variable steps these orders
+hold in the largest step, max h_k (tests/test_grids.py observes them on graded grids).
 
 Decision vector (blocks): q (n, N+1) | qd (n, N+1) | qdd (n, N+1) | u (nu, N+1)
 Constraints: eom (n (N+1)) | newmark_q (n N) | newmark_qd (n N)
@@ -25,15 +27,18 @@ from .base import Transcription
 from .interpolation import piecewise_polynomial_from_nodes
 
 
-def newmark_relations(q, qd, qdd, h: float, beta: float, gamma: float):
+def newmark_relations(q, qd, qdd, h, beta: float, gamma: float):
     """Residuals of the Newmark displacement and velocity updates on every interval.
 
-    Blocks (n, N+1) in, blocks (n, N) out. Shared with the conventional formulation, whose time
-    stepping solves these same relations one interval at a time.
+    Blocks (n, N+1) in, blocks (n, N) out; ``h`` the step of every interval (N,), or one step for
+    all, s. Shared with the conventional formulation, whose time stepping solves these same
+    relations one interval at a time.
     """
     a0, a1 = qdd[:, :-1], qdd[:, 1:]
-    r_q = q[:, 1:] - q[:, :-1] - h * qd[:, :-1] - h**2 / 2 * ((1 - 2 * beta) * a0 + 2 * beta * a1)
-    r_qd = qd[:, 1:] - qd[:, :-1] - h * ((1 - gamma) * a0 + gamma * a1)
+    h = np.asarray(h, dtype=float)
+    scaled = xp.scale_columns
+    r_q = q[:, 1:] - q[:, :-1] - scaled(qd[:, :-1], h) - scaled((1 - 2 * beta) * a0 + 2 * beta * a1, h**2 / 2)
+    r_qd = qd[:, 1:] - qd[:, :-1] - scaled((1 - gamma) * a0 + gamma * a1, h)
     return r_q, r_qd
 
 

@@ -33,8 +33,9 @@ def newton_steps_needed(problem, t, forces) -> int:
 
 
 def symbolic_recursion(problem, t, h: float, forces, nz: int, z, newton_steps: int, beta: float, gamma: float):
-    """(q, qd, qdd, u) blocks (n, K) of the recursion on the uniform grid ``t`` at the SX decision
-    vector ``z`` (its first nb entries the design), from ``problem.initial_state``; step ``h``, s."""
+    """(q, qd, qdd, u) blocks (n, K) of the recursion on the grid ``t`` at the SX decision vector
+    ``z`` (its first nb entries the design), from ``problem.initial_state``; ``h`` the steps (K-1,)
+    or one step for all, s."""
     model, n, nb = problem.model, problem.model.n, len(problem.design)
     u = forces
     z_local = ca.SX.sym("z", nz)
@@ -43,8 +44,10 @@ def symbolic_recursion(problem, t, h: float, forces, nz: int, z, newton_steps: i
     u_at = (lambda k: xp.constant(u[:, k : k + 1], q0)) if u is not None else (lambda k: None)  # noqa: E731
     a0 = ca.Function("qdd0", [z_local], [model.forward_dynamics(t[:1], q0, qd0, u_at(0), p)])
     qs, qds, qdds = [q0], [qd0], [a0(z)]
+    steps = np.broadcast_to(np.asarray(h, dtype=float), (t.size - 1,))
     q_k, qd_k, qdd_k, a = (ca.SX.sym(s, n) for s in ("q_k", "qd_k", "qdd_k", "a"))
     for k in range(t.size - 1):
+        h = float(steps[k])
         # one step of (N3) in local symbols, wrapped as a Function and inlined on the history
         q1, qd1 = newmark_update(q_k, qd_k, qdd_k, a, h, beta, gamma)
         r = model.residual(t[k + 1 : k + 2], q1, qd1, a, u_at(k + 1), p)

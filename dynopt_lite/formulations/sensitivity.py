@@ -1,7 +1,9 @@
 """Newmark time stepping and its design sensitivity analysis: the inside of the conventional
 formulation (Wang & Arora, Section 4: 4.1 the nested problem, 4.2 gradient evaluation).
 
-The simulation. On the uniform grid t_k = k h (k = 0..N) Newmark's method (Bathe 1982) advances
+The simulation. On the grid t_0 < ... < t_N, with the step h = h_k = t_{k+1} - t_k of each interval
+(uniform or not; one-step, so second order in max h_k for average acceleration), Newmark's method
+(Bathe 1982) advances
 the nodal values y_k = (q_k, qd_k, qdd_k) by the relations of Section 6.2, written once in
 :func:`dynopt_lite.formulations.newmark.newmark_relations`:
 
@@ -107,6 +109,18 @@ def newmark_coefficients(h: float, beta: float, gamma: float):
     return corrector, predictor
 
 
+def step_coefficients(h, steps: int, beta: float, gamma: float):
+    """:func:`newmark_coefficients` of every step of a grid: ``h`` the steps (steps,) or one step for
+    all, s. Returns c_q, c_qd (steps,) and P (steps, 2, 3), each distinct step computed once."""
+    widths = np.broadcast_to(np.asarray(h, dtype=float), (steps,))
+    distinct, which = np.unique(widths, return_inverse=True)
+    coefficients = [newmark_coefficients(float(w), beta, gamma) for w in distinct]
+    c_q = np.array([c[0][0] for c in coefficients])[which]
+    c_qd = np.array([c[0][1] for c in coefficients])[which]
+    P = np.array([c[1] for c in coefficients]).reshape(-1, 2, 3)[which]
+    return c_q, c_qd, P
+
+
 # -- the simulation -------------------------------------------------------------------------------
 @dataclass
 class NewmarkResponse(Response):
@@ -125,7 +139,7 @@ def integrate_newmark(
     ----------
     model : Model
     t : ndarray (K,)
-        Uniform grid, s.
+        Grid, s (uniform or not: step k is t_{k+1} - t_k).
     q0, qd0 : array (n,)
         Initial state (SI).
     u : ndarray (nu, K) or None
@@ -145,17 +159,17 @@ def integrate_newmark(
         When a step's Newton iteration does not converge (the time and residual are named).
     """
     n, K = model.n, t.size
-    h = float(t[1] - t[0])
-    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    steps_q, steps_qd, steps_P = step_coefficients(np.diff(t), K - 1, beta, gamma)
     q, qd, qdd = np.zeros((n, K)), np.zeros((n, K)), np.zeros((n, K))
     q[:, 0], qd[:, 0] = q0, qd0
     u0 = u[:, :1] if u is not None else None
     qdd[:, 0] = np.real(model.forward_dynamics(t[:1], q[:, :1], qd[:, :1], u0, p))[:, 0]
     iterations = np.zeros(K, dtype=int)
     for k in range(K - 1):
-        q_pred, qd_pred = P @ np.array([q[:, k], qd[:, k], qdd[:, k]])  # predictors of (N1)-(N2)
+        c_q, c_qd = steps_q[k], steps_qd[k]
+        q_pred, qd_pred = steps_P[k] @ np.array([q[:, k], qd[:, k], qdd[:, k]])  # predictors of (N1)-(N2)
 
-        def residual(a, k=k, q_pred=q_pred, qd_pred=qd_pred):
+        def residual(a, k=k, q_pred=q_pred, qd_pred=qd_pred, c_q=c_q, c_qd=c_qd):
             """R of (N3) at trial accelerations a, block (n, J): one trial per column."""
             J = a.shape[1]
             uk = np.repeat(u[:, k + 1 : k + 2], J, axis=1) if u is not None else None
@@ -196,11 +210,12 @@ class ResidualPartials:
     qdd: np.ndarray
     b: np.ndarray
 
-    def step_matrices(self, h: float, beta: float, gamma: float) -> np.ndarray:
-        """S_k of (N4) for k >= 1, and S_0 = R_qdd at the initial node (q_0, qd_0 fixed)."""
-        (c_q, c_qd), _ = newmark_coefficients(h, beta, gamma)
-        S = self.qdd + c_qd * self.qd + c_q * self.q
-        S[0] = self.qdd[0]
+    def step_matrices(self, h, beta: float, gamma: float) -> np.ndarray:
+        """S_k of (N4) for k >= 1 (with the step h_{k-1} that reaches node k; ``h`` the steps (K-1,)
+        or one step for all), and S_0 = R_qdd at the initial node (q_0, qd_0 fixed)."""
+        c_q, c_qd, _ = step_coefficients(h, self.q.shape[0] - 1, beta, gamma)
+        S = self.qdd.copy()
+        S[1:] += c_qd[:, None, None] * self.qd[1:] + c_q[:, None, None] * self.q[1:]
         return S
 
 
@@ -234,14 +249,14 @@ def direct_sensitivities(partials: ResidualPartials, h: float, beta: float = 0.2
     """Direct differentiation (D1)-(D2): dq/db, dqd/db, dqdd/db at the nodes, each (K, n, nb)."""
     K, n, nb = partials.b.shape
     S = partials.step_matrices(h, beta, gamma)
-    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    c_q, c_qd, P = step_coefficients(h, K - 1, beta, gamma)
     dq, dqd, dqdd = (np.zeros((K, n, nb)) for _ in range(3))
     dqdd[0] = -np.linalg.solve(S[0], partials.b[0])  # q_0, qd_0 do not depend on b
     for k in range(K - 1):
-        dq_pred, dqd_pred = np.tensordot(P, np.array([dq[k], dqd[k], dqdd[k]]), axes=1)  # (D2)
+        dq_pred, dqd_pred = np.tensordot(P[k], np.array([dq[k], dqd[k], dqdd[k]]), axes=1)  # (D2)
         load = partials.b[k + 1] + partials.q[k + 1] @ dq_pred + partials.qd[k + 1] @ dqd_pred
         dqdd[k + 1] = -np.linalg.solve(S[k + 1], load)  # (D1)
-        dq[k + 1], dqd[k + 1] = dq_pred + c_q * dqdd[k + 1], dqd_pred + c_qd * dqdd[k + 1]
+        dq[k + 1], dqd[k + 1] = dq_pred + c_q[k] * dqdd[k + 1], dqd_pred + c_qd[k] * dqdd[k + 1]
     return dq, dqd, dqdd
 
 
@@ -272,18 +287,18 @@ def adjoint_variables(partials: ResidualPartials, G_q, G_qd, G_qdd, h: float, be
         qd_bar_k - R_qd,k^T lambda_k: at k >= 1 the loads node k passes back through the Newmark
         relations (N1)-(N2) of interval k-1, at k = 0 dpsi/dq_0 and dpsi/dqd_0 (the initial state).
     """
-    (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
+    c_q, c_qd, P = step_coefficients(h, partials.q.shape[0] - 1, beta, gamma)
     S = partials.step_matrices(h, beta, gamma)
     q_bar, qd_bar, qdd_bar = (np.array(G, dtype=float, copy=True) for G in (G_q, G_qd, G_qdd))
     lam, q_pred_bar, qd_pred_bar = (np.zeros_like(q_bar) for _ in range(3))
     for k in range(q_bar.shape[0] - 1, -1, -1):
-        load = qdd_bar[k] + (c_q * q_bar[k] + c_qd * qd_bar[k] if k else 0.0)  # S_0 = R_qdd,0
+        load = qdd_bar[k] + (c_q[k - 1] * q_bar[k] + c_qd[k - 1] * qd_bar[k] if k else 0.0)  # S_0 = R_qdd,0
         lam[k] = np.linalg.solve(S[k].T, load)  # (A1)
         q_pred_bar[k] = q_bar[k] - partials.q[k].T @ lam[k]
         qd_pred_bar[k] = qd_bar[k] - partials.qd[k].T @ lam[k]
         if k:
             for j, target in enumerate((q_bar, qd_bar, qdd_bar)):  # (A2)
-                target[k - 1] += P[0, j] * q_pred_bar[k] + P[1, j] * qd_pred_bar[k]
+                target[k - 1] += P[k - 1, 0, j] * q_pred_bar[k] + P[k - 1, 1, j] * qd_pred_bar[k]
     return lam, q_pred_bar, qd_pred_bar
 
 

@@ -1,34 +1,41 @@
-"""Spline: a uniform cubic B-spline for the displacements (Wang & Arora, Section 6.4).
+"""Spline: a cubic B-spline for the displacements (Wang & Arora, Section 6.4), on any grid.
 
-The displacement is one C2 cubic spline on the uniform grid,
+The displacement is one C2 cubic spline with the grid points as its knots,
 
     q(t) = sum_{i=0}^{N+2} c_i B_i(t),
 
-with B_i the cubic B-splines on the knots t_{-3}, ..., t_{N+3} (the grid extended by three spacings
-h at each end) and the N + 3 control points c_i (columns of the block c) as variables. At a grid point
-t_j only B_j, B_{j+1}, B_{j+2} are nonzero, so q, qd, qdd at the nodes are fixed three-point
-combinations of the control points:
+with B_i the cubic B-splines of the knot vector t_0 - 3 h_0, t_0 - 2 h_0, t_0 - h_0, t_0, ..., t_N,
+t_N + h_{N-1}, t_N + 2 h_{N-1}, t_N + 3 h_{N-1} (the grid, uniform or not, extended by three spacings of
+its end intervals; on [t_0, t_N] the spline space is the C2 piecewise cubics on the grid whatever the
+extension) and the N + 3 control points c_i (columns of the block c) as variables. At a grid point t_j
+only three B-splines are nonzero, so q, qd, qdd at the nodes are fixed three-point combinations of the
+control points, written as sparse basis matrices (N+3, N+1) applied on the right, ``q = c @ B_q``
+(:func:`basis_matrices`: the B-spline values at the knots, and the derivatives by the B-spline
+derivative recursion c'_i = k (c_{i+1} - c_i) / (u_{i+k+1} - u_{i+1}) down to degree 1). On a uniform
+grid they are
 
     q_j   = (c_j + 4 c_{j+1} + c_{j+2}) / 6
     qd_j  = (c_{j+2} - c_j) / (2 h)
-    qdd_j = (c_j - 2 c_{j+1} + c_{j+2}) / h^2
+    qdd_j = (c_j - 2 c_{j+1} + c_{j+2}) / h^2.
 
-written as sparse basis matrices (N+3, N+1) applied on the right, ``q = c @ B_q``. The equations of
-motion R(t_j, q_j, qd_j, qdd_j, u_j; p) = 0 are imposed at the N + 1 grid points: with the 2n
-initial conditions, n (N+1) + 2n equations for n (N+3) unknowns, so simulation mode is square.
+The equations of motion R(t_j, q_j, qd_j, qdd_j, u_j; p) = 0 are imposed at the N + 1 grid points (the
+collocation points are the knots): with the 2n initial conditions, n (N+1) + 2n equations for n (N+3)
+unknowns, so simulation mode is square.
 
 Decision vector (blocks): c (n, N+3) | u (nu, N+1)
 Constraints: eom (n (N+1)) at the grid points
 Interpolant: the spline and its first two derivatives (scipy.interpolate.BSpline); u piecewise
 linear. The accelerations at the nodes are the spline's, which satisfy R = 0 there.
 
-Order and stability: second order. The spline's acceleration is linear between the nodes, so the
-nodal values satisfy exactly qd_{j+1} = qd_j + h (qdd_j + qdd_{j+1}) / 2 and
-q_{j+1} = q_j + h qd_j + h^2 (2 qdd_j + qdd_{j+1}) / 6, with R = 0 at every node: the Spline
-formulation *is* Newmark's linear-acceleration method (beta = 1/6, gamma = 1/2), for any model
-(a test checks this to round-off). It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46; its
-``resolution_limit`` is the base class's pi / 2 (four grid points per period), inside that limit.
-tests/test_orders.py observes the order; benchmarks/README.md has the errors.
+Order and stability: second order. The spline's acceleration is linear between the knots, so the
+nodal values satisfy exactly qd_{j+1} = qd_j + h_j (qdd_j + qdd_{j+1}) / 2 and
+q_{j+1} = q_j + h_j qd_j + h_j^2 (2 qdd_j + qdd_{j+1}) / 6 with h_j = t_{j+1} - t_j, with R = 0 at
+every node: the Spline formulation *is* Newmark's linear-acceleration method (beta = 1/6,
+gamma = 1/2) with the grid's steps, for any model (a test checks this to round-off on uniform and
+non-uniform grids). Being one-step, it stays second order on a non-uniform grid, in the widest
+interval. It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46; its ``resolution_limit`` is the
+base class's pi / 2 (four grid points per period), inside that limit. tests/test_orders.py and
+tests/test_grids.py observe the order; benchmarks/README.md has the errors.
 """
 
 from __future__ import annotations
@@ -42,21 +49,37 @@ from .. import xp
 from .base import Transcription
 from .interpolation import linear
 
-#: cubic B-spline values and derivatives (in units of h^-d) at a knot, on B_j, B_{j+1}, B_{j+2}
-KNOT_STENCILS = (np.array([1.0, 4.0, 1.0]) / 6.0, np.array([-0.5, 0.0, 0.5]), np.array([1.0, -2.0, 1.0]))
+
+def knot_vector(t) -> np.ndarray:
+    """The grid ``t`` (N+1,) extended by three spacings of its end intervals at each end (N + 7 knots)."""
+    t = np.asarray(t, dtype=float)
+    first, last = t[1] - t[0], t[-1] - t[-2]
+    steps = np.arange(1, 4)
+    return np.concatenate([t[0] - first * steps[::-1], t, t[-1] + last * steps])
 
 
-def basis_matrices(intervals: int, h: float) -> list[sp.csr_matrix]:
-    """Sparse (N+3, N+1) matrices B_q, B_qd, B_qdd with ``q = c @ B_q`` etc. at the grid points."""
-    N = intervals
-    return [
-        sp.csr_matrix(sp.diags(list(stencil / h**d), [0, -1, -2], shape=(N + 3, N + 1)))
-        for d, stencil in enumerate(KNOT_STENCILS)
-    ]
+def _derivative_map(knots, degree: int) -> sp.csr_matrix:
+    """Sparse map from the coefficients of a spline of ``degree`` on ``knots`` to those of its
+    derivative (degree - 1 on knots[1:-1]): c'_i = k (c_{i+1} - c_i) / (u_{i+k+1} - u_{i+1})."""
+    count = knots.size - degree - 1
+    scale = degree / (knots[degree + 1 : degree + count] - knots[1:count])
+    return sp.csr_matrix(sp.diags([-scale, scale], [0, 1], shape=(count - 1, count)))
+
+
+def basis_matrices(t) -> list[sp.csr_matrix]:
+    """Sparse (N+3, N+1) matrices B_q, B_qd, B_qdd with ``q = c @ B_q`` etc. at the grid points ``t``."""
+    t = np.asarray(t, dtype=float)
+    knots = knot_vector(t)
+    to_velocity = _derivative_map(knots, 3)
+    to_acceleration = _derivative_map(knots[1:-1], 2) @ to_velocity
+    values = BSpline.design_matrix(t, knots, 3)
+    slopes = BSpline.design_matrix(t, knots[1:-1], 2) @ to_velocity
+    curvatures = BSpline.design_matrix(t, knots[2:-2], 1) @ to_acceleration
+    return [sp.csr_matrix(matrix.T) for matrix in (values, slopes, curvatures)]
 
 
 class Spline(Transcription):
-    """Uniform cubic B-spline for q, equations of motion at the grid points."""
+    """Cubic B-spline for q with the grid points as knots, equations of motion at the grid points."""
 
     name = "spline"
     order = 2
@@ -65,8 +88,8 @@ class Spline(Transcription):
         self.layout.add("c", self.n, self.nodes + 2)
         self.force_block(self.nodes)
         # the fixed maps control points -> q, qd, qdd at the nodes (built once)
-        self.basis = basis_matrices(self.N, self.h)
-        self.knots = self.h * np.arange(-3, self.N + 4)
+        self.basis = basis_matrices(self.t)
+        self.knots = knot_vector(self.t)
 
     def node_values(self, z, p):
         """q, qd, qdd at the grid points from the control points (the three formulas above)."""

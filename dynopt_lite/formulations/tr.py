@@ -1,14 +1,17 @@
 """TR: trapezoidal collocation of the first-order equations (Wang & Arora, Section 5.1).
 
-With x = (q, qd) and xd = f(t, x, u) = (qd, qdd(t, q, qd, u)), on intervals k = 0..N-1 of width h:
+With x = (q, qd) and xd = f(t, x, u) = (qd, qdd(t, q, qd, u)), on intervals k = 0..N-1 of width
+h_k = t_{k+1} - t_k:
 
-    q_{k+1}  - q_k  - h/2 (qd_k  + qd_{k+1})  = 0
-    qd_{k+1} - qd_k - h/2 (qdd_k + qdd_{k+1}) = 0
+    q_{k+1}  - q_k  - h_k/2 (qd_k  + qd_{k+1})  = 0
+    qd_{k+1} - qd_k - h_k/2 (qdd_k + qdd_{k+1}) = 0
 
 where qdd_k either comes from forward dynamics of the model residual (``accelerations="eliminated"``,
 the textbook first-order form) or is a variable with the residual R(t_k, q_k, qd_k, qdd_k, u_k) = 0
 imposed at every node (``accelerations="variables"``). The second variant is exactly Newmark's
 average-acceleration method (beta = 1/4, gamma = 1/2); both give the same solution. Second order.
+The rule is one-step, so on a non-uniform grid it stays second order in the widest interval, max h_k
+(tests/test_grids.py observes it on graded grids).
 
 Decision vector (blocks): q (n, N+1) | qd (n, N+1) | [qdd (n, N+1)] | u (nu, N+1)
 Constraints: defect_q (n N) | defect_qd (n N) | [eom (n (N+1))]
@@ -54,10 +57,10 @@ class TR(Transcription):
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
-        h, times = self.h, np.repeat(self.t[1:], self.n)
+        half, times = self.h / 2, np.repeat(self.t[1:], self.n)
         out = [
-            ("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - h / 2 * (qd[:, :-1] + qd[:, 1:])), times),
-            ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - h / 2 * (qdd[:, :-1] + qdd[:, 1:])), times),
+            ("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - xp.scale_columns(qd[:, :-1] + qd[:, 1:], half)), times),
+            ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - xp.scale_columns(qdd[:, :-1] + qdd[:, 1:], half)), times),
         ]
         if self.accelerations == "variables":
             out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p))
