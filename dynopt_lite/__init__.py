@@ -10,6 +10,7 @@ from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
 from .formulations.conventional import design_gradients, newmark_response
 from .problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem, Response
+from .refine import refine
 from .results import Solution, Verification, check_design
 from .simulation import simulate
 from .solvers import SOLVERS
@@ -27,6 +28,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "refine",
     "solve",
     "simulate_formulation",
     "simulate",

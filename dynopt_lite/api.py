@@ -8,6 +8,7 @@ from .formulations import check_formulation_options, formulation_entry, formulat
 from .gridcheck import check_grid
 from .guesses import trajectory_source
 from .problem import Problem
+from .refine import MAX_NODES, MAX_ROUNDS, refine
 from .results import Solution
 from .session import Session
 from .solvers import solver_table
@@ -36,10 +37,13 @@ def solve(
     scaling: bool = True,
     verbose: bool = False,
     formulation_options: dict | None = None,
+    mesh_tolerance: float | None = None,
+    mesh_max_rounds: int = MAX_ROUNDS,
+    mesh_max_nodes: int = MAX_NODES,
     **options,
 ) -> Solution:
     """Solve a dynamic response optimization problem: one :class:`dynopt_lite.session.Session` and
-    one solve.
+    one solve (with ``mesh_tolerance``, then the rounds of :func:`dynopt_lite.refine.refine`).
 
     Every formulation takes the same path: its registry entry
     (:func:`dynopt_lite.formulations.formulation_entry`) builds the formulation on the grid and the
@@ -54,8 +58,8 @@ def solve(
     problem : Problem
     formulation : str
         One of :data:`dynopt_lite.formulations.FORMULATIONS`.
-    nodes : int
-        Number of grid points N + 1.
+    nodes : int or array
+        Number of grid points N + 1 (uniform), or the grid: increasing times from 0 to T, s.
     backend : {"casadi", "scipy"}
     solver : str, optional
         One of the backend's solvers (the list below, from the registry). Default (one rule for every
@@ -73,12 +77,20 @@ def solve(
         Options of the formulation: the keyword arguments of its entry's constructor (e.g.
         ``{"accelerations": "variables"}`` for tr and hs, ``{"beta": 0.25, "gamma": 0.5}`` for
         newmark, ``{"gradient": "adjoint"}`` for conventional).
+    mesh_tolerance : float, optional
+        Refine the grid until every interval's relative local error estimate is at most this (> 0):
+        :func:`dynopt_lite.refine.refine` from this solve, at most ``mesh_max_rounds`` re-solves and
+        ``mesh_max_nodes`` grid points; the Solution's ``refinement`` holds the rounds and the status.
     **options
         Passed to the solver (CasADi option names such as ``"ipopt.max_iter"``, or SciPy's
         ``maxiter``), over the formulation's solver defaults (its entry's ``solver_defaults``) and
         the solver class's (``ipopt.bound_relax_factor = 0`` for IPOPT: the bounds as given), the
         same defaults the harness and the command line use.
     """
+    if mesh_tolerance is not None:
+        mesh_tolerance = check_finite_scalar(
+            "mesh_tolerance (the largest relative local error per interval)", mesh_tolerance, positive=True
+        )
     session = Session(
         problem,
         formulation,
@@ -91,7 +103,12 @@ def solve(
         formulation_options=formulation_options,
         **options,
     )
-    return session.solve()
+    solution = session.solve()
+    if mesh_tolerance is None:
+        return solution
+    return refine(
+        solution, mesh_tolerance, mesh_max_rounds, mesh_max_nodes, scaling=scaling, verbose=verbose, **options
+    )
 
 
 solve.__doc__ = (

@@ -1,9 +1,9 @@
 """The command line: ``dynopt-lite`` (also ``python -m dynopt_lite``).
 
     dynopt-lite solve PROBLEM --formulation F [--backend B] [--solver S] [--nodes N] [PROBLEM OPTIONS]
-                              [--max-iter K] [--json] [--out DIR] [--quiet]
+                              [--max-iter K] [--mesh-tolerance TOL] [--json] [--out DIR] [--quiet]
     dynopt-lite compare PROBLEM [--nodes N] [--formulations F1,F2,...] [--backends B1,B2] [PROBLEM OPTIONS]
-                                [--max-iter K] [--json] [--out DIR] [--quiet]
+                                [--max-iter K] [--mesh-tolerance TOL] [--json] [--out DIR] [--quiet]
     dynopt-lite sweep PROBLEM --param NAME=START:STOP:COUNT [--param ...] [--starts K] [--continuation NAME]
                               [--out DIR] [--scheduler ADDRESS] [--workers N] [--json]  (dynopt_lite.studies.command)
     dynopt-lite list
@@ -32,6 +32,11 @@ every row in ``DIR/rows`` as soon as it finishes (atomically), so an interrupted
 finished rows, and the same command run again resumes: it reuses the rows finished for the same
 problem, parameters, grid, formulation, backend, solver and options (and says so on stderr) and solves
 the rest.
+
+``--mesh-tolerance TOL`` refines each solve's grid from ``--nodes`` until every interval's relative
+error estimate is at most TOL (:mod:`dynopt_lite.refine`); the row's ``mesh_refinement`` holds the
+rounds (nodes, largest estimate, cost, iterations, time) and the status (a limit reached is a status,
+not a failure), and ``nodes`` is the final grid's.
 
 Exit status: 0 when every solve succeeds and no row is unverified, 1 when a solve fails, 2 for a
 usage error (one line on stderr, no traceback), 3 when every solve succeeds but a row is not verified
@@ -132,6 +137,12 @@ def _build_parser() -> argparse.ArgumentParser:
             "to DIR (compare: finished rows kept in DIR/rows, reused by a rerun)",
         )
         sub.add_argument("--max-iter", default=None, help="iteration limit of the solver")
+        sub.add_argument(
+            "--mesh-tolerance",
+            default=None,
+            metavar="TOL",
+            help="refine the grid until every interval's relative error estimate is at most TOL (> 0)",
+        )
         sub.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
         for flag, owners in flags.items():
             unit = owners[0][1].unit
@@ -161,6 +172,13 @@ def _positive_int(name: str, text) -> int | None:
     if value < 1:
         raise UsageError(f"{name} must be a positive integer; got {value}")
     return value
+
+
+def _number(name: str, text) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise UsageError(f"{name} must be a number; got {text!r}") from None
 
 
 def _problem_parameters(args, example) -> tuple[dict, dict]:
@@ -246,6 +264,7 @@ def _run(args) -> int:
     parameters, given = _problem_parameters(args, example)
     nodes = _positive_int("--nodes", args.nodes)
     max_iter = _positive_int("--max-iter", args.max_iter)
+    mesh = {} if args.mesh_tolerance is None else {"mesh_tolerance": _number("--mesh-tolerance", args.mesh_tolerance)}
     problem = example.build(**parameters)
     applicable = applicable_formulations(problem)
     if args.command == "solve":
@@ -278,7 +297,7 @@ def _run(args) -> int:
             args.backend,
             grid,
             solver,
-            _iteration_options([solver], max_iter).get(solver),
+            {**(_iteration_options([solver], max_iter).get(solver) or {}), **mesh},
             parameters=parameters,
         )
         say(
@@ -296,7 +315,9 @@ def _run(args) -> int:
                 formulations=formulations,
                 backends=backends,
                 progress=say,
-                options=_iteration_options(solver_names, max_iter),
+                options={
+                    name: {**_iteration_options(solver_names, max_iter).get(name, {}), **mesh} for name in solver_names
+                },
                 parameters=parameters,
                 checkpoint=checkpoint,
             )

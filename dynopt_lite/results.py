@@ -96,6 +96,9 @@ class Solution:
         reports them, ``dual_infeasibility``, ``barrier_parameter`` (IPOPT, trust-constr),
         ``step_length`` (IPOPT), ``step_norm`` (IPOPT, sqpmethod), ``trust_radius`` (trust-constr).
         Empty when not recorded.
+    refinement : Refinement or None
+        The rounds of the mesh refinement that ended with this solution and why it stopped
+        (:mod:`dynopt_lite.refine`); None for a single solve.
     """
 
     problem: object
@@ -121,6 +124,7 @@ class Solution:
     formulation_options: dict = field(default_factory=dict)
     multipliers: dict = field(default_factory=dict)
     history: list = field(default_factory=list)
+    refinement: object = None
     _verifications: dict = field(default_factory=dict, repr=False)
 
     @property

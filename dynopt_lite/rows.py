@@ -191,7 +191,10 @@ class Row(Mapping):
             message=str(solution.message),
             diagnostics=diagnostics_entry(solution),
             formulation_options=dict(solution.formulation_options or {}),
-            extras=dict.fromkeys(example.extra_row_keys if example is not None else ()),
+            extras={
+                **dict.fromkeys(example.extra_row_keys if example is not None else ()),
+                **({"mesh_refinement": solution.refinement.to_json()} if solution.refinement is not None else {}),
+            },
         )
         return row._verified(solution, example) if verify else row
 

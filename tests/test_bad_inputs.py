@@ -146,6 +146,8 @@ CASES = {
     "grid-repeated-times": lambda tmp: dl.solve(isolator_problem(), "hermite", nodes=[0.0, 1.0, 1.0, 4.0]),
     "grid-too-few-times": lambda tmp: dl.solve(isolator_problem(), "spline", nodes=[0.0, 4.0]),
     "grid-nan": lambda tmp: dl.simulate_formulation(simulation_problem(), "newmark", nodes=[0.0, math.nan, 10.0]),
+    "mesh-tolerance-zero": lambda tmp: dl.solve(isolator_problem(), "hs", 21, mesh_tolerance=0.0),
+    "refine-negative-tolerance": lambda tmp: dl.refine(dl.solve(isolator_problem(), "tr", 11), -1e-6),
     "trajectory-guess-conventional": lambda tmp: dl.solve(
         isolator_problem(), "conventional", 11, initial_guess="interpolation"
     ),
@@ -245,6 +247,9 @@ CASES.update(
         "cli-repeated-formulation": lambda tmp: _cli("compare", "suspension", "--formulations", "tr,tr"),
         "cli-repeated-backend": lambda tmp: _cli("compare", "suspension", "--backends", "casadi,casadi"),
         "cli-unverified-coarse-grid": lambda tmp: _cli("solve", "suspension", "--formulation", "tr", "--nodes", "3"),
+        "cli-mesh-tolerance-not-a-number": lambda tmp: _cli(
+            "solve", "isolator", "--formulation", "hs", "--mesh-tolerance", "small"
+        ),
     }
 )
 

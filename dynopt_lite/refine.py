@@ -1,0 +1,264 @@
+"""Mesh refinement: split the intervals whose error estimate exceeds a tolerance and solve again.
+
+One round of :func:`refine` takes a Solution on the grid t_0 < ... < t_N and measures each interval k
+by e_k, the larger of
+
+* the largest relative local error of the dynamics over the state rows
+  (:meth:`dynopt_lite.Solution.error_estimate`,
+  :attr:`dynopt_lite.error_estimate.ErrorEstimate.per_interval`: Betts' relative local error), and
+* the largest relative violation of the point-wise constraints between the grid points
+  (:func:`path_violation`): the formulations impose them at the grid points only, and between them the
+  interpolant may cross a limit. This is what a state constraint's junction shows (Bryson-Denham:
+  with HS the solution satisfies its dynamics exactly, along the interpolant, with its own forces, and
+  the cost's error is the constraint's between the nodes);
+
+both dimensionless. The method of order p at the nodes has a local error of order p + 1 per
+interval, e_k ~ C h_k^(p+1), so splitting interval k into M equal parts divides its error by about
+M^(p+1). The rule (Betts, Practical Methods for Optimal Control, ch. 4.7, in its simpler form without
+the integer program over the whole mesh):
+
+* split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(p+1))) equal parts,
+  at least 2 and at most :data:`MAX_SPLIT` per round (SAFETY = 1/2 aims each part at half the
+  tolerance, so that one round usually suffices where the estimate follows its order);
+* merge: two neighbouring intervals that are both left whole, whose merged error predicted by the same
+  order, 2^(p+1) max(e_k, e_{k+1}), is below MERGE_MARGIN tol (a tenth), into one, provided the merged
+  interval is no wider than the widest interval of the starting grid (which resolves the model's
+  fastest mode: :mod:`dynopt_lite.gridcheck`).
+
+The problem is solved again on the new grid, warm-started from the previous Solution (its
+formulation-consistent interpolant evaluated on the new grid, and its design; see
+:mod:`dynopt_lite.guesses`), until every interval meets the tolerance (status ``"converged"``) or a
+limit stops it: ``"max_rounds"`` (the rounds solved), ``"max_nodes"`` (the next grid would exceed
+``max_nodes`` points; that grid is not solved), ``"solve_failed"`` (a round's solve did not succeed;
+its Solution is the result). A limit is a status of the :class:`Refinement`, never an exception.
+
+Every round is recorded (:class:`Round`): nodes, the largest estimate, the cost, the solver's
+iterations and the round's time (build, solve and estimate, s). The tolerance bounds the local error
+of the dynamics along the solution: the accuracy of the cost is also limited by point-wise constraints
+sampled at the grid points (O(h^2) near a constraint's junction, whatever the method), which the
+refinement improves only where it adds points.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .formulations import formulation_entry
+from .results import Solution
+from .validation import check_finite_scalar, check_int
+
+#: the most parts one interval is split into per round
+MAX_SPLIT = 8
+#: each part of a split interval aims at SAFETY times the tolerance
+SAFETY = 0.5
+#: two intervals merge when their predicted merged error is below MERGE_MARGIN times the tolerance
+MERGE_MARGIN = 0.1
+#: equally spaced interior points per interval at which :func:`path_violation` evaluates the constraints
+VIOLATION_POINTS = 8
+#: default limits of :func:`refine`
+MAX_ROUNDS = 8
+MAX_NODES = 20_000
+
+
+@dataclass
+class Round:
+    """One round of refinement: the grid solved and what its solve and estimate gave."""
+
+    nodes: int
+    max_estimate: float
+    cost: float
+    iterations: int | None
+    time_s: float
+    success: bool
+
+    def to_json(self) -> dict:
+        return {key: (None if isinstance(v, float) and not math.isfinite(v) else v) for key, v in asdict(self).items()}
+
+
+@dataclass
+class Refinement:
+    """The rounds of a refinement and why it stopped (see the module docstring).
+
+    Attributes
+    ----------
+    tolerance : float
+        The largest relative local error allowed per interval.
+    status : str
+        ``"converged"``, ``"max_rounds"``, ``"max_nodes"`` or ``"solve_failed"``.
+    rounds : list of Round
+        Round 0 is the starting solution.
+    """
+
+    tolerance: float
+    status: str
+    rounds: list = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def total_time_s(self) -> float:
+        """Time of all rounds (build, solve and estimate), s."""
+        return float(sum(r.time_s for r in self.rounds))
+
+    def to_json(self) -> dict:
+        return {
+            "tolerance": self.tolerance,
+            "status": self.status,
+            "total_time_s": self.total_time_s,
+            "rounds": [r.to_json() for r in self.rounds],
+        }
+
+
+def split_counts(estimate: np.ndarray, tolerance: float, order: int) -> np.ndarray:
+    """Parts each interval is split into (1: kept) by the rule of the module docstring."""
+    estimate = np.asarray(estimate, dtype=float)
+    with np.errstate(divide="ignore"):
+        wanted = np.ceil((estimate / (SAFETY * tolerance)) ** (1.0 / (order + 1)))
+    parts = np.where(estimate > tolerance, np.clip(wanted, 2, MAX_SPLIT), 1)
+    return parts.astype(int)
+
+
+def next_grid(t: np.ndarray, estimate: np.ndarray, tolerance: float, order: int, widest: float) -> np.ndarray:
+    """The node times of the next round: intervals split by :func:`split_counts`, and neighbouring
+    whole intervals far below the tolerance merged (no wider than ``widest``, s)."""
+    t = np.asarray(t, dtype=float)
+    parts = split_counts(estimate, tolerance, order)
+    mergeable = (parts == 1) & (2.0 ** (order + 1) * estimate < MERGE_MARGIN * tolerance)
+    nodes, k, N = [t[0]], 0, t.size - 1
+    while k < N:
+        if k + 1 < N and mergeable[k] and mergeable[k + 1] and t[k + 2] - t[k] <= widest * (1 + 1e-12):
+            nodes.append(t[k + 2])
+            k += 2
+            continue
+        nodes.extend(t[k] + (t[k + 1] - t[k]) * np.arange(1, parts[k] + 1) / parts[k])
+        k += 1
+    nodes = np.array(nodes)
+    nodes[-1] = t[-1]
+    return nodes
+
+
+def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.ndarray:
+    """The largest relative violation of the problem's point-wise constraints inside each interval, (N,).
+
+    The constraints are evaluated along the solution's interpolant at ``points`` equally spaced
+    interior points of every interval; row i of a group is measured against its scale, the largest of
+    its finite bounds' magnitudes and of its values at the grid points (dimensionless; zeros without
+    path constraints).
+    """
+    from .problem import Response
+
+    problem = solution.problem
+    t = np.asarray(solution.t, dtype=float)
+    h, N = np.diff(t), t.size - 1
+    worst = np.zeros(N)
+    if not problem.path_constraints:
+        return worst
+    p = problem.parameters(solution.design_vector)
+    s = np.arange(1, points + 1) / (points + 1)
+    tq = (t[:-1, None] + h[:, None] * s[None, :]).ravel()
+    inside = Response(tq, *(np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(tq)), p)
+    at_nodes = Response(t, solution.q, solution.qd, solution.qdd, solution.u, p)
+    for pc in problem.path_constraints:
+        values, nodal = (np.atleast_2d(np.real(np.asarray(pc.fn(r), dtype=complex))) for r in (inside, at_nodes))
+        lower = np.broadcast_to(np.asarray(pc.lower, dtype=float), (values.shape[0],))[:, None]
+        upper = np.broadcast_to(np.asarray(pc.upper, dtype=float), (values.shape[0],))[:, None]
+        bounds = np.where(np.isfinite(np.hstack([lower, upper])), np.abs(np.hstack([lower, upper])), 0.0)
+        scale = np.maximum(bounds.max(axis=1), np.abs(nodal).max(axis=1))
+        scale = np.where(scale > 0, scale, 1.0)[:, None]
+        excess = np.maximum(np.maximum(lower - values, values - upper), 0.0) / scale
+        worst = np.maximum(worst, excess.reshape(-1, N, points).max(axis=(0, 2)))
+    return worst
+
+
+def _round(solution: Solution, elapsed: float) -> tuple[Round, np.ndarray]:
+    start = time.perf_counter()
+    per_interval = np.maximum(solution.error_estimate().per_interval, path_violation(solution))
+    elapsed += time.perf_counter() - start
+    iterations = solution.stats.get("iterations")
+    record = Round(
+        nodes=int(solution.nodes),
+        max_estimate=float(np.max(per_interval)),
+        cost=float(solution.cost),
+        iterations=int(iterations) if iterations is not None else None,
+        time_s=float(elapsed),
+        success=bool(solution.success),
+    )
+    return record, per_interval
+
+
+def refine(
+    solution: Solution,
+    tolerance: float,
+    max_rounds: int = MAX_ROUNDS,
+    max_nodes: int = MAX_NODES,
+    **options,
+) -> Solution:
+    """Refine the grid of ``solution`` until every interval's error estimate meets ``tolerance``.
+
+    Parameters
+    ----------
+    solution : Solution
+        The starting solve (round 0), on any grid; its formulation, backend, solver and formulation
+        options are kept.
+    tolerance : float
+        The largest relative local error allowed per interval (> 0, dimensionless; see
+        :attr:`dynopt_lite.error_estimate.ErrorEstimate.per_interval`).
+    max_rounds : int
+        Re-solves at most (>= 1).
+    max_nodes : int
+        Grid points at most (>= 3).
+    **options
+        Passed to every :func:`dynopt_lite.solve` of a round (solver options, ``scaling``, ``verbose``).
+
+    Returns
+    -------
+    Solution
+        The last round's, with ``refinement`` (:class:`Refinement`: the rounds and the status).
+    """
+    from .api import solve
+
+    if not isinstance(solution, Solution):
+        raise TypeError(f"refine: solution must be a dynopt_lite Solution; got {type(solution).__name__}")
+    tolerance = check_finite_scalar("tolerance (mesh refinement's relative local error)", tolerance, positive=True)
+    max_rounds = check_int("max_rounds (mesh refinement)", max_rounds, 1)
+    max_nodes = check_int("max_nodes (mesh refinement)", max_nodes, 3)
+    order = formulation_entry(solution.formulation).order
+    widest = float(np.max(np.diff(solution.t)))
+    stats = solution.stats
+    first, per_interval = _round(solution, float(stats.get("wall_time_s") or 0) + float(stats.get("build_time_s") or 0))
+    refinement = Refinement(tolerance, "max_rounds", [first])
+    current = solution
+    for _ in range(max_rounds + 1):
+        if not current.success:
+            refinement.status = "solve_failed"
+            break
+        if refinement.rounds[-1].max_estimate <= tolerance:
+            refinement.status = "converged"
+            break
+        if len(refinement.rounds) - 1 >= max_rounds:
+            break
+        grid = next_grid(current.t, per_interval, tolerance, order, widest)
+        if grid.size > max_nodes:
+            refinement.status = "max_nodes"
+            break
+        start = time.perf_counter()
+        current = solve(
+            current.problem,
+            current.formulation,
+            grid,
+            current.backend,
+            current.solver,
+            initial_guess=current,
+            formulation_options=current.formulation_options or None,
+            **options,
+        )
+        record, per_interval = _round(current, time.perf_counter() - start)
+        refinement.rounds.append(record)
+    current.refinement = refinement
+    return current
