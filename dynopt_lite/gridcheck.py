@@ -108,19 +108,23 @@ def check_resolution(problem, entry, nodes) -> None:
     if mode is None:
         return
     omega, dof = mode
+    uniform = np.ndim(nodes) == 0
     h = float(np.max(np.diff(node_times(nodes, problem.horizon))))
-    nodes = check_nodes(nodes)
     limit = entry.resolution_limit
     if h * omega <= limit:
         return
     names = problem.model.coordinate_names
     where = f", mostly in {names[dof]!r}" if dof < len(names) else ""
-    needed = math.ceil(problem.horizon * omega / limit) + 1
+    if uniform:
+        grid, remedy = f"nodes = {nodes}", f"at least {math.ceil(problem.horizon * omega / limit) + 1} nodes resolve it"
+    else:
+        grid = f"the grid of {check_nodes(nodes)} nodes (widest interval {h:.3g} s)"
+        remedy = f"intervals of at most {limit / omega:.3g} s resolve it"
     warnings.warn(
-        f"nodes = {nodes} is too coarse for the fastest mode of model {problem.model.name!r}: "
+        f"{grid} is too coarse for the fastest mode of model {problem.model.name!r}: "
         f"omega = {omega:.4g} rad/s ({omega / (2 * math.pi):.4g} Hz){where}, so h omega = "
         f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
-        f"at least {needed} nodes resolve it",
+        f"{remedy}",
         UserWarning,
         stacklevel=outside_stacklevel(),
     )

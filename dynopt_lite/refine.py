@@ -6,11 +6,12 @@ by e_k, the larger of
 * the largest relative local error of the dynamics over the state rows
   (:meth:`dynopt_lite.Solution.error_estimate`,
   :attr:`dynopt_lite.error_estimate.ErrorEstimate.per_interval`: Betts' relative local error), and
-* the largest relative violation of the point-wise constraints between the grid points
-  (:func:`path_violation`): the formulations impose them at the grid points only, and between them the
-  interpolant may cross a limit. This is what a state constraint's junction shows (Bryson-Denham:
-  with HS the solution satisfies its dynamics exactly, along the interpolant, with its own forces, and
-  the cost's error is the constraint's between the nodes);
+* the largest relative violation of the point-wise constraints and of a peak cost's bound between the
+  grid points (:func:`path_violation`): the formulations impose them at the grid points only, and
+  between them the interpolant may cross a limit or peak above the cost. This is what a state
+  constraint's junction shows (Bryson-Denham: with HS the solution satisfies its dynamics exactly,
+  along the interpolant, with its own forces, and the cost's error is the constraint's between the
+  nodes) and what a min-max cost's peak between the nodes shows (the suspension);
 
 both dimensionless. The method of order p at the nodes has a local error of order p + 1 per
 interval, e_k ~ C h_k^(p+1), so splitting interval k into M equal parts divides its error by about
@@ -25,7 +26,9 @@ the integer program over the whole mesh):
   interval is no wider than the widest interval of the starting grid (which resolves the model's
   fastest mode: :mod:`dynopt_lite.gridcheck`).
 
-The problem is solved again on the new grid, warm-started from the previous Solution (its
+The problem is solved again on the new grid (without repeating the starting grid's warning that its
+widest interval under-resolves the model's fastest mode: the estimate measures those intervals now),
+warm-started from the previous Solution (its
 formulation-consistent interpolant evaluated on the new grid, and its design; see
 :mod:`dynopt_lite.guesses`), until every interval meets the tolerance (status ``"converged"``) or a
 limit stops it: ``"max_rounds"`` (the rounds solved), ``"max_nodes"`` (the next grid would exceed
@@ -43,6 +46,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -148,8 +152,9 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
 
     The constraints are evaluated along the solution's interpolant at ``points`` equally spaced
     interior points of every interval; row i of a group is measured against its scale, the largest of
-    its finite bounds' magnitudes and of its values at the grid points (dimensionless; zeros without
-    path constraints).
+    its finite bounds' magnitudes and of its values at the grid points. A peak cost's bound
+    |r(t)| <= beta is one of them, beta its largest value at the grid points (the bound the solve
+    imposes there) and the scale. Dimensionless; zeros without point-wise constraints or peak cost.
     """
     from .problem import Response
 
@@ -157,7 +162,7 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
     t = np.asarray(solution.t, dtype=float)
     h, N = np.diff(t), t.size - 1
     worst = np.zeros(N)
-    if not problem.path_constraints:
+    if not problem.path_constraints and (problem.cost is None or problem.cost.peak is None):
         return worst
     p = problem.parameters(solution.design_vector)
     s = np.arange(1, points + 1) / (points + 1)
@@ -173,6 +178,10 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
         scale = np.where(scale > 0, scale, 1.0)[:, None]
         excess = np.maximum(np.maximum(lower - values, values - upper), 0.0) / scale
         worst = np.maximum(worst, excess.reshape(-1, N, points).max(axis=(0, 2)))
+    if problem.cost is not None and problem.cost.peak is not None:
+        values, nodal = (np.atleast_2d(np.abs(np.real(problem.cost.peak(r)))) for r in (inside, at_nodes))
+        bound = max(float(nodal.max()), np.finfo(float).tiny)
+        worst = np.maximum(worst, (np.maximum(values - bound, 0.0) / bound).reshape(-1, N, points).max(axis=(0, 2)))
     return worst
 
 
@@ -248,16 +257,19 @@ def refine(
             refinement.status = "max_nodes"
             break
         start = time.perf_counter()
-        current = solve(
-            current.problem,
-            current.formulation,
-            grid,
-            current.backend,
-            current.solver,
-            initial_guess=current,
-            formulation_options=current.formulation_options or None,
-            **options,
-        )
+        with warnings.catch_warnings():
+            # the starting grid's solve has said it; the estimate now measures the coarse intervals
+            warnings.filterwarnings("ignore", message=".* is too coarse for the fastest mode", category=UserWarning)
+            current = solve(
+                current.problem,
+                current.formulation,
+                grid,
+                current.backend,
+                current.solver,
+                initial_guess=current,
+                formulation_options=current.formulation_options or None,
+                **options,
+            )
         record, per_interval = _round(current, time.perf_counter() - start)
         refinement.rounds.append(record)
     current.refinement = refinement
