@@ -41,12 +41,14 @@ def _line(label, row, reference_cost) -> str:
     )
 
 
-def run(problem, formulation, reference, uniform, start, tolerance, accuracy) -> None:
+def run(problem, formulation, reference, uniform, start, tolerance, accuracy, refined_only=False) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        ref, _ = solve_row(problem, formulation, "casadi", reference)
-        rows = [(f"uniform {n}", solve_row(problem, formulation, "casadi", n)[0]) for n in uniform]
         refined, _ = solve_row(problem, formulation, "casadi", start, options={"mesh_tolerance": tolerance})
+        ref, _ = solve_row(problem, formulation, "casadi", reference)
+        rows = (
+            [] if refined_only else [(f"uniform {n}", solve_row(problem, formulation, "casadi", n)[0]) for n in uniform]
+        )
     print(f"\n{problem}, {formulation}: reference uniform {reference} points, cost {ref.cost:.6f}")
     print("| solve                  | points | time (s) | cost     | error (%) | rounds           | verified |")
     print("|------------------------|--------|----------|----------|-----------|------------------|----------|")
@@ -74,13 +76,23 @@ def main() -> None:
     parser.add_argument("--uniform", default="101,201,401,801,1601")
     parser.add_argument("--start", type=int, default=51)
     parser.add_argument("--mesh-tolerance", type=float, default=1e-4)
+    parser.add_argument("--refined-only", action="store_true", help="leave out the uniform grids but the reference")
     parser.add_argument("--accuracy", type=float, default=2e-4, help="relative cost accuracy (0.02 %%)")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     print(f"Measured at commit {commit} ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})")
     uniform = [int(n) for n in args.uniform.split(",")]
     for formulation in args.formulations.split(","):
-        run(args.problem, formulation, args.reference, uniform, args.start, args.mesh_tolerance, args.accuracy)
+        run(
+            args.problem,
+            formulation,
+            args.reference,
+            uniform,
+            args.start,
+            args.mesh_tolerance,
+            args.accuracy,
+            args.refined_only,
+        )
 
 
 if __name__ == "__main__":

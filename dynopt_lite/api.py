@@ -107,7 +107,14 @@ def solve(
     if mesh_tolerance is None:
         return solution
     return refine(
-        solution, mesh_tolerance, mesh_max_rounds, mesh_max_nodes, scaling=scaling, verbose=verbose, **options
+        solution,
+        mesh_tolerance,
+        mesh_max_rounds,
+        mesh_max_nodes,
+        initial_guess=initial_guess,
+        scaling=scaling,
+        verbose=verbose,
+        **options,
     )
 
 

@@ -21,19 +21,23 @@ the integer program over the whole mesh):
 * split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(p+1))) equal parts,
   at least 2 and at most :data:`MAX_SPLIT` per round (SAFETY = 1/2 aims each part at half the
   tolerance, so that one round usually suffices where the estimate follows its order);
+* resolve: every interval wider than the widest allowed, the widest of the starting grid and at most
+  the formulation's ``resolution_limit / omega_max`` (the rule of :mod:`dynopt_lite.gridcheck`), into
+  as many parts as meet it;
 * merge: two neighbouring intervals that are both left whole, whose merged error predicted by the same
   order, 2^(p+1) max(e_k, e_{k+1}), is below MERGE_MARGIN tol (a tenth), into one, provided the merged
-  interval is no wider than the widest interval of the starting grid (which resolves the model's
-  fastest mode: :mod:`dynopt_lite.gridcheck`).
+  interval is no wider than the widest allowed;
+* after a failed solve (an under-resolved starting grid can make the problem infeasible), whose
+  estimate is not trusted: every interval in two, and resolve.
 
 The problem is solved again on the new grid (without repeating the starting grid's warning that its
-widest interval under-resolves the model's fastest mode: the estimate measures those intervals now),
-warm-started from the previous Solution (its
-formulation-consistent interpolant evaluated on the new grid, and its design; see
-:mod:`dynopt_lite.guesses`), until every interval meets the tolerance (status ``"converged"``) or a
-limit stops it: ``"max_rounds"`` (the rounds solved), ``"max_nodes"`` (the next grid would exceed
-``max_nodes`` points; that grid is not solved), ``"solve_failed"`` (a round's solve did not succeed;
-its Solution is the result). A limit is a status of the :class:`Refinement`, never an exception.
+widest interval under-resolves the model's fastest mode: the rounds' grids resolve it), warm-started
+from the last successful Solution (its formulation-consistent interpolant evaluated on the new grid,
+and its design; see :mod:`dynopt_lite.guesses`), until every interval meets the tolerance (status
+``"converged"``) or a limit stops it: ``"max_rounds"`` (the rounds solved), ``"max_nodes"`` (the next
+grid would exceed ``max_nodes`` points; that grid is not solved), ``"solve_failed"`` (a limit reached
+while the last round's solve did not succeed; its Solution is the result). A limit is a status of the
+:class:`Refinement`, never an exception.
 
 Every round is recorded (:class:`Round`): nodes, the largest estimate, the cost, the solver's
 iterations and the round's time (build, solve and estimate, s). The tolerance bounds the local error
@@ -128,12 +132,18 @@ def split_counts(estimate: np.ndarray, tolerance: float, order: int) -> np.ndarr
     return parts.astype(int)
 
 
-def next_grid(t: np.ndarray, estimate: np.ndarray, tolerance: float, order: int, widest: float) -> np.ndarray:
-    """The node times of the next round: intervals split by :func:`split_counts`, and neighbouring
-    whole intervals far below the tolerance merged (no wider than ``widest``, s)."""
+def next_grid(
+    t: np.ndarray, estimate: np.ndarray, tolerance: float, order: int, widest: float, failed: bool = False
+) -> np.ndarray:
+    """The node times of the next round: intervals split by :func:`split_counts` (every interval in
+    two after a ``failed`` solve, whose estimate is not trusted), any interval wider than ``widest``
+    (s) split to meet it, and neighbouring whole intervals far below the tolerance merged, no wider
+    than ``widest``."""
     t = np.asarray(t, dtype=float)
-    parts = split_counts(estimate, tolerance, order)
-    mergeable = (parts == 1) & (2.0 ** (order + 1) * estimate < MERGE_MARGIN * tolerance)
+    h = np.diff(t)
+    parts = np.full(h.size, 2) if failed else split_counts(estimate, tolerance, order)
+    parts = np.maximum(parts, np.ceil(h / widest * (1 - 1e-12)).astype(int))
+    mergeable = (parts == 1) & (2.0 ** (order + 1) * estimate < MERGE_MARGIN * tolerance) & (not failed)
     nodes, k, N = [t[0]], 0, t.size - 1
     while k < N:
         if k + 1 < N and mergeable[k] and mergeable[k + 1] and t[k + 2] - t[k] <= widest * (1 + 1e-12):
@@ -145,6 +155,19 @@ def next_grid(t: np.ndarray, estimate: np.ndarray, tolerance: float, order: int,
     nodes = np.array(nodes)
     nodes[-1] = t[-1]
     return nodes
+
+
+def widest_interval(solution: Solution) -> float:
+    """The widest interval a round may have, s: the widest of the starting grid, and no wider than
+    the formulation's resolution limit of the model's fastest mode allows
+    (:func:`dynopt_lite.gridcheck.fastest_mode`, ``resolution_limit / omega_max``)."""
+    from .gridcheck import fastest_mode
+
+    widest = float(np.max(np.diff(solution.t)))
+    mode = fastest_mode(solution.problem)
+    if mode is not None:
+        widest = min(widest, formulation_entry(solution.formulation).resolution_limit / mode[0])
+    return widest
 
 
 def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.ndarray:
@@ -206,6 +229,7 @@ def refine(
     tolerance: float,
     max_rounds: int = MAX_ROUNDS,
     max_nodes: int = MAX_NODES,
+    initial_guess="simulation",
     **options,
 ) -> Solution:
     """Refine the grid of ``solution`` until every interval's error estimate meets ``tolerance``.
@@ -222,6 +246,9 @@ def refine(
         Re-solves at most (>= 1).
     max_nodes : int
         Grid points at most (>= 3).
+    initial_guess
+        What starts a round while no round has succeeded (as :func:`dynopt_lite.solve` takes it);
+        afterwards every round starts from the last successful one.
     **options
         Passed to every :func:`dynopt_lite.solve` of a round (solver options, ``scaling``, ``verbose``).
 
@@ -238,27 +265,25 @@ def refine(
     max_rounds = check_int("max_rounds (mesh refinement)", max_rounds, 1)
     max_nodes = check_int("max_nodes (mesh refinement)", max_nodes, 3)
     order = formulation_entry(solution.formulation).order
-    widest = float(np.max(np.diff(solution.t)))
+    widest = widest_interval(solution)
     stats = solution.stats
     first, per_interval = _round(solution, float(stats.get("wall_time_s") or 0) + float(stats.get("build_time_s") or 0))
     refinement = Refinement(tolerance, "max_rounds", [first])
-    current = solution
-    for _ in range(max_rounds + 1):
-        if not current.success:
-            refinement.status = "solve_failed"
-            break
-        if refinement.rounds[-1].max_estimate <= tolerance:
+    current, last_success = solution, (solution if solution.success else None)
+    while True:
+        if current.success and refinement.rounds[-1].max_estimate <= tolerance:
             refinement.status = "converged"
             break
         if len(refinement.rounds) - 1 >= max_rounds:
+            refinement.status = "max_rounds" if current.success else "solve_failed"
             break
-        grid = next_grid(current.t, per_interval, tolerance, order, widest)
+        grid = next_grid(current.t, per_interval, tolerance, order, widest, failed=not current.success)
         if grid.size > max_nodes:
-            refinement.status = "max_nodes"
+            refinement.status = "max_nodes" if current.success else "solve_failed"
             break
         start = time.perf_counter()
         with warnings.catch_warnings():
-            # the starting grid's solve has said it; the estimate now measures the coarse intervals
+            # the starting grid's solve has said it; the rounds' grids meet the resolution limit
             warnings.filterwarnings("ignore", message=".* is too coarse for the fastest mode", category=UserWarning)
             current = solve(
                 current.problem,
@@ -266,11 +291,13 @@ def refine(
                 grid,
                 current.backend,
                 current.solver,
-                initial_guess=current,
+                initial_guess=last_success if last_success is not None else initial_guess,
                 formulation_options=current.formulation_options or None,
                 **options,
             )
         record, per_interval = _round(current, time.perf_counter() - start)
         refinement.rounds.append(record)
+        if current.success:
+            last_success = current
     current.refinement = refinement
     return current

@@ -54,6 +54,14 @@ def test_next_grid_splits_evenly_merges_far_below_and_keeps_the_ends():
     assert grid.size < t.size + first.size  # some intervals merged
 
 
+def test_after_a_failed_solve_every_interval_is_halved_and_wide_ones_resolved():
+    t = np.array([0.0, 0.1, 0.2, 0.6, 1.0])
+    grid = next_grid(t, np.zeros(4), 1e-4, order=2, widest=0.25, failed=True)
+    assert np.allclose(grid, [0.0, 0.05, 0.1, 0.15, 0.2, 0.4, 0.6, 0.8, 1.0])
+    kept = next_grid(t, np.zeros(4), 1e-4, order=2, widest=0.25)
+    assert np.max(np.diff(kept)) <= 0.25 and kept.size >= 5  # wide intervals split, no merge above 0.25
+
+
 @pytest.fixture(scope="module")
 def bryson_denham_uniform():
     """The smallest uniform HS grid of 101, 201, 401 points with |J - 4| <= 1e-6 (its node count)."""
