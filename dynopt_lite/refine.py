@@ -15,8 +15,8 @@ by e_k, the larger of
 
 both dimensionless. The method of order p at the nodes has a local error of order p + 1 per
 interval, e_k ~ C h_k^(p+1), so splitting interval k into M equal parts divides its error by about
-M^(p+1). The rule (Betts, Practical Methods for Optimal Control, ch. 4.7, in its simpler form without
-the integer program over the whole mesh):
+M^(p+1) (the same rule serves the constraint measure). The rule (Betts, Practical Methods for Optimal
+Control, ch. 4, in a simpler form without his integer program over the whole mesh):
 
 * split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(p+1))) equal parts,
   at least 2 and at most :data:`MAX_SPLIT` per round (SAFETY = 1/2 aims each part at half the

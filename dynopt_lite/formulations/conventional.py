@@ -4,7 +4,8 @@ Section 4.1: the state is an implicit function of the design b. The formulation 
 :class:`~dynopt_lite.formulations.base.Transcription` like the simultaneous ones, with no trajectory
 blocks and no defect rows: its node values are the expressions of Newmark's recursion (Eq. 2.1.2
 integrated by :mod:`dynopt_lite.formulations.sensitivity`, relations (N1)-(N3); average acceleration
-beta = 1/4, gamma = 1/2 by default) on the uniform grid of ``nodes`` points, and the problem's
+beta = 1/4, gamma = 1/2 by default) on the grid of ``nodes`` (uniform, or the given node times: the
+recursion steps h_k = t_{k+1} - t_k, second order in max h_k), and the problem's
 functions are evaluated at the grid points exactly as in the simultaneous formulations:
 
     find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
@@ -87,8 +88,8 @@ class Conventional(Transcription):
     problem : Problem
         Needs ``initial_state`` and, for solving, at least one design variable (``nb = 0`` still
         simulates).
-    nodes : int
-        Grid points N + 1.
+    nodes : int or array
+        Grid points N + 1, or the node times (s).
     gradient : {"auto", "direct", "adjoint"}
         Design sensitivity analysis of the SciPy path ("auto": the one with fewer recursions).
     beta, gamma : float
