@@ -21,9 +21,9 @@ Control, ch. 4, in a simpler form without his integer program over the whole mes
 * split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(p+1))) equal parts,
   at least 2 and at most :data:`MAX_SPLIT` per round (SAFETY = 1/2 aims each part at half the
   tolerance, so that one round usually suffices where the estimate follows its order);
-* resolve: every interval wider than the widest allowed, the widest of the starting grid and at most
-  the formulation's ``resolution_limit / omega_max`` (the rule of :mod:`dynopt_lite.gridcheck`), into
-  as many parts as meet it;
+* resolve: every interval wider than the widest allowed, the formulation's
+  ``resolution_limit / omega_max`` (the rule of :mod:`dynopt_lite.gridcheck`; without a fastest mode,
+  the widest interval of the starting grid), into as many parts as meet it;
 * merge: two neighbouring intervals that are both left whole, whose merged error predicted by the same
   order, 2^(p+1) max(e_k, e_{k+1}), is below MERGE_MARGIN tol (a tenth), into one, provided the merged
   interval is no wider than the widest allowed;
@@ -158,16 +158,15 @@ def next_grid(
 
 
 def widest_interval(solution: Solution) -> float:
-    """The widest interval a round may have, s: the widest of the starting grid, and no wider than
-    the formulation's resolution limit of the model's fastest mode allows
-    (:func:`dynopt_lite.gridcheck.fastest_mode`, ``resolution_limit / omega_max``)."""
+    """The widest interval a round may have, s: the formulation's resolution limit of the model's
+    fastest mode, ``resolution_limit / omega_max`` (:func:`dynopt_lite.gridcheck.fastest_mode`), or
+    without one the widest interval of the starting grid."""
     from .gridcheck import fastest_mode
 
-    widest = float(np.max(np.diff(solution.t)))
     mode = fastest_mode(solution.problem)
-    if mode is not None:
-        widest = min(widest, formulation_entry(solution.formulation).resolution_limit / mode[0])
-    return widest
+    if mode is None:
+        return float(np.max(np.diff(solution.t)))
+    return formulation_entry(solution.formulation).resolution_limit / mode[0]
 
 
 def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.ndarray:
