@@ -11,6 +11,7 @@ from .formulations import FORMULATIONS
 from .formulations.conventional import design_gradients, newmark_response
 from .models.activation import ForceActivation
 from .problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem, Response
+from .refine import refine
 from .results import Solution, Verification, check_design
 from .simulation import simulate
 from .solvers import SOLVERS
@@ -28,6 +29,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "refine",
     "solve",
     "simulate_formulation",
     "simulate",

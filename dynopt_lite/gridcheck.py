@@ -37,7 +37,7 @@ import scipy.linalg
 
 from . import xp
 from .callers import outside_stacklevel
-from .validation import check_nodes
+from .validation import check_nodes, node_times
 
 
 def available_memory() -> float:
@@ -106,24 +106,30 @@ def fastest_mode(problem):
     return float(np.sqrt(np.real(eigenvalues[k]))), int(np.argmax(np.abs(vectors[:, k])))
 
 
-def check_resolution(problem, entry, nodes: int) -> None:
-    """Warn (UserWarning) when h omega_max exceeds the formulation's ``resolution_limit``."""
+def check_resolution(problem, entry, nodes) -> None:
+    """Warn (UserWarning) when h omega_max exceeds the formulation's ``resolution_limit``, h the
+    widest interval of the grid ``nodes`` (a count or the node times)."""
     mode = fastest_mode(problem)
     if mode is None:
         return
     omega, dof = mode
-    h = problem.horizon / (nodes - 1)
+    uniform = np.ndim(nodes) == 0
+    h = float(np.max(np.diff(node_times(nodes, problem.horizon))))
     limit = entry.resolution_limit
     if h * omega <= limit:
         return
     names = problem.model.coordinate_names
     where = f", mostly in {names[dof]!r}" if dof < len(names) else ""
-    needed = math.ceil(problem.horizon * omega / limit) + 1
+    if uniform:
+        grid, remedy = f"nodes = {nodes}", f"at least {math.ceil(problem.horizon * omega / limit) + 1} nodes resolve it"
+    else:
+        grid = f"the grid of {check_nodes(nodes)} nodes (widest interval {h:.3g} s)"
+        remedy = f"intervals of at most {limit / omega:.3g} s resolve it"
     warnings.warn(
-        f"nodes = {nodes} is too coarse for the fastest mode of model {problem.model.name!r}: "
+        f"{grid} is too coarse for the fastest mode of model {problem.model.name!r}: "
         f"omega = {omega:.4g} rad/s ({omega / (2 * math.pi):.4g} Hz){where}, so h omega = "
         f"{h * omega:.3g} exceeds formulation {entry.name!r}'s resolution limit {limit:.3g}; "
-        f"at least {needed} nodes resolve it",
+        f"{remedy}",
         UserWarning,
         stacklevel=outside_stacklevel(),
     )
@@ -132,6 +138,6 @@ def check_resolution(problem, entry, nodes: int) -> None:
 def check_grid(problem, entry, nodes: int, options=None, backend: str | None = None) -> None:
     """:func:`check_memory` and :func:`check_resolution` for a build of ``entry`` on ``nodes`` points
     to be solved on ``backend`` (None: built and traced, not solved)."""
-    nodes = check_nodes(nodes)
-    check_memory(problem, entry, nodes, options, backend)
+    count = check_nodes(nodes)
+    check_memory(problem, entry, count, options, backend)
     check_resolution(problem, entry, nodes)

@@ -99,6 +99,9 @@ class Solution:
     x : ndarray (nx, N+1) or None
         The first-order states at the grid points (None for a model without them); between the
         points, :meth:`states` (the formulation's rule for them, :mod:`dynopt_lite.formulations.first_order`).
+    refinement : Refinement or None
+        The rounds of the mesh refinement that ended with this solution and why it stopped
+        (:mod:`dynopt_lite.refine`); None for a single solve.
     """
 
     problem: object
@@ -125,6 +128,7 @@ class Solution:
     multipliers: dict = field(default_factory=dict)
     history: list = field(default_factory=list)
     x: np.ndarray | None = None
+    refinement: object = None
     _verifications: dict = field(default_factory=dict, repr=False)
 
     @property

@@ -4,7 +4,8 @@ Section 4.1: the state is an implicit function of the design b. The formulation 
 :class:`~dynopt_lite.formulations.base.Transcription` like the simultaneous ones, with no trajectory
 blocks and no defect rows: its node values are the expressions of Newmark's recursion (Eq. 2.1.2
 integrated by :mod:`dynopt_lite.formulations.sensitivity`, relations (N1)-(N3); average acceleration
-beta = 1/4, gamma = 1/2 by default) on the uniform grid of ``nodes`` points, and the problem's
+beta = 1/4, gamma = 1/2 by default) on the grid of ``nodes`` (uniform, or the given node times: the
+recursion steps h_k = t_{k+1} - t_k, second order in max h_k), and the problem's
 functions are evaluated at the grid points exactly as in the simultaneous formulations:
 
     find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
@@ -47,7 +48,7 @@ import scipy.sparse as sp
 from .. import xp
 from ..derivatives import ComplexStepJacobian
 from ..problem import Problem
-from ..validation import check_choice, check_finite_scalar, check_nodes
+from ..validation import check_choice, check_finite_scalar
 from . import first_order
 from .base import Transcription
 from .conventional_nlp import ConventionalNLP
@@ -88,8 +89,8 @@ class Conventional(Transcription):
     problem : Problem
         Needs ``initial_state`` and, for solving, at least one design variable (``nb = 0`` still
         simulates).
-    nodes : int
-        Grid points N + 1.
+    nodes : int or array
+        Grid points N + 1, or the node times (s).
     gradient : {"auto", "direct", "adjoint"}
         Design sensitivity analysis of the SciPy path ("auto": the one with fewer recursions).
     beta, gamma : float
@@ -151,7 +152,7 @@ class Conventional(Transcription):
         self.newton_steps_setting = newton_steps
         # the functions of the nodal values: the problem without its initial-state group (the
         # integration imposes it)
-        self.functions = NodalFunctions(problem.replace(initial_state=None), check_nodes(nodes))
+        self.functions = NodalFunctions(problem.replace(initial_state=None), nodes)
         super().__init__(problem, nodes)
         self.nz = self.layout.size
         self.lbz, self.ubz = self.layout.lower(), self.layout.upper()

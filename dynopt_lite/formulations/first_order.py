@@ -60,11 +60,6 @@ def rates(model, t, q, qd, x, u, p):
     return model.state_derivative(t, q, qd, x, u, p)
 
 
-def scale_columns(block, weights):
-    """Column k of ``block`` times ``weights[k]`` (a constant per interval), NumPy or CasADi."""
-    return xp.matmul_right(block, sp.diags(np.asarray(weights, dtype=float)))
-
-
 def trapezoidal(transcription, z, p, node) -> list:
     """The defect group "state_trapezoid" (nx N rows) at the formulation's node values ``node`` =
     (q, qd, qdd, u) (what its ``node_values`` returns)."""
@@ -76,7 +71,7 @@ def trapezoidal(transcription, z, p, node) -> list:
     x = states(transcription, z)
     g = rates(model, t, q, qd, x, u, p)
     h = np.diff(t)
-    defect = x[:, 1:] - x[:, :-1] - scale_columns(g[:, :-1] + g[:, 1:], h / 2)
+    defect = x[:, 1:] - x[:, :-1] - xp.scale_columns(g[:, :-1] + g[:, 1:], h / 2)
     return [("state_trapezoid", xp.flatten(defect), np.repeat(t[1:], model.nx))]
 
 
@@ -95,8 +90,8 @@ def hermite_simpson(transcription, z, p, node, mid) -> list:
     g_m = rates(model, t_mid, q_mid, qd_mid, x_m, u_mid, p)
     h = np.diff(t)
     times = np.repeat(t[1:], model.nx)
-    midpoint = x_m - (x[:, :-1] + x[:, 1:]) / 2 - scale_columns(g[:, :-1] - g[:, 1:], h / 8)
-    simpson = x[:, 1:] - x[:, :-1] - scale_columns(g[:, :-1] + 4 * g_m + g[:, 1:], h / 6)
+    midpoint = x_m - (x[:, :-1] + x[:, 1:]) / 2 - xp.scale_columns(g[:, :-1] - g[:, 1:], h / 8)
+    simpson = x[:, 1:] - x[:, :-1] - xp.scale_columns(g[:, :-1] + 4 * g_m + g[:, 1:], h / 6)
     return [("state_midpoint", xp.flatten(midpoint), times), ("state_simpson", xp.flatten(simpson), times)]
 
 
@@ -106,8 +101,8 @@ def cubic_midpoint(t, q, qd):
     q_m = (q_k + q_{k+1}) / 2 + h_k / 8 (qd_k - qd_{k+1}),
     qd_m = 3 / (2 h_k) (q_{k+1} - q_k) - (qd_k + qd_{k+1}) / 4."""
     h = np.diff(np.asarray(t, dtype=float))
-    q_m = (q[:, :-1] + q[:, 1:]) / 2 + scale_columns(qd[:, :-1] - qd[:, 1:], h / 8)
-    qd_m = scale_columns(q[:, 1:] - q[:, :-1], 1.5 / h) - (qd[:, :-1] + qd[:, 1:]) / 4
+    q_m = (q[:, :-1] + q[:, 1:]) / 2 + xp.scale_columns(qd[:, :-1] - qd[:, 1:], h / 8)
+    qd_m = xp.scale_columns(q[:, 1:] - q[:, :-1], 1.5 / h) - (qd[:, :-1] + qd[:, 1:]) / 4
     return q_m, qd_m
 
 
