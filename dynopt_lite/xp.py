@@ -136,7 +136,7 @@ def scale_columns(block, weights):
     weights = np.asarray(weights, dtype=float)
     if weights.ndim == 0:
         return block * float(weights)
-    if is_symbolic(block):
+    if isinstance(block, _SYMBOLIC + (ca.DM,)):
         import scipy.sparse as sp
 
         return ca.mtimes(block, _sparse_dm(sp.diags(weights)))

@@ -245,7 +245,7 @@ import dynopt_lite as dl
 from dynopt_lite.examples.suspension import suspension_problem
 s = dl.solve(
     suspension_problem(horizon=0.6), "conventional", 33, backend="scipy", solver="slsqp",
-    options={"blas_threads": None},
+    blas_threads=None,
 )
 print(s.success, s.status, repr(s.cost))
 """
