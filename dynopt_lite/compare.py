@@ -58,7 +58,7 @@ from .rows import (
     verification_entry,
 )
 from .solvers import SOLVER_OPTIONS, SOLVERS
-from .validation import check_choice, check_nodes
+from .validation import check_choice, check_nodes, node_times
 
 BACKENDS = tuple(SOLVERS)
 # SOLVER_OPTIONS (imported above): the solver classes' defaults, given to every solve with that solver
@@ -183,7 +183,7 @@ def solve_row(
     from .api import solve
 
     problem, name = _resolve_problem(problem, parameters)
-    nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
+    nodes = grid_of(problem, default_nodes(name) if nodes is None else nodes)
     check_choice("formulation", formulation, FORMULATIONS)
     check_choice("backend", backend, SOLVERS)
     solver = default_solver(formulation, backend) if solver is None else solver
@@ -211,11 +211,21 @@ def solve_row(
         )
     except (ValueError, TypeError) as err:
         if isinstance(err, np.linalg.LinAlgError):
-            return Row.from_error(err, name, formulation, backend, solver, nodes, parameters), None
+            return Row.from_error(err, name, formulation, backend, solver, check_nodes(nodes), parameters), None
         raise
     except Exception as err:  # noqa: BLE001 - one failed solve must not lose the whole table
-        return Row.from_error(err, name, formulation, backend, solver, nodes, parameters), None
+        return Row.from_error(err, name, formulation, backend, solver, check_nodes(nodes), parameters), None
     return Row.from_solution(solution, name, verify=verify, parameters=parameters), solution
+
+
+def grid_of(problem, nodes):
+    """``nodes`` checked: an int (uniform grid points) as it is, an array of times as the validated
+    times (:func:`dynopt_lite.validation.node_times`), so a non-uniform grid reaches the solve."""
+    if isinstance(nodes, (int, np.integer)) and not isinstance(nodes, bool):
+        return check_nodes(nodes)
+    if np.ndim(nodes) == 0 or isinstance(nodes, str):
+        return check_nodes(nodes)
+    return node_times(nodes, problem.horizon)
 
 
 # -- resuming an interrupted comparison ---------------------------------------------------------------
@@ -237,7 +247,8 @@ def row_key(
         "format": ROW_FORMAT,
         "problem": problem_name,
         "parameters": dict(parameters or {}),
-        "nodes": int(nodes),
+        "nodes": check_nodes(nodes),
+        **({} if np.ndim(nodes) == 0 else {"grid": [float(t) for t in np.asarray(nodes, dtype=float)]}),
         "formulation": formulation,
         "backend": backend,
         "solver": solver,
@@ -294,7 +305,7 @@ def compare(
         The rows, their solutions and the reused checkpoint files.
     """
     problem, name = _resolve_problem(problem, parameters)
-    nodes = check_nodes(default_nodes(name) if nodes is None else nodes)
+    nodes = grid_of(problem, default_nodes(name) if nodes is None else nodes)
     formulations = parse_names(
         "formulations", default_formulations(problem) if formulations is None else formulations, FORMULATIONS
     )
@@ -322,7 +333,7 @@ def compare(
             reused.append(store.path(key))
             tell(RowReused(index, total, row, store.path(key)))
         else:
-            tell(SolveStarted(index, total, name, formulation, backend, solver, nodes))
+            tell(SolveStarted(index, total, name, formulation, backend, solver, check_nodes(nodes)))
             start = time.perf_counter()
             row, solution = solve_row(problem, formulation, backend, nodes, solver, extra, parameters=parameters)
             if store:

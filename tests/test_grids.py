@@ -203,3 +203,17 @@ def test_a_stored_solution_on_a_non_uniform_grid_rebuilds_its_interpolant():
     for a, b in zip(interpolant(times), solution.interpolant(times)):
         if a is not None:
             assert np.allclose(a, b, atol=1e-12)
+
+
+def test_compare_solves_on_the_non_uniform_grid_it_is_given():
+    """``compare`` and ``solve_row`` pass an array of times through to the solve (not a uniform grid
+    of as many points); the row counts its points."""
+    from dynopt_lite.compare import compare
+    from dynopt_lite.examples.oscillator import isolator_problem
+
+    problem = isolator_problem()
+    times = problem.horizon * np.linspace(0.0, 1.0, 31) ** 1.5
+    comparison = compare(problem, nodes=times, formulations=("tr", "hs"), backends="casadi")
+    for row, solution in zip(comparison, comparison.solutions):
+        assert row["success"] and row["nodes"] == 31
+        np.testing.assert_allclose(solution.t, times, rtol=0, atol=1e-12 * problem.horizon)
