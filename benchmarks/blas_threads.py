@@ -44,7 +44,8 @@ def run(threads: str, copies: int) -> list[dict]:
 
 def main() -> None:
     load = os.getloadavg()[0]
-    print(f"load average {load:.1f}, {os.cpu_count()} cores, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+    blas = os.environ.get("OPENBLAS_NUM_THREADS")
+    print(f"load average {load:.1f}, {os.cpu_count()} cores, OPENBLAS_NUM_THREADS={blas}")
     print("| blas_threads | processes at once | wall time per solve (s) | cost | status |")
     print("|---|---|---|---|---|")
     times = {}
