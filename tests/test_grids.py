@@ -146,7 +146,7 @@ def test_both_backends_evaluate_the_same_nlp_on_a_non_uniform_grid(formulation):
     )
     cost_symbolic, g_symbolic = symbolic(z)
     assert np.isclose(float(cost_symbolic), np.sum(cost_terms), rtol=1e-13)
-    assert np.allclose(np.ravel(g_symbolic), g, rtol=1e-12, atol=1e-12)
+    assert np.allclose(g_symbolic.full().ravel(), g, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("formulation", ["tr", "hs", "cd", "hermite", "spline", "conventional"])
