@@ -272,7 +272,12 @@ def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
             pass
 
 
-FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4")
+FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4", "11.4")
+
+
+def test_at_least_six_exercises_check_a_students_function_and_all_are_tested_below():
+    written = [name for name in course.exercise_names() if course.REGISTRY.lookup(name).inputs is not None]
+    assert sorted(written) == sorted(FUNCTION_EXERCISES) and len(written) >= 6
 
 
 @pytest.mark.parametrize("name", FUNCTION_EXERCISES)

@@ -12,7 +12,7 @@ from functools import cache
 import numpy as np
 
 from .. import api
-from ..examples.gait import initial_guess, resimulation_check, step_problem
+from ..examples.gait import double_support, initial_guess, resimulation_check, step_problem
 from . import grid
 from .checker import exercise
 
@@ -68,8 +68,40 @@ def _ex_11_3():
     return 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"]))
 
 
+def _impact_inputs(rng):
+    # a heel-strike posture (both feet down, step length 0.3 to 0.9 m, random trunk lean), random velocities
+    q = double_support(step_problem().model, float(rng.uniform(0.3, 0.9)))
+    q[2] = rng.uniform(-0.3, 0.3)
+    return q, rng.uniform(-3.0, 3.0, 5)
+
+
+@exercise(
+    "11.4",
+    "your function impact_map(q, qd_minus) -> (q_plus, qd_plus), each of length 5, in the new labelling, for "
+    "a heel-strike posture q (5,) and the velocities qd_minus (5,) just before it",
+    "assemble section 3's block system from the pinned model: M from mass_matrix; J's angular columns are "
+    "swing_foot_velocity at unit link velocities; the coupling G of M_f = [[m I, G], [G^T, M]] holds the "
+    "body's momentum per unit link velocity (Newton: stance_ground_force at qd = 0 minus its value at rest); "
+    "after solving, swap the legs' roles.",
+    rtol=1e-9,
+    atol=1e-10,
+    inputs=_impact_inputs,
+)
+def _ex_11_4():
+    problem = step_problem()
+    rows = next(bc for bc in problem.all_boundary_conditions if bc.name == "periodicity")
+
+    def library_rows(q, qd_minus):
+        # the periodicity rows (q(0), qd(0)) - heel_strike(q(T), qd(T)) with a zero initial state
+        zero = np.zeros(5)
+        return -np.ravel(rows.fn(zero, zero, q, qd_minus, problem.model.parameters))
+
+    return library_rows
+
+
 EXERCISES = (
     _ex_11_1,
     _ex_11_2,
     _ex_11_3,
+    _ex_11_4,
 )
