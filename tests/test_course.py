@@ -212,15 +212,18 @@ def prediction_order_errors(cells):
     return errors
 
 
+#: Lessons that ask no recorded prediction yet: lesson 12 asks its predictions through exercises 12.1
+#: and 12.3, whose checks compare them with the library's counts.
+WITHOUT_PREDICTIONS = {"12"}
+
+
 def test_every_prediction_comes_before_every_cell_that_shows_its_answer():
-    predictions = 0
     for lesson in sorted((ROOT / "lessons").glob("[0-9][0-9]_*.ipynb")):
         cells = _sources(lesson)
         assert prediction_order_errors(cells) == [], lesson.name
         names = {name for source, kind in cells if kind == "code" for name in PREDICTED.findall(source)}
         assert all(name[:2] == lesson.name[:2] for name in names), lesson.name
-        predictions += len(names)
-    assert predictions >= 3
+        assert names or lesson.name[:2] in WITHOUT_PREDICTIONS, f"{lesson.name} records no prediction"
 
 
 def test_the_order_test_catches_a_prediction_after_its_answer():
@@ -292,3 +295,21 @@ def test_a_function_exercise_checks_the_students_function_not_a_library_result(n
     assert not course.check(name, lambda *args: result)  # right at one point, wrong at random others
     assert not course.check(name, lambda *args: 2 * library(*args))
     assert "raised" in course.check(name, lambda *args: 1 / 0).message
+
+
+@pytest.mark.parametrize("name", ("03.3", "06.3"))
+def test_a_multi_part_answer_wrong_in_any_one_part_is_wrong(name):
+    # every part is checked: the reference with a single entry changed is refused, whichever entry
+    reference = course.reference_answer(name)
+    leaves = len(course.checker.flatten(reference))
+    assert leaves >= 4 and not isinstance(reference, str)
+    for index in range(leaves):
+        flat = np.array([value for _, value in course.checker.flatten(reference)], dtype=float)
+        flat[index] = 2 * flat[index] + 1
+        if isinstance(reference, dict):
+            rows = iter(flat)
+            answer = {key: tuple(next(rows) for _ in values) for key, values in sorted(reference.items())}
+        else:
+            answer = tuple(flat)
+        assert not course.check(name, answer), (name, index)
+    assert course.check(name, reference)

@@ -52,12 +52,15 @@ def _ex_03_2():
 
 @exercise(
     "03.3",
-    "(price of rattle space of TR, of HS, of CD), N/m, each on 101 nodes",
-    "multiplier_sum(solution, 'displacement') of each solve; the three agree to a few per cent.",
+    "{'tr': (price of rattle space on 51, 101, 201 nodes), 'hs': (...), 'cd': (...)}, N/m",
+    "multiplier_sum(solution, 'displacement') of each of the nine solves, in the order of the grids.",
     rtol=1e-3,
 )
 def _ex_03_3():
-    return tuple(multiplier_sum(isolator_solution(name, 101), "displacement") for name in ("tr", "hs", "cd"))
+    return {
+        name: tuple(multiplier_sum(isolator_solution(name, n), "displacement") for n in (51, 101, 201))
+        for name in ("tr", "hs", "cd")
+    }
 
 
 @cache

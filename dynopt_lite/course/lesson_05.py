@@ -25,7 +25,8 @@ def _double_integrator(weight: float = 0.0):
 @exercise(
     "05.1",
     "the optimal cost J_h (N^2 s) of your CD transcription of the double integrator on 21 nodes",
-    "CD's cost is the trapezoidal rule of u^2 over the N + 1 nodes; it comes out a little below 12 / T^3.",
+    "impose x_dd = u at all N + 1 nodes with the fictitious nodes at both ends, the boundary velocities by "
+    "central differences, and weigh u_j^2 by the trapezoid weights (h / 2 at the two end nodes).",
     rtol=1e-6,
 )
 def _ex_05_1():

@@ -40,13 +40,13 @@ def _ex_06_2():
 
 @exercise(
     "06.3",
-    "the name of the formulation (cd, newmark, tr or hs) with the fewest variables at 101 nodes",
-    "count the unknowns per node of each formulation; the fictitious nodes add two.",
+    "(variables of CD, of Newmark, of TR, of HS) of the isolator design at 101 nodes, integers",
+    "count the unknowns per node of each formulation (HS adds one set per interval midpoint, CD's fictitious "
+    "nodes add two), then the design variables and the peak variable beta.",
 )
 def _ex_06_3():
     problem = isolator_problem()
-    sizes = {name: transcribe(problem, name, 101).layout.size for name in ("cd", "newmark", "tr", "hs")}
-    return min(sizes, key=sizes.get)
+    return tuple(transcribe(problem, name, 101).layout.size for name in ("cd", "newmark", "tr", "hs"))
 
 
 def _cd_inputs(rng):

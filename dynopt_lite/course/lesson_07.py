@@ -74,8 +74,8 @@ def _ex_07_3():
 @exercise(
     "07.4",
     "the optimal cost (N) of the nested formulation with beta = 1/6 inside, 101 nodes",
-    "compare with the simultaneous formulation whose nodal values satisfy Newmark's relations with "
-    "beta = 1/6 (section 5).",
+    "solve the nested problem itself, formulation_options={'beta': 1/6}; its cost is the peak transmitted "
+    "force at the grid points, N.",
     rtol=1e-5,
 )
 def _ex_07_4():

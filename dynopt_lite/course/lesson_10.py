@@ -36,14 +36,17 @@ def _arm_solution(load_mass: float = 2.0, duration: float = 1.0):
 
 @exercise(
     "10.1",
-    "the name of the joint (arm.coordinate_names) with the smallest diagonal entry of M at the "
-    "lift's initial posture, 2 kg load",
-    "which segment turns about its own long axis, with the load on it?",
+    "(the name of the joint (arm.coordinate_names) with the smallest diagonal entry of M at the lift's "
+    "initial posture, that entry in kg m^2), 2 kg load",
+    "build M at problem.initial_state[0] column by column from inverse_dynamics (section 2) and take the "
+    "smallest diagonal entry; which segment turns about its own long axis, with the load on it?",
+    rtol=1e-6,
 )
 def _ex_10_1():
     problem = lifting_problem()
     q0 = np.asarray(problem.initial_state[0], dtype=float)
-    return problem.model.coordinate_names[int(np.argmin(np.diag(mass_matrix(q0, 2.0))))]
+    diagonal = np.diag(mass_matrix(q0, 2.0))
+    return (problem.model.coordinate_names[int(np.argmin(diagonal))], float(diagonal.min()))
 
 
 @exercise(
@@ -58,11 +61,13 @@ def _ex_10_2():
 
 @exercise(
     "10.3",
-    "True if the effort of the 1.5 s lift is below that of the 1 s lift, else False",
-    "an integral over a longer time of a smaller integrand: compute both efforts.",
+    "the effort of the 1.5 s lift divided by that of the 1 s lift (TR, the lesson's grid)",
+    "warm start the 1.5 s solve with guesses.time_scaled_guess from the 1 s optimum; the effort is an integral "
+    "over the whole (longer) horizon.",
+    rtol=0.01,
 )
 def _ex_10_3():
-    return bool(_arm_solution(2.0, 1.5).cost < _arm_solution().cost)
+    return _arm_solution(2.0, 1.5).cost / _arm_solution().cost
 
 
 EXERCISES = (

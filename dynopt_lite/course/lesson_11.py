@@ -12,7 +12,8 @@ from functools import cache
 import numpy as np
 
 from .. import api
-from ..examples.gait import double_support, initial_guess, resimulation_check, step_problem
+from ..examples.gait import admissibility, double_support, initial_guess, resimulation_check, step_problem
+from ..guesses import time_scaled_guess
 from . import grid
 from .checker import exercise
 
@@ -57,15 +58,44 @@ def _ex_11_2():
     return 100 * resimulation_check(_gait_solution("tr"))["landing_distance"]
 
 
+@cache
+def _faster_step(speed: float, constrained: bool = False):
+    # exercise 3's solves: warm started from the lesson's optimum (free) or from the free optimum (constrained)
+    problem = step_problem(speed=speed, admissibility_constraints=constrained)
+    start = _faster_step(speed) if constrained else _gait_solution()
+    return api.solve(
+        problem,
+        "hs",
+        grid(81, 51),
+        initial_guess=time_scaled_guess(start, problem),
+        formulation_options={"accelerations": "variables"},
+        **{"ipopt.mu_init": 1e-4},
+    )
+
+
+def _failed_checks(solution):
+    return [name for name, ok in admissibility(solution)["checks"].items() if not ok]
+
+
 @exercise(
     "11.3",
-    "the Froude number v^2 / (g L) of walking at 1.6 m/s, L the leg length (shank + thigh)",
-    "the model's parameters hold l_leg, l_thigh and g.",
+    "{'failed': {1.4: [...], 1.5: [...], 1.6: [...]} (the names of the admissibility checks each free optimum "
+    "fails, in the order of admissibility(...)['checks']), 'admissible_with_constraints': {1.5: bool, 1.6: bool} "
+    "(admissibility(...)['admissible'] of the constrained optima), 'froude': v^2 / (g L) at 1.6 m/s, L the leg "
+    "length (shank + thigh)}",
+    "solve each speed warm started with time_scaled_guess (the constrained ones from the free optimum at the "
+    "same speed, ipopt.mu_init = 1e-4 for all); the model's parameters hold l_leg, l_thigh and g.",
     rtol=1e-3,
 )
 def _ex_11_3():
     p = step_problem().model.parameters
-    return 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"]))
+    return {
+        "failed": {speed: _failed_checks(_faster_step(speed)) for speed in (1.4, 1.5, 1.6)},
+        "admissible_with_constraints": {
+            speed: bool(admissibility(_faster_step(speed, True))["admissible"]) for speed in (1.5, 1.6)
+        },
+        "froude": 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"])),
+    }
 
 
 def _impact_inputs(rng):
