@@ -12,7 +12,8 @@ from functools import cache
 import numpy as np
 
 from .. import api
-from ..examples.gait import initial_guess, resimulation_check, step_problem
+from ..examples.gait import admissibility, double_support, initial_guess, resimulation_check, step_problem
+from ..guesses import time_scaled_guess
 from . import grid
 from .checker import exercise
 
@@ -57,19 +58,80 @@ def _ex_11_2():
     return 100 * resimulation_check(_gait_solution("tr"))["landing_distance"]
 
 
+@cache
+def _faster_step(speed: float, constrained: bool = False):
+    # exercise 3's solves: warm started from the lesson's optimum (free) or from the free optimum (constrained)
+    problem = step_problem(speed=speed, admissibility_constraints=constrained)
+    start = _faster_step(speed) if constrained else _gait_solution()
+    return api.solve(
+        problem,
+        "hs",
+        grid(81, 51),
+        initial_guess=time_scaled_guess(start, problem),
+        formulation_options={"accelerations": "variables"},
+        **{"ipopt.mu_init": 1e-4},
+    )
+
+
+def _failed_checks(solution):
+    return [name for name, ok in admissibility(solution)["checks"].items() if not ok]
+
+
 @exercise(
     "11.3",
-    "the Froude number v^2 / (g L) of walking at 1.6 m/s, L the leg length (shank + thigh)",
-    "the model's parameters hold l_leg, l_thigh and g.",
+    "{'failed': {1.4: [...], 1.5: [...], 1.6: [...]} (the names of the admissibility checks each free optimum "
+    "fails, in the order of admissibility(...)['checks']), 'admissible_with_constraints': {1.5: bool, 1.6: bool} "
+    "(admissibility(...)['admissible'] of the constrained optima), 'froude': v^2 / (g L) at 1.6 m/s, L the leg "
+    "length (shank + thigh)}",
+    "solve each speed warm started with time_scaled_guess (the constrained ones from the free optimum at the "
+    "same speed, ipopt.mu_init = 1e-4 for all); the model's parameters hold l_leg, l_thigh and g.",
     rtol=1e-3,
 )
 def _ex_11_3():
     p = step_problem().model.parameters
-    return 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"]))
+    return {
+        "failed": {speed: _failed_checks(_faster_step(speed)) for speed in (1.4, 1.5, 1.6)},
+        "admissible_with_constraints": {
+            speed: bool(admissibility(_faster_step(speed, True))["admissible"]) for speed in (1.5, 1.6)
+        },
+        "froude": 1.6**2 / (p["g"] * (p["l_leg"] + p["l_thigh"])),
+    }
+
+
+def _impact_inputs(rng):
+    # a heel-strike posture (both feet down, step length 0.3 to 0.9 m, random trunk lean), random velocities
+    q = double_support(step_problem().model, float(rng.uniform(0.3, 0.9)))
+    q[2] = rng.uniform(-0.3, 0.3)
+    return q, rng.uniform(-3.0, 3.0, 5)
+
+
+@exercise(
+    "11.4",
+    "your function impact_map(q, qd_minus) -> (q_plus, qd_plus), each of length 5, in the new labelling, for "
+    "a heel-strike posture q (5,) and the velocities qd_minus (5,) just before it",
+    "assemble section 3's block system from the pinned model: M from mass_matrix; J's angular columns are "
+    "swing_foot_velocity at unit link velocities; the coupling G of M_f = [[m I, G], [G^T, M]] holds the "
+    "body's momentum per unit link velocity (Newton: stance_ground_force at qd = 0 minus its value at rest); "
+    "after solving, swap the legs' roles.",
+    rtol=1e-9,
+    atol=1e-10,
+    inputs=_impact_inputs,
+)
+def _ex_11_4():
+    problem = step_problem()
+    rows = next(bc for bc in problem.all_boundary_conditions if bc.name == "periodicity")
+
+    def library_rows(q, qd_minus):
+        # the periodicity rows (q(0), qd(0)) - heel_strike(q(T), qd(T)) with a zero initial state
+        zero = np.zeros(5)
+        return -np.ravel(rows.fn(zero, zero, q, qd_minus, problem.model.parameters))
+
+    return library_rows
 
 
 EXERCISES = (
     _ex_11_1,
     _ex_11_2,
     _ex_11_3,
+    _ex_11_4,
 )
