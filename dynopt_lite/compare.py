@@ -194,7 +194,7 @@ def solve_row(
         initial_guess is None
         and example is not None
         and example.initial_guess is not None
-        and formulation_entry(formulation).trajectory_guess
+        and formulation_entry(formulation).takes_trajectory(problem)
     ):
         initial_guess = example.initial_guess(problem)
     extra = {} if initial_guess is None else {"initial_guess": initial_guess}

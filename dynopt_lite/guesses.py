@@ -62,7 +62,7 @@ def starting_point(problem: Problem, initial_guess, entry):
     """(trajectory or None, design) that start formulation ``entry``: a trajectory for those that
     represent one (:func:`trajectory_source`), only the design for the others (a Solution's design,
     or the problem's starting design for "simulation")."""
-    if entry.trajectory_guess:
+    if entry.takes_trajectory(problem):
         return trajectory_source(problem, initial_guess)
     if isinstance(initial_guess, Solution):
         return None, initial_guess.design_vector

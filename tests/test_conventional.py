@@ -144,8 +144,8 @@ def test_gradient_method_choice_and_bad_input():
     assert conv.choose_method("auto") == "direct"  # 2 design variables, 1 + 63 functions
     with pytest.raises(ValueError, match="gradient"):
         conv.choose_method("reverse")
-    with pytest.raises(ValueError, match="initial_state"):
-        Conventional(isolator_problem().replace(initial_state=None), 21)
+    # without a given initial state, the initial state is a variable (single shooting)
+    assert "initial_state" in Conventional(isolator_problem().replace(initial_state=None), 21).layout.blocks
     with pytest.raises(ValueError, match="design variables"):
         dynopt_lite.solve(simulation_problem(), "conventional", backend="scipy", solver="slsqp")
     with pytest.raises(ValueError, match="beta"):

@@ -179,6 +179,11 @@ class Transcription:
         return True
 
     @classmethod
+    def takes_trajectory(cls, problem) -> bool:
+        """A trajectory (``initial_guess``) can start this formulation on ``problem``."""
+        return cls.trajectory_guess
+
+    @classmethod
     def solver_defaults(cls, backend: str, solver: str) -> dict:
         """Solver option defaults of this formulation (none: the backends' own)."""
         return {}

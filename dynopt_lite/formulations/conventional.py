@@ -1,30 +1,47 @@
-"""Conventional (nested) formulation: only the design is optimized (Wang & Arora, Section 4).
+"""Conventional (nested) formulation: the state is integrated, the rest optimized (Wang & Arora, Section 4).
 
-Section 4.1: the state is an implicit function of the design b. The formulation is a
+Section 4.1: the state is an implicit function of the variables theta = (forces' control values c,
+free initial state x_0, design b). The formulation is a
 :class:`~dynopt_lite.formulations.base.Transcription` like the simultaneous ones, with no trajectory
 blocks and no defect rows: its node values are the expressions of Newmark's recursion (Eq. 2.1.2
 integrated by :mod:`dynopt_lite.formulations.sensitivity`, relations (N1)-(N3); average acceleration
 beta = 1/4, gamma = 1/2 by default) on the uniform grid of ``nodes`` points, and the problem's
 functions are evaluated at the grid points exactly as in the simultaneous formulations:
 
-    find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
+    find      c (nu M), x_0 (2 n, only without a given initial state), b (nb), and beta (1, only
+              with a peak cost; not Newmark's beta)
     minimize  psi_0 = integral (trapezoidal at the nodes) + terminal + beta
-    subject   boundary conditions on the integrated end states (the fixed initial state is not a
-              constraint: the integration imposes it), design constraints (Eq. 2.2.2), point-wise
-              constraints at every grid point (Eq. 2.2.3-2.2.8), -beta <= r(t_j) <= beta (min-max)
+    subject   force bounds on c, boundary conditions on the integrated end states (a given initial
+              state is not a constraint: the integration imposes it), design constraints
+              (Eq. 2.2.2), point-wise constraints at every grid point (Eq. 2.2.3-2.2.8),
+              -beta <= r(t_j) <= beta (min-max)
+
+Forces as design (the report's motion prediction, Section 2.1: the forces "will also need to be
+discretized and treated as optimization variables"): u(t) is piecewise linear on a control grid of M
+points (:mod:`~dynopt_lite.formulations.control_grid`; option ``control_points``, default None: the
+transcription grid itself, M = K, where the control values are the nodal forces of the simultaneous
+formulations and both pose the same discrete problem). A problem without ``initial_state`` (a
+periodic gait) has the initial state x_0 = (q_0, qd_0) as variables: single shooting.
 
 Section 4.2: gradients of every function by design sensitivity analysis of the discrete Newmark
-recursion, ``gradient="direct"`` (one recursion per design variable) or ``"adjoint"`` (one per
-function); ``"auto"`` (default) picks the one with fewer recursions. Point-wise constraints make the
-number of functions m = 1 + n_g grow with the grid, so "auto" means "direct" unless nb > m. The
-partial derivatives G_w of the functions in the nodal values come from
-:class:`~dynopt_lite.formulations.nodal.NodalFunctions` (coloured complex steps).
+recursion, ``gradient="direct"`` (one recursion per variable of theta) or ``"adjoint"`` (one per
+function); ``"auto"`` (default) picks the one with fewer recursions. The control values enter the
+residual through R_c = R_u W (:func:`~.sensitivity.control_partials`), the initial state through the
+start of the recursion (identity sensitivities; its adjoint is the load the recursion passes back to
+node 0). The partial derivatives G_w of the functions in the nodal values (forces included) come
+from :class:`~dynopt_lite.formulations.nodal.NodalFunctions` (coloured complex steps).
 
-Decision vector z: design b (nb) | beta (1, with a peak cost; ``stats["peak_index"] = nb``).
+Decision vector z (blocks in this order): controls c (nu, M) | initial_state x_0 (2 n, without a
+given initial state) | design b (nb) | peak beta (1, with a peak cost; ``stats["peak_index"]``).
 The constraint Jacobian dg/dz is dense (n_g x nz; ``stats["jac_nnz"]`` counts all its entries).
 Constraint vector g: as in formulations/base.py without the formulation defects (and without the
-initial-state group). Forces u, if the model has any, stay fixed at ``problem.force_start``: the
-report's conventional formulation optimizes design variables only (Section 2.1).
+initial-state group). A problem whose equality rows outnumber the variables z is refused before any
+solve (:meth:`Conventional.make_nlp`).
+
+Conditioning. Single shooting carries every perturbation of theta through the whole horizon: on an
+open-loop unstable system (the arm: real eigenvalues near 20 1/s) the sensitivities of the final
+state to the early forces grow like exp(20 T), and the nested NLP is ill-conditioned where the
+simultaneous one is not (lesson 12 shows what happens).
 
 Node values: a numeric z gives the converged numeric Newmark response (one integration, cached on the
 last few z); a CasADi z gives the recursion built symbolically (:mod:`~.recursion`, ``newton_steps``
@@ -49,6 +66,7 @@ from ..derivatives import ComplexStepJacobian
 from ..problem import Problem
 from ..validation import check_choice, check_finite_scalar, check_nodes
 from .base import Transcription
+from .control_grid import check_control_points, control_times, interpolation_matrix
 from .conventional_nlp import ConventionalNLP
 from .interpolation import cubic_hermite
 from .nodal import NodalFunctions
@@ -56,7 +74,8 @@ from .recursion import newton_steps_needed, symbolic_recursion
 from .sensitivity import (
     GRADIENT_METHODS,
     NewmarkResponse,
-    adjoint_gradients,
+    adjoint_variables,
+    control_partials,
     design_gradients,
     direct_sensitivities,
     integrate_newmark,
@@ -80,13 +99,14 @@ __all__ = ["Conventional", "ConventionalNLP", "design_gradients", "newmark_respo
 
 class Conventional(Transcription):
     """The nested problem on a grid, and the formulation's registry entry (see
-    :mod:`dynopt_lite.formulations`): values and gradients of the cost and constraints in z = (b, beta).
+    :mod:`dynopt_lite.formulations`): values and gradients of the cost and constraints in
+    z = (c, x_0, b, beta).
 
     Parameters
     ----------
     problem : Problem
-        Needs ``initial_state`` and, for solving, at least one design variable (``nb = 0`` still
-        simulates).
+        Needs at least one variable for solving: a design variable, a force, or a free initial
+        state (a problem without any still simulates).
     nodes : int
         Grid points N + 1.
     gradient : {"auto", "direct", "adjoint"}
@@ -98,13 +118,18 @@ class Conventional(Transcription):
         :func:`~dynopt_lite.formulations.sensitivity.integrate_newmark`).
     newton_steps : "auto" or int
         Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
+    control_points : int >= 2 or None
+        Points M of the forces' control grid (uniform in time; piecewise linear forces). None
+        (default): the transcription grid, M = ``nodes`` (the forces' nodal values are the
+        variables, as in the simultaneous formulations).
     """
 
     name = "conventional"
     order = 2
     #: no exact Lagrangian Hessian on the SciPy path (the DSA gives first derivatives)
     exact_hessian = False
-    #: only a design starts it: every evaluation simulates, so a trajectory has no place
+    #: in general only a design starts it (a trajectory starts its forces and free initial state:
+    #: :meth:`takes_trajectory`)
     trajectory_guess = False
     #: the state is the recursion's expression, not a variable: no defects, no square system
     simultaneous = False
@@ -126,14 +151,10 @@ class Conventional(Transcription):
         newton_tol: float = 1e-12,
         newton_max_iter: int = 25,
         newton_steps="auto",
+        control_points: int | None = None,
     ):
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
-        if problem.initial_state is None:
-            raise ValueError(
-                f"the conventional formulation integrates from problem.initial_state, but "
-                f"problem {problem.name!r} has none; give initial_state=(q0, qd0)"
-            )
         self.gradient = check_choice("gradient", gradient, GRADIENT_METHODS)
         self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
         self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
@@ -147,23 +168,34 @@ class Conventional(Transcription):
         if newton_steps != "auto":
             newton_steps = int(check_finite_scalar("newton_steps", newton_steps, positive=True))
         self.newton_steps_setting = newton_steps
-        # the functions of the nodal values: the problem without its initial-state group (the
-        # integration imposes it)
-        self.functions = NodalFunctions(problem.replace(initial_state=None), check_nodes(nodes))
+        self.control_points = check_control_points(control_points)
+        self.free_initial_state = problem.initial_state is None
+        # the functions of the nodal values (forces included): the problem without its initial-state
+        # group (the integration imposes it)
+        self.functions = NodalFunctions(problem.replace(initial_state=None), check_nodes(nodes), forces=True)
         super().__init__(problem, nodes)
         self.nz = self.layout.size
         self.lbz, self.ubz = self.layout.lower(), self.layout.upper()
         self.lbg, self.ubg = self.constraint_bounds()
         self.n_g = self.lbg.size
+        #: variables theta the response depends on: every block before the peak bound
+        self.n_theta = self.layout.blocks["peak"].start if self.has_peak else self.nz
         self._w_jacobian = None
         self._cache = {}
+        self._responses = {}
         self._symbolic = (None, None, None)
         self.counts = {"simulations": 0, "gradients": 0}
         self.path_stats = {}
 
-    # -- the Transcription: no blocks and no defects of its own; node values of the recursion --------
+    # -- the Transcription: no trajectory blocks and no defects; node values of the recursion --------
     def declare(self):
-        """No trajectory blocks: the layout is the design (and beta), added by the base class."""
+        """The control values (forces on the control grid) and a free initial state; the design
+        (and beta) are added by the base class."""
+        self.control_t = control_times(self.t, self.control_points) if self.nu else np.zeros(0)
+        self.W = interpolation_matrix(self.t, self.control_t) if self.nu else np.zeros((self.nodes, 0))
+        self.force_block(self.control_t.size, name="controls")
+        if self.free_initial_state:
+            self.layout.add("initial_state", 2 * self.n, 1)
 
     def defects(self, z, p):
         return []
@@ -181,13 +213,43 @@ class Conventional(Transcription):
         return response.q, response.qd, response.qdd, response.u
 
     def numeric_node_values(self, z):
-        """(q, qd, qdd, u) of the converged Newmark response at the design of z."""
-        response = self.evaluated(z)["response"]
+        """(q, qd, qdd, u) of the converged Newmark response at z."""
+        response = self._response_at(z)
         return response.q, response.qd, response.qdd, response.u
 
+    def nodal_forces(self, z):
+        """u at the grid points (nu, K): C W^T from the control values of z (None without forces)."""
+        if not self.nu:
+            return None
+        C = self.layout.view(z, "controls")
+        return C @ (ca.DM(self.W.T) if xp.is_symbolic(z) else self.W.T)
+
+    def initial_state_of(self, z):
+        """(q_0, qd_0) of z: the problem's given initial state, or the block ``initial_state``."""
+        if not self.free_initial_state:
+            return self.problem.initial_state
+        x0 = self.layout.view(z, "initial_state")
+        return x0[: self.n, 0], x0[self.n :, 0]
+
+    @classmethod
+    def takes_trajectory(cls, problem) -> bool:
+        """A trajectory starts the forces (its u at the control times) and a free initial state (its
+        state at t = 0): problems with forces or without a given initial state."""
+        return bool(problem.model.nu) or problem.initial_state is None
+
     def initial_guess(self, trajectory, design):
-        """z at ``design`` (a trajectory has no place here: see :attr:`trajectory_guess`)."""
-        return self.start(design)
+        """z at ``design``, the control values and a free initial state from ``trajectory`` (a callable
+        t -> (q, qd, qdd, u); None: the problem's ``force_start`` and a zero initial state)."""
+        z = self.start(design, evaluate_peak=False)
+        if trajectory is not None:
+            q, qd, _, u = trajectory(self.control_t if self.nu else self.t[:1])
+            if self.nu and u is not None:
+                block = self.layout.blocks["controls"]
+                z[block.slice] = np.clip(np.ravel(np.asarray(u, dtype=float), order="F"), block.lower, block.upper)
+            if self.free_initial_state:
+                q0, qd0, _, _ = trajectory(self.t[:1])
+                z[self.layout.blocks["initial_state"].slice] = np.concatenate([np.ravel(q0), np.ravel(qd0)])
+        return self._with_peak(z)
 
     def interpolant(self, z):
         """Cubic Hermite through the nodal response (qdd and u linear)."""
@@ -196,8 +258,8 @@ class Conventional(Transcription):
     # -- the registry entry (see dynopt_lite.formulations) -------------------------------------------
     @classmethod
     def applies_to(cls, problem) -> bool:
-        """It optimizes design variables only: problems with at least one."""
-        return bool(problem.design_names)
+        """Problems with something to optimize: a design variable, a force or a free initial state."""
+        return bool(problem.design_names) or cls.takes_trajectory(problem)
 
     @classmethod
     def solver_defaults(cls, backend: str, solver: str) -> dict:
@@ -218,28 +280,47 @@ class Conventional(Transcription):
         """The cubic Hermite interpolant of the stored nodal response (the problem is not needed)."""
         return cubic_hermite(solution.t, solution.q, solution.qd, solution.qdd, solution.u)
 
+    def equality_rows(self) -> int:
+        """Constraint rows with equal bounds (boundary conditions, equations among the design)."""
+        return int(np.sum(self.lbg == self.ubg))
+
     def make_nlp(self, z0, scaling: bool = True, parameters=()) -> ConventionalNLP:
-        """The NLP-like object the solvers run on (needs at least one design variable; the model
-        parameters are numbers here, so ``parameters`` must be empty)."""
+        """The NLP-like object the solvers run on. Refused (ValueError) without variables, with NLP
+        ``parameters`` (the model parameters are numbers here), and when the equality rows outnumber
+        the variables (no solver can satisfy them all in general)."""
         if tuple(parameters):
             raise ValueError(
                 "the conventional formulation keeps the model parameters numeric: NLP parameters "
                 f"{tuple(parameters)!r} do not apply; re-solve with a new problem instead"
             )
-        if not self.nb:
+        if not self.n_theta:
             raise ValueError(
-                f"the conventional formulation optimizes design variables only, and problem "
-                f"{self.problem.name!r} has none; use newmark_response to simulate it"
+                f"the conventional formulation optimizes design variables, forces or a free initial "
+                f"state, and problem {self.problem.name!r} has none; use newmark_response to simulate it"
+            )
+        equalities = self.equality_rows()
+        if equalities > self.nz:
+            groups = ", ".join(
+                f"{g.name} ({int(np.sum(g.lower == g.upper))})" for g in self.groups if np.any(g.lower == g.upper)
+            )
+            raise ValueError(
+                f"the conventional formulation of problem {self.problem.name!r} has {equalities} equality "
+                f"rows ({groups}) but only {self.nz} variables (design {self.nb}, control values "
+                f"{self.nu * self.control_t.size}, free initial state {2 * self.n * self.free_initial_state}, "
+                f"peak {int(self.has_peak)}): the problem is overconstrained; give fewer conditions, "
+                "more design variables, or forces on a finer control grid (control_points)"
             )
         return ConventionalNLP(self, z0, scaling)
 
     def solution_stats(self) -> dict:
-        """Simulations and gradient evaluations so far, the Newmark parameters, and the path's
-        setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi path)."""
+        """Simulations and gradient evaluations so far, the Newmark parameters, the control grid's
+        points, and the path's setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi
+        path)."""
         return {
             "simulations": self.counts["simulations"],
             "gradient_evaluations": self.counts["gradients"],
             "newmark": {"beta": self.beta, "gamma": self.gamma},
+            "control_points": int(self.control_t.size),
             **self.path_stats,
         }
 
@@ -248,31 +329,48 @@ class Conventional(Transcription):
         return sp.csr_matrix(np.ones((self.n_g, self.nz), dtype=bool)), self.jacobian_blocks()
 
     # -- the numeric response --------------------------------------------------------------------
-    def response(self, design) -> NewmarkResponse:
-        """Newmark response (N1)-(N3) at the design (array nb)."""
+    def design_of(self, z) -> np.ndarray:
+        """The design b (nb) of z."""
+        return np.asarray(z, dtype=float)[self.layout.blocks["design"].slice]
+
+    def response(self, z) -> NewmarkResponse:
+        """Newmark response (N1)-(N3) at z (its control values, initial state and design)."""
         self.counts["simulations"] += 1
-        q0, qd0 = self.problem.initial_state
+        z = np.asarray(z, dtype=float)
+        q0, qd0 = self.initial_state_of(z)
         return integrate_newmark(
             self.problem.model,
             self.t,
             q0,
             qd0,
-            self.functions.fixed_forces(),
-            self.problem.parameters(np.asarray(design, dtype=float)),
+            self.nodal_forces(z),
+            self.problem.parameters(self.design_of(z)),
             self.beta,
             self.gamma,
             self.newton_tol,
             self.newton_max_iter,
         )
 
+    def clear_cache(self) -> None:
+        """Forget the cached responses and evaluations (the next evaluation simulates)."""
+        self._responses.clear()
+        self._cache.clear()
+
     def _response_at(self, z) -> NewmarkResponse:
-        entry = self._cache.get(np.asarray(z, dtype=float).tobytes())
-        return entry["response"] if entry is not None else self.response(np.asarray(z, dtype=float)[: self.nb])
+        """The response at z, cached on the last few theta (beta does not enter it)."""
+        key = np.asarray(z, dtype=float)[: self.n_theta].tobytes()
+        if key not in self._responses:
+            if len(self._responses) > 8:
+                self._responses.clear()
+            self._responses[key] = self.response(z)
+        return self._responses[key]
 
     def _w(self, response, z):
-        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": z[: self.nb]}
+        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": self.design_of(z)}
+        if self.nu:
+            values["u"] = response.u
         if self.has_peak:
-            values["peak"] = z[self.nb :]
+            values["peak"] = z[self.n_theta :]
         return self.functions.layout.pack(values)
 
     def evaluated(self, z):
@@ -282,7 +380,7 @@ class Conventional(Transcription):
         if key not in self._cache:
             if len(self._cache) > 8:
                 self._cache.clear()
-            response = self.response(z[: self.nb])
+            response = self._response_at(z)
             entry = self._cache[key] = {"response": response, "w": self._w(response, z)}
             cost_terms, g = self.evaluate(z)
             entry.update({"cost": float(np.sum(cost_terms)), "g": np.asarray(g, dtype=float)})
@@ -298,18 +396,28 @@ class Conventional(Transcription):
         entry = self.evaluated(z)
         return entry["cost"], entry["g"]
 
-    def start(self, design=None):
-        """z at a design (default the problem's start, clipped to the bounds); beta = max_j |r(t_j)|."""
+    def start(self, design=None, evaluate_peak: bool = True):
+        """z at a design (default the problem's start, clipped to the bounds), the control values at
+        ``problem.force_start``, a free initial state at zero, and beta = max_j |r(t_j)|."""
         design = self.problem.design_start() if design is None else np.asarray(design, dtype=float)
         if design.shape != (self.nb,):
             raise ValueError(
                 f"the starting design must have {self.nb} entries "
                 f"({', '.join(self.problem.design_names)}); got shape {design.shape}"
             )
-        z = np.concatenate([np.clip(design, self.lbz[: self.nb], self.ubz[: self.nb]), [0.0] * self.has_peak])
+        values = {"design": design}
+        if self.nu:
+            values["controls"] = np.tile(self.problem.force_start[:, None], (1, self.control_t.size))
+        z = np.clip(self.layout.pack(values), self.lbz, self.ubz)
         if self.has_peak:
-            r = self.response(z[: self.nb])
-            z[self.nb] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
+            z[self.n_theta] = 0.0
+        return self._with_peak(z) if evaluate_peak else z
+
+    def _with_peak(self, z):
+        """z with beta = max_j |r(t_j)| on its response (with a peak cost)."""
+        if self.has_peak:
+            r = self._response_at(z)
+            z[self.n_theta] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
         return z
 
     # -- gradients (Section 4.2) ---------------------------------------------------------------
@@ -337,7 +445,7 @@ class Conventional(Transcription):
     def choose_method(self, method: str) -> str:
         check_choice("gradient", method, GRADIENT_METHODS)
         if method == "auto":
-            return "direct" if self.nb <= 1 + self.n_g else "adjoint"
+            return "direct" if self.n_theta <= 1 + self.n_g else "adjoint"
         return method
 
     def gradients(self, z, method: str = "auto"):
@@ -348,24 +456,53 @@ class Conventional(Transcription):
             entry[method] = self._gradients(entry, method)
         return (entry["cost"], entry["g"]) + entry[method]
 
+    def _theta_partials(self, partials):
+        """R_theta (K, n, n_theta) in the layout's order: control values, initial state (zero: it
+        enters through the start of the recursion), design."""
+        K, n = self.nodes, self.n
+        parts = []
+        if self.nu:
+            parts.append(control_partials(partials, self.W))
+        if self.free_initial_state:
+            parts.append(np.zeros((K, n, 2 * n)))
+        parts.append(partials.b)
+        return partials.with_parameters(np.concatenate(parts, axis=2))
+
     def _gradients(self, entry, method):
         self.counts["gradients"] += 1
         layout, K, n = self.functions.layout, self.nodes, self.n
         G = self._function_jacobian(entry["w"])  # (m, size of w), m = 1 + n_g
         columns = {name: G[:, b.slice] for name, b in layout.blocks.items()}
-        partials = residual_partials(self.problem.model, entry["response"], self.problem.design_names)
+        partials = self._theta_partials(
+            residual_partials(self.problem.model, entry["response"], self.problem.design_names)
+        )
+        blocks = self.layout.blocks
         if method == "direct":
-            dq, dqd, dqdd = direct_sensitivities(partials, self.h, self.beta, self.gamma)
+            dq0 = dqd0 = None
+            if self.free_initial_state:
+                x0 = blocks["initial_state"].slice
+                dq0, dqd0 = np.zeros((n, self.n_theta)), np.zeros((n, self.n_theta))
+                dq0[:, x0] = np.eye(2 * n)[:n]
+                dqd0[:, x0] = np.eye(2 * n)[n:]
+            dq, dqd, dqdd = direct_sensitivities(partials, self.h, self.beta, self.gamma, dq0, dqd0)
             implicit = sum(
-                np.asarray(columns[name] @ d.reshape(K * n, self.nb))
+                np.asarray(columns[name] @ d.reshape(K * n, self.n_theta))
                 for name, d in (("q", dq), ("qd", dqd), ("qdd", dqdd))
             )
         else:
             per_node = [columns[name].T.toarray().reshape(K, n, -1) for name in ("q", "qd", "qdd")]
-            implicit = adjoint_gradients(partials, *per_node, self.h, self.beta, self.gamma)
-        dz = np.hstack(
-            [columns["design"].toarray() + implicit] + ([columns["peak"].toarray()] if self.has_peak else [])
-        )
+            lam, q_pred_bar, qd_pred_bar = adjoint_variables(partials, *per_node, self.h, self.beta, self.gamma)
+            implicit = -np.einsum("knb,knm->mb", partials.b, lam)
+            if self.free_initial_state:
+                x0 = blocks["initial_state"].slice
+                implicit[:, x0] += np.hstack([q_pred_bar[0].T, qd_pred_bar[0].T])
+        dz = np.zeros((G.shape[0], self.nz))
+        dz[:, : self.n_theta] = implicit
+        dz[:, blocks["design"].slice] += columns["design"].toarray()
+        if self.nu:  # the functions' own dependence on the forces: G_u dU/dc, dU/dc = W (x) I_nu
+            dz[:, blocks["controls"].slice] += np.asarray(columns["u"] @ np.kron(self.W, np.eye(self.nu)))
+        if self.has_peak:
+            dz[:, self.n_theta :] = columns["peak"].toarray()
         return dz[0], dz[1:]
 
     # -- the same recursion, symbolically (CasADi path) ---------------------------------------------
@@ -392,6 +529,19 @@ class Conventional(Transcription):
 
     def _recursion(self, z, newton_steps: int):
         """(q, qd, qdd, u) blocks (n, K) of the symbolic Newmark recursion at the SX z."""
+        initial = None
+        if self.free_initial_state:
+            initial = self.initial_state_of(z)
         return symbolic_recursion(
-            self.problem, self.t, self.h, self.functions.fixed_forces(), self.nz, z, newton_steps, self.beta, self.gamma
+            self.problem,
+            self.t,
+            self.h,
+            self.nodal_forces(z),
+            self.nz,
+            z,
+            newton_steps,
+            self.beta,
+            self.gamma,
+            design_start=self.layout.blocks["design"].start,
+            initial_state=initial,
         )

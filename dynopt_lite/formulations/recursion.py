@@ -32,32 +32,50 @@ def newton_steps_needed(problem, t, forces) -> int:
     return 1 if affine else 4
 
 
-def symbolic_recursion(problem, t, h: float, forces, nz: int, z, newton_steps: int, beta: float, gamma: float):
+def symbolic_recursion(
+    problem,
+    t,
+    h: float,
+    forces,
+    nz: int,
+    z,
+    newton_steps: int,
+    beta: float,
+    gamma: float,
+    design_start: int = 0,
+    initial_state=None,
+):
     """(q, qd, qdd, u) blocks (n, K) of the recursion on the uniform grid ``t`` at the SX decision
-    vector ``z`` (its first nb entries the design), from ``problem.initial_state``; step ``h``, s."""
+    vector ``z`` (the design its entries from ``design_start``), from ``initial_state`` (a pair of
+    SX (n, 1) expressions of z; default the problem's given one); step ``h``, s. ``forces``: (nu, K)
+    numbers or an SX expression of z (the control values), or None."""
     model, n, nb = problem.model, problem.model.n, len(problem.design)
     u = forces
     z_local = ca.SX.sym("z", nz)
-    p = problem.parameters([z_local[i] for i in range(nb)])
-    q0, qd0 = (ca.SX(ca.DM(np.asarray(v, dtype=float))) for v in problem.initial_state)
-    u_at = (lambda k: xp.constant(u[:, k : k + 1], q0)) if u is not None else (lambda k: None)  # noqa: E731
-    a0 = ca.Function("qdd0", [z_local], [model.forward_dynamics(t[:1], q0, qd0, u_at(0), p)])
-    qs, qds, qdds = [q0], [qd0], [a0(z)]
+    p = problem.parameters([z_local[design_start + i] for i in range(nb)])
+    if initial_state is None:
+        initial_state = (ca.SX(ca.DM(np.asarray(v, dtype=float))) for v in problem.initial_state)
+    q0, qd0 = initial_state
+    u_local = ca.SX.sym("u", u.shape[0]) if u is not None else None
+    u_in = [u_local] if u is not None else []
+    u_at = (lambda k: [ca.SX(u[:, k])]) if u is not None else (lambda k: [])  # noqa: E731
     q_k, qd_k, qdd_k, a = (ca.SX.sym(s, n) for s in ("q_k", "qd_k", "qdd_k", "a"))
+    a0 = ca.Function("qdd0", [q_k, qd_k, z_local, *u_in], [model.forward_dynamics(t[:1], q_k, qd_k, u_local, p)])
+    qs, qds, qdds = [q0], [qd0], [a0(q0, qd0, z, *u_at(0))]
     for k in range(t.size - 1):
         # one step of (N3) in local symbols, wrapped as a Function and inlined on the history
         q1, qd1 = newmark_update(q_k, qd_k, qdd_k, a, h, beta, gamma)
-        r = model.residual(t[k + 1 : k + 2], q1, qd1, a, u_at(k + 1), p)
-        newton = ca.Function("newton", [a, q_k, qd_k, qdd_k, z_local], [r, ca.jacobian(r, a)])
+        r = model.residual(t[k + 1 : k + 2], q1, qd1, a, u_local, p)
+        newton = ca.Function("newton", [a, q_k, qd_k, qdd_k, z_local, *u_in], [r, ca.jacobian(r, a)])
         guess = qdd_k
         for _ in range(newton_steps):
-            r_value, S_value = newton(guess, q_k, qd_k, qdd_k, z_local)
+            r_value, S_value = newton(guess, q_k, qd_k, qdd_k, z_local, *u_in)
             guess = guess - ca.solve(S_value, r_value)
         q_next, qd_next = newmark_update(q_k, qd_k, qdd_k, guess, h, beta, gamma)
-        step = ca.Function("step", [q_k, qd_k, qdd_k, z_local], [q_next, qd_next, guess])
-        q_new, qd_new, a_new = step(qs[-1], qds[-1], qdds[-1], z)
+        step = ca.Function("step", [q_k, qd_k, qdd_k, z_local, *u_in], [q_next, qd_next, guess])
+        q_new, qd_new, a_new = step(qs[-1], qds[-1], qdds[-1], z, *u_at(k + 1))
         qs.append(q_new)
         qds.append(qd_new)
         qdds.append(a_new)
-    forces = xp.constant(u, qs[0]) if u is not None else None
+    forces = ca.SX(u) if u is not None else None
     return ca.horzcat(*qs), ca.horzcat(*qds), ca.horzcat(*qdds), forces

@@ -189,12 +189,19 @@ def integrate_newmark(
 # -- partial derivatives of the residual at every node (vectorized complex steps) ----------------------
 @dataclass
 class ResidualPartials:
-    """R_q, R_qd, R_qdd (K, n, n) and R_b (K, n, nb) at the nodes of a response."""
+    """R_q, R_qd, R_qdd (K, n, n), R_b (K, n, nb) and R_u (K, n, nu; None without forces) at the
+    nodes of a response."""
 
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
     b: np.ndarray
+    u: np.ndarray | None = None
+
+    def with_parameters(self, R_theta: np.ndarray) -> ResidualPartials:
+        """The same state partials with the parameter partials R_theta (K, n, n_theta) as R_b: the
+        recursions below then differentiate with respect to theta (design, control values, ...)."""
+        return ResidualPartials(self.q, self.qd, self.qdd, R_theta, self.u)
 
     def step_matrices(self, h: float, beta: float, gamma: float) -> np.ndarray:
         """S_k of (N4) for k >= 1, and S_0 = R_qdd at the initial node (q_0, qd_0 fixed)."""
@@ -205,12 +212,13 @@ class ResidualPartials:
 
 
 def residual_partials(model, response: Response, design_names) -> ResidualPartials:
-    """Partials of R at every node by complex steps: 3 n + nb residual evaluations on all nodes."""
+    """Partials of R at every node by complex steps: 3 n + nb (+ nu with forces) residual
+    evaluations on all nodes."""
     t, q, qd, qdd, u, p = response.t, response.q, response.qd, response.qdd, response.u, response.p
     n, K = q.shape
 
-    def derivative(dq=0.0, dqd=0.0, dqdd=0.0, params=p):
-        r = model.residual(t, q + dq, qd + dqd, qdd + dqdd, u, params)
+    def derivative(dq=0.0, dqd=0.0, dqdd=0.0, params=p, du=0.0):
+        r = model.residual(t, q + dq, qd + dqd, qdd + dqdd, u + du if u is not None else None, params)
         return (np.imag(r) / COMPLEX_STEP).T  # (K, n)
 
     blocks = {}
@@ -226,17 +234,42 @@ def residual_partials(model, response: Response, design_names) -> ResidualPartia
         params = dict(p)
         params[name] = p[name] + 1j * COMPLEX_STEP
         Rb[:, :, j] = derivative(params=params)
-    return ResidualPartials(blocks["q"], blocks["qd"], blocks["qdd"], Rb)
+    Ru = None
+    if u is not None:
+        Ru = np.empty((K, n, u.shape[0]))
+        for i in range(u.shape[0]):
+            step = np.zeros(u.shape, dtype=complex)
+            step[i, :] = 1j * COMPLEX_STEP
+            Ru[:, :, i] = derivative(du=step)
+    return ResidualPartials(blocks["q"], blocks["qd"], blocks["qdd"], Rb, Ru)
+
+
+def control_partials(partials: ResidualPartials, W: np.ndarray) -> np.ndarray:
+    """R_c (K, n, nu M): the partials of R at every node in the control values c (nu, M, flattened
+    column by column, entry i + nu j) of forces u_k = sum_j W_kj c_j (W (K, M), see
+    :mod:`~dynopt_lite.formulations.control_grid`): R_u,k[:, i] W_kj."""
+    K, n, nu = partials.u.shape
+    return np.einsum("kni,kj->knji", partials.u, W).reshape(K, n, W.shape[1] * nu)
 
 
 # -- design sensitivity analysis (Section 4.2) -----------------------------------------------------
-def direct_sensitivities(partials: ResidualPartials, h: float, beta: float = 0.25, gamma: float = 0.5):
-    """Direct differentiation (D1)-(D2): dq/db, dqd/db, dqdd/db at the nodes, each (K, n, nb)."""
+def direct_sensitivities(
+    partials: ResidualPartials, h: float, beta: float = 0.25, gamma: float = 0.5, dq0=None, dqd0=None
+):
+    """Direct differentiation (D1)-(D2): dq/db, dqd/db, dqdd/db at the nodes, each (K, n, nb).
+
+    ``dq0``, ``dqd0`` (n, nb): the sensitivities of the initial state (default zero: a given
+    initial state; the identity columns of an initial state that is itself a variable). At node 0,
+    S_0 dqdd_0 = -(R_b,0 + R_q,0 dq_0 + R_qd,0 dqd_0)."""
     K, n, nb = partials.b.shape
     S = partials.step_matrices(h, beta, gamma)
     (c_q, c_qd), P = newmark_coefficients(h, beta, gamma)
     dq, dqd, dqdd = (np.zeros((K, n, nb)) for _ in range(3))
-    dqdd[0] = -np.linalg.solve(S[0], partials.b[0])  # q_0, qd_0 do not depend on b
+    load0 = partials.b[0]
+    if dq0 is not None:
+        dq[0], dqd[0] = dq0, dqd0
+        load0 = load0 + partials.q[0] @ dq0 + partials.qd[0] @ dqd0
+    dqdd[0] = -np.linalg.solve(S[0], load0)
     for k in range(K - 1):
         dq_pred, dqd_pred = np.tensordot(P, np.array([dq[k], dqd[k], dqdd[k]]), axes=1)  # (D2)
         load = partials.b[k + 1] + partials.q[k + 1] @ dq_pred + partials.qd[k + 1] @ dqd_pred
@@ -375,6 +408,7 @@ def design_gradients(
     if peak_bound is not None and conv.has_peak:
         z[conv.nb] = check_finite_scalar("peak_bound", peak_bound)
     conv.trace_functions()  # one-off set-up, left out of the timing
+    conv.clear_cache()
     conv.counts["simulations"] = 0
     start = time.perf_counter()
     if method == "fd":
@@ -391,8 +425,9 @@ def finite_differences(conv, z, step: float = FD_STEP):
     """(cost, g, dcost/dz, dg/dz) of the conventional formulation ``conv`` by central differences,
     step ``step * max(1, |z_i|)``.
 
-    Only the design entries need new simulations (1 + 2 nb in all): beta does not enter the
-    response, so its differences re-evaluate the functions on the response at z.
+    Only the entries theta before beta (control values, free initial state, design) need new
+    simulations (1 + 2 n_theta in all): beta does not enter the response, so its differences
+    re-evaluate the functions on the response at z.
     """
     z = np.asarray(z, dtype=float)
     cost, g = conv.values(z)
@@ -403,7 +438,7 @@ def finite_differences(conv, z, step: float = FD_STEP):
         plus, minus = z.copy(), z.copy()
         plus[i] += delta
         minus[i] -= delta
-        if i < conv.nb:
+        if i < conv.n_theta:
             (fp, gp), (fm, gm) = conv.values(plus), conv.values(minus)
         else:
             (fp, gp), (fm, gm) = conv.functions_on(response, plus), conv.functions_on(response, minus)
