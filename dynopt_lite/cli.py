@@ -260,8 +260,8 @@ def _run(args) -> int:
         if name not in applicable:
             raise UsageError(
                 f"formulation {name!r} does not apply to problem {args.problem!r} (the conventional "
-                f"formulation optimizes design variables, forces or a free initial state, and it has none); choose one of "
-                + ", ".join(applicable)
+                "formulation optimizes design variables, forces or a free initial state, and it has none); "
+                "choose one of " + ", ".join(applicable)
             )
     units = {p.keyword: p.unit for p in example.parameters}
     label = args.problem + "".join(f" ({k} = {v:g} {units[k]})" for k, v in given.items())

@@ -420,6 +420,25 @@ class Conventional(Transcription):
             z[self.n_theta] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
         return z
 
+    def shooting_diagnosis(self, z) -> str:
+        """Why a start may not simulate, in words: the largest real eigenvalue of the open-loop
+        linearization at t = 0 (forces held, :func:`dynopt_lite.simulation.growth_rates`) and the
+        factor exp(rate T) by which single shooting amplifies an error over the horizon."""
+        from ..simulation import growth_rates
+
+        q0, qd0 = (np.asarray(v, dtype=float) for v in self.initial_state_of(np.asarray(z, dtype=float)))
+        u0 = self.nodal_forces(np.asarray(z, dtype=float))
+        rate = float(
+            growth_rates(self.problem, self.design_of(z), self.t[:1], q0, qd0, None if u0 is None else u0[:, :1])[0]
+        )
+        if not np.isfinite(rate) or rate <= 0:
+            return f"the open-loop linearization at t = 0 has no growing mode (largest real eigenvalue {rate:.3g} 1/s)"
+        return (
+            f"single shooting replays the starting forces open loop: the linearization at t = 0 grows "
+            f"at {rate:.3g} 1/s, so an error is amplified by about exp({rate:.3g} 1/s x {self.T:.3g} s) = "
+            f"{np.exp(rate * self.T):.2g} over the horizon"
+        )
+
     # -- gradients (Section 4.2) ---------------------------------------------------------------
     def trace_functions(self):
         """Set up the sparse Jacobian of the functions of w: its pattern traced once by CasADi."""

@@ -47,12 +47,17 @@ class ConventionalNLP:
             # the design by its starting magnitudes: the SciPy path's solvers here are quasi-Newton
             # (SLSQP, BFGS), whose first Hessian is the identity in the scaled variables; scaled by
             # its bounds, a unit step is many times the design and SLSQP's path is decided by round-off
-            self.s_z, self.s_g, self.s_f = choose_scaling(
-                self.layout.blocks.values(),
-                self.z0,
-                lambda z: conv.gradients(z, self.method)[2:],
-                by_start=("design",),
-            )
+            try:
+                self.s_z, self.s_g, self.s_f = choose_scaling(
+                    self.layout.blocks.values(),
+                    self.z0,
+                    lambda z: conv.gradients(z, self.method)[2:],
+                    by_start=("design",),
+                )
+            except NewmarkConvergenceError as err:
+                raise NewmarkConvergenceError(
+                    f"conventional: the starting point does not simulate ({conv.shooting_diagnosis(self.z0)}): {err}"
+                ) from None
         self._engine = None
 
     @property
