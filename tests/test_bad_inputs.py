@@ -353,3 +353,21 @@ CASES.update(
         ),
     }
 )
+
+
+CASES.update(
+    {
+        # the nested formulation with forces as design (its control grid) and its degrees of freedom
+        "control-grid-of-one-point": lambda tmp: dl.solve(
+            isolator_problem().replace(model=Oscillator(actuated=True)),
+            "conventional",
+            11,
+            formulation_options={"control_points": 1},
+        ),
+        "overconstrained-conventional": lambda tmp: dl.solve(
+            isolator_problem().replace(design=isolator_problem().design[:1], cost=None, final_state=([0.0], [0.0])),
+            "conventional",
+            11,
+        ),
+    }
+)

@@ -169,8 +169,8 @@ def test_free_initial_state_is_found_by_the_nested_formulation():
     problem = double_integrator_problem().replace(
         initial_state=None, final_state=([1.0], [0.0]), boundary_conditions=[]
     )
-    from dynopt_lite.problem import BoundaryCondition
     from dynopt_lite import xp
+    from dynopt_lite.problem import BoundaryCondition
 
     problem = problem.replace(
         boundary_conditions=[BoundaryCondition("start", lambda q0, v0, qT, vT, p: xp.concat([q0[0], v0[0]]), 2)]

@@ -73,6 +73,7 @@ from .nodal import NodalFunctions
 from .recursion import newton_steps_needed, symbolic_recursion
 from .sensitivity import (
     GRADIENT_METHODS,
+    NewmarkConvergenceError,
     NewmarkResponse,
     adjoint_variables,
     control_partials,
@@ -421,22 +422,40 @@ class Conventional(Transcription):
         return z
 
     def shooting_diagnosis(self, z) -> str:
-        """Why a start may not simulate, in words: the largest real eigenvalue of the open-loop
-        linearization at t = 0 (forces held, :func:`dynopt_lite.simulation.growth_rates`) and the
-        factor exp(rate T) by which single shooting amplifies an error over the horizon."""
+        """Why the response at z may not simulate, in words: how far Newmark's recursion gets (the
+        longest grid prefix that simulates, by bisection), the largest displacement reached there,
+        and the largest real eigenvalue of the open-loop linearization along it (forces held,
+        :func:`dynopt_lite.simulation.growth_rates`) with the factor exp(rate T) by which single
+        shooting amplifies an error over the horizon."""
         from ..simulation import growth_rates
 
-        q0, qd0 = (np.asarray(v, dtype=float) for v in self.initial_state_of(np.asarray(z, dtype=float)))
-        u0 = self.nodal_forces(np.asarray(z, dtype=float))
-        rate = float(
-            growth_rates(self.problem, self.design_of(z), self.t[:1], q0, qd0, None if u0 is None else u0[:, :1])[0]
-        )
+        z = np.asarray(z, dtype=float)
+        q0, qd0 = (np.asarray(v, dtype=float) for v in self.initial_state_of(z))
+        u, p = self.nodal_forces(z), self.problem.parameters(self.design_of(z))
+
+        def prefix(k):
+            forces = None if u is None else u[:, :k]
+            args = (self.beta, self.gamma, self.newton_tol, self.newton_max_iter)
+            return integrate_newmark(self.problem.model, self.t[:k], q0, qd0, forces, p, *args)
+
+        good, bad, response = 1, self.nodes, None
+        while bad - good > 1:
+            middle = (good + bad) // 2
+            try:
+                response, good = prefix(middle), middle
+            except NewmarkConvergenceError:
+                bad = middle
+        if response is None:
+            return "the recursion fails in its first step"
+        rates = growth_rates(self.problem, self.design_of(z), response.t, response.q, response.qd, response.u)
+        rate = float(np.nanmax(rates)) if np.any(np.isfinite(rates)) else float("nan")
+        reached = f"the recursion reaches t = {response.t[-1]:.3g} s with max |q| = {np.max(np.abs(response.q)):.3g}"
         if not np.isfinite(rate) or rate <= 0:
-            return f"the open-loop linearization at t = 0 has no growing mode (largest real eigenvalue {rate:.3g} 1/s)"
+            return f"{reached}; no growing open-loop mode along it"
         return (
-            f"single shooting replays the starting forces open loop: the linearization at t = 0 grows "
-            f"at {rate:.3g} 1/s, so an error is amplified by about exp({rate:.3g} 1/s x {self.T:.3g} s) = "
-            f"{np.exp(rate * self.T):.2g} over the horizon"
+            f"single shooting replays the starting forces open loop: {reached}; the open-loop "
+            f"linearization along it grows at up to {rate:.3g} 1/s, an amplification of errors by "
+            f"about exp({rate:.3g} 1/s x {self.T:.3g} s) = {np.exp(rate * self.T):.2g} over the horizon"
         )
 
     # -- gradients (Section 4.2) ---------------------------------------------------------------
