@@ -111,15 +111,17 @@ def test_sensitivities_of_a_free_initial_state_and_forces_match_central_differen
 def test_symbolic_recursion_derivatives_match_the_dsa(make_problem):
     """The CasADi path (the recursion in SX, differentiated by AD) against the SciPy path's DSA."""
     conv = Conventional(make_problem(), 31, control_points=9)
+    assert conv.symbol_type is ca.MX  # control values: the steps as calls, not inlined
     z = varied_start(conv, seed=2)
-    z_sym = ca.SX.sym("z", conv.nz)
-    f_sym, g_sym = conv.symbolic(z_sym, conv.newton_steps())
-    evaluate = ca.Function("fg", [z_sym], [f_sym, g_sym, ca.jacobian(ca.vertcat(f_sym, g_sym), z_sym)])
-    f, g, J = (np.array(v) for v in evaluate(z))
     cost, constraints, cost_gradient, jacobian = conv.gradients(z, "direct")
-    assert abs(f.item() - cost) <= 1e-9 * max(1.0, abs(cost))
-    np.testing.assert_allclose(np.ravel(g), constraints, atol=1e-9)
-    assert relative_error(J, np.vstack([cost_gradient, jacobian])) <= 1e-8
+    for symbol in (ca.SX, ca.MX):
+        z_sym = symbol.sym("z", conv.nz)
+        f_sym, g_sym = conv.symbolic(z_sym, conv.newton_steps())
+        evaluate = ca.Function("fg", [z_sym], [f_sym, g_sym, ca.jacobian(ca.vertcat(f_sym, g_sym), z_sym)])
+        f, g, J = (np.array(v) for v in evaluate(z))
+        assert abs(f.item() - cost) <= 1e-9 * max(1.0, abs(cost)), symbol
+        np.testing.assert_allclose(np.ravel(g), constraints, atol=1e-9)
+        assert relative_error(J, np.vstack([cost_gradient, jacobian])) <= 1e-8, symbol
 
 
 # -- the same discrete problem: nested against simultaneous Newmark ---------------------------------

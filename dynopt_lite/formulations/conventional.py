@@ -551,12 +551,35 @@ class Conventional(Transcription):
             return self.newton_steps_setting
         return newton_steps_needed(self.problem, self.t, self.functions.fixed_forces())
 
+    @property
+    def symbol_type(self):
+        """The CasADi symbol of the CasADi path: SX (the recursion inlined, an expression graph that
+        AD differentiates fast) for a design alone; MX (each step a call of a small SX Function) with
+        control values or a free initial state, whose many variables would make the inlined graph's
+        dense Jacobian and Hessian grow with their number times the grid."""
+        return ca.MX if self.n_theta > self.nb else ca.SX
+
     def symbolic(self, z, newton_steps: int):
-        """(cost, g) as CasADi SX of the decision vector z (SX): the functions of the recursion's
-        node values, Newmark built step by step with ``newton_steps`` Newton steps per step."""
+        """(cost, g) as CasADi expressions of the decision vector z (SX or MX): the functions of the
+        recursion's node values, Newmark built step by step with ``newton_steps`` Newton steps per
+        step. On MX the functions of the nodal values are one SX Function called on them."""
         self._symbolic = (None, None, newton_steps)
+        if isinstance(z, ca.MX):
+            q, qd, qdd, u = self._symbolic_node_values(z)
+            blocks = self.layout.blocks
+            w = [ca.vec(q), ca.vec(qd), ca.vec(qdd)] + ([ca.vec(u)] if self.nu else [])
+            w.append(z[blocks["design"].slice])
+            if self.has_peak:
+                w.append(z[blocks["peak"].slice])
+            return self._nodal_function()(ca.vertcat(*w))
         cost_terms, g = self.evaluate(z)
         return ca.sum1(cost_terms), g
+
+    def _nodal_function(self) -> ca.Function:
+        """(cost, g) of the nodal values w as one SX Function."""
+        w = ca.SX.sym("w", self.functions.layout.size)
+        cost_terms, g = self.functions.evaluate(w)
+        return ca.Function("nodal_functions", [w], [ca.sum1(cost_terms), g])
 
     def _symbolic_node_values(self, z):
         """The recursion's node values at the symbolic z, built once per z."""

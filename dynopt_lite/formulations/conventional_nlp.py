@@ -7,7 +7,9 @@ derivative engine on the SciPy path is :class:`DesignSensitivity` (values by one
 first derivatives by direct differentiation or the adjoint method; no exact Hessian:
 ``exact_hessian = False``), beside the compiled and complex-step engines of the simultaneous
 formulations (:data:`dynopt_lite.nlp.DERIVATIVES`); on the CasADi path :meth:`ConventionalNLP.casadi_problem`
-builds the Newmark recursion symbolically. The model parameters are fixed numbers here: no NLP parameters.
+builds the Newmark recursion symbolically (SX, or MX with forces or a free initial state:
+:attr:`~dynopt_lite.formulations.conventional.Conventional.symbol_type`). The model parameters are
+fixed numbers here: no NLP parameters.
 """
 
 from __future__ import annotations
@@ -88,11 +90,11 @@ class ConventionalNLP:
 
     # -- CasADi path ------------------------------------------------------------------------------
     def casadi_problem(self):
-        """Symbolic scaled problem (y, f, g): the Newmark recursion in CasADi SX."""
+        """Symbolic scaled problem (y, f, g): the Newmark recursion in CasADi SX or MX."""
         conv = self.transcription
         steps = conv.newton_steps()
         conv.path_stats = {"newton_steps": steps}
-        y = ca.SX.sym("y", self.n_z)
+        y = conv.symbol_type.sym("y", self.n_z)
         f, g = conv.symbolic(y * ca.DM(self.s_z), steps)
         return y, self.s_f * f, g * ca.DM(self.s_g)
 

@@ -45,20 +45,23 @@ def symbolic_recursion(
     design_start: int = 0,
     initial_state=None,
 ):
-    """(q, qd, qdd, u) blocks (n, K) of the recursion on the uniform grid ``t`` at the SX decision
-    vector ``z`` (the design its entries from ``design_start``), from ``initial_state`` (a pair of
-    SX (n, 1) expressions of z; default the problem's given one); step ``h``, s. ``forces``: (nu, K)
-    numbers or an SX expression of z (the control values), or None."""
+    """(q, qd, qdd, u) blocks (n, K) of the recursion on the uniform grid ``t`` at the decision
+    vector ``z`` (SX, or MX: then the steps are calls of SX Functions, not inlined), the design its
+    entries from ``design_start``, from ``initial_state`` (a pair of (n, 1) expressions of z;
+    default the problem's given one); step ``h``, s. ``forces``: (nu, K) numbers or an expression of
+    z (the control values), or None."""
     model, n, nb = problem.model, problem.model.n, len(problem.design)
     u = forces
     z_local = ca.SX.sym("z", nz)
     p = problem.parameters([z_local[design_start + i] for i in range(nb)])
     if initial_state is None:
-        initial_state = (ca.SX(ca.DM(np.asarray(v, dtype=float))) for v in problem.initial_state)
+        initial_state = (ca.DM(np.asarray(v, dtype=float)) for v in problem.initial_state)
     q0, qd0 = initial_state
     u_local = ca.SX.sym("u", u.shape[0]) if u is not None else None
     u_in = [u_local] if u is not None else []
-    u_at = (lambda k: [ca.SX(u[:, k])]) if u is not None else (lambda k: [])  # noqa: E731
+    if u is not None and not xp.is_symbolic(u):
+        u = ca.DM(np.asarray(u, dtype=float))
+    u_at = (lambda k: [u[:, k]]) if u is not None else (lambda k: [])  # noqa: E731
     q_k, qd_k, qdd_k, a = (ca.SX.sym(s, n) for s in ("q_k", "qd_k", "qdd_k", "a"))
     a0 = ca.Function("qdd0", [q_k, qd_k, z_local, *u_in], [model.forward_dynamics(t[:1], q_k, qd_k, u_local, p)])
     qs, qds, qdds = [q0], [qd0], [a0(q0, qd0, z, *u_at(0))]
@@ -77,5 +80,4 @@ def symbolic_recursion(
         qs.append(q_new)
         qds.append(qd_new)
         qdds.append(a_new)
-    forces = ca.SX(u) if u is not None else None
-    return ca.horzcat(*qs), ca.horzcat(*qds), ca.horzcat(*qdds), forces
+    return ca.horzcat(*qs), ca.horzcat(*qds), ca.horzcat(*qdds), u

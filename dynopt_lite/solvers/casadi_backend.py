@@ -243,7 +243,7 @@ class _SqpRecorder(ca.Callback):
     def __init__(self, problem):
         ca.Callback.__init__(self)
         y, f, g = problem["x"], problem["f"], problem["g"]
-        lam_g = ca.SX.sym("lam_g", g.numel())
+        lam_g = type(y).sym("lam_g", g.numel())  # SX or MX, as the problem's
         inputs = [y, lam_g] + ([problem["p"]] if "p" in problem else [])
         self._gradient = ca.Function("grad_lagrangian", inputs, [ca.gradient(f + ca.dot(lam_g, g), y)])
         self._sizes = {
