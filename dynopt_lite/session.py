@@ -106,7 +106,7 @@ class Session:
         if hold:
             options["unknowns"] = self._hold(transcription, z0, hold)
         self.nlp = transcription.make_nlp(z0, scaling, parameters=tuple(parameters))
-        merged = {**entry.solver_defaults(backend, solver), **options}
+        merged = {**transcription.built_solver_defaults(backend, solver), **options}
         self.solver_instance = solver_type(merged, verbose=verbose)
         self.built = self.solver_instance.build(self.nlp)
         self.build_time = time.perf_counter() - start

@@ -205,6 +205,11 @@ class Transcription:
             return None
         return cls(problem, solution.nodes, **solution.formulation_options).interpolant(solution.z)
 
+    def built_solver_defaults(self, backend: str, solver: str) -> dict:
+        """Solver option defaults of this formulation built on its problem and grid (the entry's
+        :meth:`solver_defaults`, unless a formulation's build asks for more)."""
+        return self.solver_defaults(backend, solver)
+
     def make_nlp(self, z0, scaling: bool = True, parameters=()):
         """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve, with the model
         parameters ``parameters`` kept symbolic (NLP parameters)."""

@@ -92,6 +92,10 @@ SQP_QP_DEFAULTS = {
 }
 #: SLSQP defaults: the few variables allow a tight tolerance
 SLSQP_DEFAULTS = {"maxiter": 500, "ftol": 1e-12}
+#: IPOPT on the MX path (forces or a free initial state as variables): the exact Hessian of the
+#: dense nested Lagrangian through every step of the recursion costs memory and time that grow with
+#: the variables times the grid; a limited-memory (L-BFGS) Hessian needs first derivatives only
+MX_IPOPT_DEFAULTS = {"ipopt.hessian_approximation": "limited-memory"}
 #: the solver defaults of this formulation, by (backend, solver)
 SOLVER_DEFAULTS = {("casadi", "sqpmethod"): SQP_QP_DEFAULTS, ("scipy", "slsqp"): SLSQP_DEFAULTS}
 
@@ -267,6 +271,14 @@ class Conventional(Transcription):
         """sqpmethod: the QP solver ipqp (:data:`SQP_QP_DEFAULTS`); SLSQP: :data:`SLSQP_DEFAULTS`."""
         defaults = SOLVER_DEFAULTS.get((backend, solver), {})
         return {key: dict(value) if isinstance(value, dict) else value for key, value in defaults.items()}
+
+    def built_solver_defaults(self, backend: str, solver: str) -> dict:
+        """:meth:`solver_defaults`, and on the MX path (:attr:`symbol_type`) IPOPT with a
+        limited-memory Hessian (:data:`MX_IPOPT_DEFAULTS`)."""
+        defaults = self.solver_defaults(backend, solver)
+        if self.symbol_type is ca.MX and (backend, solver) == ("casadi", "ipopt"):
+            defaults.update(MX_IPOPT_DEFAULTS)
+        return defaults
 
     @classmethod
     def grid_size(cls, problem, nodes: int, **options) -> float:
