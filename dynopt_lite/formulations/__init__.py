@@ -2,7 +2,7 @@
 
 | name         | module        | report section | variables                         | order (q at nodes) |
 |--------------|---------------|----------------|-----------------------------------|--------------------|
-| conventional | conventional  | 4              | design only (Newmark inside)      | 2                  |
+| conventional | conventional  | 4              | design, forces, free start (Newmark inside) | 2        |
 | tr           | tr            | 5.1            | q, qd at nodes                    | 2                  |
 | hs           | hs            | 5.2            | q, qd at nodes and midpoints      | 4                  |
 | cd           | cd            | 6.1            | q at nodes (+ 2 fictitious)       | 2                  |
@@ -109,7 +109,7 @@ def option_names(name: str) -> tuple[str, ...]:
 
 def applicable_formulations(problem) -> list[str]:
     """The formulations that can solve ``problem`` (all seven, without the conventional one when the
-    problem has no design variables: it optimizes design variables only)."""
+    problem has nothing it can optimize: no design variable, no force and a given initial state)."""
     return [f for f in FORMULATIONS if formulation_entry(f).applies_to(problem)]
 
 

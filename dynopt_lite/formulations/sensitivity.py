@@ -36,6 +36,11 @@ psi(b) = G(y_0..y_N, b) of the nodal response (the cost and every constraint of 
   with P the predictor map of (D2), and at k = 0: S_0 = R_qdd,0. Then
   dpsi/db = G_b - sum_k R_b,k^T lambda_k: one recursion with one column per function.
 
+Forces as design variables (the conventional formulation's control values c, forces u_k = sum_j W_kj c_j
+at the nodes) enter (D1) and (A1)-(A2) through R_c = R_u W (:func:`control_partials`) in place of R_b; a
+free initial state enters through the start of the recursion: (dq_0, dqd_0) the identity columns in
+(D1), and its adjoint the loads (A2) passes back to node 0 (:func:`adjoint_variables`).
+
 The direct method costs a recursion per design variable, the adjoint method one per function; both
 reuse the same factorizable matrices S_k. The lessons' helpers :func:`newmark_response` (the response
 of a design) and :func:`design_gradients` (the conventional formulation's gradients by either method
