@@ -147,8 +147,6 @@ def test_solve_gait_json_and_speed(capsys):
         (["solve", "gait", "-f", "tr", "--speed", "inf"], ["--speed", "finite", "m/s"]),
         (["solve", "gait", "-f", "tr", "--speed", "-1.2"], ["--speed", "from 0.5 to 2 m/s"]),
         (["solve", "gait", "-f", "tr", "--speed", "2.5"], ["--speed", "from 0.5 to 2 m/s", "'2.5'"]),
-        (["solve", "arm", "-f", "conventional"], ["conventional", "design variables", "'arm'"]),
-        (["compare", "gait", "--formulations", "tr,conventional"], ["conventional", "'gait'"]),
     ],
 )
 def test_usage_errors(capsys, argv, fragments):

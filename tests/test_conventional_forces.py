@@ -203,3 +203,26 @@ def test_a_control_grid_of_fewer_than_two_points_is_refused():
         Conventional(double_integrator_problem(), 21, control_points=1)
     with pytest.raises(TypeError, match="control_points"):
         Conventional(double_integrator_problem(), 21, control_points=2.5)
+
+
+# -- the human models: the conventional formulation applies and its row says what happened -----------
+def test_the_conventional_formulation_applies_to_the_arm_and_the_gait():
+    from dynopt_lite.examples.arm import lifting_problem
+    from dynopt_lite.examples.gait import step_problem
+    from dynopt_lite.formulations import applicable_formulations
+
+    assert "conventional" in applicable_formulations(lifting_problem())
+    assert "conventional" in applicable_formulations(step_problem())
+    gait = Conventional(step_problem(), 11)
+    assert gait.free_initial_state and gait.nz == gait.nu * 11 + 2 * gait.n
+
+
+def test_a_failed_nested_row_on_the_arm_diagnoses_the_instability():
+    """From the minimum-jerk guess on 11 points the replay of the starting torques leaves the motion:
+    the row is a real attempt whose message names how far the recursion got and the growth rate."""
+    from dynopt_lite.compare import solve_row
+
+    row, solution = solve_row("arm", "conventional", "scipy", nodes=11)
+    assert row["formulation"] == "conventional"
+    if not row["success"]:
+        assert "grows at up to" in row["message"] and "1/s" in row["message"], row["message"]

@@ -118,7 +118,6 @@ def test_the_example_is_listed_and_its_options_checked(cartpole, capsys):
     for argv, fragment in [
         (["solve", "cartpole", "-f", "hs", "--pole-length", "3"], "from 0.2 to 1 m"),
         (["solve", "suspension", "-f", "cd", "--pole-length", "0.5"], "only to problem 'cartpole'"),
-        (["solve", "cartpole", "-f", "conventional"], "does not apply"),
     ]:
         code, out, err = run(capsys, *argv)
         assert code == 2 and out == "" and fragment in err, err
