@@ -158,17 +158,14 @@ class Session:
         except EvaluationError as err:
             raw = RawResult(y0, False, err.status, str(err), 0)
         solve_time = time.perf_counter() - start
-        solution = solution_of(
-            transcription.problem,
-            transcription,
-            nlp,
-            raw,
-            self.backend,
-            self.solver,
-            build_time,
-            solve_time,
-            self.formulation_options,
-        )
+        arguments = (self.backend, self.solver, build_time, solve_time, self.formulation_options)
+        try:
+            solution = solution_of(transcription.problem, transcription, nlp, raw, *arguments)
+        except EvaluationError as err:  # the solver's last point cannot be evaluated: report the start
+            raw = RawResult(
+                y0, False, err.status, f"the solver's last point cannot be evaluated: {err}", raw.iterations
+            )
+            solution = solution_of(transcription.problem, transcription, nlp, raw, *arguments)
         if self.solver_instance.kind == "square":
             # a square system is solved when Newton's relative residual is at round-off, whatever
             # the absolute size of rows with 1/h^2 factors

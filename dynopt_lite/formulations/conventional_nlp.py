@@ -86,7 +86,7 @@ class ConventionalNLP:
         try:
             return self.transcription.values(z)
         except NewmarkConvergenceError as err:
-            raise RuntimeError(f"conventional: the design does not simulate: {err}") from None
+            raise NewmarkConvergenceError(f"conventional: the point does not simulate: {err}") from None
 
     # -- CasADi path ------------------------------------------------------------------------------
     def casadi_problem(self):
