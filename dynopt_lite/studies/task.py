@@ -205,7 +205,7 @@ def point_problem(point: Point):
     example = get_example(point.problem)
     problem = example.build(**point.parameters)
     guess = None
-    if example.initial_guess is not None and formulation_entry(point.formulation).trajectory_guess:
+    if example.initial_guess is not None and formulation_entry(point.formulation).takes_trajectory(problem):
         guess = example.initial_guess(problem)
     return perturbed_start(problem, guess, point.start)
 
@@ -220,7 +220,8 @@ def warm_start(problem, previous) -> dict:
     IPOPT's small barrier parameter)."""
 
     old, new = float(previous.problem.horizon), float(problem.horizon)
-    if np.isclose(old, new, rtol=1e-12, atol=0.0) or not formulation_entry(previous.formulation).trajectory_guess:
+    takes_trajectory = formulation_entry(previous.formulation).takes_trajectory(problem)
+    if np.isclose(old, new, rtol=1e-12, atol=0.0) or not takes_trajectory:
         return {"initial_guess": previous}
     ratio = old / new
 
