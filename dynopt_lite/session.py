@@ -107,7 +107,7 @@ class Session:
         if hold:
             options["unknowns"] = self._hold(transcription, z0, hold)
         self.nlp = transcription.make_nlp(z0, scaling, parameters=tuple(parameters))
-        merged = {**entry.solver_defaults(backend, solver), **options}
+        merged = {**transcription.built_solver_defaults(backend, solver), **options}
         self.solver_instance = solver_type(merged, verbose=verbose)
         self.built = self.solver_instance.build(self.nlp)
         self.build_time = time.perf_counter() - start
@@ -159,17 +159,14 @@ class Session:
         except EvaluationError as err:
             raw = RawResult(y0, False, err.status, str(err), 0)
         solve_time = time.perf_counter() - start
-        solution = solution_of(
-            transcription.problem,
-            transcription,
-            nlp,
-            raw,
-            self.backend,
-            self.solver,
-            build_time,
-            solve_time,
-            self.formulation_options,
-        )
+        arguments = (self.backend, self.solver, build_time, solve_time, self.formulation_options)
+        try:
+            solution = solution_of(transcription.problem, transcription, nlp, raw, *arguments)
+        except EvaluationError as err:  # the solver's last point cannot be evaluated: report the start
+            raw = RawResult(
+                y0, False, err.status, f"the solver's last point cannot be evaluated: {err}", raw.iterations
+            )
+            solution = solution_of(transcription.problem, transcription, nlp, raw, *arguments)
         if self.solver_instance.kind == "square":
             # a square system is solved when Newton's relative residual is at round-off, whatever
             # the absolute size of rows with 1/h^2 factors

@@ -192,6 +192,11 @@ class Transcription:
         return True
 
     @classmethod
+    def takes_trajectory(cls, problem) -> bool:
+        """A trajectory (``initial_guess``) can start this formulation on ``problem``."""
+        return cls.trajectory_guess
+
+    @classmethod
     def solver_defaults(cls, backend: str, solver: str) -> dict:
         """Solver option defaults of this formulation (none: the backends' own)."""
         return {}
@@ -217,6 +222,11 @@ class Transcription:
         """:meth:`interpolant`, with the first-order states attached when the model has them
         (:func:`.first_order.with_states`): what a Solution holds."""
         return first_order.with_states(self, z, self.interpolant(z))
+
+    def built_solver_defaults(self, backend: str, solver: str) -> dict:
+        """Solver option defaults of this formulation built on its problem and grid (the entry's
+        :meth:`solver_defaults`, unless a formulation's build asks for more)."""
+        return self.solver_defaults(backend, solver)
 
     def make_nlp(self, z0, scaling: bool = True, parameters=()):
         """The scaled NLP (:class:`dynopt_lite.nlp.NLP`) the backends solve, with the model

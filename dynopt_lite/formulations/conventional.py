@@ -1,6 +1,7 @@
-"""Conventional (nested) formulation: only the design is optimized (Wang & Arora, Section 4).
+"""Conventional (nested) formulation: the state is integrated, the rest optimized (Wang & Arora, Section 4).
 
-Section 4.1: the state is an implicit function of the design b. The formulation is a
+Section 4.1: the state is an implicit function of the variables theta = (forces' control values c,
+free initial state x_0, design b). The formulation is a
 :class:`~dynopt_lite.formulations.base.Transcription` like the simultaneous ones, with no trajectory
 blocks and no defect rows: its node values are the expressions of Newmark's recursion (Eq. 2.1.2
 integrated by :mod:`dynopt_lite.formulations.sensitivity`, relations (N1)-(N3); average acceleration
@@ -8,24 +9,40 @@ beta = 1/4, gamma = 1/2 by default) on the grid of ``nodes`` (uniform, or the gi
 recursion steps h_k = t_{k+1} - t_k, second order in max h_k), and the problem's
 functions are evaluated at the grid points exactly as in the simultaneous formulations:
 
-    find      b (nb), and beta (1, only with a peak cost; not Newmark's beta)
+    find      c (nu M), x_0 (2 n, only without a given initial state), b (nb), and beta (1, only
+              with a peak cost; not Newmark's beta)
     minimize  psi_0 = integral (trapezoidal at the nodes) + terminal + beta
-    subject   boundary conditions on the integrated end states (the fixed initial state is not a
-              constraint: the integration imposes it), design constraints (Eq. 2.2.2), point-wise
-              constraints at every grid point (Eq. 2.2.3-2.2.8), -beta <= r(t_j) <= beta (min-max)
+    subject   force bounds on c, boundary conditions on the integrated end states (a given initial
+              state is not a constraint: the integration imposes it), design constraints
+              (Eq. 2.2.2), point-wise constraints at every grid point (Eq. 2.2.3-2.2.8),
+              -beta <= r(t_j) <= beta (min-max)
+
+Forces as design (the report's motion prediction, Section 2.1: the forces "will also need to be
+discretized and treated as optimization variables"): u(t) is piecewise linear on a control grid of M
+points (:mod:`~dynopt_lite.formulations.control_grid`; option ``control_points``, default None: the
+transcription grid itself, M = K, where the control values are the nodal forces of the simultaneous
+formulations and both pose the same discrete problem). A problem without ``initial_state`` (a
+periodic gait) has the initial state x_0 = (q_0, qd_0) as variables: single shooting.
 
 Section 4.2: gradients of every function by design sensitivity analysis of the discrete Newmark
-recursion, ``gradient="direct"`` (one recursion per design variable) or ``"adjoint"`` (one per
-function); ``"auto"`` (default) picks the one with fewer recursions. Point-wise constraints make the
-number of functions m = 1 + n_g grow with the grid, so "auto" means "direct" unless nb > m. The
-partial derivatives G_w of the functions in the nodal values come from
-:class:`~dynopt_lite.formulations.nodal.NodalFunctions` (coloured complex steps).
+recursion, ``gradient="direct"`` (one recursion per variable of theta) or ``"adjoint"`` (one per
+function); ``"auto"`` (default) picks the one with fewer recursions. The control values enter the
+residual through R_c = R_u W (:func:`~.sensitivity.control_partials`), the initial state through the
+start of the recursion (identity sensitivities; its adjoint is the load the recursion passes back to
+node 0). The partial derivatives G_w of the functions in the nodal values (forces included) come
+from :class:`~dynopt_lite.formulations.nodal.NodalFunctions` (coloured complex steps).
 
-Decision vector z: design b (nb) | beta (1, with a peak cost; ``stats["peak_index"] = nb``).
+Decision vector z (blocks in this order): controls c (nu, M) | initial_state x_0 (2 n, without a
+given initial state) | design b (nb) | peak beta (1, with a peak cost; ``stats["peak_index"]``).
 The constraint Jacobian dg/dz is dense (n_g x nz; ``stats["jac_nnz"]`` counts all its entries).
 Constraint vector g: as in formulations/base.py without the formulation defects (and without the
-initial-state group). Forces u, if the model has any, stay fixed at ``problem.force_start``: the
-report's conventional formulation optimizes design variables only (Section 2.1).
+initial-state group). A problem whose equality rows outnumber the variables z is refused before any
+solve (:meth:`Conventional.make_nlp`).
+
+Conditioning. Single shooting carries every perturbation of theta through the whole horizon: on an
+open-loop unstable system (the arm: real eigenvalues near 20 1/s) the sensitivities of the final
+state to the early forces grow like exp(20 T), and the nested NLP is ill-conditioned where the
+simultaneous one is not (lesson 12 shows what happens).
 
 Node values: a numeric z gives the converged numeric Newmark response (one integration, cached on the
 last few z); a CasADi z gives the recursion built symbolically (:mod:`~.recursion`, ``newton_steps``
@@ -51,14 +68,17 @@ from ..problem import Problem
 from ..validation import check_choice, check_finite_scalar
 from . import first_order
 from .base import Transcription
+from .control_grid import check_control_points, control_times, interpolation_matrix
 from .conventional_nlp import ConventionalNLP
 from .interpolation import cubic_hermite
 from .nodal import NodalFunctions
 from .recursion import newton_steps_needed, symbolic_recursion
 from .sensitivity import (
     GRADIENT_METHODS,
+    NewmarkConvergenceError,
     NewmarkResponse,
-    adjoint_gradients,
+    adjoint_variables,
+    control_partials,
     design_gradients,
     direct_sensitivities,
     integrate_newmark,
@@ -74,6 +94,10 @@ SQP_QP_DEFAULTS = {
 }
 #: SLSQP defaults: the few variables allow a tight tolerance
 SLSQP_DEFAULTS = {"maxiter": 500, "ftol": 1e-12}
+#: IPOPT on the MX path (forces or a free initial state as variables): the exact Hessian of the
+#: dense nested Lagrangian through every step of the recursion costs memory and time that grow with
+#: the variables times the grid; a limited-memory (L-BFGS) Hessian needs first derivatives only
+MX_IPOPT_DEFAULTS = {"ipopt.hessian_approximation": "limited-memory"}
 #: the solver defaults of this formulation, by (backend, solver)
 SOLVER_DEFAULTS = {("casadi", "sqpmethod"): SQP_QP_DEFAULTS, ("scipy", "slsqp"): SLSQP_DEFAULTS}
 
@@ -82,13 +106,14 @@ __all__ = ["Conventional", "ConventionalNLP", "design_gradients", "newmark_respo
 
 class Conventional(Transcription):
     """The nested problem on a grid, and the formulation's registry entry (see
-    :mod:`dynopt_lite.formulations`): values and gradients of the cost and constraints in z = (b, beta).
+    :mod:`dynopt_lite.formulations`): values and gradients of the cost and constraints in
+    z = (c, x_0, b, beta).
 
     Parameters
     ----------
     problem : Problem
-        Needs ``initial_state`` and, for solving, at least one design variable (``nb = 0`` still
-        simulates).
+        Needs at least one variable for solving: a design variable, a force, or a free initial
+        state (a problem without any still simulates).
     nodes : int or array
         Grid points N + 1, or the node times (s).
     gradient : {"auto", "direct", "adjoint"}
@@ -100,13 +125,18 @@ class Conventional(Transcription):
         :func:`~dynopt_lite.formulations.sensitivity.integrate_newmark`).
     newton_steps : "auto" or int
         Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
+    control_points : int >= 2 or None
+        Points M of the forces' control grid (uniform in time; piecewise linear forces). None
+        (default): the transcription grid, M = ``nodes`` (the forces' nodal values are the
+        variables, as in the simultaneous formulations).
     """
 
     name = "conventional"
     order = 2
     #: no exact Lagrangian Hessian on the SciPy path (the DSA gives first derivatives)
     exact_hessian = False
-    #: only a design starts it: every evaluation simulates, so a trajectory has no place
+    #: in general only a design starts it (a trajectory starts its forces and free initial state:
+    #: :meth:`takes_trajectory`)
     trajectory_guess = False
     #: the state is the recursion's expression, not a variable: no defects, no square system
     simultaneous = False
@@ -128,15 +158,11 @@ class Conventional(Transcription):
         newton_tol: float = 1e-12,
         newton_max_iter: int = 25,
         newton_steps="auto",
+        control_points: int | None = None,
     ):
         if not isinstance(problem, Problem):
             raise TypeError(f"problem must be a dynopt_lite Problem; got {type(problem).__name__}")
         first_order.refuse(self.name, problem)
-        if problem.initial_state is None:
-            raise ValueError(
-                f"the conventional formulation integrates from problem.initial_state, but "
-                f"problem {problem.name!r} has none; give initial_state=(q0, qd0)"
-            )
         self.gradient = check_choice("gradient", gradient, GRADIENT_METHODS)
         self.beta = check_finite_scalar("beta (Newmark)", beta, nonnegative=True)
         self.gamma = check_finite_scalar("gamma (Newmark)", gamma, nonnegative=True)
@@ -150,23 +176,34 @@ class Conventional(Transcription):
         if newton_steps != "auto":
             newton_steps = int(check_finite_scalar("newton_steps", newton_steps, positive=True))
         self.newton_steps_setting = newton_steps
-        # the functions of the nodal values: the problem without its initial-state group (the
-        # integration imposes it)
-        self.functions = NodalFunctions(problem.replace(initial_state=None), nodes)
+        self.control_points = check_control_points(control_points)
+        self.free_initial_state = problem.initial_state is None
+        # the functions of the nodal values (forces included): the problem without its initial-state
+        # group (the integration imposes it)
+        self.functions = NodalFunctions(problem.replace(initial_state=None), nodes, forces=True)
         super().__init__(problem, nodes)
         self.nz = self.layout.size
         self.lbz, self.ubz = self.layout.lower(), self.layout.upper()
         self.lbg, self.ubg = self.constraint_bounds()
         self.n_g = self.lbg.size
+        #: variables theta the response depends on: every block before the peak bound
+        self.n_theta = self.layout.blocks["peak"].start if self.has_peak else self.nz
         self._w_jacobian = None
         self._cache = {}
+        self._responses = {}
         self._symbolic = (None, None, None)
         self.counts = {"simulations": 0, "gradients": 0}
         self.path_stats = {}
 
-    # -- the Transcription: no blocks and no defects of its own; node values of the recursion --------
+    # -- the Transcription: no trajectory blocks and no defects; node values of the recursion --------
     def declare(self):
-        """No trajectory blocks: the layout is the design (and beta), added by the base class."""
+        """The control values (forces on the control grid) and a free initial state; the design
+        (and beta) are added by the base class."""
+        self.control_t = control_times(self.t, self.control_points) if self.nu else np.zeros(0)
+        self.W = interpolation_matrix(self.t, self.control_t) if self.nu else np.zeros((self.nodes, 0))
+        self.force_block(self.control_t.size, name="controls")
+        if self.free_initial_state:
+            self.layout.add("initial_state", 2 * self.n, 1)
 
     def defects(self, z, p):
         return []
@@ -184,13 +221,43 @@ class Conventional(Transcription):
         return response.q, response.qd, response.qdd, response.u
 
     def numeric_node_values(self, z):
-        """(q, qd, qdd, u) of the converged Newmark response at the design of z."""
-        response = self.evaluated(z)["response"]
+        """(q, qd, qdd, u) of the converged Newmark response at z."""
+        response = self._response_at(z)
         return response.q, response.qd, response.qdd, response.u
 
+    def nodal_forces(self, z):
+        """u at the grid points (nu, K): C W^T from the control values of z (None without forces)."""
+        if not self.nu:
+            return None
+        C = self.layout.view(z, "controls")
+        return C @ (ca.DM(self.W.T) if xp.is_symbolic(z) else self.W.T)
+
+    def initial_state_of(self, z):
+        """(q_0, qd_0) of z: the problem's given initial state, or the block ``initial_state``."""
+        if not self.free_initial_state:
+            return self.problem.initial_state
+        x0 = self.layout.view(z, "initial_state")
+        return x0[: self.n, 0], x0[self.n :, 0]
+
+    @classmethod
+    def takes_trajectory(cls, problem) -> bool:
+        """A trajectory starts the forces (its u at the control times) and a free initial state (its
+        state at t = 0): problems with forces or without a given initial state."""
+        return bool(problem.model.nu) or problem.initial_state is None
+
     def initial_guess(self, trajectory, design):
-        """z at ``design`` (a trajectory has no place here: see :attr:`trajectory_guess`)."""
-        return self.start(design)
+        """z at ``design``, the control values and a free initial state from ``trajectory`` (a callable
+        t -> (q, qd, qdd, u); None: the problem's ``force_start`` and a zero initial state)."""
+        z = self.start(design, evaluate_peak=False)
+        if trajectory is not None:
+            q, qd, _, u = trajectory(self.control_t if self.nu else self.t[:1])
+            if self.nu and u is not None:
+                block = self.layout.blocks["controls"]
+                z[block.slice] = np.clip(np.ravel(np.asarray(u, dtype=float), order="F"), block.lower, block.upper)
+            if self.free_initial_state:
+                q0, qd0, _, _ = trajectory(self.t[:1])
+                z[self.layout.blocks["initial_state"].slice] = np.concatenate([np.ravel(q0), np.ravel(qd0)])
+        return self._with_peak(z)
 
     def interpolant(self, z):
         """Cubic Hermite through the nodal response (qdd and u linear)."""
@@ -199,14 +266,22 @@ class Conventional(Transcription):
     # -- the registry entry (see dynopt_lite.formulations) -------------------------------------------
     @classmethod
     def applies_to(cls, problem) -> bool:
-        """It optimizes design variables only: problems with at least one."""
-        return bool(problem.design_names)
+        """Problems with something to optimize: a design variable, a force or a free initial state."""
+        return bool(problem.design_names) or cls.takes_trajectory(problem)
 
     @classmethod
     def solver_defaults(cls, backend: str, solver: str) -> dict:
         """sqpmethod: the QP solver ipqp (:data:`SQP_QP_DEFAULTS`); SLSQP: :data:`SLSQP_DEFAULTS`."""
         defaults = SOLVER_DEFAULTS.get((backend, solver), {})
         return {key: dict(value) if isinstance(value, dict) else value for key, value in defaults.items()}
+
+    def built_solver_defaults(self, backend: str, solver: str) -> dict:
+        """:meth:`solver_defaults`, and on the MX path (:attr:`symbol_type`) IPOPT with a
+        limited-memory Hessian (:data:`MX_IPOPT_DEFAULTS`)."""
+        defaults = self.solver_defaults(backend, solver)
+        if self.symbol_type is ca.MX and (backend, solver) == ("casadi", "ipopt"):
+            defaults.update(MX_IPOPT_DEFAULTS)
+        return defaults
 
     @classmethod
     def grid_size(cls, problem, nodes: int, **options) -> float:
@@ -221,28 +296,47 @@ class Conventional(Transcription):
         """The cubic Hermite interpolant of the stored nodal response (the problem is not needed)."""
         return cubic_hermite(solution.t, solution.q, solution.qd, solution.qdd, solution.u)
 
+    def equality_rows(self) -> int:
+        """Constraint rows with equal bounds (boundary conditions, equations among the design)."""
+        return int(np.sum(self.lbg == self.ubg))
+
     def make_nlp(self, z0, scaling: bool = True, parameters=()) -> ConventionalNLP:
-        """The NLP-like object the solvers run on (needs at least one design variable; the model
-        parameters are numbers here, so ``parameters`` must be empty)."""
+        """The NLP-like object the solvers run on. Refused (ValueError) without variables, with NLP
+        ``parameters`` (the model parameters are numbers here), and when the equality rows outnumber
+        the variables (no solver can satisfy them all in general)."""
         if tuple(parameters):
             raise ValueError(
                 "the conventional formulation keeps the model parameters numeric: NLP parameters "
                 f"{tuple(parameters)!r} do not apply; re-solve with a new problem instead"
             )
-        if not self.nb:
+        if not self.n_theta:
             raise ValueError(
-                f"the conventional formulation optimizes design variables only, and problem "
-                f"{self.problem.name!r} has none; use newmark_response to simulate it"
+                f"the conventional formulation optimizes design variables, forces or a free initial "
+                f"state, and problem {self.problem.name!r} has none; use newmark_response to simulate it"
+            )
+        equalities = self.equality_rows()
+        if equalities > self.nz:
+            groups = ", ".join(
+                f"{g.name} ({int(np.sum(g.lower == g.upper))})" for g in self.groups if np.any(g.lower == g.upper)
+            )
+            raise ValueError(
+                f"the conventional formulation of problem {self.problem.name!r} has {equalities} equality "
+                f"rows ({groups}) but only {self.nz} variables (design {self.nb}, control values "
+                f"{self.nu * self.control_t.size}, free initial state {2 * self.n * self.free_initial_state}, "
+                f"peak {int(self.has_peak)}): the problem is overconstrained; give fewer conditions, "
+                "more design variables, or forces on a finer control grid (control_points)"
             )
         return ConventionalNLP(self, z0, scaling)
 
     def solution_stats(self) -> dict:
-        """Simulations and gradient evaluations so far, the Newmark parameters, and the path's
-        setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi path)."""
+        """Simulations and gradient evaluations so far, the Newmark parameters, the control grid's
+        points, and the path's setting (``gradient`` on the SciPy path, ``newton_steps`` on the CasADi
+        path)."""
         return {
             "simulations": self.counts["simulations"],
             "gradient_evaluations": self.counts["gradients"],
             "newmark": {"beta": self.beta, "gamma": self.gamma},
+            "control_points": int(self.control_t.size),
             **self.path_stats,
         }
 
@@ -251,31 +345,48 @@ class Conventional(Transcription):
         return sp.csr_matrix(np.ones((self.n_g, self.nz), dtype=bool)), self.jacobian_blocks()
 
     # -- the numeric response --------------------------------------------------------------------
-    def response(self, design) -> NewmarkResponse:
-        """Newmark response (N1)-(N3) at the design (array nb)."""
+    def design_of(self, z) -> np.ndarray:
+        """The design b (nb) of z."""
+        return np.asarray(z, dtype=float)[self.layout.blocks["design"].slice]
+
+    def response(self, z) -> NewmarkResponse:
+        """Newmark response (N1)-(N3) at z (its control values, initial state and design)."""
         self.counts["simulations"] += 1
-        q0, qd0 = self.problem.initial_state
+        z = np.asarray(z, dtype=float)
+        q0, qd0 = self.initial_state_of(z)
         return integrate_newmark(
             self.problem.model,
             self.t,
             q0,
             qd0,
-            self.functions.fixed_forces(),
-            self.problem.parameters(np.asarray(design, dtype=float)),
+            self.nodal_forces(z),
+            self.problem.parameters(self.design_of(z)),
             self.beta,
             self.gamma,
             self.newton_tol,
             self.newton_max_iter,
         )
 
+    def clear_cache(self) -> None:
+        """Forget the cached responses and evaluations (the next evaluation simulates)."""
+        self._responses.clear()
+        self._cache.clear()
+
     def _response_at(self, z) -> NewmarkResponse:
-        entry = self._cache.get(np.asarray(z, dtype=float).tobytes())
-        return entry["response"] if entry is not None else self.response(np.asarray(z, dtype=float)[: self.nb])
+        """The response at z, cached on the last few theta (beta does not enter it)."""
+        key = np.asarray(z, dtype=float)[: self.n_theta].tobytes()
+        if key not in self._responses:
+            if len(self._responses) > 8:
+                self._responses.clear()
+            self._responses[key] = self.response(z)
+        return self._responses[key]
 
     def _w(self, response, z):
-        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": z[: self.nb]}
+        values = {"q": response.q, "qd": response.qd, "qdd": response.qdd, "design": self.design_of(z)}
+        if self.nu:
+            values["u"] = response.u
         if self.has_peak:
-            values["peak"] = z[self.nb :]
+            values["peak"] = z[self.n_theta :]
         return self.functions.layout.pack(values)
 
     def evaluated(self, z):
@@ -285,7 +396,7 @@ class Conventional(Transcription):
         if key not in self._cache:
             if len(self._cache) > 8:
                 self._cache.clear()
-            response = self.response(z[: self.nb])
+            response = self._response_at(z)
             entry = self._cache[key] = {"response": response, "w": self._w(response, z)}
             cost_terms, g = self.evaluate(z)
             entry.update({"cost": float(np.sum(cost_terms)), "g": np.asarray(g, dtype=float)})
@@ -301,19 +412,66 @@ class Conventional(Transcription):
         entry = self.evaluated(z)
         return entry["cost"], entry["g"]
 
-    def start(self, design=None):
-        """z at a design (default the problem's start, clipped to the bounds); beta = max_j |r(t_j)|."""
+    def start(self, design=None, evaluate_peak: bool = True):
+        """z at a design (default the problem's start, clipped to the bounds), the control values at
+        ``problem.force_start``, a free initial state at zero, and beta = max_j |r(t_j)|."""
         design = self.problem.design_start() if design is None else np.asarray(design, dtype=float)
         if design.shape != (self.nb,):
             raise ValueError(
                 f"the starting design must have {self.nb} entries "
                 f"({', '.join(self.problem.design_names)}); got shape {design.shape}"
             )
-        z = np.concatenate([np.clip(design, self.lbz[: self.nb], self.ubz[: self.nb]), [0.0] * self.has_peak])
+        values = {"design": design}
+        if self.nu:
+            values["controls"] = np.tile(self.problem.force_start[:, None], (1, self.control_t.size))
+        z = np.clip(self.layout.pack(values), self.lbz, self.ubz)
         if self.has_peak:
-            r = self.response(z[: self.nb])
-            z[self.nb] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
+            z[self.n_theta] = 0.0
+        return self._with_peak(z) if evaluate_peak else z
+
+    def _with_peak(self, z):
+        """z with beta = max_j |r(t_j)| on its response (with a peak cost)."""
+        if self.has_peak:
+            r = self._response_at(z)
+            z[self.n_theta] = float(np.max(np.abs(np.asarray(self.problem.cost.peak(r)))))
         return z
+
+    def shooting_diagnosis(self, z) -> str:
+        """Why the response at z may not simulate, in words: how far Newmark's recursion gets (the
+        longest grid prefix that simulates, by bisection), the largest displacement reached there,
+        and the largest real eigenvalue of the open-loop linearization along it (forces held,
+        :func:`dynopt_lite.simulation.growth_rates`) with the factor exp(rate T) by which single
+        shooting amplifies an error over the horizon."""
+        from ..simulation import growth_rates
+
+        z = np.asarray(z, dtype=float)
+        q0, qd0 = (np.asarray(v, dtype=float) for v in self.initial_state_of(z))
+        u, p = self.nodal_forces(z), self.problem.parameters(self.design_of(z))
+
+        def prefix(k):
+            forces = None if u is None else u[:, :k]
+            args = (self.beta, self.gamma, self.newton_tol, self.newton_max_iter)
+            return integrate_newmark(self.problem.model, self.t[:k], q0, qd0, forces, p, *args)
+
+        good, bad, response = 1, self.nodes, None
+        while bad - good > 1:
+            middle = (good + bad) // 2
+            try:
+                response, good = prefix(middle), middle
+            except NewmarkConvergenceError:
+                bad = middle
+        if response is None:
+            return "the recursion fails in its first step"
+        rates = growth_rates(self.problem, self.design_of(z), response.t, response.q, response.qd, response.u)
+        rate = float(np.nanmax(rates)) if np.any(np.isfinite(rates)) else float("nan")
+        reached = f"the recursion reaches t = {response.t[-1]:.3g} s with max |q| = {np.max(np.abs(response.q)):.3g}"
+        if not np.isfinite(rate) or rate <= 0:
+            return f"{reached}; no growing open-loop mode along it"
+        return (
+            f"single shooting replays the starting forces open loop: {reached}; the open-loop "
+            f"linearization along it grows at up to {rate:.3g} 1/s, an amplification of errors by "
+            f"about exp({rate:.3g} 1/s x {self.T:.3g} s) = {np.exp(rate * self.T):.2g} over the horizon"
+        )
 
     # -- gradients (Section 4.2) ---------------------------------------------------------------
     def trace_functions(self):
@@ -340,7 +498,7 @@ class Conventional(Transcription):
     def choose_method(self, method: str) -> str:
         check_choice("gradient", method, GRADIENT_METHODS)
         if method == "auto":
-            return "direct" if self.nb <= 1 + self.n_g else "adjoint"
+            return "direct" if self.n_theta <= 1 + self.n_g else "adjoint"
         return method
 
     def gradients(self, z, method: str = "auto"):
@@ -351,24 +509,53 @@ class Conventional(Transcription):
             entry[method] = self._gradients(entry, method)
         return (entry["cost"], entry["g"]) + entry[method]
 
+    def _theta_partials(self, partials):
+        """R_theta (K, n, n_theta) in the layout's order: control values, initial state (zero: it
+        enters through the start of the recursion), design."""
+        K, n = self.nodes, self.n
+        parts = []
+        if self.nu:
+            parts.append(control_partials(partials, self.W))
+        if self.free_initial_state:
+            parts.append(np.zeros((K, n, 2 * n)))
+        parts.append(partials.b)
+        return partials.with_parameters(np.concatenate(parts, axis=2))
+
     def _gradients(self, entry, method):
         self.counts["gradients"] += 1
         layout, K, n = self.functions.layout, self.nodes, self.n
         G = self._function_jacobian(entry["w"])  # (m, size of w), m = 1 + n_g
         columns = {name: G[:, b.slice] for name, b in layout.blocks.items()}
-        partials = residual_partials(self.problem.model, entry["response"], self.problem.design_names)
+        partials = self._theta_partials(
+            residual_partials(self.problem.model, entry["response"], self.problem.design_names)
+        )
+        blocks = self.layout.blocks
         if method == "direct":
-            dq, dqd, dqdd = direct_sensitivities(partials, self.h, self.beta, self.gamma)
+            dq0 = dqd0 = None
+            if self.free_initial_state:
+                x0 = blocks["initial_state"].slice
+                dq0, dqd0 = np.zeros((n, self.n_theta)), np.zeros((n, self.n_theta))
+                dq0[:, x0] = np.eye(2 * n)[:n]
+                dqd0[:, x0] = np.eye(2 * n)[n:]
+            dq, dqd, dqdd = direct_sensitivities(partials, self.h, self.beta, self.gamma, dq0, dqd0)
             implicit = sum(
-                np.asarray(columns[name] @ d.reshape(K * n, self.nb))
+                np.asarray(columns[name] @ d.reshape(K * n, self.n_theta))
                 for name, d in (("q", dq), ("qd", dqd), ("qdd", dqdd))
             )
         else:
             per_node = [columns[name].T.toarray().reshape(K, n, -1) for name in ("q", "qd", "qdd")]
-            implicit = adjoint_gradients(partials, *per_node, self.h, self.beta, self.gamma)
-        dz = np.hstack(
-            [columns["design"].toarray() + implicit] + ([columns["peak"].toarray()] if self.has_peak else [])
-        )
+            lam, q_pred_bar, qd_pred_bar = adjoint_variables(partials, *per_node, self.h, self.beta, self.gamma)
+            implicit = -np.einsum("knb,knm->mb", partials.b, lam)
+            if self.free_initial_state:
+                x0 = blocks["initial_state"].slice
+                implicit[:, x0] += np.hstack([q_pred_bar[0].T, qd_pred_bar[0].T])
+        dz = np.zeros((G.shape[0], self.nz))
+        dz[:, : self.n_theta] = implicit
+        dz[:, blocks["design"].slice] += columns["design"].toarray()
+        if self.nu:  # the functions' own dependence on the forces: G_u dU/dc, dU/dc = W (x) I_nu
+            dz[:, blocks["controls"].slice] += np.asarray(columns["u"] @ np.kron(self.W, np.eye(self.nu)))
+        if self.has_peak:
+            dz[:, self.n_theta :] = columns["peak"].toarray()
         return dz[0], dz[1:]
 
     # -- the same recursion, symbolically (CasADi path) ---------------------------------------------
@@ -379,12 +566,35 @@ class Conventional(Transcription):
             return self.newton_steps_setting
         return newton_steps_needed(self.problem, self.t, self.functions.fixed_forces())
 
+    @property
+    def symbol_type(self):
+        """The CasADi symbol of the CasADi path: SX (the recursion inlined, an expression graph that
+        AD differentiates fast) for a design alone; MX (each step a call of a small SX Function) with
+        control values or a free initial state, whose many variables would make the inlined graph's
+        dense Jacobian and Hessian grow with their number times the grid."""
+        return ca.MX if self.n_theta > self.nb else ca.SX
+
     def symbolic(self, z, newton_steps: int):
-        """(cost, g) as CasADi SX of the decision vector z (SX): the functions of the recursion's
-        node values, Newmark built step by step with ``newton_steps`` Newton steps per step."""
+        """(cost, g) as CasADi expressions of the decision vector z (SX or MX): the functions of the
+        recursion's node values, Newmark built step by step with ``newton_steps`` Newton steps per
+        step. On MX the functions of the nodal values are one SX Function called on them."""
         self._symbolic = (None, None, newton_steps)
+        if isinstance(z, ca.MX):
+            q, qd, qdd, u = self._symbolic_node_values(z)
+            blocks = self.layout.blocks
+            w = [ca.vec(q), ca.vec(qd), ca.vec(qdd)] + ([ca.vec(u)] if self.nu else [])
+            w.append(z[blocks["design"].slice])
+            if self.has_peak:
+                w.append(z[blocks["peak"].slice])
+            return self._nodal_function()(ca.vertcat(*w))
         cost_terms, g = self.evaluate(z)
         return ca.sum1(cost_terms), g
+
+    def _nodal_function(self) -> ca.Function:
+        """(cost, g) of the nodal values w as one SX Function."""
+        w = ca.SX.sym("w", self.functions.layout.size)
+        cost_terms, g = self.functions.evaluate(w)
+        return ca.Function("nodal_functions", [w], [ca.sum1(cost_terms), g])
 
     def _symbolic_node_values(self, z):
         """The recursion's node values at the symbolic z, built once per z."""
@@ -395,6 +605,19 @@ class Conventional(Transcription):
 
     def _recursion(self, z, newton_steps: int):
         """(q, qd, qdd, u) blocks (n, K) of the symbolic Newmark recursion at the SX z."""
+        initial = None
+        if self.free_initial_state:
+            initial = self.initial_state_of(z)
         return symbolic_recursion(
-            self.problem, self.t, self.h, self.functions.fixed_forces(), self.nz, z, newton_steps, self.beta, self.gamma
+            self.problem,
+            self.t,
+            self.h,
+            self.nodal_forces(z),
+            self.nz,
+            z,
+            newton_steps,
+            self.beta,
+            self.gamma,
+            design_start=self.layout.blocks["design"].start,
+            initial_state=initial,
         )

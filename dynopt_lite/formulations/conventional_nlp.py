@@ -7,7 +7,9 @@ derivative engine on the SciPy path is :class:`DesignSensitivity` (values by one
 first derivatives by direct differentiation or the adjoint method; no exact Hessian:
 ``exact_hessian = False``), beside the compiled and complex-step engines of the simultaneous
 formulations (:data:`dynopt_lite.nlp.DERIVATIVES`); on the CasADi path :meth:`ConventionalNLP.casadi_problem`
-builds the Newmark recursion symbolically. The model parameters are fixed numbers here: no NLP parameters.
+builds the Newmark recursion symbolically (SX, or MX with forces or a free initial state:
+:attr:`~dynopt_lite.formulations.conventional.Conventional.symbol_type`). The model parameters are
+fixed numbers here: no NLP parameters.
 """
 
 from __future__ import annotations
@@ -47,12 +49,17 @@ class ConventionalNLP:
             # the design by its starting magnitudes: the SciPy path's solvers here are quasi-Newton
             # (SLSQP, BFGS), whose first Hessian is the identity in the scaled variables; scaled by
             # its bounds, a unit step is many times the design and SLSQP's path is decided by round-off
-            self.s_z, self.s_g, self.s_f = choose_scaling(
-                self.layout.blocks.values(),
-                self.z0,
-                lambda z: conv.gradients(z, self.method)[2:],
-                by_start=("design",),
-            )
+            try:
+                self.s_z, self.s_g, self.s_f = choose_scaling(
+                    self.layout.blocks.values(),
+                    self.z0,
+                    lambda z: conv.gradients(z, self.method)[2:],
+                    by_start=("design",),
+                )
+            except NewmarkConvergenceError as err:
+                raise NewmarkConvergenceError(
+                    f"conventional: the starting point does not simulate ({conv.shooting_diagnosis(self.z0)}): {err}"
+                ) from None
         self._engine = None
 
     @property
@@ -79,15 +86,15 @@ class ConventionalNLP:
         try:
             return self.transcription.values(z)
         except NewmarkConvergenceError as err:
-            raise RuntimeError(f"conventional: the design does not simulate: {err}") from None
+            raise NewmarkConvergenceError(f"conventional: the point does not simulate: {err}") from None
 
     # -- CasADi path ------------------------------------------------------------------------------
     def casadi_problem(self):
-        """Symbolic scaled problem (y, f, g): the Newmark recursion in CasADi SX."""
+        """Symbolic scaled problem (y, f, g): the Newmark recursion in CasADi SX or MX."""
         conv = self.transcription
         steps = conv.newton_steps()
         conv.path_stats = {"newton_steps": steps}
-        y = ca.SX.sym("y", self.n_z)
+        y = conv.symbol_type.sym("y", self.n_z)
         f, g = conv.symbolic(y * ca.DM(self.s_z), steps)
         return y, self.s_f * f, g * ca.DM(self.s_g)
 
