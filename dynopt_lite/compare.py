@@ -152,11 +152,16 @@ def _settings(
     name: str, formulation: str, solver: str, options: Mapping | None, formulation_options: Mapping | None
 ) -> tuple[dict, dict]:
     """(solver options, formulation options) of one solve: the example's defaults (or
-    :data:`SOLVER_OPTIONS`) with the caller's merged over them."""
+    :data:`SOLVER_OPTIONS`), then the example's options of this formulation's solver, with the
+    caller's merged over them."""
     example = example_of(name)
     base = example.solver_options if example is not None and example.solver_options is not None else SOLVER_OPTIONS
     defaults = example.formulation_options.get(formulation, {}) if example is not None else {}
-    return ({**base.get(solver, {}), **dict(options or {})}, {**defaults, **dict(formulation_options or {})})
+    own = example.formulation_solver_options.get(formulation, {}).get(solver, {}) if example is not None else {}
+    return (
+        {**base.get(solver, {}), **own, **dict(options or {})},
+        {**defaults, **dict(formulation_options or {})},
+    )
 
 
 # -- one solve --------------------------------------------------------------------------------------

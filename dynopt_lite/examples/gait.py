@@ -85,6 +85,11 @@ FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"acceleratio
 #: (see above), the bounds as given reach the same optimum in as many iterations; with those dependent
 #: rows they do not (benchmarks/README.md, "Gait", measures both).
 SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 1e-8}}
+#: Iteration caps of the nested formulation on the walker: single shooting from the guess does not
+#: reach the step's optimum (lesson 12 shows why: the open-loop recursion amplifies errors by about
+#: 1e5 over the step), and each iteration integrates the whole step, so `compare gait` caps its
+#: attempt and reports the point it reached instead of running for many minutes.
+CONVENTIONAL_SOLVER_OPTIONS = {"ipopt": {"ipopt.max_iter": 100}, "slsqp": {"maxiter": 100}}
 #: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
 #: (module docstring); this start leads every formulation to the admissible one on the grids of the
 #: tests and lessons (21 to 81 nodes; benchmarks/README.md, "Gait", lists the grids and speeds checked).
@@ -434,6 +439,7 @@ EXAMPLE = Example(
     initial_guess=initial_guess,
     formulation_options=FORMULATION_OPTIONS,
     solver_options=SOLVER_OPTIONS,
+    formulation_solver_options={"conventional": CONVENTIONAL_SOLVER_OPTIONS},
     verification=verification_report,
     table_key="landing_error_m",
     cost_unit="N^2 m^2 s",

@@ -100,6 +100,9 @@ class Example:
     formulation_options : mapping formulation -> options
     solver_options : mapping solver -> options, optional
         Replaces the harness's :data:`dynopt_lite.compare.SOLVER_OPTIONS` for this example.
+    formulation_solver_options : mapping formulation -> (mapping solver -> options)
+        Solver options of one formulation on this example, merged over ``solver_options`` (an
+        iteration cap where a formulation is known not to converge from the example's start).
     verification : callable(solution) -> dict, optional
         Row entries of the a-posteriori check, ``verification`` included (default: the harness's
         :func:`dynopt_lite.compare.verification_entry` with ``peak_key``).
@@ -129,6 +132,7 @@ class Example:
     initial_guess: Callable[[Problem], Callable] | None = None
     formulation_options: Mapping[str, Mapping] = field(default_factory=dict)
     solver_options: Mapping[str, Mapping] | None = None
+    formulation_solver_options: Mapping[str, Mapping[str, Mapping]] = field(default_factory=dict)
     verification: Callable[[object], dict] | None = None
     peak_key: str = "peak"
     table_key: str | None = None
