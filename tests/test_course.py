@@ -272,7 +272,7 @@ def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
             pass
 
 
-FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4")
+FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4", "14.1", "14.2")
 
 
 @pytest.mark.parametrize("name", FUNCTION_EXERCISES)
