@@ -12,6 +12,8 @@ rows on random arguments (:func:`~dynopt_lite.course.checker.function_verdict`):
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..api import simulate_formulation
@@ -24,12 +26,15 @@ SIMULATED = ("tr", "hs", "newmark", "cd", "hermite", "spline")
 
 
 def _simulation_inputs(rng):
-    # one simulation of the oscillator: a random formulation on a graded grid t = T s^g of 11 to 31 points
+    # one simulation of the oscillator: a random formulation on a graded grid t = T s^g of 21 to 41 points
+    # (the check's own draw: the library's note that a coarse draw under-resolves the mode is not the student's)
     problem = simulation_problem()
     formulation = SIMULATED[int(rng.integers(len(SIMULATED)))]
-    s = np.linspace(0.0, 1.0, int(rng.integers(11, 32)))
-    grid = problem.horizon * s ** rng.uniform(1.0, 1.6)
-    return (simulate_formulation(problem, formulation, grid),)
+    s = np.linspace(0.0, 1.0, int(rng.integers(21, 42)))
+    grid = problem.horizon * s ** rng.uniform(1.0, 1.3)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*too coarse for the fastest mode", category=UserWarning)
+        return (simulate_formulation(problem, formulation, grid),)
 
 
 @exercise(
