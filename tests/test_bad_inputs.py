@@ -396,3 +396,17 @@ CASES.update(
         "first-order-states-in-conventional": lambda tmp: dl.solve(_activated_oscillator_problem(), "conventional", 11),
     }
 )
+
+
+def _refinement_panel(start):
+    from dynopt_lite.widgets.refinement import refinement_panel
+
+    return refinement_panel(start)
+
+
+CASES.update(
+    {
+        # the refinement panel of lesson 14 (dynopt_lite.widgets.refinement)
+        "refinement-panel-not-a-solution": lambda tmp: _refinement_panel("tr"),
+    }
+)

@@ -11,6 +11,7 @@ One module per subject; each imports :mod:`.base` and the library, never another
     suspension   lesson 09: re-solving the suspension design, with its re-simulation check
     arm          lesson 10: re-solving the lift
     gait         lesson 11: re-solving the walking step
+    refinement   lesson 14: refining a solution's grid to a tolerance, with the estimate per interval
 
 The progress bar is used by most lessons and is importable from the package itself.
 """
