@@ -398,6 +398,12 @@ CASES.update(
 )
 
 
+def _refinement_panel(start):
+    from dynopt_lite.widgets.refinement import refinement_panel
+
+    return refinement_panel(start)
+
+
 CASES.update(
     {
         # the nested formulation with forces as design (its control grid) and its degrees of freedom
@@ -412,5 +418,7 @@ CASES.update(
             "conventional",
             11,
         ),
+        # the refinement panel of lesson 14 (dynopt_lite.widgets.refinement)
+        "refinement-panel-not-a-solution": lambda tmp: _refinement_panel("tr"),
     }
 )
