@@ -114,6 +114,27 @@ def test_continuation_warm_starts_reach_the_independent_optima(client):
         assert warm["cost"] == pytest.approx(independent["cost"], rel=1e-5)
 
 
+def test_continuation_along_the_horizon_stretches_the_predecessor(client):
+    """A chain whose parameter changes the horizon: each point loads its predecessor's Solution on
+    the predecessor's own problem and starts from it stretched to the new horizon (warm), reaching
+    the cold optimum."""
+    values = [4.0, 4.5, 5.0]
+    chained = sweep(
+        "isolator",
+        {"horizon": values},
+        formulations="tr",
+        nodes=41,
+        continuation="horizon",
+        client=client,
+        verify=False,
+    )
+    cold = sweep("isolator", {"horizon": values}, formulations="tr", nodes=41, client=client, verify=False)
+    for warm, independent in zip(chained.rows, cold.rows):
+        assert warm["success"] and independent["success"], (warm["message"], independent["message"])
+        assert warm["warm_start"] == ("cold" if warm["link"] == 0 else "warm")
+        assert warm["cost"] == pytest.approx(independent["cost"], rel=1e-5)
+
+
 def test_a_point_that_raises_is_a_failed_row_with_its_reason(client):
     result = sweep("isolator", {"horizon": [4.0, -1.0]}, formulations="tr", nodes=41, client=client, verify=False)
     good, bad = result.rows

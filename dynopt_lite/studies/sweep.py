@@ -44,7 +44,7 @@ from ..validation import check_choice, check_int, check_nodes
 from .cluster import open_client, require_dask
 from .grid import Point, check_parameters, expand_grid
 from .starts import start_specs
-from .task import point_problem, solution_from_bytes, solve_point, study_row
+from .task import chain_carry, point_problem, solution_from_bytes, solve_point, study_row
 
 __all__ = ["sweep", "SweepResult", "Progress", "format_sweep_table", "admissible"]
 
@@ -364,7 +364,8 @@ def _run(client, points, keys, store, solver_options, verify, retries, keep, pro
             path = store.path(key)
             npz = path.with_suffix(".npz")
             data = npz.read_bytes() if npz.is_file() else None
-            results[point.index] = {"row": row, "solution": data, "carry": data if row["success"] else None}
+            carry = chain_carry(data, point.parameters) if row["success"] and data is not None else None
+            results[point.index] = {"row": row, "solution": data, "carry": carry}
             rows[point.index], kept[point.index] = row, solution if keep else None
             reused.append(path)
             reused_points.append(point.index)

@@ -235,12 +235,12 @@ def warm_start(problem, previous) -> dict:
 
 def solve_point(point: Mapping, options: Mapping | None = None, verify: bool = True, carry=None) -> dict:
     """Solve one point (a :class:`Point` as a dict); ``carry``: the predecessor's result (or the
-    bytes of its solution) in a continuation chain. Returns ``{"row", "solution", "carry"}``."""
+    :func:`chain_carry` of its solution) in a continuation chain. Returns ``{"row", "solution", "carry"}``."""
     from ..api import solve
 
     point = Point(**point)
-    if isinstance(carry, Mapping):
-        carry = carry.get("carry")
+    if isinstance(carry, Mapping) and "row" in carry:  # the predecessor's whole result
+        carry = carry["carry"]
     try:
         key = compare.row_key(
             point.problem, point.parameters, point.nodes, point.formulation, point.backend, point.solver, options
@@ -255,7 +255,10 @@ def solve_point(point: Mapping, options: Mapping | None = None, verify: bool = T
         )
         solution, how = None, "cold"
         if carry is not None:
-            warm = warm_start(problem, solution_from_bytes(carry, problem))
+            # the predecessor's Solution on its own problem (its horizon and parameters), so that
+            # warm_start sees both horizons
+            previous_problem = get_example(point.problem).build(**carry["parameters"])
+            warm = warm_start(problem, solution_from_bytes(carry["solution"], previous_problem))
             solution = solve(problem, point.formulation, **{**warm, **settings})
             how = "warm"
             if not solution.success:
@@ -269,4 +272,10 @@ def solve_point(point: Mapping, options: Mapping | None = None, verify: bool = T
     except Exception as err:  # noqa: BLE001 - one failed point must not lose the study
         return {"row": study_row(point, error=err, verify=verify, warm_start=None), "solution": None, "carry": carry}
     data = _to_bytes(solution)
-    return {"row": row, "solution": data, "carry": data if solution.success else carry}
+    return {"row": row, "solution": data, "carry": chain_carry(data, point.parameters) if solution.success else carry}
+
+
+def chain_carry(data: bytes, parameters: Mapping) -> dict:
+    """What a continuation chain hands to its next point: the bytes of a successful Solution and
+    the parameters of the problem it solved (the next point loads it on that problem)."""
+    return {"solution": data, "parameters": dict(parameters)}
