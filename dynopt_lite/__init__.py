@@ -10,7 +10,16 @@ from .api import simulate_formulation, solve, transcribe
 from .formulations import FORMULATIONS
 from .formulations.conventional import design_gradients, newmark_response
 from .models.activation import ForceActivation
-from .problem import BoundaryCondition, Cost, DesignConstraint, DesignVariable, PathConstraint, Problem, Response
+from .problem import (
+    BoundaryCondition,
+    Cost,
+    DesignConstraint,
+    DesignVariable,
+    FreeHorizon,
+    PathConstraint,
+    Problem,
+    Response,
+)
 from .refine import refine
 from .results import Solution, Verification, check_design
 from .simulation import simulate
@@ -38,6 +47,7 @@ __all__ = [
     "newmark_response",
     "design_gradients",
     "Problem",
+    "FreeHorizon",
     "DesignVariable",
     "PathConstraint",
     "DesignConstraint",

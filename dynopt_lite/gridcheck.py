@@ -114,7 +114,10 @@ def check_resolution(problem, entry, nodes) -> None:
         return
     omega, dof = mode
     uniform = np.ndim(nodes) == 0
-    h = float(np.max(np.diff(node_times(nodes, problem.horizon))))
+    if problem.free_horizon is None:
+        h = float(np.max(np.diff(node_times(nodes, problem.horizon))))
+    else:  # fractions of T: the widths at the horizon's start
+        h = problem.horizon * float(np.max(np.diff(node_times(nodes, 1.0))))
     limit = entry.resolution_limit
     if h * omega <= limit:
         return

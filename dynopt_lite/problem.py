@@ -73,6 +73,36 @@ class DesignVariable:
 
 
 @dataclass
+class FreeHorizon:
+    """The final time T as a decision variable: bounds ``lower <= T <= upper`` and a ``start``, s.
+
+    The formulations discretize on the normalized interval s in [0, 1] (the grid's fractions) with
+    t = T s and interval widths h_k = T (s_{k+1} - s_k), so the solution's times are in seconds and its
+    states in their own units. ``start`` defaults to the midpoint of finite bounds.
+    """
+
+    lower: float
+    upper: float
+    start: float | None = None
+
+    def __post_init__(self):
+        self.lower = check_finite_scalar("horizon lower", self.lower, positive=True)
+        self.upper = float(self.upper)
+        if np.isnan(self.upper) or self.upper <= self.lower:
+            raise ValueError(
+                f"horizon: bounds must satisfy 0 < lower < upper (s, upper may be inf); "
+                f"got lower = {self.lower}, upper = {self.upper}"
+            )
+        if self.start is None:
+            if not np.isfinite(self.upper):
+                raise ValueError("horizon: give a start (s) for a free horizon whose upper bound is inf")
+            self.start = 0.5 * (self.lower + self.upper)
+        self.start = check_finite_scalar("horizon start", self.start, positive=True)
+        if not self.lower <= self.start <= self.upper:
+            raise ValueError(f"horizon: start {self.start} s lies outside its bounds [{self.lower}, {self.upper}] s")
+
+
+@dataclass
 class PathConstraint:
     """Point-wise constraint ``lower <= fn(response) <= upper`` at every grid point.
 
@@ -164,12 +194,19 @@ class Cost:
     terminal : fn(qT, qdT, p) -> scalar
     peak     : fn(response) -> row (K,); the term max_j |peak(t_j)| via an artificial variable
     peak_name : constraint-group name of the min-max bound (e.g. ``"peak_acceleration"``)
+    time     : weight w of the final time, the term w T (cost units per s): ``Cost(time=1.0)`` is
+               minimum time; with ``integral`` it trades time against effort. With a fixed horizon
+               the term is a constant.
     """
 
     integral: Callable | None = None
     terminal: Callable | None = None
     peak: Callable | None = None
     peak_name: str = "peak"
+    time: float = 0.0
+
+    def __post_init__(self):
+        self.time = check_finite_scalar("cost time (weight of T)", self.time)
 
 
 @dataclass
@@ -179,8 +216,13 @@ class Problem:
     Parameters
     ----------
     model : Model
-    horizon : float
-        Final time T in s (> 0); the problem lives on [0, T].
+    horizon : float, FreeHorizon or (lower, start, upper)
+        Final time T in s (> 0); the problem lives on [0, T]. A :class:`FreeHorizon` (or the triple
+        (lower, start, upper), s) makes T a decision variable (free final time): then ``horizon`` holds
+        the start and ``free_horizon`` the bounds; pass a solve's ``nodes`` as a number of points or
+        as increasing fractions of T from 0 to 1. The model's residual then sees t = T s as a symbol,
+        so its time-dependent terms must be written with :mod:`dynopt_lite.xp` (a table in time is
+        refused). Only the simultaneous formulations take a free horizon.
     design : sequence of DesignVariable
         Parameters of the model that are optimization variables (empty: a pure simulation or
         optimal-control problem).
@@ -214,11 +256,16 @@ class Problem:
     force_start: object = None
     state_bounds: tuple | None = None
     _bcs: list = field(default_factory=list, init=False, repr=False)
+    free_horizon: FreeHorizon | None = field(default=None, init=False)
 
     def __post_init__(self):
         if not isinstance(self.model, Model):
             raise TypeError(f"model must be a dynopt_lite Model; got {type(self.model).__name__}")
         self.model.validate()
+        self.free_horizon = _free_horizon(self.horizon)
+        if self.free_horizon is not None:
+            self.horizon = self.free_horizon.start
+            _check_symbolic_time(self.model)
         self.horizon = check_finite_scalar("horizon T", self.horizon, positive=True)
         self.design = _sequence_of("design", self.design, DesignVariable)
         self.boundary_conditions = _sequence_of("boundary_conditions", self.boundary_conditions, BoundaryCondition)
@@ -430,8 +477,52 @@ class Problem:
                 "state_bounds",
             )
         }
+        if self.free_horizon is not None:
+            fields["horizon"] = self.free_horizon
         fields.update(changes)
         return Problem(**fields)
+
+    def at_horizon(self, horizon: float) -> Problem:
+        """The same problem with the fixed horizon ``horizon`` (s): a free-horizon problem at its
+        optimal T poses the same discrete problem with T held."""
+        return self.replace(horizon=float(horizon))
+
+
+def _free_horizon(horizon) -> FreeHorizon | None:
+    """The FreeHorizon of a ``horizon`` given as one, or as (lower, start, upper); None for a number."""
+    if isinstance(horizon, FreeHorizon):
+        return FreeHorizon(horizon.lower, horizon.upper, horizon.start)
+    if isinstance(horizon, (tuple, list)):
+        if len(horizon) != 3:
+            raise TypeError(
+                f"horizon must be a number T > 0 (s), a FreeHorizon(lower, upper, start) or a triple "
+                f"(lower, start, upper); got {horizon!r}"
+            )
+        lower, start, upper = horizon
+        return FreeHorizon(lower, upper, start)
+    return None
+
+
+def _check_symbolic_time(model) -> None:
+    """A free horizon makes t = T s a symbol: refuse a model whose residual needs numeric times (forces
+    or excitations tabulated in time)."""
+    import casadi as ca
+
+    K = 2
+    t = ca.SX.sym("T") * ca.DM([[0.25, 0.75]])
+    q, qd, qdd = (ca.SX.sym(name, model.n, K) for name in ("q", "qd", "qdd"))
+    u = ca.SX.sym("u", model.nu, K) if model.nu else None
+    x = ca.SX.sym("x", model.nx, K) if model.nx else None
+    try:
+        with np.errstate(all="ignore"):
+            model.equations(t, q, qd, qdd, u, dict(model.parameters), x)
+    except Exception as err:  # noqa: BLE001 - any failure on a symbolic time is the same refusal
+        raise ValueError(
+            f"horizon: a free horizon needs a model whose residual accepts a symbolic time t = T s; "
+            f"model {model.name!r} does not ({type(err).__name__}: {err}); its forces or excitations "
+            f"are tabulated in time. Allowed: a fixed horizon (a number, s), or time-dependent terms "
+            f"written with dynopt_lite.xp"
+        ) from None
 
 
 def _sequence_of(field_name: str, value, kind) -> list:

@@ -33,6 +33,7 @@ from .formulations import check_formulation_options, default_solver, formulation
 from .formulations.first_order import numeric_states
 from .gridcheck import check_grid
 from .guesses import starting_point
+from .horizon import horizon_stats
 from .multipliers import kkt_outputs
 from .problem import Problem
 from .results import Solution
@@ -107,7 +108,8 @@ class Session:
         if hold:
             options["unknowns"] = self._hold(transcription, z0, hold)
         self.nlp = transcription.make_nlp(z0, scaling, parameters=tuple(parameters))
-        merged = {**entry.solver_defaults(backend, solver), **options}
+        free = solver_type.free_horizon_defaults if problem.free_horizon is not None else {}
+        merged = {**free, **entry.solver_defaults(backend, solver), **options}
         self.solver_instance = solver_type(merged, verbose=verbose)
         self.built = self.solver_instance.build(self.nlp)
         self.build_time = time.perf_counter() - start
@@ -193,9 +195,11 @@ def solution_of(
     solver's ``timings`` and scalar ``stats`` under ``stats["timings"]`` and ``stats["solver_stats"]``)."""
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
-    amounts, times = grid_violations(transcription.groups, nlp.lbg, nlp.ubg, g)
+    # a free horizon: post-processed on the fixed-horizon problem at the optimal T (same layout prefix)
+    held = transcription.at_optimal_horizon(z, **formulation_options)
+    amounts, times = grid_violations(held.groups, nlp.lbg, nlp.ubg, g)
     success, status, message = verdict(raw, amounts, times, is_feasible(nlp.lbg, nlp.ubg, g, nlp.s_g))
-    q, qd, qdd, u = transcription.numeric_node_values(z)
+    q, qd, qdd, u = held.numeric_node_values(z)
     n_eq = int(np.sum(nlp.lbg == nlp.ubg))
     blocks = transcription.layout.blocks
     stats = {
@@ -208,12 +212,13 @@ def solution_of(
         "jac_nnz": nlp.jacobian_nonzeros,
         "peak_index": blocks["peak"].start if "peak" in blocks else None,
         **transcription.solution_stats(),
+        **horizon_stats(transcription, nlp, raw, z),
         "timings": dict(raw.timings),
         "solver_stats": dict(raw.stats),
     }
     design = {name: float(z[blocks["design"].start + i]) for i, name in enumerate(problem.design_names)}
     return Solution(
-        problem=problem,
+        problem=held.problem,
         formulation=transcription.name,
         backend=backend,
         solver=solver,
@@ -223,7 +228,7 @@ def solution_of(
         status=status,
         message=message,
         success=success,
-        t=transcription.t,
+        t=held.t,
         q=q,
         qd=qd,
         qdd=qdd,
@@ -231,8 +236,8 @@ def solution_of(
         stats=stats,
         violations=amounts,
         violation_times=times,
-        interpolant=transcription.solution_interpolant(z),
-        x=numeric_states(transcription, z),
+        interpolant=held.solution_interpolant(z),
+        x=numeric_states(held, z),
         z=z,
         formulation_options=dict(formulation_options),
         **kkt_outputs(nlp, raw),

@@ -15,7 +15,18 @@ quadrature, terminal term, beta). First-order states of the model are discretize
 formulation names in ``state_rule`` (:mod:`.first_order`).
 
 Decision vector z (blocks in this order; each block flattened column by column):
-    formulation blocks (see each module) | design b (nb) | beta (1, only with a peak cost)
+    formulation blocks (see each module) | design b (nb) | beta (1, only with a peak cost) |
+    T (1, only with a free horizon)
+
+Free final time: with ``problem.free_horizon`` the grid is the normalized one, s in [0, 1], and the
+formulation is built on the reference times t_ref = T_0 s (T_0 the horizon's start), so every fixed
+stencil, row time and guess is numeric. The variable T enters through the one ratio r = T / T_0:
+the model sees t = r t_ref, a formulation's interval relations use the widths r h_ref, so they are
+written on the reference widths for the velocities r qd and accelerations r^2 qdd (every relation is
+homogeneous in h: a step h qd is (r h_ref) qd = h_ref (r qd)), difference and basis stencils divide
+by r and r^2, and integrals scale by r (:meth:`Transcription.time_scaled`, :meth:`Transcription.times`).
+The fixed-horizon layout is a prefix of the free one, so a Solution is post-processed on the
+fixed-horizon problem at the optimal T (:meth:`Transcription.at_optimal_horizon`).
 Constraint vector g: the formulation's defects | boundary conditions | design constraints |
     point-wise constraints (row-major in time) | peak bounds.
 """
@@ -171,7 +182,17 @@ class Transcription:
         self.problem = problem
         self.model = problem.model
         self.T = problem.horizon
-        self.t = node_times(nodes, self.T, self.min_nodes)
+        self.free_horizon = problem.free_horizon
+        if self.free_horizon is not None:
+            if not self.simultaneous:
+                raise ValueError(
+                    f"formulation {self.name!r} takes a fixed horizon only (a number, s); a free horizon "
+                    f"(FreeHorizon) needs a simultaneous formulation: tr, hs, cd, newmark, hermite, spline"
+                )
+            self.t = self.T * node_times(nodes, 1.0, self.min_nodes)
+            self.t[-1] = self.T
+        else:
+            self.t = node_times(nodes, self.T, self.min_nodes)
         self.nodes = self.t.size
         self.N = self.nodes - 1
         self.h = np.diff(self.t)
@@ -183,7 +204,41 @@ class Transcription:
         self.has_peak = problem.cost is not None and problem.cost.peak is not None
         if self.has_peak:
             self.layout.add("peak", 1, 1, 0.0, np.inf)
+        if self.free_horizon is not None:
+            self.layout.add("horizon", 1, 1, self.free_horizon.lower, self.free_horizon.upper)
         self.groups = self._constraint_groups()
+
+    # -- free final time (see the module docstring) ------------------------------------------------
+    def horizon_value(self, z):
+        """T, s: the number (fixed horizon) or the entry of the block "horizon" of z (free)."""
+        if self.free_horizon is None:
+            return self.T
+        return z[self.layout.blocks["horizon"].start]
+
+    def time_scaled(self, value, z, power: int = 1):
+        """``value`` times r^power, r = T / T_0 (``value`` itself with a fixed horizon)."""
+        if self.free_horizon is None or power == 0:
+            return value
+        return value * (self.horizon_value(z) / self.T) ** power
+
+    def times(self, z, t=None):
+        """The times t = r t_ref (s) the model sees at the reference times ``t`` (default the grid)."""
+        t = self.t if t is None else t
+        if self.free_horizon is None:
+            return t
+        ratio = self.horizon_value(z) / self.T
+        return xp.constant(t, ratio) * ratio  # a row (1, K) when T is a symbol
+
+    def at_optimal_horizon(self, z, **options):
+        """The same formulation (built with ``options``) on the fixed-horizon problem at the T of z
+        (itself with a fixed horizon): the discrete problem with T held, whose layout is a prefix of
+        this one's, so its node values and interpolant read the same z."""
+        if self.free_horizon is None:
+            return self
+        T = float(np.real(z[self.layout.blocks["horizon"].start]))
+        times = self.t * (T / self.T)
+        times[-1] = T
+        return type(self)(self.problem.at_horizon(T), times, **options)
 
     # -- the registry entry (see dynopt_lite.formulations) -------------------------------------------
     @classmethod
@@ -234,7 +289,7 @@ class Transcription:
         starting design and :meth:`jacobian_blocks`."""
         from ..nlp import NLP
 
-        nlp = NLP(self, self.layout.pack({"design": self.problem.design_start()}), scaling=False)
+        nlp = NLP(self, self.layout.pack(self._start_blocks()), scaling=False)
         return nlp.constraint_jacobian_pattern(), self.jacobian_blocks()
 
     # -- to be provided by each formulation ---------------------------------------------------
@@ -271,8 +326,8 @@ class Transcription:
         """Quadrature of ``fn(response)`` over [0, T] as a vector of weighted terms (their sum is the
         integral). Default: trapezoidal rule at the grid points."""
         q, qd, qdd, u = self.node_values(z, p)
-        values = fn(Response(self.t, q, qd, qdd, u, p, first_order.states(self, z)))
-        return xp.flatten(values * xp.constant(self.trapezoid_weights(), values))
+        values = fn(Response(self.times(z), q, qd, qdd, u, p, first_order.states(self, z)))
+        return self.time_scaled(xp.flatten(values * xp.constant(self.trapezoid_weights(), values)), z)
 
     def trapezoid_weights(self) -> np.ndarray:
         """Weights (N + 1,) of the trapezoidal rule on the grid: h_0 / 2, (h_{j-1} + h_j) / 2, h_{N-1} / 2."""
@@ -320,7 +375,7 @@ class Transcription:
         parts = [vec for _, vec, _ in self.defects(z, p)]
         q, qd, qdd, u = self.node_values(z, p)
         x = first_order.states(self, z)
-        response = Response(self.t, q, qd, qdd, u, p, x)
+        response = Response(self.times(z), q, qd, qdd, u, p, x)
         x_ends = (None, None) if x is None else (x[:, 0], x[:, -1])
         start, end = (q[:, 0], qd[:, 0], x_ends[0]), (q[:, -1], qd[:, -1], x_ends[1])
         for bc in self.imposed_boundary_conditions():
@@ -345,14 +400,20 @@ class Transcription:
                 cost_terms.append(self.integral_terms(z, p, cost.integral))
             if cost.terminal is not None:
                 cost_terms.append(xp.concat([cost.terminal(q[:, -1], qd[:, -1], p)]))
+            if cost.time:
+                cost_terms.append(xp.concat([cost.time * self.horizon_value(z)]))
         if not cost_terms:
             cost_terms.append(xp.concat([0.0 * z[0]]))
         return xp.concat(cost_terms), xp.concat(parts)
 
+    def _start_blocks(self) -> dict:
+        """The blocks of a structural evaluation: the starting design (and T_0 with a free horizon)."""
+        return {"design": self.problem.design_start(), "horizon": self.T}
+
     def _constraint_groups(self) -> list[ConstraintGroup]:
         """Group names, sizes, bounds and row times, found by one numeric evaluation."""
         problem = self.problem
-        z = self.layout.pack({"design": problem.design_start()})
+        z = self.layout.pack(self._start_blocks())
         p = self.design_values(z)
         groups, start = [], 0
 
@@ -400,6 +461,7 @@ class Transcription:
         values = self.trajectory_variables(trajectory)
         values.update(first_order.guess(self, trajectory))
         values["design"] = np.asarray(design, dtype=float)
+        values["horizon"] = self.T
         z = self.layout.pack(values)
         if self.has_peak:
             p = self.design_values(z)

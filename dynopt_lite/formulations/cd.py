@@ -64,12 +64,12 @@ class CD(Transcription):
 
     def node_values(self, z, p):
         Q = self.layout.view(z, "q")
-        qd, qdd = (xp.matmul_right(Q, D) for D in self.differences)
+        qd, qdd = (self.time_scaled(xp.matmul_right(Q, D), z, -d) for d, D in enumerate(self.differences, 1))
         return Q[:, 1:-1], qd, qdd, self.forces(z)
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
-        eom = self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z))
+        eom = self.equations_of_motion(self.times(z), q, qd, qdd, u, p, x=first_order.states(self, z))
         return [eom] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def trajectory_variables(self, trajectory):

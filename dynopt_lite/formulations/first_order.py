@@ -69,7 +69,8 @@ def trapezoidal(transcription, z, p, node) -> list:
     t = transcription.t
     q, qd, _, u = node
     x = states(transcription, z)
-    g = rates(model, t, q, qd, x, u, p)
+    # a free horizon's ratio r: the rule on the reference widths for r g (the base class's docstring)
+    g = transcription.time_scaled(rates(model, transcription.times(z), q, qd, x, u, p), z)
     h = np.diff(t)
     defect = x[:, 1:] - x[:, :-1] - xp.scale_columns(g[:, :-1] + g[:, 1:], h / 2)
     return [("state_trapezoid", xp.flatten(defect), np.repeat(t[1:], model.nx))]
@@ -86,8 +87,8 @@ def hermite_simpson(transcription, z, p, node, mid) -> list:
     q, qd, _, u = node
     t_mid, q_mid, qd_mid, u_mid = mid
     x, x_m = states(transcription, z), states(transcription, z, "x_mid")
-    g = rates(model, t, q, qd, x, u, p)
-    g_m = rates(model, t_mid, q_mid, qd_mid, x_m, u_mid, p)
+    g = transcription.time_scaled(rates(model, transcription.times(z), q, qd, x, u, p), z)
+    g_m = transcription.time_scaled(rates(model, t_mid, q_mid, qd_mid, x_m, u_mid, p), z)
     h = np.diff(t)
     times = np.repeat(t[1:], model.nx)
     midpoint = x_m - (x[:, :-1] + x[:, 1:]) / 2 - xp.scale_columns(g[:, :-1] - g[:, 1:], h / 8)
@@ -140,9 +141,11 @@ def cubic_hermite_simpson(transcription, z, p) -> list:
         return []
     t = transcription.t
     q, qd, u = _nodal_cubic(transcription, z)
-    q_m, qd_m = cubic_midpoint(t, q, qd)
+    q_m, v_m = cubic_midpoint(t, q, transcription.time_scaled(qd, z))  # r qd on the reference widths
+    qd_m = transcription.time_scaled(v_m, z, -1)
     u_m = (u[:, :-1] + u[:, 1:]) / 2 if u is not None else None
-    return hermite_simpson(transcription, z, p, (q, qd, None, u), ((t[:-1] + t[1:]) / 2, q_m, qd_m, u_m))
+    t_m = transcription.times(z, (t[:-1] + t[1:]) / 2)
+    return hermite_simpson(transcription, z, p, (q, qd, None, u), (t_m, q_m, qd_m, u_m))
 
 
 def cubic_states(transcription, z, p, fractions):
@@ -152,8 +155,8 @@ def cubic_states(transcription, z, p, fractions):
         return None
     q, qd, u = _nodal_cubic(transcription, z)
     x = states(transcription, z)
-    g = rates(transcription.model, transcription.t, q, qd, x, u, p)
-    return cubic_points(transcription.t, x, g, fractions)
+    g = rates(transcription.model, transcription.times(z), q, qd, x, u, p)
+    return cubic_points(transcription.t, x, transcription.time_scaled(g, z), fractions)
 
 
 def numeric_states(transcription, z) -> np.ndarray | None:

@@ -119,7 +119,11 @@ class Hermite(Transcription):
     def collocation_values(self, z):
         """(q, qd, qdd, u) at the 2N Gauss points: blocks (n, 2N) (u: (nu, 2N) or None)."""
         q, qd = self.layout.view(z, "q"), self.layout.view(z, "qd")
-        values = [xp.matmul_right(q, self.from_q[d]) + xp.matmul_right(qd, self.from_qd[d]) for d in range(3)]
+        v = self.time_scaled(qd, z)  # a free horizon's ratio r (the base class): r qd on the reference widths
+        values = [
+            self.time_scaled(xp.matmul_right(q, self.from_q[d]) + xp.matmul_right(v, self.from_qd[d]), z, -d)
+            for d in range(3)
+        ]
         u = self.forces(z)
         u_c = xp.matmul_right(u, self.force_stencil) if u is not None else None
         return values[0], values[1], values[2], u_c
@@ -127,21 +131,22 @@ class Hermite(Transcription):
     def node_values(self, z, p):
         """Nodal q and qd (variables) and the forward-dynamics qdd (see the module docstring)."""
         q, qd, u = self.layout.view(z, "q"), self.layout.view(z, "qd"), self.forces(z)
-        return q, qd, self.model.solve_accelerations(self.t, q, qd, u, p, first_order.states(self, z)), u
+        return q, qd, self.model.solve_accelerations(self.times(z), q, qd, u, p, first_order.states(self, z)), u
 
     def defects(self, z, p):
         """The equations of motion at the Gauss points (the collocation equations of Section 6.3)."""
         q, qd, qdd, u = self.collocation_values(z)
         x = first_order.cubic_states(self, z, p, GAUSS_POINTS)
-        eom = self.equations_of_motion(self.t_collocation, q, qd, qdd, u, p, x=x)
+        eom = self.equations_of_motion(self.times(z, self.t_collocation), q, qd, qdd, u, p, x=x)
         return [eom] + first_order.cubic_hermite_simpson(self, z, p)
 
     def integral_terms(self, z, p, fn):
         """Two-point Gauss quadrature at the collocation points, h_k/2 (L(g1) + L(g2)) per interval:
         fourth order like the trajectory (the grid-point trapezoid rule would be second order)."""
         q, qd, qdd, u = self.collocation_values(z)
-        values = fn(Response(self.t_collocation, q, qd, qdd, u, p, first_order.cubic_states(self, z, p, GAUSS_POINTS)))
-        return xp.flatten(xp.scale_columns(values, self.gauss_weights))
+        x = first_order.cubic_states(self, z, p, GAUSS_POINTS)
+        values = fn(Response(self.times(z, self.t_collocation), q, qd, qdd, u, p, x))
+        return self.time_scaled(xp.flatten(xp.scale_columns(values, self.gauss_weights)), z)
 
     def interpolant(self, z):
         """Cubic Hermite q through (q_k, qd_k) with its own derivatives; u linear."""

@@ -63,7 +63,7 @@ class HS(Transcription):
 
     def _values(self, z, p, where: str):
         suffix = "" if where == "node" else "_mid"
-        t = self.t if where == "node" else self.t_mid
+        t = self.times(z, self.t if where == "node" else self.t_mid)
         q, qd = self.layout.view(z, "q" + suffix), self.layout.view(z, "qd" + suffix)
         u = self.forces(z, "u" + suffix)
         if self.accelerations == "variables":
@@ -76,36 +76,39 @@ class HS(Transcription):
         return self._values(z, p, "node")[1:]
 
     def defects(self, z, p):
-        _, q, qd, qdd, u = self._values(z, p, "node")
+        t, q, qd, qdd, u = self._values(z, p, "node")
         t_m, q_m, qd_m, qdd_m, u_m = self._values(z, p, "mid")
         eighth, sixth = self.h / 8, self.h / 6
+        # velocities and accelerations with a free horizon's ratio (the base class's docstring)
+        v, v_m = self.time_scaled(qd, z), self.time_scaled(qd_m, z)
+        a, a_m = self.time_scaled(qdd, z, 2), self.time_scaled(qdd_m, z, 2)
         scaled = xp.scale_columns
         times = np.repeat(self.t[1:], self.n)
         out = [
             (
                 "midpoint_q",
-                xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - scaled(qd[:, :-1] - qd[:, 1:], eighth)),
+                xp.flatten(q_m - (q[:, :-1] + q[:, 1:]) / 2 - scaled(v[:, :-1] - v[:, 1:], eighth)),
                 times,
             ),
             (
                 "midpoint_qd",
-                xp.flatten(qd_m - (qd[:, :-1] + qd[:, 1:]) / 2 - scaled(qdd[:, :-1] - qdd[:, 1:], eighth)),
+                xp.flatten(v_m - (v[:, :-1] + v[:, 1:]) / 2 - scaled(a[:, :-1] - a[:, 1:], eighth)),
                 times,
             ),
             (
                 "simpson_q",
-                xp.flatten(q[:, 1:] - q[:, :-1] - scaled(qd[:, :-1] + 4 * qd_m + qd[:, 1:], sixth)),
+                xp.flatten(q[:, 1:] - q[:, :-1] - scaled(v[:, :-1] + 4 * v_m + v[:, 1:], sixth)),
                 times,
             ),
             (
                 "simpson_qd",
-                xp.flatten(qd[:, 1:] - qd[:, :-1] - scaled(qdd[:, :-1] + 4 * qdd_m + qdd[:, 1:], sixth)),
+                xp.flatten(v[:, 1:] - v[:, :-1] - scaled(a[:, :-1] + 4 * a_m + a[:, 1:], sixth)),
                 times,
             ),
         ]
         x, x_m = first_order.states(self, z), first_order.states(self, z, "x_mid")
         if self.accelerations == "variables":
-            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p, x=x))
+            out.append(self.equations_of_motion(t, q, qd, qdd, u, p, x=x))
             out.append(self.equations_of_motion(t_m, q_m, qd_m, qdd_m, u_m, p, "eom_mid", x=x_m))
         return out + first_order.hermite_simpson(self, z, p, (q, qd, qdd, u), (t_m, q_m, qd_m, u_m))
 
@@ -117,9 +120,10 @@ class HS(Transcription):
         at_mids = fn(Response(t_m, q_m, qd_m, qdd_m, u_m, p, first_order.states(self, z, "x_mid")))
         w_nodes = self.trapezoid_weights() / 3
         w_mids = 4 * self.h / 6
-        return xp.concat(
+        terms = xp.concat(
             [xp.flatten(at_nodes * xp.constant(w_nodes, at_nodes)), xp.flatten(xp.scale_columns(at_mids, w_mids))]
         )
+        return self.time_scaled(terms, z)
 
     def trajectory_variables(self, trajectory):
         """The node blocks (see the base class) and the midpoint blocks ``*_mid``."""

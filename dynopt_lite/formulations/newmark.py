@@ -73,10 +73,12 @@ class Newmark(Transcription):
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
-        r_q, r_qd = newmark_relations(q, qd, qdd, self.h, self.beta, self.gamma)
+        # with a free horizon the relations on the reference widths hold for r qd and r^2 qdd (base class)
+        v, a = self.time_scaled(qd, z), self.time_scaled(qdd, z, 2)
+        r_q, r_qd = newmark_relations(q, v, a, self.h, self.beta, self.gamma)
         steps = np.repeat(self.t[1:], self.n)
         return [
-            self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z)),
+            self.equations_of_motion(self.times(z), q, qd, qdd, u, p, x=first_order.states(self, z)),
             ("newmark_q", xp.flatten(r_q), steps),
             ("newmark_qd", xp.flatten(r_qd), steps),
         ] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))

@@ -100,13 +100,13 @@ class Spline(Transcription):
     def node_values(self, z, p):
         """q, qd, qdd at the grid points from the control points (the three formulas above)."""
         c = self.layout.view(z, "c")
-        q, qd, qdd = (xp.matmul_right(c, B) for B in self.basis)
+        q, qd, qdd = (self.time_scaled(xp.matmul_right(c, B), z, -d) for d, B in enumerate(self.basis))
         return q, qd, qdd, self.forces(z)
 
     def defects(self, z, p):
         """The equations of motion at the N + 1 grid points (Section 6.4)."""
         q, qd, qdd, u = self.node_values(z, p)
-        eom = self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z))
+        eom = self.equations_of_motion(self.times(z), q, qd, qdd, u, p, x=first_order.states(self, z))
         return [eom] + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def trajectory_variables(self, trajectory):

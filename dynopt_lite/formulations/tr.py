@@ -56,18 +56,19 @@ class TR(Transcription):
         if self.accelerations == "variables":
             qdd = self.layout.view(z, "qdd")
         else:
-            qdd = self.model.solve_accelerations(self.t, q, qd, u, p, first_order.states(self, z))
+            qdd = self.model.solve_accelerations(self.times(z), q, qd, u, p, first_order.states(self, z))
         return q, qd, qdd, u
 
     def defects(self, z, p):
         q, qd, qdd, u = self.node_values(z, p)
         half, times = self.h / 2, np.repeat(self.t[1:], self.n)
+        v, a = self.time_scaled(qd, z), self.time_scaled(qdd, z, 2)  # qd, qdd with a free horizon's ratio
         out = [
-            ("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - xp.scale_columns(qd[:, :-1] + qd[:, 1:], half)), times),
-            ("defect_qd", xp.flatten(qd[:, 1:] - qd[:, :-1] - xp.scale_columns(qdd[:, :-1] + qdd[:, 1:], half)), times),
+            ("defect_q", xp.flatten(q[:, 1:] - q[:, :-1] - xp.scale_columns(v[:, :-1] + v[:, 1:], half)), times),
+            ("defect_qd", xp.flatten(v[:, 1:] - v[:, :-1] - xp.scale_columns(a[:, :-1] + a[:, 1:], half)), times),
         ]
         if self.accelerations == "variables":
-            out.append(self.equations_of_motion(self.t, q, qd, qdd, u, p, x=first_order.states(self, z)))
+            out.append(self.equations_of_motion(self.times(z), q, qd, qdd, u, p, x=first_order.states(self, z)))
         return out + first_order.trapezoidal(self, z, p, (q, qd, qdd, u))
 
     def interpolant(self, z):

@@ -98,7 +98,8 @@ class Model:
         Parameters
         ----------
         t : ndarray, shape (K,)
-            Times in s (always numeric).
+            Times in s: numeric, except with a free horizon, where they are the symbols T s (write
+            time-dependent terms with :mod:`dynopt_lite.xp`).
         q, qd, qdd : block, shape (n, K)
             Generalized coordinates, velocities and accelerations (SI).
         u : block, shape (nu, K), or None when the model has no forces

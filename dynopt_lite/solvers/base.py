@@ -77,7 +77,9 @@ class Solver:
     system, :func:`dynopt_lite.simulate_formulation`); ``summary`` (one line for ``help(dl.solve)``);
     ``defaults``, the library's option defaults that the answer depends on, under the caller's
     options and recorded by the harness; ``warm_start_options`` and ``dual_warm_start_options``, the
-    options a primal or a primal-dual warm start adds (under, respectively over, the caller's).
+    options a primal or a primal-dual warm start adds (under, respectively over, the caller's);
+    ``free_horizon_defaults``, options a problem with a free horizon adds under the caller's (and the
+    formulation's) options.
 
     Parameters
     ----------
@@ -92,6 +94,7 @@ class Solver:
     kind: ClassVar[str] = "optimizer"
     summary: ClassVar[str] = ""
     defaults: ClassVar[dict] = {}
+    free_horizon_defaults: ClassVar[dict] = {}
     warm_start_options: ClassVar[dict] = {}
     dual_warm_start_options: ClassVar[dict] = {}
 

@@ -76,11 +76,17 @@ class IPOPT(CasadiSolver):
     in the solver's scaled units, which with the automatic scaling of :mod:`dynopt_lite.nlp` lets the
     min-max bound slip below the peak at the grid points on fine grids. MUMPS without its scaling
     and with the QAMD ordering (made for quasi-dense rows: the design and beta columns touch every
-    grid point), unless given."""
+    grid point), unless given.
+
+    A free horizon tightens ``ipopt.compl_inf_tol`` (the complementarity of the unscaled problem) to
+    1e-12: the optimal T is set by the bound multipliers of all the force entries, each of the order
+    of its interval's width h, so a complementarity of the order of ``ipopt.tol`` at termination leaves
+    each force a slack of the order of tol / h from its bound and moves T by a multiple of N tol."""
 
     name = plugin = "ipopt"
     summary = "IPOPT, interior point with exact sparse derivatives (default)"
     defaults = {"ipopt.bound_relax_factor": 0.0}
+    free_horizon_defaults = {"ipopt.compl_inf_tol": 1e-12}
     base_options = IPOPT_DEFAULTS
     verbose_options = {"ipopt.print_level": 5, "print_time": 1}
     fallback_options = {"ipopt.mumps_scaling": 0, "ipopt.mumps_pivot_order": 6}

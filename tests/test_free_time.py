@@ -1,0 +1,155 @@
+"""Free final time: minimum-time problems with known optima, in every simultaneous formulation.
+
+* The rest-to-rest double integrator x'' = u, |u| <= 1, x: 0 -> 1, minimum T: bang-bang, T* = 2.
+* The brachistochrone from (0, 0) to (1, -0.65) m: a bead under gravity on a frictionless wire, the
+  wire's force normal to the velocity (u the turning rate, 1/s: qdd = (0, -g) + u (-yd, xd)), minimum
+  T. Reference: the cycloid x = R (phi - sin phi), y = -R (1 - cos phi) through the end point (phi_f by
+  root-finding), T* = phi_f sqrt(R / g); along it u = sqrt(g / R) / 2 (constant).
+"""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import dynopt_lite as dl
+from dynopt_lite import xp
+from dynopt_lite.models.base import Model
+from dynopt_lite.models.oscillator import Oscillator
+
+FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
+GRIDS = (11, 21, 41, 81)
+GRAVITY = 9.81
+END = (1.0, -0.65)
+
+
+def minimum_time_double_integrator(horizon=dl.FreeHorizon(0.5, 10.0, 3.0), cost=None):
+    model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
+    return dl.Problem(
+        model,
+        horizon,
+        force_bounds=([-1.0], [1.0]),
+        initial_state=([0.0], [0.0]),
+        final_state=([1.0], [0.0]),
+        cost=cost or dl.Cost(time=1.0),
+        name="minimum_time_double_integrator",
+    )
+
+
+class Bead(Model):
+    """A bead sliding without friction down a wire in a vertical plane, the wire's direction the control.
+
+    Coordinate s, the arc length along the wire (m); control theta, the angle of the wire's tangent
+    from the downward vertical (rad); first-order states x, y, the bead's position (m, y up):
+
+        s'' = g cos theta,    x' = s' sin theta,    y' = -s' cos theta.
+    """
+
+    name = "bead"
+    coordinate_names = ("s",)
+    coordinate_units = ("m",)
+    force_names = ("theta",)
+    state_names = ("x", "y")
+    parameter_units = {"g": "m/s^2"}
+
+    def __init__(self, gravity=GRAVITY):
+        self.parameters = {"g": gravity}
+        self.validate()
+
+    def residual(self, t, q, qd, qdd, u, p, x):
+        return xp.stack([qdd[0, :] - p["g"] * xp.cos(u[0, :])], like=q)
+
+    def state_derivative(self, t, q, qd, x, u, p):
+        return xp.stack([qd[0, :] * xp.sin(u[0, :]), -qd[0, :] * xp.cos(u[0, :])], like=q)
+
+
+def brachistochrone():
+    return dl.Problem(
+        Bead(),
+        dl.FreeHorizon(0.1, 3.0, 0.6),
+        force_bounds=([0.0], [np.pi]),
+        initial_state=([0.0], [0.0], [0.0, 0.0]),
+        final_state=(None, None, list(END)),
+        cost=dl.Cost(time=1.0),
+        name="brachistochrone",
+    )
+
+
+def straight_line(horizon=0.6):
+    """A starting trajectory: the straight line to the end point at constant acceleration."""
+    length, angle = np.hypot(*END), np.arctan2(END[0], -END[1])
+
+    def at(t):
+        s = (np.atleast_1d(t) / horizon)[None, :]
+        return length * s**2, 2 * length * s / horizon, 2 * length / horizon**2 + 0 * s, np.full((1, s.size), angle)
+
+    return at
+
+
+def cycloid():
+    """(T*, R) of the cycloid from the origin through END."""
+    x, y = END
+    phi = brentq(lambda f: (f - np.sin(f)) / (1 - np.cos(f)) - x / -y, 1e-6, 2 * np.pi - 1e-6)
+    R = -y / (1 - np.cos(phi))
+    assert R * (phi - np.sin(phi)) == pytest.approx(x, abs=1e-12)
+    return phi * np.sqrt(R / GRAVITY), R
+
+
+def orders(errors):
+    errors = np.asarray(errors)
+    return np.log2(errors[:-1] / errors[1:])
+
+
+def horizons(problem, formulation, backend="casadi", grids=GRIDS, **kwargs):
+    out = []
+    for nodes in grids:
+        solution = dl.solve(problem, formulation, nodes, backend, **kwargs)
+        assert solution.success, (formulation, nodes, solution.message)
+        assert solution.t[-1] == solution.stats["horizon_s"]
+        out.append(solution)
+    return out
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_minimum_time_double_integrator_converges_to_two(formulation):
+    solutions = horizons(minimum_time_double_integrator(), formulation)
+    errors = [abs(s.stats["horizon_s"] - 2.0) for s in solutions]
+    rates = orders(errors)
+    print(f"\n{formulation}: |T - 2| on {GRIDS}: {errors}; observed orders {np.round(rates, 2)}")
+    for k, rate in enumerate(rates):
+        if errors[k + 1] > 1e-8:
+            assert rate >= 1.8, (errors, rates)
+    at_41 = errors[GRIDS.index(41)]
+    assert at_41 < (1e-6 if formulation in ("hs", "cd") else 5e-3)
+    # transversality: the Hamiltonian at T is -1 (cost = T, bounds of T inactive)
+    assert solutions[-1].stats["horizon_hamiltonian"] == pytest.approx(-1.0, abs=1e-6)
+    # the solution is in seconds and in the states' own units
+    finest = solutions[-1]
+    assert finest.q[0, -1] == pytest.approx(1.0, abs=1e-9) and finest.qd[0, -1] == pytest.approx(0.0, abs=1e-9)
+    assert np.max(np.abs(finest.u)) <= 1.0 + 1e-9
+
+
+def test_cycloid_reference():
+    T, R = cycloid()
+    # the time along the curve by quadrature of ds / v (v = sqrt(-2 g y), energy), independently of
+    # the closed form
+    phi = np.linspace(0.0, T / np.sqrt(R / GRAVITY), 400001)
+    x, y = R * (phi - np.sin(phi)), -R * (1 - np.cos(phi))
+    arc = np.hypot(np.diff(x), np.diff(y))
+    speed = np.sqrt(-2 * GRAVITY * (y[:-1] + y[1:]) / 2)
+    assert np.sum(arc / speed) == pytest.approx(T, rel=1e-5)
+    assert (x[-1], y[-1]) == pytest.approx(END, abs=1e-12)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_brachistochrone_matches_the_cycloid(formulation):
+    reference, R = cycloid()
+    grids = (11, 21, 41, 81)
+    solutions = horizons(brachistochrone(), formulation, grids=grids, initial_guess=straight_line())
+    errors = [abs(s.stats["horizon_s"] - reference) for s in solutions]
+    print(f"\n{formulation}: brachistochrone |T - T*| on {grids}: {errors}; orders {np.round(orders(errors), 2)}")
+    assert errors[-1] < (1e-6 if formulation == "hs" else 1e-3)
+    finest = solutions[-1]
+    assert finest.x[:, -1] == pytest.approx(END, abs=1e-8)
+    # the path is the cycloid: phi = sqrt(g / R) t, x = R (phi - sin phi), y = -R (1 - cos phi)
+    phi = np.sqrt(GRAVITY / R) * finest.t
+    assert np.max(np.abs(finest.x - R * np.array([phi - np.sin(phi), np.cos(phi) - 1]))) < 1e-3
