@@ -503,26 +503,42 @@ def _free_horizon(horizon) -> FreeHorizon | None:
     return None
 
 
+#: CasADi operations of a table look-up (comparisons and branches): a residual that uses them in t
+#: is tabulated in time
+_TABLE_OPERATIONS = ("OP_LT", "OP_LE", "OP_EQ", "OP_NE", "OP_NOT", "OP_IF_ELSE_ZERO", "OP_FLOOR", "OP_CEIL")
+
+
 def _check_symbolic_time(model) -> None:
-    """A free horizon makes t = T s a symbol: refuse a model whose residual needs numeric times (forces
-    or excitations tabulated in time)."""
+    """A free horizon makes t = T s a symbol: refuse a model whose residual needs numeric times or
+    looks its forces or excitations up in a table of times (comparisons or branches in t: the NLP
+    would not be smooth in T, and the table's time axis is fixed in seconds while T moves)."""
     import casadi as ca
 
     K = 2
-    t = ca.SX.sym("T") * ca.DM([[0.25, 0.75]])
+    horizon = ca.SX.sym("T")
+    t = horizon * ca.DM([[0.25, 0.75]])
     q, qd, qdd = (ca.SX.sym(name, model.n, K) for name in ("q", "qd", "qdd"))
     u = ca.SX.sym("u", model.nu, K) if model.nu else None
     x = ca.SX.sym("x", model.nx, K) if model.nx else None
+    others = ca.vertcat(*[ca.vec(v) for v in (q, qd, qdd, u, x) if v is not None])
+    allowed = "a fixed horizon (a number, s), or time-dependent terms that are smooth functions of t written with dynopt_lite.xp"
     try:
         with np.errstate(all="ignore"):
-            model.equations(t, q, qd, qdd, u, dict(model.parameters), x)
+            residual = ca.vec(ca.SX(model.equations(t, q, qd, qdd, u, dict(model.parameters), x)))
+        in_time = ca.Function(
+            "residual_in_time", [horizon], [ca.substitute(residual, others, ca.DM.zeros(others.shape))]
+        )
     except Exception as err:  # noqa: BLE001 - any failure on a symbolic time is the same refusal
         raise ValueError(
             f"horizon: a free horizon needs a model whose residual accepts a symbolic time t = T s; "
-            f"model {model.name!r} does not ({type(err).__name__}: {err}); its forces or excitations "
-            f"are tabulated in time. Allowed: a fixed horizon (a number, s), or time-dependent terms "
-            f"written with dynopt_lite.xp"
+            f"model {model.name!r} does not ({type(err).__name__}: {err}). Allowed: {allowed}"
         ) from None
+    table = {getattr(ca, name) for name in _TABLE_OPERATIONS if hasattr(ca, name)}
+    if any(in_time.instruction_id(k) in table for k in range(in_time.n_instructions())):
+        raise ValueError(
+            f"horizon: a free horizon on model {model.name!r}, whose forces or excitations are tabulated "
+            f"in time (its residual compares or branches on t); allowed: {allowed}"
+        )
 
 
 def _sequence_of(field_name: str, value, kind) -> list:

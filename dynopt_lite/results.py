@@ -421,8 +421,8 @@ def _window_defects(problem, segments, grid, scales):
 
 def _simulated_cost(cost, response: Response, peak: float | None) -> float:
     """The cost of a re-simulated motion: the integral by the trapezoidal rule on the check times, the
-    terminal term at the last one, the peak over them."""
-    total = 0.0
+    terminal term at the last one, the peak over them, the time term w T at the last time."""
+    total = cost.time * float(response.t[-1])
     if cost.integral is not None:
         values = np.real(np.ravel(np.asarray(cost.integral(response), dtype=complex)))
         total += float(np.trapezoid(values, response.t))

@@ -17,6 +17,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import dynopt_lite as dl
@@ -394,5 +395,38 @@ CASES.update(
             Oscillator(), 1.0, state_bounds=([0.0], [1.0])
         ),
         "first-order-states-in-conventional": lambda tmp: dl.solve(_activated_oscillator_problem(), "conventional", 11),
+    }
+)
+
+
+class _TabulatedLoad(Oscillator):
+    """The oscillator with a load looked up in a table of times (np.interp on t)."""
+
+    name = "tabulated_load"
+
+    def residual(self, t, q, qd, qdd, u, p):
+        return super().residual(t, q, qd, qdd, u, p) - np.interp(t, [0.0, 0.5, 1.0], [0.0, 1.0, 0.0])
+
+
+def _free_horizon_design_problem():
+    """The oscillator with a free horizon and a design variable (for the nested formulation)."""
+    return dl.Problem(
+        Oscillator(),
+        dl.FreeHorizon(0.5, 2.0),
+        design=[dl.DesignVariable("k", 1.0, 8.0, 4.0)],
+        initial_state=([0.0], [0.0]),
+        cost=dl.Cost(time=1.0, integral=lambda r: r.q[0, :] ** 2),
+    )
+
+
+CASES.update(
+    {
+        # free final time (dynopt_lite.problem.FreeHorizon)
+        "horizon-bounds-reversed": lambda tmp: dl.Problem(Oscillator(), dl.FreeHorizon(2.0, 1.0)),
+        "horizon-bound-non-positive": lambda tmp: dl.Problem(Oscillator(), (0.0, 1.0, 2.0)),
+        "horizon-start-outside-bounds": lambda tmp: dl.Problem(Oscillator(), (1.0, 3.0, 2.0)),
+        "horizon-pair": lambda tmp: dl.Problem(Oscillator(), (1.0, 2.0)),
+        "free-horizon-tabulated-forces": lambda tmp: dl.Problem(_TabulatedLoad(), dl.FreeHorizon(0.5, 2.0)),
+        "free-horizon-in-conventional": lambda tmp: dl.solve(_free_horizon_design_problem(), "conventional", 11),
     }
 )

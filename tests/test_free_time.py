@@ -22,7 +22,8 @@ GRAVITY = 9.81
 END = (1.0, -0.65)
 
 
-def minimum_time_double_integrator(horizon=dl.FreeHorizon(0.5, 10.0, 3.0), cost=None):
+def minimum_time_double_integrator(horizon=None, cost=None):
+    horizon = dl.FreeHorizon(0.5, 10.0, 3.0) if horizon is None else horizon
     model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
     return dl.Problem(
         model,
@@ -153,3 +154,54 @@ def test_brachistochrone_matches_the_cycloid(formulation):
     # the path is the cycloid: phi = sqrt(g / R) t, x = R (phi - sin phi), y = -R (1 - cos phi)
     phi = np.sqrt(GRAVITY / R) * finest.t
     assert np.max(np.abs(finest.x - R * np.array([phi - np.sin(phi), np.cos(phi) - 1]))) < 1e-3
+
+
+def time_and_effort():
+    """J = T + integral u^2 dt (no force bounds): the fixed-T optimum of the integral is 12 / T^3, so
+    dJ/dT = 1 - 36 / T^4 = 0 at T* = sqrt(6) s, and the Hamiltonian at T is -36 / T*^4 = -1."""
+    problem = minimum_time_double_integrator(cost=dl.Cost(time=1.0, integral=lambda r: r.u[0, :] ** 2))
+    return problem.replace(force_bounds=None)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_time_and_effort_agree_across_backends(formulation):
+    casadi, scipy = (dl.solve(time_and_effort(), formulation, 21, backend) for backend in ("casadi", "scipy"))
+    assert casadi.success and scipy.success
+    T_casadi, T_scipy = casadi.stats["horizon_s"], scipy.stats["horizon_s"]
+    assert T_scipy == pytest.approx(T_casadi, abs=1e-6)
+    assert casadi.cost == pytest.approx(scipy.cost, rel=1e-9)
+    exact = formulation in ("hs", "hermite")  # the cubic optimum lies in their spaces
+    assert T_casadi == pytest.approx(np.sqrt(6.0), abs=1e-9 if exact else 1e-2)
+    for solution in (casadi, scipy):
+        assert solution.stats["horizon_hamiltonian"] == pytest.approx(-1.0, abs=1e-5)
+
+
+def test_fractions_grid_and_verification():
+    """A free horizon's grid as fractions of T: the solution's times are T* times them, and the
+    re-simulation of the optimal forces over [0, T*] verifies."""
+    fractions = np.concatenate([np.linspace(0.0, 0.5, 16), np.linspace(0.5, 1.0, 9)[1:]])
+    solution = dl.solve(time_and_effort(), "hs", fractions)
+    assert solution.success
+    T = solution.stats["horizon_s"]
+    assert T == pytest.approx(np.sqrt(6.0), abs=1e-9)
+    assert solution.t == pytest.approx(T * fractions, abs=1e-14)
+    assert solution.problem.horizon == T and solution.problem.free_horizon is None
+    check = solution.verify()
+    assert check.verified, check.reason
+
+
+def test_fixed_horizon_at_the_optimum_is_the_same_discrete_problem():
+    """Holding T at the free optimum T* gives back the same discrete optimum (same cost and states)."""
+    free = dl.solve(time_and_effort(), "tr", 21)
+    fixed = dl.solve(time_and_effort().at_horizon(free.stats["horizon_s"]), "tr", 21)
+    assert fixed.cost == pytest.approx(free.cost, rel=1e-9)
+    assert np.max(np.abs(fixed.q - free.q)) < 1e-8
+
+
+def test_free_horizon_options_and_refusals():
+    problem = dl.Problem(Oscillator(), (0.5, 1.0, 2.0))
+    assert problem.free_horizon == dl.FreeHorizon(0.5, 2.0, 1.0) and problem.horizon == 1.0
+    assert problem.replace(name="again").free_horizon is not None
+    assert dl.FreeHorizon(1.0, 3.0).start == 2.0
+    with pytest.raises(ValueError, match="give a start"):
+        dl.FreeHorizon(1.0, np.inf)

@@ -55,6 +55,22 @@ def states(transcription, z, block: str = "x"):
     return transcription.layout.view(z, block) if transcription.model.nx else None
 
 
+def _time_scaled(transcription, value, z, power: int = 1):
+    """``value`` times r^power with a free horizon's ratio r = T / T_0 (:class:`.base.Transcription`;
+    ``value`` itself for an object without a free horizon)."""
+    scale = getattr(transcription, "time_scaled", None)
+    return value if scale is None else scale(value, z, power)
+
+
+def _times(transcription, z, t=None):
+    """The times the model sees (:meth:`.base.Transcription.times`; the grid ``t`` of an object
+    without a free horizon)."""
+    times = getattr(transcription, "times", None)
+    if times is None:
+        return transcription.t if t is None else t
+    return times(z) if t is None else times(z, t)
+
+
 def rates(model, t, q, qd, x, u, p):
     """g(t, q, qd, x, u; p), block (nx, K)."""
     return model.state_derivative(t, q, qd, x, u, p)
@@ -70,7 +86,7 @@ def trapezoidal(transcription, z, p, node) -> list:
     q, qd, _, u = node
     x = states(transcription, z)
     # a free horizon's ratio r: the rule on the reference widths for r g (the base class's docstring)
-    g = transcription.time_scaled(rates(model, transcription.times(z), q, qd, x, u, p), z)
+    g = _time_scaled(transcription, rates(model, _times(transcription, z), q, qd, x, u, p), z)
     h = np.diff(t)
     defect = x[:, 1:] - x[:, :-1] - xp.scale_columns(g[:, :-1] + g[:, 1:], h / 2)
     return [("state_trapezoid", xp.flatten(defect), np.repeat(t[1:], model.nx))]
@@ -87,8 +103,8 @@ def hermite_simpson(transcription, z, p, node, mid) -> list:
     q, qd, _, u = node
     t_mid, q_mid, qd_mid, u_mid = mid
     x, x_m = states(transcription, z), states(transcription, z, "x_mid")
-    g = transcription.time_scaled(rates(model, transcription.times(z), q, qd, x, u, p), z)
-    g_m = transcription.time_scaled(rates(model, t_mid, q_mid, qd_mid, x_m, u_mid, p), z)
+    g = _time_scaled(transcription, rates(model, _times(transcription, z), q, qd, x, u, p), z)
+    g_m = _time_scaled(transcription, rates(model, t_mid, q_mid, qd_mid, x_m, u_mid, p), z)
     h = np.diff(t)
     times = np.repeat(t[1:], model.nx)
     midpoint = x_m - (x[:, :-1] + x[:, 1:]) / 2 - xp.scale_columns(g[:, :-1] - g[:, 1:], h / 8)
@@ -141,10 +157,10 @@ def cubic_hermite_simpson(transcription, z, p) -> list:
         return []
     t = transcription.t
     q, qd, u = _nodal_cubic(transcription, z)
-    q_m, v_m = cubic_midpoint(t, q, transcription.time_scaled(qd, z))  # r qd on the reference widths
-    qd_m = transcription.time_scaled(v_m, z, -1)
+    q_m, v_m = cubic_midpoint(t, q, _time_scaled(transcription, qd, z))  # r qd on the reference widths
+    qd_m = _time_scaled(transcription, v_m, z, -1)
     u_m = (u[:, :-1] + u[:, 1:]) / 2 if u is not None else None
-    t_m = transcription.times(z, (t[:-1] + t[1:]) / 2)
+    t_m = _times(transcription, z, (t[:-1] + t[1:]) / 2)
     return hermite_simpson(transcription, z, p, (q, qd, None, u), (t_m, q_m, qd_m, u_m))
 
 
@@ -155,8 +171,8 @@ def cubic_states(transcription, z, p, fractions):
         return None
     q, qd, u = _nodal_cubic(transcription, z)
     x = states(transcription, z)
-    g = rates(transcription.model, transcription.times(z), q, qd, x, u, p)
-    return cubic_points(transcription.t, x, transcription.time_scaled(g, z), fractions)
+    g = rates(transcription.model, _times(transcription, z), q, qd, x, u, p)
+    return cubic_points(transcription.t, x, _time_scaled(transcription, g, z), fractions)
 
 
 def numeric_states(transcription, z) -> np.ndarray | None:
