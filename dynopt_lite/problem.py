@@ -521,7 +521,10 @@ def _check_symbolic_time(model) -> None:
     u = ca.SX.sym("u", model.nu, K) if model.nu else None
     x = ca.SX.sym("x", model.nx, K) if model.nx else None
     others = ca.vertcat(*[ca.vec(v) for v in (q, qd, qdd, u, x) if v is not None])
-    allowed = "a fixed horizon (a number, s), or time-dependent terms that are smooth functions of t written with dynopt_lite.xp"
+    allowed = (
+        "a fixed horizon (a number, s), or time-dependent terms that are smooth functions of t "
+        "written with dynopt_lite.xp"
+    )
     try:
         with np.errstate(all="ignore"):
             residual = ca.vec(ca.SX(model.equations(t, q, qd, qdd, u, dict(model.parameters), x)))
