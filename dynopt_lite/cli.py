@@ -193,14 +193,18 @@ def _problem_parameters(args, example) -> tuple[dict, dict]:
         if parameter is None:
             names = ", ".join(repr(owner.name) for owner, _ in owners)
             raise UsageError(f"{flag} applies only to problem {names}, not to {args.problem!r}")
+        if text in parameter.words:
+            given[parameter.keyword] = text
+            continue
         try:
             value = float(text)
         except ValueError:
             value = math.nan
         if not math.isfinite(value) or not parameter.lower <= value <= parameter.upper:
+            words = "".join(f" or {word!r}" for word in parameter.words)
             raise UsageError(
                 f"{flag} must be a finite number from {parameter.lower:g} to {parameter.upper:g} "
-                f"{parameter.unit}; got {text!r}"
+                f"{parameter.unit}{words}; got {text!r}"
             )
         given[parameter.keyword] = value
     return example.parameter_values(given), given
@@ -282,7 +286,9 @@ def _run(args) -> int:
                 f"formulation optimizes design variables only, and it has none); choose one of " + ", ".join(applicable)
             )
     units = {p.keyword: p.unit for p in example.parameters}
-    label = args.problem + "".join(f" ({k} = {v:g} {units[k]})" for k, v in given.items())
+    label = args.problem + "".join(
+        f" ({k} = {v:g} {units[k]})" if not isinstance(v, str) else f" ({k} {v})" for k, v in given.items()
+    )
     say = (lambda event: None) if args.quiet else (lambda event: print(event, file=sys.stderr, flush=True))
     limits = example.group_limits(problem) if example.group_limits is not None else None
     if args.command == "solve":

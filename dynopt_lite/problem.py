@@ -445,8 +445,11 @@ class Problem:
         )
 
     def parameters(self, design_values) -> dict:
-        """The model's parameter mapping with the design variables set to ``design_values``."""
+        """The model's parameter mapping with the design variables set to ``design_values``, and the
+        entry ``"horizon"``, T (s; unless the model has a parameter of that name): user functions read
+        the final time there (a symbol while a formulation with a free horizon traces them)."""
         values = dict(self.model.parameters)
+        values.setdefault("horizon", self.horizon)
         for i, d in enumerate(self.design):
             value = design_values[i]
             values[d.name] = float(value) if isinstance(value, (np.floating, np.integer)) else value

@@ -60,13 +60,16 @@ import numpy as np
 
 from .. import xp
 from ..models.gait import Gait
-from ..problem import BoundaryCondition, Cost, PathConstraint, Problem, Response
+from ..problem import BoundaryCondition, Cost, FreeHorizon, PathConstraint, Problem, Response
 from ..results import Solution
 from .registry import Example, Parameter
 
 #: Step length S (m) and walking speed V (m/s) of the benchmark (T = S / V = 0.5 s).
 STEP_LENGTH = 0.6
 SPEED = 1.2
+#: Bounds of a free step length, m (``step_problem(step_length="free")``): the swing foot lands between
+#: half and one and a third of the benchmark's step.
+FREE_STEP_BOUNDS = (0.3, 0.8)
 #: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_gait_task.py``
 #: and lesson 11): every formulation within 1 % of the converged cost, HS and Hermite re-simulated
 #: within 2 cm of the step length (benchmarks/README.md, "Gait", has the values).
@@ -121,6 +124,17 @@ def torque_effort(response: Response):
     return sum(u[j, :] ** 2 for j in range(5))
 
 
+def _effort_per_benchmark_step(speed: float):
+    """The integrand of a free step's cost: the torque effort per distance walked, times the
+    benchmark's step, (S_0 / S) sum tau_i^2 with S = V T (T from the parameter mapping's ``"horizon"``):
+    at S = S_0 it is the fixed step's cost, so the two compare like for like."""
+
+    def integrand(response: Response):
+        return torque_effort(response) * (STEP_LENGTH / speed) / response.p["horizon"]
+
+    return integrand
+
+
 def _periodicity(model: Gait):
     def fn(q0, qd0, qT, qdT, p):
         q_plus, qd_plus, _ = model.heel_strike(_column(qT), _column(qdT), p)
@@ -130,12 +144,16 @@ def _periodicity(model: Gait):
     return fn
 
 
-def _landing(model: Gait, step_length: float):
+def _landing(model: Gait, step_length: float | None, speed: float | None = None):
+    """The landing condition at the step ``step_length`` (m), or, with None, at S = V T (the free step
+    at the speed ``speed``, T read from the parameter mapping's ``"horizon"``)."""
+
     def fn(q0, qd0, qT, qdT, p):
         foot = model.swing_foot_position(_column(qT), p)
-        return xp.concat([foot[0, 0] - step_length, foot[1, 0]])
+        target = step_length if step_length is not None else speed * p["horizon"]
+        return xp.concat([foot[0, 0] - target, foot[1, 0]])
 
-    fn.__doc__ = "Swing foot at T minus (S, 0), m (2 rows)."
+    fn.__doc__ = "Swing foot at T minus (S, 0), m (2 rows); a free step: S = V T."
     return fn
 
 
@@ -197,8 +215,12 @@ def step_problem(
 
     Parameters
     ----------
-    step_length : float
-        S, m: the swing foot lands at (S, 0).
+    step_length : float or "free"
+        S, m: the swing foot lands at (S, 0). ``"free"``: the walker chooses its step at the given
+        speed: the step time T is a decision variable (:class:`~dynopt_lite.problem.FreeHorizon`, from
+        :data:`FREE_STEP_BOUNDS` / V, starting at the benchmark's step) and the foot lands at S = V T.
+        The cost is then the effort per distance times the benchmark's step, (S_0 / S) integral of
+        sum tau_i^2 dt, which equals the fixed step's cost at S = S_0: the free optimum costs no more.
     speed : float
         V, m/s; the step time is T = S / V.
     admissibility_constraints : bool
@@ -206,18 +228,25 @@ def step_problem(
     model : Gait, optional
         Default: the model with ``data/gait_5link.json``.
     """
-    for name, value in (("step_length", step_length), ("speed", speed)):
+    free = isinstance(step_length, str) and step_length == "free"
+    checked = (("speed", speed),) if free else (("step_length", step_length), ("speed", speed))
+    for name, value in checked:
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise TypeError(f"step_problem: {name} must be a real number; got {value!r}")
+            raise TypeError(f"step_problem: {name} must be a real number (step_length: or 'free'); got {value!r}")
         if not np.isfinite(value) or value <= 0:
             raise ValueError(f"step_problem: {name} must be a finite number > 0; got {value!r}")
     model = Gait() if model is None else model
-    step_length, horizon = float(step_length), float(step_length) / float(speed)
+    if free:
+        lower, upper = FREE_STEP_BOUNDS
+        horizon = FreeHorizon(lower / float(speed), upper / float(speed), STEP_LENGTH / float(speed))
+        step_length = None
+    else:
+        step_length, horizon = float(step_length), float(step_length) / float(speed)
     limits = model.torque_limits
     mu = float(model.task["friction_coefficient"])
     bcs = [
         BoundaryCondition("periodicity", _periodicity(model), 10),
-        BoundaryCondition("landing", _landing(model, step_length), 2),
+        BoundaryCondition("landing", _landing(model, step_length, float(speed)), 2),
     ]
     path = [
         # not at t = 0 and T: periodicity and landing put the feet on the ground there
@@ -239,7 +268,7 @@ def step_problem(
         force_bounds=(-limits, limits),
         boundary_conditions=bcs,
         path_constraints=path,
-        cost=Cost(integral=torque_effort),
+        cost=Cost(integral=torque_effort if not free else _effort_per_benchmark_step(float(speed))),
         name="gait_step",
     )
 
@@ -296,7 +325,8 @@ def _step_length_of(problem: Problem) -> float:
     for bc in problem.boundary_conditions:
         if bc.name == "landing":
             upright = np.zeros(problem.model.n)
-            return -float(np.ravel(bc.fn(upright, upright, upright, upright, problem.model.parameters))[0])
+            p = problem.parameters(problem.design_start())
+            return -float(np.ravel(bc.fn(upright, upright, upright, upright, p))[0])
     raise ValueError(f"problem {problem.name!r} has no 'landing' boundary condition (not a step_problem)")
 
 
@@ -442,6 +472,16 @@ EXAMPLE = Example(
     "initial state (landing error in m; violations in SI)",
     parameters=(
         Parameter("speed", "--speed", "m/s", SPEED, 0.5, 2.0, f"the walking speed (step time {STEP_LENGTH:g} m / V)"),
+        Parameter(
+            "step_length",
+            "--step",
+            "m",
+            STEP_LENGTH,
+            FREE_STEP_BOUNDS[0],
+            FREE_STEP_BOUNDS[1],
+            "the step length S (step time S / V); 'free': the walker chooses it (a free final time)",
+            words=("free",),
+        ),
     ),
 )
 

@@ -46,6 +46,8 @@ class Parameter:
         Allowed range (closed interval), SI.
     help : str
         One line for ``--help``.
+    words : tuple of str
+        Words the builder takes besides a number (e.g. ``("free",)`` for the gait's free step).
     """
 
     keyword: str
@@ -55,6 +57,7 @@ class Parameter:
     lower: float
     upper: float
     help: str = ""
+    words: tuple[str, ...] = ()
 
     def __post_init__(self):
         if not self.flag.startswith("--"):
@@ -68,10 +71,14 @@ class Parameter:
     @property
     def allowed(self) -> str:
         """The allowed values in words, e.g. ``"a number from 0 to 10 kg"``."""
-        return f"a number from {self.lower:g} to {self.upper:g} {self.unit}"
+        words = "".join(f" or {word!r}" for word in self.words)
+        return f"a number from {self.lower:g} to {self.upper:g} {self.unit}{words}"
 
     def check(self, value: float) -> float:
-        """``value`` as a float, or an error naming the keyword, the unit and the allowed range."""
+        """``value`` as a float (or one of ``words``), or an error naming the keyword, the unit and the
+        allowed range."""
+        if isinstance(value, str) and value in self.words:
+            return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise TypeError(f"{self.keyword} must be {self.allowed}; got {type(value).__name__} {value!r}")
         value = float(value)

@@ -360,6 +360,8 @@ class Transcription:
         with parameters is being traced, those parameters as symbols)."""
         b = self.layout.blocks["design"]
         values = self.problem.parameters([z[b.start + i] for i in range(self.nb)])
+        if self.free_horizon is not None and "horizon" not in self.model.parameters:
+            values["horizon"] = self.horizon_value(z)
         if self.symbolic_parameters:
             values.update(self.symbolic_parameters)
         return values
