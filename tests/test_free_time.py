@@ -205,3 +205,35 @@ def test_free_horizon_options_and_refusals():
     assert dl.FreeHorizon(1.0, 3.0).start == 2.0
     with pytest.raises(ValueError, match="give a start"):
         dl.FreeHorizon(1.0, np.inf)
+
+
+def _cli_json(*argv):
+    import contextlib
+    import io
+    import json
+
+    from dynopt_lite.cli import main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = main(list(argv))
+    return code, json.loads(out.getvalue())
+
+
+@pytest.mark.slow
+def test_gait_free_step_costs_no_more_than_the_fixed_step():
+    """``dynopt-lite solve gait --formulation hs --step free --json``: solved and verified, the step
+    inside its bounds, the cost (effort per distance times the benchmark step) at most the fixed step's."""
+    from dynopt_lite.examples.gait import FREE_STEP_BOUNDS, SPEED
+
+    code, free = _cli_json("solve", "gait", "--formulation", "hs", "--step", "free", "--json")
+    assert code == 0 and free["success"] and free["verified"] is True, free["verification_reason"]
+    assert free["parameters"]["step_length"] == "free"
+    _, fixed = _cli_json("solve", "gait", "--formulation", "hs", "--json")
+    assert fixed["success"]
+    assert free["cost"] <= fixed["cost"]
+    step = free["verification"]["final_foot_position"][0]
+    assert FREE_STEP_BOUNDS[0] <= step <= FREE_STEP_BOUNDS[1]
+    print(
+        f"\ngait at {SPEED} m/s: free step {step:.4f} m, cost {free['cost']:.2f}; fixed step cost {fixed['cost']:.2f}"
+    )

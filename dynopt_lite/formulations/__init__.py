@@ -109,8 +109,14 @@ def option_names(name: str) -> tuple[str, ...]:
 
 def applicable_formulations(problem) -> list[str]:
     """The formulations that can solve ``problem`` (all seven, without the conventional one when the
-    problem has no design variables: it optimizes design variables only)."""
-    return [f for f in FORMULATIONS if formulation_entry(f).applies_to(problem)]
+    problem has no design variables: it optimizes design variables only; only the simultaneous ones
+    for a free horizon)."""
+    free = getattr(problem, "free_horizon", None) is not None
+    return [
+        f
+        for f in FORMULATIONS
+        if formulation_entry(f).applies_to(problem) and (not free or formulation_entry(f).simultaneous)
+    ]
 
 
 def default_solver(formulation: str, backend: str) -> str:
