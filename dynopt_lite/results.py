@@ -88,7 +88,19 @@ class Solution:
         and it is minus the derivative of the optimal cost J* with respect to that bound: for a limit
         that moves all its active bounds outward, ``|dJ*/d limit| = sum |mu|`` over its rows (see
         :func:`dynopt_lite.multipliers.multiplier_sum`). Units: cost units per unit of the row
-        (dynamics rows: per unit of their residual). Empty when the solver returned none.
+        (dynamics rows: per unit of their residual). Empty when the solver returned none. With a free
+        horizon, ``"bounds:horizon"`` is the multiplier nu_T of T's bounds, and the rows of a
+        formulation's velocity relations carry the factor r = T / T_0 of the normalized grid.
+    stats : dict
+        Iterations, times, sizes (see :func:`dynopt_lite.session.solution_of`); with a free horizon
+        also ``horizon_s``, the optimal T (s), and ``horizon_hamiltonian``, dL_rest/dT (cost units per
+        s): the derivative in T of the Lagrangian without the time term w T, from the multipliers, the
+        discrete Hamiltonian at the final time. Transversality makes it -w - nu_T: -1 for minimum time
+        (``Cost(time=1.0)``) with T inside its bounds (:mod:`dynopt_lite.horizon`).
+    problem : Problem
+        The solved problem; with a free horizon the same problem with the horizon fixed at the optimal
+        T (:meth:`~dynopt_lite.problem.Problem.at_horizon`), so ``verify()`` and the interpolant live on
+        [0, T*].
     history : list of dict
         One entry per iteration, entry 0 the starting point (so ``len(history) ==
         stats["iterations"] + 1``): ``iteration``, ``objective`` (the cost, in its units),
