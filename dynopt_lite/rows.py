@@ -8,8 +8,8 @@ A row holds, in JSON types and SI units,
     verified, verification_reason
 
 and :meth:`Row.to_json` lays them out in that order (``formulation_options`` only when some were
-given; the extra entries are the example's ``extra_row_keys`` and whatever else its verification
-adds). :meth:`Row.from_solution` makes the row of a finished solve, :meth:`Row.from_error` the row of
+given; the extra entries are the example's ``extra_row_keys``, ``horizon_s`` and
+``horizon_hamiltonian`` for a free horizon, and whatever else its verification adds). :meth:`Row.from_solution` makes the row of a finished solve, :meth:`Row.from_error` the row of
 a solve that raised, :meth:`Row.from_json` reads a stored one back (unknown keys become extra
 entries). A Row is also a read-only mapping over its JSON keys, so code reads a typed row and a row
 loaded from a JSON table alike (``row["cost"]``).
@@ -194,6 +194,7 @@ class Row(Mapping):
             extras={
                 **dict.fromkeys(example.extra_row_keys if example is not None else ()),
                 **({"mesh_refinement": solution.refinement.to_json()} if solution.refinement is not None else {}),
+                **{key: json_number(stats[key]) for key in ("horizon_s", "horizon_hamiltonian") if key in stats},
             },
         )
         return row._verified(solution, example) if verify else row
