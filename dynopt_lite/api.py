@@ -148,7 +148,8 @@ def simulate_formulation(
 ) -> Solution:
     """Simulation by optimization: solve the square system of a simultaneous formulation.
 
-    The design is fixed at the problem's starting design; the forces at its starting forces. The
+    The design is fixed at the problem's starting design; the forces at its starting forces (and a
+    free horizon at its start). The
     defects and boundary conditions form a square nonlinear system in the trajectory variables,
     solved by Newton's method (:class:`dynopt_lite.solvers.newton.Newton`) with an exact sparse
     Jacobian and a sparse direct solve, until the residual relative to the size of the equations'
@@ -170,7 +171,11 @@ def simulate_formulation(
         initial_guess="interpolation",
         scaling=False,
         formulation_options=formulation_options,
-        hold={"design": None, **dict.fromkeys(("u", "u_mid"), problem.force_start if problem.model.nu else None)},
+        hold={
+            "design": None,
+            "horizon": None,  # a free horizon is held at its start: a simulation has a given duration
+            **dict.fromkeys(("u", "u_mid"), problem.force_start if problem.model.nu else None),
+        },
         kind="square",
         tolerance=tolerance,
         max_iterations=max_iterations,

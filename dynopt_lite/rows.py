@@ -9,8 +9,9 @@ A row holds, in JSON types and SI units,
 
 and :meth:`Row.to_json` lays them out in that order (``formulation_options`` only when some were
 given; the extra entries are the example's ``extra_row_keys``, ``horizon_s`` and
-``horizon_hamiltonian`` for a free horizon, and whatever else its verification adds). :meth:`Row.from_solution` makes the row of a finished solve, :meth:`Row.from_error` the row of
-a solve that raised, :meth:`Row.from_json` reads a stored one back (unknown keys become extra
+``horizon_hamiltonian`` for a free horizon, and whatever else its verification adds).
+:meth:`Row.from_solution` makes the row of a finished solve, :meth:`Row.from_error` the row of a
+solve that raised, :meth:`Row.from_json` reads a stored one back (unknown keys become extra
 entries). A Row is also a read-only mapping over its JSON keys, so code reads a typed row and a row
 loaded from a JSON table alike (``row["cost"]``).
 

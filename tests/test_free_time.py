@@ -237,3 +237,16 @@ def test_gait_free_step_costs_no_more_than_the_fixed_step():
     print(
         f"\ngait at {SPEED} m/s: free step {step:.4f} m, cost {free['cost']:.2f}; fixed step cost {fixed['cost']:.2f}"
     )
+
+
+@pytest.mark.parametrize("formulation", ("tr", "hs", "cd"))
+def test_simulation_holds_a_free_horizon_at_its_start(formulation):
+    """Simulation by optimization of a free-horizon problem holds T at its start, and the model's
+    time-dependent load sees t = T s: the same motion as with the fixed horizon."""
+    model = Oscillator()
+    assert model.parameters["F0"] != 0.0  # a harmonic load in t
+    free = dl.simulate_formulation(dl.Problem(model, (0.5, 1.0, 2.0), initial_state=([1.0], [0.0])), formulation, 21)
+    fixed = dl.simulate_formulation(dl.Problem(model, 1.0, initial_state=([1.0], [0.0])), formulation, 21)
+    assert free.success and fixed.success
+    assert free.t == pytest.approx(fixed.t, abs=1e-15)
+    assert np.max(np.abs(free.q - fixed.q)) < 1e-10
