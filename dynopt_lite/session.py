@@ -104,7 +104,7 @@ class Session:
         start = time.perf_counter()
         self.formulation, self.nodes, self.backend, self.solver = formulation, nodes, backend, solver
         transcription = entry(problem, nodes, **self.formulation_options)
-        z0 = transcription.initial_guess(*starting_point(problem, initial_guess, entry))
+        z0 = _start(transcription, starting_point(problem, initial_guess, entry), initial_guess)
         if hold:
             options["unknowns"] = self._hold(transcription, z0, hold)
         self.nlp = transcription.make_nlp(z0, scaling, parameters=tuple(parameters))
@@ -150,7 +150,7 @@ class Session:
         elif initial_guess is None:
             z0, warm = nlp.z0, self._first_warm
         else:
-            z0 = transcription.initial_guess(*starting_point(transcription.problem, initial_guess, self.entry))
+            z0 = _start(transcription, starting_point(transcription.problem, initial_guess, self.entry), initial_guess)
             warm = _warm_from(initial_guess)
         y0 = nlp.to_scaled(np.clip(z0, nlp.lbz, nlp.ubz))
         build_time = time.perf_counter() - start + self._pending_build
@@ -179,6 +179,15 @@ class Session:
         if solution.success:
             self.last, self._multipliers = solution, raw.multipliers
         return solution
+
+
+def _start(transcription, start, initial_guess):
+    """The decision vector of ``start`` = (trajectory, design); a free horizon starts at the optimal T
+    of a Solution given as ``initial_guess`` (its horizon, fixed or free), else at its own start."""
+    if getattr(transcription, "free_horizon", None) is None:
+        return transcription.initial_guess(*start)
+    horizon = float(initial_guess.problem.horizon) if isinstance(initial_guess, Solution) else None
+    return transcription.initial_guess(*start, horizon=horizon)
 
 
 def _warm_from(initial_guess) -> WarmStart | None:

@@ -250,3 +250,15 @@ def test_simulation_holds_a_free_horizon_at_its_start(formulation):
     assert free.success and fixed.success
     assert free.t == pytest.approx(fixed.t, abs=1e-15)
     assert np.max(np.abs(free.q - fixed.q)) < 1e-10
+
+
+def test_a_solution_starts_a_free_horizon_at_its_final_time():
+    """A Solution as initial guess starts T at its final time (the trajectory read at T s), whether it
+    solved the free problem or a fixed one."""
+    problem = time_and_effort()
+    first = dl.solve(problem, "hs", 21)
+    again = dl.solve(problem, "hs", 21, initial_guess=first)
+    assert again.success and again.stats["horizon_s"] == pytest.approx(first.stats["horizon_s"], abs=1e-9)
+    fixed = dl.solve(problem.at_horizon(2.2), "hs", 21)
+    from_fixed = dl.solve(problem, "hs", 21, initial_guess=fixed)
+    assert from_fixed.success and from_fixed.stats["horizon_s"] == pytest.approx(np.sqrt(6.0), abs=1e-9)

@@ -458,12 +458,23 @@ class Transcription:
             np.concatenate([g.upper for g in self.groups] + [np.zeros(0)]),
         )
 
-    def initial_guess(self, trajectory, design) -> np.ndarray:
-        """Decision vector representing ``trajectory`` with design ``design``."""
+    def initial_guess(self, trajectory, design, horizon: float | None = None) -> np.ndarray:
+        """Decision vector representing ``trajectory`` with design ``design`` (and, with a free
+        horizon, T = ``horizon`` when given, else its start: the trajectory is then read at the
+        times ``horizon`` s)."""
+        if self.free_horizon is not None and horizon is not None and trajectory is not None:
+            horizon = float(np.clip(horizon, self.free_horizon.lower, self.free_horizon.upper))
+            ratio, read = horizon / self.T, trajectory
+
+            def trajectory(t):
+                return read(np.asarray(t, dtype=float) * ratio)
+
+        else:
+            horizon = self.T
         values = self.trajectory_variables(trajectory)
         values.update(first_order.guess(self, trajectory))
         values["design"] = np.asarray(design, dtype=float)
-        values["horizon"] = self.T
+        values["horizon"] = horizon
         z = self.layout.pack(values)
         if self.has_peak:
             p = self.design_values(z)
