@@ -81,6 +81,8 @@ def solve(
         Refine the grid until every interval's relative local error estimate is at most this (> 0):
         :func:`dynopt_lite.refine.refine` from this solve, at most ``mesh_max_rounds`` re-solves and
         ``mesh_max_nodes`` grid points; the Solution's ``refinement`` holds the rounds and the status.
+        With a free horizon the rounds refine at the first solve's T, and a last solve frees T on the
+        refined grid's fractions.
     **options
         Passed to the solver (CasADi option names such as ``"ipopt.max_iter"``, or SciPy's
         ``maxiter``), over the formulation's solver defaults (its entry's ``solver_defaults``) and
@@ -106,7 +108,7 @@ def solve(
     solution = session.solve()
     if mesh_tolerance is None:
         return solution
-    return refine(
+    refined = refine(
         solution,
         mesh_tolerance,
         mesh_max_rounds,
@@ -116,6 +118,24 @@ def solve(
         verbose=verbose,
         **options,
     )
+    if problem.free_horizon is None or not refined.success:
+        return refined
+    # the rounds refine the grid at the first solve's T (its Solution's problem is fixed there); the
+    # free horizon is then solved on the refined grid's fractions, warm from the last round
+    final = Session(
+        problem,
+        formulation,
+        refined.t / refined.t[-1],
+        backend,
+        solver,
+        initial_guess=refined,
+        scaling=scaling,
+        verbose=verbose,
+        formulation_options=formulation_options,
+        **options,
+    ).solve()
+    final.refinement = refined.refinement
+    return final
 
 
 solve.__doc__ = (

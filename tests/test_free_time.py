@@ -262,3 +262,13 @@ def test_a_solution_starts_a_free_horizon_at_its_final_time():
     fixed = dl.solve(problem.at_horizon(2.2), "hs", 21)
     from_fixed = dl.solve(problem, "hs", 21, initial_guess=fixed)
     assert from_fixed.success and from_fixed.stats["horizon_s"] == pytest.approx(np.sqrt(6.0), abs=1e-9)
+
+
+def test_mesh_refinement_keeps_the_horizon_free():
+    """``mesh_tolerance`` on a free horizon: the refined grid's last solve frees T again, closer to T*."""
+    coarse = dl.solve(time_and_effort(), "tr", 11)
+    refined = dl.solve(time_and_effort(), "tr", 11, mesh_tolerance=1e-4)
+    assert refined.success and refined.refinement is not None and refined.nodes > coarse.nodes
+    assert "horizon_s" in refined.stats
+    error = abs(refined.stats["horizon_s"] - np.sqrt(6.0))
+    assert error < abs(coarse.stats["horizon_s"] - np.sqrt(6.0)) / 4
