@@ -7,8 +7,8 @@ The solvers work in the scaled variables y. Scaling (``scaling=True``, the defau
 follows one rule, :func:`choose_scaling`, shared by every formulation (the conventional one included):
 * variables: per block, the largest finite bound magnitude when both bounds are finite, otherwise
   the largest magnitude of the block in the starting point (1 when that is zero); a block the NLP
-  names in ``by_start`` (the conventional formulation's design, solved by quasi-Newton methods) is
-  scaled entry by entry by its starting magnitude instead. There is no floor
+  names in ``by_start`` (the conventional formulation's design, solved by quasi-Newton methods, and a
+  free horizon's T) is scaled entry by entry by its starting magnitude instead. There is no floor
   relative to other blocks: a block's scale comes from that block alone, so blocks of very different
   magnitudes (displacements in m, stiffnesses in N/m) each get their own;
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
@@ -106,7 +106,10 @@ class NLP:
             J = sp.csr_matrix(self.numeric().jacobian_unscaled(z))
             return np.asarray(J[: self.n_f].sum(axis=0)).ravel(), J[self.n_f :]
 
-        self.s_z, self.s_g, self.s_f = choose_scaling(self.layout.blocks.values(), self.z0, derivatives)
+        # a free horizon's T by its start (its typical value: bounds may be loose, e.g. 0.1 to 100 s)
+        self.s_z, self.s_g, self.s_f = choose_scaling(
+            self.layout.blocks.values(), self.z0, derivatives, by_start=("horizon",)
+        )
 
     # -- scaled problem data ---------------------------------------------------------------
     def scaled_bounds(self):
