@@ -142,12 +142,13 @@ class Transcription:
     problem : Problem
     nodes : int or array
         Number of grid points N + 1 (N uniform intervals on [0, T]), or the grid itself: increasing
-        times t_0 = 0 < ... < t_N = T, s (:func:`~dynopt_lite.validation.node_times`).
+        times t_0 = 0 < ... < t_N = T, s (:func:`~dynopt_lite.validation.node_times`); with a free
+        horizon, increasing fractions s_0 = 0 < ... < s_N = 1 of T.
 
     Attributes
     ----------
     t : ndarray (N + 1,)
-        The node times, s.
+        The node times, s (with a free horizon the reference times T_0 s; :meth:`times` gives T s).
     h : ndarray (N,)
         The interval widths h_k = t_{k+1} - t_k, s (every formulation works on them, so uniform and
         non-uniform grids take one code path).
