@@ -33,6 +33,7 @@ from .formulations import check_formulation_options, default_solver, formulation
 from .formulations.first_order import numeric_states
 from .gridcheck import check_grid
 from .guesses import starting_point
+from .horizon import horizon_stats
 from .multipliers import kkt_outputs
 from .problem import Problem
 from .results import Solution
@@ -103,11 +104,12 @@ class Session:
         start = time.perf_counter()
         self.formulation, self.nodes, self.backend, self.solver = formulation, nodes, backend, solver
         transcription = entry(problem, nodes, **self.formulation_options)
-        z0 = transcription.initial_guess(*starting_point(problem, initial_guess, entry))
+        z0 = _start(transcription, starting_point(problem, initial_guess, entry), initial_guess)
         if hold:
             options["unknowns"] = self._hold(transcription, z0, hold)
         self.nlp = transcription.make_nlp(z0, scaling, parameters=tuple(parameters))
-        merged = {**transcription.built_solver_defaults(backend, solver), **options}
+        free = solver_type.free_horizon_defaults if problem.free_horizon is not None else {}
+        merged = {**free, **transcription.built_solver_defaults(backend, solver), **options}
         self.solver_instance = solver_type(merged, verbose=verbose)
         self.built = self.solver_instance.build(self.nlp)
         self.build_time = time.perf_counter() - start
@@ -148,7 +150,7 @@ class Session:
         elif initial_guess is None:
             z0, warm = nlp.z0, self._first_warm
         else:
-            z0 = transcription.initial_guess(*starting_point(transcription.problem, initial_guess, self.entry))
+            z0 = _start(transcription, starting_point(transcription.problem, initial_guess, self.entry), initial_guess)
             warm = _warm_from(initial_guess)
         y0 = nlp.to_scaled(np.clip(z0, nlp.lbz, nlp.ubz))
         build_time = time.perf_counter() - start + self._pending_build
@@ -176,6 +178,15 @@ class Session:
         return solution
 
 
+def _start(transcription, start, initial_guess):
+    """The decision vector of ``start`` = (trajectory, design); a free horizon starts at the optimal T
+    of a Solution given as ``initial_guess`` (its horizon, fixed or free), else at its own start."""
+    if getattr(transcription, "free_horizon", None) is None:
+        return transcription.initial_guess(*start)
+    horizon = float(initial_guess.problem.horizon) if isinstance(initial_guess, Solution) else None
+    return transcription.initial_guess(*start, horizon=horizon)
+
+
 def _warm_from(initial_guess) -> WarmStart | None:
     """A primal warm start from a successful Solution, else None."""
     return WarmStart() if isinstance(initial_guess, Solution) and initial_guess.success else None
@@ -190,9 +201,11 @@ def solution_of(
     solver's ``timings`` and scalar ``stats`` under ``stats["timings"]`` and ``stats["solver_stats"]``)."""
     z = nlp.from_scaled(raw.y)
     cost, g = nlp.evaluate(z)
-    amounts, times = grid_violations(transcription.groups, nlp.lbg, nlp.ubg, g)
+    # a free horizon: post-processed on the fixed-horizon problem at the optimal T (same layout prefix)
+    held = transcription.at_optimal_horizon(z, **formulation_options)
+    amounts, times = grid_violations(held.groups, nlp.lbg, nlp.ubg, g)
     success, status, message = verdict(raw, amounts, times, is_feasible(nlp.lbg, nlp.ubg, g, nlp.s_g))
-    q, qd, qdd, u = transcription.numeric_node_values(z)
+    q, qd, qdd, u = held.numeric_node_values(z)
     n_eq = int(np.sum(nlp.lbg == nlp.ubg))
     blocks = transcription.layout.blocks
     stats = {
@@ -205,12 +218,13 @@ def solution_of(
         "jac_nnz": nlp.jacobian_nonzeros,
         "peak_index": blocks["peak"].start if "peak" in blocks else None,
         **transcription.solution_stats(),
+        **horizon_stats(transcription, nlp, raw, z),
         "timings": dict(raw.timings),
         "solver_stats": dict(raw.stats),
     }
     design = {name: float(z[blocks["design"].start + i]) for i, name in enumerate(problem.design_names)}
     return Solution(
-        problem=problem,
+        problem=held.problem,
         formulation=transcription.name,
         backend=backend,
         solver=solver,
@@ -220,7 +234,7 @@ def solution_of(
         status=status,
         message=message,
         success=success,
-        t=transcription.t,
+        t=held.t,
         q=q,
         qd=qd,
         qdd=qdd,
@@ -228,8 +242,8 @@ def solution_of(
         stats=stats,
         violations=amounts,
         violation_times=times,
-        interpolant=transcription.solution_interpolant(z),
-        x=numeric_states(transcription, z),
+        interpolant=held.solution_interpolant(z),
+        x=numeric_states(held, z),
         z=z,
         formulation_options=dict(formulation_options),
         **kkt_outputs(nlp, raw),

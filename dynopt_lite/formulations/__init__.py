@@ -109,8 +109,14 @@ def option_names(name: str) -> tuple[str, ...]:
 
 def applicable_formulations(problem) -> list[str]:
     """The formulations that can solve ``problem`` (all seven, without the conventional one when the
-    problem has nothing it can optimize: no design variable, no force and a given initial state)."""
-    return [f for f in FORMULATIONS if formulation_entry(f).applies_to(problem)]
+    problem has nothing it can optimize: no design variable, no force and a given initial state;
+    only the simultaneous ones for a free horizon)."""
+    free = getattr(problem, "free_horizon", None) is not None
+    return [
+        f
+        for f in FORMULATIONS
+        if formulation_entry(f).applies_to(problem) and (not free or formulation_entry(f).simultaneous)
+    ]
 
 
 def default_solver(formulation: str, backend: str) -> str:
