@@ -15,18 +15,24 @@ by e_k, the larger of
 
 both dimensionless. The method of order p at the nodes has a local error of order p + 1 per
 interval, e_k ~ C h_k^(p+1), so splitting interval k into M equal parts divides its error by about
-M^(p+1) (the same rule serves the constraint measure). The rule (Betts, Practical Methods for Optimal
-Control, ch. 4, in a simpler form without his integer program over the whole mesh):
+M^(p+1). The excess of a smooth peak between the grid points over its sampled values falls as h^2
+whatever the method (``SAMPLING_ORDER``), so the constraint measure splits at that order; between the
+points it is evaluated with the acceleration the dynamics give the interpolated state, since a
+low-degree interpolant of the nodal accelerations (TR's is linear) never peaks between the nodes. The
+rule (Betts, Practical Methods for Optimal Control, ch. 4, in a simpler form without his integer
+program over the whole mesh):
 
-* split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(p+1))) equal parts,
+* split: every interval with e_k > tol into M_k = ceil((e_k / (SAFETY tol))^(1/(r+1))) equal parts,
+  r the order of the measure that exceeds it (p for the local error, 1 for the constraint measure),
   at least 2 and at most :data:`MAX_SPLIT` per round (SAFETY = 1/2 aims each part at half the
   tolerance, so that one round usually suffices where the estimate follows its order);
 * resolve: every interval wider than the widest allowed, the formulation's
   ``resolution_limit / omega_max`` (the rule of :mod:`dynopt_lite.gridcheck`; without a fastest mode,
   the widest interval of the starting grid), into as many parts as meet it;
-* merge: two neighbouring intervals that are both left whole, whose merged error predicted by the same
-  order, 2^(p+1) max(e_k, e_{k+1}), is below MERGE_MARGIN tol (a tenth), into one, provided the merged
-  interval is no wider than the widest allowed;
+* merge: every run of neighbouring intervals that are left whole and far below the tolerance is
+  re-gridded evenly with the fewest intervals whose predicted errors, each interval's measures grown
+  by their orders to the new width, stay below MERGE_MARGIN tol (a tenth), and no wider than the widest
+  allowed (so a run of intervals narrower than the widest allowed, but too many to pair, still thins);
 * after a failed solve (an under-resolved starting grid can make the problem infeasible), whose
   estimate is not trusted: every interval in two, and resolve.
 
@@ -65,6 +71,9 @@ MAX_SPLIT = 8
 SAFETY = 0.5
 #: two intervals merge when their predicted merged error is below MERGE_MARGIN times the tolerance
 MERGE_MARGIN = 0.1
+#: the order whose local error h^(SAMPLING_ORDER + 1) the sampled measure follows: a smooth peak
+#: between grid points exceeds its sampled values by O(h^2), whatever the method
+SAMPLING_ORDER = 1
 #: equally spaced interior points per interval at which :func:`path_violation` evaluates the constraints
 VIOLATION_POINTS = 8
 #: default limits of :func:`refine`
@@ -124,7 +133,8 @@ class Refinement:
 
 
 def split_counts(estimate: np.ndarray, tolerance: float, order: int) -> np.ndarray:
-    """Parts each interval is split into (1: kept) by the rule of the module docstring."""
+    """Parts each interval is split into (1: kept) by the rule of the module docstring: an estimate
+    that falls as h^(order + 1) per interval."""
     estimate = np.asarray(estimate, dtype=float)
     with np.errstate(divide="ignore"):
         wanted = np.ceil((estimate / (SAFETY * tolerance)) ** (1.0 / (order + 1)))
@@ -133,22 +143,57 @@ def split_counts(estimate: np.ndarray, tolerance: float, order: int) -> np.ndarr
 
 
 def next_grid(
-    t: np.ndarray, estimate: np.ndarray, tolerance: float, order: int, widest: float, failed: bool = False
+    t: np.ndarray,
+    estimate: np.ndarray,
+    tolerance: float,
+    order: int,
+    widest: float,
+    failed: bool = False,
+    sampled: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The node times of the next round: intervals split by :func:`split_counts` (every interval in
-    two after a ``failed`` solve, whose estimate is not trusted), any interval wider than ``widest``
-    (s) split to meet it, and neighbouring whole intervals far below the tolerance merged, no wider
-    than ``widest``."""
+    """The node times of the next round.
+
+    Intervals are split by :func:`split_counts`: by the method's ``order`` for the local error
+    ``estimate``, and at order 1 (an excess falling as h^2, :data:`SAMPLING_ORDER`) for the
+    ``sampled`` measure of the point-wise constraints and the peak cost between the grid points
+    (:func:`path_violation`), whatever the method; every interval in two after a ``failed`` solve,
+    whose estimates are not trusted. Any interval wider than ``widest`` (s) is split to meet it.
+    Every run of neighbouring whole intervals far below the tolerance (each interval's predicted
+    error, grown by the order from its width to the run's new width, below MERGE_MARGIN tol) is
+    re-gridded evenly with the fewest intervals that keep that prediction and are no wider than
+    ``widest``; a run of equal intervals already at ``widest`` is kept.
+    """
     t = np.asarray(t, dtype=float)
     h = np.diff(t)
-    parts = np.full(h.size, 2) if failed else split_counts(estimate, tolerance, order)
+    estimate = np.asarray(estimate, dtype=float)
+    sampled = np.zeros_like(h) if sampled is None else np.asarray(sampled, dtype=float)
+    if failed:
+        parts = np.full(h.size, 2)
+    else:
+        parts = np.maximum(split_counts(estimate, tolerance, order), split_counts(sampled, tolerance, SAMPLING_ORDER))
     parts = np.maximum(parts, np.ceil(h / widest * (1 - 1e-12)).astype(int))
-    mergeable = (parts == 1) & (2.0 ** (order + 1) * estimate < MERGE_MARGIN * tolerance) & (not failed)
+    # the widest width each interval may grow to while its predicted error stays below the margin
+    with np.errstate(divide="ignore"):
+        growth = np.minimum(
+            (MERGE_MARGIN * tolerance / estimate) ** (1.0 / (order + 1)),
+            (MERGE_MARGIN * tolerance / sampled) ** (1.0 / (SAMPLING_ORDER + 1)),
+        )
+    mergeable = (parts == 1) & (growth >= 2.0) & (not failed)
     nodes, k, N = [t[0]], 0, t.size - 1
     while k < N:
-        if k + 1 < N and mergeable[k] and mergeable[k + 1] and t[k + 2] - t[k] <= widest * (1 + 1e-12):
-            nodes.append(t[k + 2])
-            k += 2
+        end = k
+        while end < N and mergeable[end]:
+            end += 1
+        if end - k >= 2:
+            length = t[end] - t[k]
+            width = min(widest, float(np.min(h[k:end] * growth[k:end])))
+            count = max(1, int(np.ceil(length / width * (1 - 1e-12))))
+            if count < end - k:
+                nodes.extend(t[k] + length * np.arange(1, count + 1) / count)
+            else:
+                nodes.extend(t[k + 1 : end + 1])
+            nodes[-1] = t[end]
+            k = end
             continue
         nodes.extend(t[k] + (t[k + 1] - t[k]) * np.arange(1, parts[k] + 1) / parts[k])
         k += 1
@@ -189,7 +234,11 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
     p = problem.parameters(solution.design_vector)
     s = np.arange(1, points + 1) / (points + 1)
     tq = (t[:-1, None] + h[:, None] * s[None, :]).ravel()
-    inside = Response(tq, *(np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(tq)), p)
+    q, qd, _, u = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(tq))
+    # the acceleration the model gives the interpolated state: a low-degree interpolant of the nodal
+    # accelerations (TR's is linear) never peaks between the nodes, the dynamics do
+    acceleration = np.real(np.asarray(problem.model.solve_accelerations(tq, q, qd, u, p)))
+    inside = Response(tq, q, qd, acceleration, u, p)
     at_nodes = Response(t, solution.q, solution.qd, solution.qdd, solution.u, p)
     for pc in problem.path_constraints:
         values, nodal = (np.atleast_2d(np.real(np.asarray(pc.fn(r), dtype=complex))) for r in (inside, at_nodes))
@@ -207,9 +256,10 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
     return worst
 
 
-def _round(solution: Solution, elapsed: float) -> tuple[Round, np.ndarray]:
+def _round(solution: Solution, elapsed: float) -> tuple[Round, tuple[np.ndarray, np.ndarray]]:
     start = time.perf_counter()
-    per_interval = np.maximum(solution.error_estimate().per_interval, path_violation(solution))
+    local, sampled = solution.error_estimate().per_interval, path_violation(solution)
+    per_interval = np.maximum(local, sampled)
     elapsed += time.perf_counter() - start
     iterations = solution.stats.get("iterations")
     record = Round(
@@ -220,7 +270,7 @@ def _round(solution: Solution, elapsed: float) -> tuple[Round, np.ndarray]:
         time_s=float(elapsed),
         success=bool(solution.success),
     )
-    return record, per_interval
+    return record, (local, sampled)
 
 
 def refine(
@@ -276,7 +326,8 @@ def refine(
         if len(refinement.rounds) - 1 >= max_rounds:
             refinement.status = "max_rounds" if current.success else "solve_failed"
             break
-        grid = next_grid(current.t, per_interval, tolerance, order, widest, failed=not current.success)
+        local, sampled = per_interval
+        grid = next_grid(current.t, local, tolerance, order, widest, failed=not current.success, sampled=sampled)
         if grid.size > max_nodes:
             refinement.status = "max_nodes" if current.success else "solve_failed"
             break

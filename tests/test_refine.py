@@ -10,7 +10,7 @@ import dynopt_lite as dl
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.models.oscillator import Oscillator
 from dynopt_lite.problem import Cost, PathConstraint, Problem
-from dynopt_lite.refine import MAX_SPLIT, next_grid, path_violation, split_counts
+from dynopt_lite.refine import MAX_SPLIT, SAMPLING_ORDER, next_grid, path_violation, split_counts
 
 #: Bryson-Denham's limit l and optimal cost J* = 4 / (9 l)
 LIMIT = 1.0 / 9.0
@@ -60,6 +60,27 @@ def test_after_a_failed_solve_every_interval_is_halved_and_wide_ones_resolved():
     assert np.allclose(grid, [0.0, 0.05, 0.1, 0.15, 0.2, 0.4, 0.6, 0.8, 1.0])
     kept = next_grid(t, np.zeros(4), 1e-4, order=2, widest=0.25)
     assert np.max(np.diff(kept)) <= 0.25 and kept.size >= 5  # wide intervals split, no merge above 0.25
+
+
+def test_the_sampled_measure_splits_at_second_order_whatever_the_method():
+    t = np.linspace(0.0, 1.0, 5)
+    sampled = np.array([0.0, 4e-4, 0.0, 0.0])  # (4e-4 / (1e-4 / 2))^(1/2) = 2.83 -> 3 parts
+    grid = next_grid(t, np.zeros(4), 1e-4, order=4, widest=1.0, sampled=sampled)
+    assert SAMPLING_ORDER == 1
+    assert np.sum((grid > 0.25 - 1e-12) & (grid < 0.5 + 1e-12)) == 3 + 1
+    by_order = next_grid(t, sampled, 1e-4, order=4, widest=1.0)  # the same number as a local error
+    assert by_order.size < grid.size
+
+
+def test_a_run_of_quiet_intervals_thins_to_the_widest_allowed():
+    # 12 intervals of 1/12 s far below the tolerance; widest 0.15 s: pairs (1/6 s) would be too wide,
+    # the run is re-gridded with ceil(1 / 0.15) = 7 intervals
+    t = np.linspace(0.0, 1.0, 13)
+    grid = next_grid(t, np.full(12, 1e-12), 1e-4, order=2, widest=0.15)
+    assert grid.size == 8 and np.allclose(np.diff(grid), 1 / 7)
+    # a run whose predicted error would grow above the margin keeps its points
+    kept = next_grid(t, np.full(12, 5e-6), 1e-4, order=2, widest=0.15)
+    assert np.array_equal(kept, t)
 
 
 @pytest.fixture(scope="module")
