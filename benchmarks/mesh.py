@@ -1,27 +1,36 @@
 """Work and precision of uniform grids against mesh refinement (benchmarks/README.md, "Mesh refinement").
 
 For each (problem, formulation) it solves with the harness's settings (:func:`dynopt_lite.compare.solve_row`)
-on a uniform reference grid, on the uniform grids of ``--uniform`` points, and with ``--mesh-tolerance``
-from ``--start`` points (:mod:`dynopt_lite.refine`), and prints one line per solve: the grid's points,
-the total time (build and solve; all rounds for a refinement, with the estimates), the cost, its
-relative error against the reference, the rounds, and the verdict of the re-simulation. It then names
-N_u, the smallest uniform grid within ``--accuracy`` of the reference, and compares the refined
-solve with it (points and time).
+on a uniform reference grid, on the uniform grids of ``--uniform`` points, and with each of
+``--mesh-tolerances`` from ``--start`` points (:mod:`dynopt_lite.refine`), and prints a Markdown table
+with one line per solve: the grid's points, the total time (build and solve; all rounds for a
+refinement), the cost, its relative error against the reference, the rounds, the re-simulated peak's
+excess over the cost, the worst re-simulated violation (per cent of its limit) and the verdict. A
+second table lists every refinement's rounds: nodes, largest estimate, the round's cost error against
+the reference and its time. It then names N_u, the smallest uniform grid within ``--accuracy`` of the
+reference, and compares each refined solve with it (points and time).
 
-Usage (from the repository root)::
+``--start default`` starts from the example's default grid, and ``--reference 4x`` takes the uniform
+grid of four times the default intervals as the reference (the arm and the gait).
 
-    PYTHONPATH=. python benchmarks/mesh.py                                   # suspension, tr and hs
-    PYTHONPATH=. python benchmarks/mesh.py --problem suspension --formulations hs --mesh-tolerance 1e-4
+Usage (from the repository root; the machine's load goes into the stamp)::
+
+    PYTHONPATH=. nice python benchmarks/mesh.py                                  # suspension, tr and hs
+    PYTHONPATH=. nice python benchmarks/mesh.py --formulations cd,newmark --reference 1601 --uniform 101,201,401,801
+    PYTHONPATH=. nice python benchmarks/mesh.py --problem arm --formulations hs --start default \\
+        --reference 4x --uniform ""
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import subprocess
 import time
 import warnings
 
-from dynopt_lite.compare import solve_row
+from dynopt_lite.compare import default_nodes, solve_row
 
 
 def _time(row) -> float:
@@ -31,68 +40,108 @@ def _time(row) -> float:
     return float((row.wall_time_s or 0.0) + (row.build_time_s or 0.0))
 
 
+def _error(cost, reference_cost) -> float:
+    return abs(cost - reference_cost) / abs(reference_cost) if cost is not None else float("nan")
+
+
+def _violation(row) -> str:
+    found = re.search(r"by ([0-9.eE+-]+) % of its limit", row.verification_reason or "")
+    return found.group(1) if found else "0"
+
+
+def _peak_excess(row) -> str:
+    verification = row.verification or {}
+    peaks = [v for k, v in verification.items() if k != "max_violation" and isinstance(v, (int, float))]
+    if not peaks or row.cost is None:
+        return "-"
+    return f"{100 * (peaks[0] - row.cost) / abs(row.cost):.4f}"
+
+
 def _line(label, row, reference_cost) -> str:
-    error = abs(row.cost - reference_cost) / abs(reference_cost) if row.cost is not None else float("nan")
     mesh = row.extras.get("mesh_refinement") if row.extras else None
     rounds = "-" if mesh is None else f"{len(mesh['rounds']) - 1} ({mesh['status']})"
+    cost = f"{row.cost:.6f}" if row.cost is not None else "-"
     return (
-        f"| {label:<22} | {row.nodes:>6} | {_time(row):>8.2f} | {row.cost:.6f} | {100 * error:>9.4f} | "
-        f"{rounds:<16} | {row.verified} |"
+        f"| {label:<24} | {row.nodes:>6} | {_time(row):>8.2f} | {cost} "
+        f"| {100 * _error(row.cost, reference_cost):>9.4f} "
+        f"| {rounds:<15} | {_peak_excess(row):>9} | {_violation(row):>9} | {row.verified} |"
     )
 
 
-def run(problem, formulation, reference, uniform, start, tolerance, accuracy, refined_only=False) -> None:
+def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        refined, _ = solve_row(problem, formulation, "casadi", start, options={"mesh_tolerance": tolerance})
         ref, _ = solve_row(problem, formulation, "casadi", reference)
-        rows = (
-            [] if refined_only else [(f"uniform {n}", solve_row(problem, formulation, "casadi", n)[0]) for n in uniform]
-        )
-    print(f"\n{problem}, {formulation}: reference uniform {reference} points, cost {ref.cost:.6f}")
-    print("| solve                  | points | time (s) | cost     | error (%) | rounds           | verified |")
-    print("|------------------------|--------|----------|----------|-----------|------------------|----------|")
+        rows = [(f"uniform {n}", solve_row(problem, formulation, "casadi", n)[0]) for n in uniform]
+        refined = [
+            (tol, solve_row(problem, formulation, "casadi", start, options={"mesh_tolerance": tol})[0])
+            for tol in tolerances
+        ]
+    print(f"\n{problem}, {formulation}: reference uniform {reference} points, cost {ref.cost:.6f}\n")
+    print(
+        "| solve                    | points | time (s) | cost     | error (%) | rounds          "
+        "| peak (%)  | viol. (%) | verified |"
+    )
+    print(
+        "|--------------------------|--------|----------|----------|-----------|-----------------"
+        "|-----------|-----------|----------|"
+    )
     print(_line(f"uniform {reference}", ref, ref.cost))
     for label, row in rows:
         print(_line(label, row, ref.cost))
-    print(_line(f"refined {start}, tol {tolerance:g}", refined, ref.cost))
-    close = [row for _, row in rows if abs(row.cost - ref.cost) <= accuracy * abs(ref.cost)]
-    if close:
-        n_u = close[0]
+    for tol, row in refined:
+        print(_line(f"refined {start}, tol {tol:g}", row, ref.cost))
+    print("\nRounds:\n")
+    print("| tolerance | round | nodes | max estimate | cost error (%) | time (s) | success |")
+    print("|-----------|-------|-------|--------------|----------------|----------|---------|")
+    for tol, row in refined:
+        mesh = (row.extras or {}).get("mesh_refinement") or {"rounds": []}
+        for k, r in enumerate(mesh["rounds"]):
+            error = 100 * _error(r["cost"], ref.cost) if r["cost"] is not None else float("nan")
+            estimate = r["max_estimate"] if r["max_estimate"] is not None else float("nan")
+            print(
+                f"| {tol:<9g} | {k:>5} | {r['nodes']:>5} | {estimate:>12.3g} | {error:>14.4f} "
+                f"| {r['time_s']:>8.2f} | {r['success']} |"
+            )
+    close = [row for _, row in rows if _error(row.cost, ref.cost) <= accuracy]
+    if not close:
+        print(f"\nno uniform grid of {uniform} is within {100 * accuracy:g} % of the reference")
+        return
+    n_u = close[0]
+    print(
+        f"\nN_u = {n_u.nodes} (the smallest uniform grid within {100 * accuracy:g} % of the reference, "
+        f"{_time(n_u):.2f} s)"
+    )
+    for tol, row in refined:
         print(
-            f"N_u = {n_u.nodes} (the smallest uniform grid within {100 * accuracy:g} % of the reference, "
-            f"{_time(n_u):.2f} s); refined: {refined.nodes} points ({refined.nodes / n_u.nodes:.2f} N_u), "
-            f"{_time(refined):.2f} s, within: {abs(refined.cost - ref.cost) <= accuracy * abs(ref.cost)}"
+            f"- tol {tol:g}: {row.nodes} points ({row.nodes / n_u.nodes:.2f} N_u), {_time(row):.2f} s "
+            f"({_time(row) / _time(n_u):.2f} of N_u's), within: {_error(row.cost, ref.cost) <= accuracy}"
         )
-    else:
-        print(f"no uniform grid of {uniform} is within {100 * accuracy:g} % of the reference")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", default="suspension")
     parser.add_argument("--formulations", default="tr,hs")
-    parser.add_argument("--reference", type=int, default=3201)
+    parser.add_argument("--reference", default="3201", help="points of the reference grid, or 4x (the default grid's)")
     parser.add_argument("--uniform", default="101,201,401,801,1601")
-    parser.add_argument("--start", type=int, default=51)
-    parser.add_argument("--mesh-tolerance", type=float, default=1e-4)
-    parser.add_argument("--refined-only", action="store_true", help="leave out the uniform grids but the reference")
+    parser.add_argument("--start", default="51", help="points of the starting grid, or default (the example's)")
+    parser.add_argument("--mesh-tolerances", default="1e-4", help="comma-separated tolerances")
     parser.add_argument("--accuracy", type=float, default=2e-4, help="relative cost accuracy (0.02 %%)")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    print(f"Measured at commit {commit} ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})")
-    uniform = [int(n) for n in args.uniform.split(",")]
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(
+        f"Measured at commit {commit} ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average "
+        f"{load} on {os.cpu_count()} cores, shared), by `python benchmarks/mesh.py`:"
+    )
+    defaults = default_nodes(args.problem)
+    start = defaults if args.start == "default" else int(args.start)
+    reference = 4 * (defaults - 1) + 1 if args.reference == "4x" else int(args.reference)
+    uniform = [int(n) for n in args.uniform.split(",") if n]
+    tolerances = [float(t) for t in args.mesh_tolerances.split(",")]
     for formulation in args.formulations.split(","):
-        run(
-            args.problem,
-            formulation,
-            args.reference,
-            uniform,
-            args.start,
-            args.mesh_tolerance,
-            args.accuracy,
-            args.refined_only,
-        )
+        run(args.problem, formulation, reference, uniform, start, tolerances, args.accuracy)
 
 
 if __name__ == "__main__":
