@@ -163,3 +163,20 @@ def test_cli_refines_the_suspension_with_hs(capsys):
     mesh = row["mesh_refinement"]
     assert mesh["status"] == "converged" and mesh["rounds"][-1]["nodes"] == row["nodes"]
     assert mesh["rounds"][-1]["max_estimate"] <= 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("example", "tolerance"), [("arm", 1e-3), ("gait", 3e-6)])
+def test_refining_the_default_grid_meets_four_times_the_points(example, tolerance):
+    """From the example's default grid to a tolerance that refines it: a verified optimum within
+    0.5 % of the cost on a uniform grid of four times the default intervals."""
+    from dynopt_lite.compare import default_nodes, solve_row
+
+    nodes = default_nodes(example)
+    row, refined = solve_row(example, "hs", "casadi", nodes, options={"mesh_tolerance": tolerance})
+    assert refined.success and refined.refinement.converged, refined.refinement
+    assert len(refined.refinement.rounds) > 1 and refined.nodes != nodes  # it refined
+    assert row.verified, row.verification_reason
+    fine, _ = solve_row(example, "hs", "casadi", 4 * (nodes - 1) + 1)
+    assert fine.success
+    assert abs(refined.cost - fine.cost) <= 5e-3 * abs(fine.cost)
