@@ -237,9 +237,10 @@ def path_violation(solution: Solution, points: int = VIOLATION_POINTS) -> np.nda
     q, qd, _, u = (np.real(np.asarray(v)) if v is not None else None for v in solution.interpolant(tq))
     # the acceleration the model gives the interpolated state: a low-degree interpolant of the nodal
     # accelerations (TR's is linear) never peaks between the nodes, the dynamics do
-    acceleration = np.real(np.asarray(problem.model.solve_accelerations(tq, q, qd, u, p)))
-    inside = Response(tq, q, qd, acceleration, u, p)
-    at_nodes = Response(t, solution.q, solution.qd, solution.qdd, solution.u, p)
+    x = np.real(np.asarray(solution.states(tq))) if problem.model.nx else None
+    acceleration = np.real(np.asarray(problem.model.solve_accelerations(tq, q, qd, u, p, x)))
+    inside = Response(tq, q, qd, acceleration, u, p, x)
+    at_nodes = Response(t, solution.q, solution.qd, solution.qdd, solution.u, p, solution.x)
     for pc in problem.path_constraints:
         values, nodal = (np.atleast_2d(np.real(np.asarray(pc.fn(r), dtype=complex))) for r in (inside, at_nodes))
         lower = np.broadcast_to(np.asarray(pc.lower, dtype=float), (values.shape[0],))[:, None]

@@ -180,3 +180,20 @@ def test_refining_the_default_grid_meets_four_times_the_points(example, toleranc
     fine, _ = solve_row(example, "hs", "casadi", 4 * (nodes - 1) + 1)
     assert fine.success
     assert abs(refined.cost - fine.cost) <= 5e-3 * abs(fine.cost)
+
+
+def test_path_violation_takes_the_first_order_states_between_the_grid_points():
+    from dynopt_lite.models.activation import ForceActivation
+
+    problem = Problem(
+        ForceActivation(Oscillator(actuated=True), 0.2),
+        2.0,
+        initial_state=([0.1], [0.0], [0.0]),
+        path_constraints=[PathConstraint("acceleration", lambda r: r.qdd[0, :], -0.5, 0.5)],
+        cost=Cost(integral=lambda r: 0.5 * (r.q[0, :] ** 2 + r.u[0, :] ** 2)),
+        name="activated_oscillator",
+    )
+    solution = dl.solve(problem, "tr", 21)
+    assert solution.success, solution.message
+    violation = path_violation(solution)
+    assert violation.shape == (20,) and np.all(np.isfinite(violation)) and np.all(violation >= 0)
