@@ -5,7 +5,7 @@ on a uniform reference grid, on the uniform grids of ``--uniform`` points, and w
 ``--mesh-tolerances`` from ``--start`` points (:mod:`dynopt_lite.refine`), and prints a Markdown table
 with one line per solve: the grid's points, the total time (build and solve; all rounds for a
 refinement), the cost, its relative error against the reference, the rounds, the re-simulated peak's
-excess over the cost, the worst re-simulated violation (per cent of its limit) and the verdict. A
+excess over the cost (a peak cost only), the worst re-simulated violation (per cent of its limit) and the verdict. A
 second table lists every refinement's rounds: nodes, largest estimate, the round's cost error against
 the reference and its time. It then names N_u, the smallest uniform grid within ``--accuracy`` of the
 reference, and compares each refined solve with it (points and time).
@@ -50,6 +50,8 @@ def _violation(row) -> str:
 
 
 def _peak_excess(row) -> str:
+    if not row.extras.get("peak_cost"):
+        return "-"
     verification = row.verification or {}
     peaks = [v for k, v in verification.items() if k != "max_violation" and isinstance(v, (int, float))]
     if not peaks or row.cost is None:
@@ -68,15 +70,20 @@ def _line(label, row, reference_cost) -> str:
     )
 
 
+def _solve(problem, formulation, nodes, options=None):
+    """The harness's row, marked with whether the problem's cost is a peak (the "peak" column)."""
+    row, solution = solve_row(problem, formulation, "casadi", nodes, options=options)
+    cost = solution.problem.cost if solution is not None else None
+    row.extras["peak_cost"] = cost is not None and cost.peak is not None
+    return row
+
+
 def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        ref, _ = solve_row(problem, formulation, "casadi", reference)
-        rows = [(f"uniform {n}", solve_row(problem, formulation, "casadi", n)[0]) for n in uniform]
-        refined = [
-            (tol, solve_row(problem, formulation, "casadi", start, options={"mesh_tolerance": tol})[0])
-            for tol in tolerances
-        ]
+        ref = _solve(problem, formulation, reference)
+        rows = [(f"uniform {n}", _solve(problem, formulation, n)) for n in uniform]
+        refined = [(tol, _solve(problem, formulation, start, {"mesh_tolerance": tol})) for tol in tolerances]
     print(f"\n{problem}, {formulation}: reference uniform {reference} points, cost {ref.cost:.6f}\n")
     print(
         "| solve                    | points | time (s) | cost     | error (%) | rounds          "
