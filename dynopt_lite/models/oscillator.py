@@ -66,8 +66,11 @@ class Oscillator(Model):
         return xp.stack([r], like=q)
 
 
-def oscillator_exact(t, q0: float, v0: float, m: float, c: float, k: float, F0: float, omega: float):
+def oscillator_exact(t, q0: float, v0: float, m: float, c: float, k: float, F0: float, omega: float, **other):
     """Closed-form response (q, qd, qdd) of the unactuated oscillator, each of shape t.shape.
+
+    The parameters may come as a problem's parameter mapping (``**problem.parameters(design)``): its
+    other entries (``horizon``, T) do not enter the response and are ignored (``other``).
 
     Steady state Im(F0 e^{i omega t} / (k - m omega^2 + i c omega)) plus the homogeneous solution
     A e^{l1 t} + B e^{l2 t} fitted to q(0) = q0, qd(0) = v0 (l1 != l2 required: not critically damped).
