@@ -19,6 +19,11 @@ import casadi as ca
 import numpy as np
 
 from .base import Built, RawResult, Solver, WarmStart
+from .blas import pin_casadi_blas
+
+# IPOPT's sparse factorization calls the OpenBLAS of CasADi's build on small dense fronts, where more
+# threads only spin (:mod:`dynopt_lite.solvers.blas`): one thread, set before any solve
+pin_casadi_blas()
 
 IPOPT_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0, "ipopt.tol": 1e-8, "ipopt.max_iter": 3000}
 SQP_DEFAULTS = {

@@ -25,13 +25,13 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import BFGS, Bounds, NonlinearConstraint, minimize
-from threadpoolctl import threadpool_limits
 
 from ..callers import outside_stacklevel
 from ..feasibility import FEASIBILITY_TOLERANCE
 from ..validation import check_choice, check_keys
 from .augmented_system import using_projections
 from .base import Built, RawResult, Solver, WarmStart
+from .blas import blas_threads
 
 SLSQP_WARN_SIZE = 1000
 #: trust-constr defaults with quasi-Newton (BFGS) Hessians: the barrier starts at the final tolerance
@@ -142,7 +142,7 @@ def minimize_within(options: dict, recorder=None, **arguments):
     # gradients come from its sensitivity analysis): not SciPy's option
     options.pop(DERIVATIVES_OPTION, None)
     threads = options.pop(BLAS_THREADS_OPTION, None)
-    with nullcontext() if threads is None else threadpool_limits(threads, user_api="blas"):
+    with blas_threads(threads):
         result = minimize(**arguments, options=options, callback=clock)
     timeout = None
     if clock.expired:
