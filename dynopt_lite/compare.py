@@ -226,8 +226,6 @@ def solve_row(
 def grid_of(problem, nodes):
     """``nodes`` checked: an int (uniform grid points) as it is, an array of times as the validated
     times (:func:`dynopt_lite.validation.node_times`), so a non-uniform grid reaches the solve."""
-    if isinstance(nodes, (int, np.integer)) and not isinstance(nodes, bool):
-        return check_nodes(nodes)
     if np.ndim(nodes) == 0 or isinstance(nodes, str):
         return check_nodes(nodes)
     return node_times(nodes, problem.horizon)

@@ -89,8 +89,8 @@ FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"acceleratio
 #: rows they do not (benchmarks/README.md, "Gait", measures both).
 SOLVER_OPTIONS = {"ipopt": {"ipopt.bound_relax_factor": 1e-8}}
 #: Iteration caps of the nested formulation on the walker: single shooting from the guess does not
-#: reach the step's optimum (lesson 12 shows why: the open-loop recursion amplifies errors by about
-#: 1e5 over the step), and each iteration integrates the whole step, so `compare gait` caps its
+#: reach the step's optimum (lesson 12 shows why: the open-loop recursion amplifies errors over the
+#: step), and each iteration integrates the whole step, so `compare gait` caps its
 #: attempt and reports the point it reached instead of running for many minutes.
 CONVENTIONAL_SOLVER_OPTIONS = {"ipopt": {"ipopt.max_iter": 100}, "slsqp": {"maxiter": 100}}
 #: Swing-knee flexion bump of :func:`guess_trajectory`, rad. The step problem has several local optima
