@@ -90,6 +90,15 @@ def test_isolator_front_is_monotone_and_its_multiplier_slopes_match_the_differen
     assert "active set" in result.table().splitlines()[0]
 
 
+def assert_chain_reaches_the_cold_optima(chained, cold):
+    """Every point of a continuation chain after its first is warm-started and reaches the cost of
+    the same point solved cold."""
+    for warm, independent in zip(chained.rows, cold.rows):
+        assert warm["success"] and independent["success"], (warm["message"], independent["message"])
+        assert warm["warm_start"] == ("cold" if warm["link"] == 0 else "warm")
+        assert warm["cost"] == pytest.approx(independent["cost"], rel=1e-5)
+
+
 @pytest.mark.slow
 def test_continuation_warm_starts_reach_the_independent_optima(client):
     """Continuation along the limit (one chain per formulation, in parallel): every point after the
@@ -108,10 +117,7 @@ def test_continuation_warm_starts_reach_the_independent_optima(client):
         "isolator", {"displacement_limit": values}, formulations="hs,tr", nodes=101, client=client, verify=False
     )
     assert {row["chain"] for row in chained.rows} == {0, 1}
-    for warm, independent in zip(chained.rows, cold.rows):
-        assert warm["success"] and independent["success"]
-        assert warm["warm_start"] == ("cold" if warm["link"] == 0 else "warm")
-        assert warm["cost"] == pytest.approx(independent["cost"], rel=1e-5)
+    assert_chain_reaches_the_cold_optima(chained, cold)
 
 
 def test_continuation_along_the_horizon_stretches_the_predecessor(client):
@@ -129,10 +135,7 @@ def test_continuation_along_the_horizon_stretches_the_predecessor(client):
         verify=False,
     )
     cold = sweep("isolator", {"horizon": values}, formulations="tr", nodes=41, client=client, verify=False)
-    for warm, independent in zip(chained.rows, cold.rows):
-        assert warm["success"] and independent["success"], (warm["message"], independent["message"])
-        assert warm["warm_start"] == ("cold" if warm["link"] == 0 else "warm")
-        assert warm["cost"] == pytest.approx(independent["cost"], rel=1e-5)
+    assert_chain_reaches_the_cold_optima(chained, cold)
 
 
 def test_a_point_that_raises_is_a_failed_row_with_its_reason(client):
