@@ -17,6 +17,11 @@ Such a motion is re-simulated in windows (:func:`window_starts`, :func:`simulate
 window starts from the solution's own grid state and lasts about :data:`WINDOW_GROWTH` / lambda, so
 the re-simulation measures the transcription's defects, amplified by at most about
 exp(:data:`WINDOW_GROWTH`), and not the instability of the replay.
+
+Every integration here has a budget of :data:`REPLAY_BUDGET` right-hand-side evaluations
+(:func:`dop853`). A replay that runs away (velocities growing without bound, or a motion so stiff
+that the explicit integrator crawls) would otherwise take hours at these tolerances; past the budget
+it raises :class:`ReplayDiverged`, which says where it stopped.
 """
 
 from __future__ import annotations
@@ -28,6 +33,61 @@ from scipy.integrate import solve_ivp
 #: Exponent of the error amplification allowed in one re-simulation window: a window lasts
 #: WINDOW_GROWTH / lambda s for the largest growth rate lambda (1/s) along the motion (e^2 = 7.4).
 WINDOW_GROWTH = 2.0
+
+#: Right-hand-side evaluations one integration may use before it is abandoned (:func:`dop853`). The
+#: largest replay of the examples uses about 46 000 (the arm's open-loop replay over [0, T] at
+#: rtol 1e-10; benchmarks/README.md, "Re-simulation budget"), so four times that is a runaway.
+REPLAY_BUDGET = 200_000
+
+
+class ReplayDiverged(RuntimeError):
+    """A re-simulation exceeded its budget of right-hand-side evaluations (:data:`REPLAY_BUDGET`):
+    the replayed motion runs away or is too stiff for the explicit integrator. ``t`` is the time
+    (s) it had reached, ``span`` the interval it was asked for."""
+
+    def __init__(self, message, t, span):
+        super().__init__(message)
+        self.t, self.span = t, span
+
+
+class _BudgetSpent(Exception):
+    """Raised inside the right-hand side when the budget is spent (caught by :func:`dop853`)."""
+
+
+def dop853(rhs, span, y0, rtol, atol, budget: int | None = None, **options):
+    """``scipy.integrate.solve_ivp(rhs, span, y0, method="DOP853", ...)`` with at most ``budget``
+    evaluations of ``rhs`` (default :data:`REPLAY_BUDGET`).
+
+    Raises
+    ------
+    ReplayDiverged
+        When the budget is spent, naming the time reached.
+    RuntimeError
+        When the integrator itself fails (its message).
+    """
+    spent, budget = 0, REPLAY_BUDGET if budget is None else budget
+
+    def counted(t, y):
+        nonlocal spent
+        spent += 1
+        if spent > budget:
+            raise _BudgetSpent(t)
+        return rhs(t, y)
+
+    try:
+        ode = solve_ivp(counted, span, y0, method="DOP853", rtol=rtol, atol=atol, **options)
+    except _BudgetSpent as stop:
+        t = float(stop.args[0])
+        raise ReplayDiverged(
+            f"the re-simulation gave up at t = {t:.6g} s of [{span[0]:.6g}, {span[1]:.6g}] s after {budget} "
+            "right-hand-side evaluations: the replayed motion runs away (or is too stiff for DOP853), so "
+            "re-simulation cannot confirm this solution",
+            t,
+            span,
+        ) from None
+    if not ode.success:
+        raise RuntimeError(f"the integrator failed: {ode.message}")
+    return ode
 
 
 class Trajectory:
@@ -129,18 +189,8 @@ def _integrate(problem, params, force, state, span, accelerations, rtol, atol, m
         rates = [np.ravel(np.real(model.state_derivative(tt, q, qd, x, u, params)))] if nx else []
         return np.concatenate([y[n : 2 * n], np.ravel(qdd), *rates])
 
-    ode = solve_ivp(
-        rhs,
-        span,
-        y0,
-        method="DOP853",
-        rtol=rtol,
-        atol=atol,
-        dense_output=True,
-        max_step=max_step if max_step is not None else problem.horizon / 200,
-    )
-    if not ode.success:
-        raise RuntimeError(f"simulate: the integrator failed: {ode.message}")
+    step = max_step if max_step is not None else problem.horizon / 200
+    ode = dop853(rhs, span, y0, rtol, atol, dense_output=True, max_step=step)
     return Trajectory(problem, params, force, ode)
 
 

@@ -63,7 +63,6 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 from .. import xp
@@ -71,7 +70,7 @@ from ..models.activation import ForceActivation
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
 from ..results import Solution
-from ..simulation import growth_rates
+from ..simulation import ReplayDiverged, dop853, growth_rates
 from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
@@ -313,6 +312,8 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         ``final_speed`` : max |qd_sim(T)|, rad/s
         ``grip_position`` : grip(q_sim(T)) of the last window, world frame, m (3,)
         ``segments`` : list of (t, q) per window, the re-simulated joint angles (s; rad, (9, k))
+        ``diverged`` : "" or, when a window's replay ran away (:class:`~dynopt_lite.simulation.ReplayDiverged`),
+        where it stopped; the distances and the speed are then inf
     """
     arm, problem = solution.problem.model, solution.problem
     N = solution.nodes - 1
@@ -330,9 +331,10 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
     for first in range(0, N, step):
         last = first + step
         x0 = np.concatenate([solution.q[:, first], solution.qd[:, first]])
-        ode = solve_ivp(rhs, (solution.t[first], solution.t[last]), x0, method="DOP853", rtol=rtol, atol=atol)
-        if not ode.success:
-            raise RuntimeError(f"resimulate_windows: the integrator failed: {ode.message}")
+        try:
+            ode = dop853(rhs, (solution.t[first], solution.t[last]), x0, rtol, atol)
+        except ReplayDiverged as err:
+            return _diverged(err, segments)
         x_end = ode.y[:, -1]
         segments.append((ode.t, ode.y[:N_JOINTS]))
         defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
@@ -343,6 +345,20 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
         "grip_position": np.asarray(grip, dtype=float),
         "segments": segments,
+        "diverged": "",
+    }
+
+
+def _diverged(err, segments) -> dict:
+    """The result of :func:`resimulate_windows` when a window's replay ran away: no end state, so
+    every distance is infinite (the task is not met), and ``diverged`` says where it stopped."""
+    return {
+        "state_defect": math.inf,
+        "grip_distance": math.inf,
+        "final_speed": math.inf,
+        "grip_position": np.full(3, np.nan),
+        "segments": segments,
+        "diverged": str(err),
     }
 
 
