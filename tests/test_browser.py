@@ -38,8 +38,6 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow
-
 ROOT = Path(__file__).resolve().parent.parent
 LESSON = ROOT / "lessons" / "09_suspension_design.ipynb"
 METHOD_LESSON = ROOT / "lessons" / "07_second_order_formulations_ii.ipynb"
