@@ -34,9 +34,9 @@ from scipy.integrate import solve_ivp
 #: WINDOW_GROWTH / lambda s for the largest growth rate lambda (1/s) along the motion (e^2 = 7.4).
 WINDOW_GROWTH = 2.0
 
-#: Right-hand-side evaluations one integration may use before it is abandoned (:func:`dop853`). The
-#: largest replay of the examples uses about 46 000 (the arm's open-loop replay over [0, T] at
-#: rtol 1e-10; benchmarks/README.md, "Re-simulation budget"), so four times that is a runaway.
+#: Right-hand-side evaluations one integration may use before it is abandoned (:func:`dop853`): about
+#: four times the largest replay of the examples (the arm's open-loop replay over [0, T] at rtol
+#: 1e-10; benchmarks/README.md, "Re-simulation budget", measures them), so more is a runaway.
 REPLAY_BUDGET = 200_000
 
 
@@ -94,12 +94,15 @@ class Trajectory:
     """A simulated trajectory: callable t -> (q, qd, qdd, u) blocks, plus the raw ODE solution;
     ``states(t)`` gives the first-order states x (nx, K) (empty rows for a model without them).
 
-    ``windows`` holds the start times (s) of its re-simulation windows: ``[0.0]`` for one replay."""
+    ``windows`` holds the start times (s) of its re-simulation windows: ``[0.0]`` for one replay;
+    ``evaluations`` the right-hand-side evaluations the integration used (against
+    :data:`REPLAY_BUDGET`)."""
 
     def __init__(self, problem, params, force, ode_solution):
         self.problem, self.params, self.force, self.ode = problem, params, force, ode_solution
         self.t_start, self.t_end = ode_solution.t[0], ode_solution.t[-1]
         self.windows = np.array([self.t_start])
+        self.evaluations = int(ode_solution.nfev)
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -199,7 +202,7 @@ class WindowedTrajectory:
     time taken from the window that contains it (window k covers [t_k, t_k+1), the last one [t_k, T]).
 
     Attributes: ``segments`` (one :class:`Trajectory` per window), ``windows`` (their start times, s),
-    ``t_end`` (T, s)."""
+    ``t_end`` (T, s), ``evaluations`` (the most right-hand-side evaluations one window used)."""
 
     def __init__(self, segments):
         self.segments = list(segments)
@@ -207,6 +210,7 @@ class WindowedTrajectory:
         self.t_end = self.segments[-1].t_end
         first = self.segments[0]
         self.problem, self.params, self.force = first.problem, first.params, first.force
+        self.evaluations = max(segment.evaluations for segment in self.segments)
 
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))

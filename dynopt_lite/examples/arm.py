@@ -65,7 +65,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from .. import xp
+from .. import simulation, xp
 from ..models.activation import ForceActivation
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
@@ -314,6 +314,8 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         ``segments`` : list of (t, q) per window, the re-simulated joint angles (s; rad, (9, k))
         ``diverged`` : "" or, when a window's replay ran away (:class:`~dynopt_lite.simulation.ReplayDiverged`),
         where it stopped; the distances and the speed are then inf
+        ``evaluations`` : the most right-hand-side evaluations one window used (the budget when one
+        ran away)
     """
     arm, problem = solution.problem.model, solution.problem
     N = solution.nodes - 1
@@ -327,7 +329,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
     def rhs(t, x):
         return np.concatenate([x[N_JOINTS:], fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load).full().ravel()])
 
-    step, defect, x_end, segments = N // windows, 0.0, None, []
+    step, defect, x_end, segments, evaluations = N // windows, 0.0, None, [], 0
     for first in range(0, N, step):
         last = first + step
         x0 = np.concatenate([solution.q[:, first], solution.qd[:, first]])
@@ -335,7 +337,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
             ode = dop853(rhs, (solution.t[first], solution.t[last]), x0, rtol, atol)
         except ReplayDiverged as err:
             return _diverged(err, segments)
-        x_end = ode.y[:, -1]
+        x_end, evaluations = ode.y[:, -1], max(evaluations, int(ode.nfev))
         segments.append((ode.t, ode.y[:N_JOINTS]))
         defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
     grip = grip_position(x_end[:N_JOINTS], model=arm)
@@ -346,6 +348,7 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
         "grip_position": np.asarray(grip, dtype=float),
         "segments": segments,
         "diverged": "",
+        "evaluations": evaluations,
     }
 
 
@@ -359,6 +362,7 @@ def _diverged(err, segments) -> dict:
         "grip_position": np.full(3, np.nan),
         "segments": segments,
         "diverged": str(err),
+        "evaluations": simulation.REPLAY_BUDGET,
     }
 
 
