@@ -15,10 +15,18 @@ start-up, build, solve, verification), and the verdict of each target:
   CasADi's command time;
 * ``solve arm|gait --formulation hs --backend scipy``: success, 1 %, the command under 120 s.
 
+``--out FILE`` keeps the rows (every cost at full precision) as JSON; ``--against FILE`` compares
+this run's costs with such a file, command by command (the relative difference of each command's
+cost and of its reference's, and whether both agree to :data:`SAME_COST`): the check that a change
+meant to leave results alone did so, for example two checkouts of the library run by putting each
+one's ``dynopt-lite`` first on the PATH.
+
 Usage (from the repository root; the ``dynopt-lite`` command of the active environment)::
 
     python benchmarks/acceptance.py            # every target
     python benchmarks/acceptance.py --only sqp # or: scipy
+    python benchmarks/acceptance.py --out before.json
+    python benchmarks/acceptance.py --against before.json
 """
 
 from __future__ import annotations
@@ -32,6 +40,9 @@ import sys
 import time
 
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
+
+#: Relative cost difference below which two runs of one command count as the same result.
+SAME_COST = 1e-8
 
 
 def run(arguments: list[str], budget: float) -> dict:
@@ -145,10 +156,44 @@ def scipy_targets(budget: float) -> tuple[list[dict], list[str]]:
     return rows, verdicts
 
 
+def relative_difference(a, b):
+    """a / b - 1, or None when either is missing."""
+    return None if a is None or b is None else a / b - 1.0
+
+
+def agreement(rows: list[dict], earlier: list[dict]) -> tuple[str, bool]:
+    """The table of each command's cost against an earlier run's (by command), and whether every
+    command and reference cost present in both agrees to :data:`SAME_COST`."""
+    before = {r["command"]: r for r in earlier}
+    lines = [
+        "| command | cost | earlier cost | rel. difference | reference rel. difference | same to 1e-8 |",
+        "|---|---|---|---|---|---|",
+    ]
+    every = True
+    for r in rows:
+        old = before.get(r["command"])
+        if old is None:
+            lines.append(
+                f"| `{r['command']}` | {_fmt(r['out'].get('cost'), '.12g')} | (not in the earlier run) | | | |"
+            )
+            continue
+        ours = relative_difference(r["out"].get("cost"), old["out"].get("cost"))
+        reference = relative_difference(r["ref"].get("cost"), old["ref"].get("cost"))
+        same = ours is not None and reference is not None and max(abs(ours), abs(reference)) <= SAME_COST
+        every = every and same
+        lines.append(
+            f"| `{r['command']}` | {_fmt(r['out'].get('cost'), '.12g')} | {_fmt(old['out'].get('cost'), '.12g')} | "
+            f"{_fmt(ours, '+.2e')} | {_fmt(reference, '+.2e')} | {'yes' if same else 'NO'} |"
+        )
+    return "\n".join(lines), every
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=("sqp", "scipy"), help="run one group of targets")
     parser.add_argument("--budget", type=float, default=900.0, help="timeout of one command, s")
+    parser.add_argument("--out", help="write the rows as JSON to this file")
+    parser.add_argument("--against", help="compare the costs with the rows of an earlier --out file")
     args = parser.parse_args(argv)
     rows, verdicts = [], []
     for name, targets in (("sqp", sqp_targets), ("scipy", scipy_targets)):
@@ -160,6 +205,15 @@ def main(argv=None) -> int:
     print()
     for line in verdicts:
         print(f"* {line}")
+    if args.out:
+        with open(args.out, "w") as handle:
+            json.dump(rows, handle, indent=1)
+    if args.against:
+        with open(args.against) as handle:
+            text, every = agreement(rows, json.load(handle))
+        print(f"\ncosts against {args.against}:\n")
+        print(text)
+        print(f"\n* every cost the same to {SAME_COST:g}: {'yes' if every else 'NO'}")
     return 0
 
 
