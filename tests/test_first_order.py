@@ -21,7 +21,7 @@ import pytest
 
 import dynopt_lite as dl
 from dynopt_lite import xp
-from dynopt_lite.examples.arm import initial_guess, lifting_problem
+from dynopt_lite.examples.arm import initial_guess, lifting_problem, resimulate_windows
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.formulations import first_order, formulation_entry
 from dynopt_lite.formulations.base import Layout
@@ -30,6 +30,7 @@ from dynopt_lite.models.activation import ForceActivation
 from dynopt_lite.models.arm import inverse_dynamics
 from dynopt_lite.models.base import Model
 from dynopt_lite.models.oscillator import Oscillator
+from dynopt_lite.simulation import simulate_windows
 
 J_STAR = (np.e**3 - 1) / (np.e**3 + 2)
 GRIDS = (11, 21, 41, 81)
@@ -270,6 +271,28 @@ def test_activated_arm_solves_and_verifies(activated_arm):
     rate = (excitation - planned) / TIME_CONSTANT
     assert np.max(np.abs(rate) / limits) < 10.0
     np.testing.assert_allclose(simulated[:, 0], problem.initial_states, atol=1e-9)
+
+
+def test_activated_arm_windows_integrate_the_torques_as_states(activated_arm):
+    """resimulate_windows with activation: the torques are states driven by the excitations (u). Its
+    windows, one per interval, end where the library's generic windowed re-simulation of the same
+    ODE from the same grid states ends, and the last one at the target."""
+    problem, solution = activated_arm
+    intervals = ARM_NODES - 1
+    check = resimulate_windows(solution, windows=intervals)
+    force = lambda t: solution.interpolant(t)[3]  # noqa: E731
+    starts = np.arange(intervals)
+    generic = simulate_windows(
+        problem, solution.design_vector, force, solution.t, solution.q, solution.qd, starts, grid_x=solution.x
+    )
+    ends = np.column_stack([segment(segment.t_end)[0][:, 0] for segment in generic.segments])
+    generic_defect = float(np.max(np.abs(ends - solution.q[:, 1:])))
+    print(
+        f"activated arm windows: defect {check['state_defect']:.6g} rad (generic {generic_defect:.6g}); "
+        f"grip {check['grip_distance']:.3g} m"
+    )
+    assert check["diverged"] == "" and check["grip_distance"] < 0.01
+    assert check["state_defect"] == pytest.approx(generic_defect, rel=1e-4)
 
 
 @pytest.mark.slow

@@ -301,8 +301,11 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
 
     ``windows = 1`` is the open-loop check of :meth:`Solution.verify`; ``windows = N`` restarts at every
     node, so it measures the local (one-interval) defects of the transcription. The torques are the
-    formulation's force interpolant, as in ``verify``. Window boundaries are grid nodes (``windows``
-    must divide N).
+    formulation's force interpolant, as in ``verify``; with torque activation (``activation=tau_a``)
+    that interpolant holds the excitations, and the torques are the first-order states, integrated
+    with the joints by the model's own :meth:`~dynopt_lite.models.activation.ForceActivation.state_derivative`
+    from the solution's grid torques at each window's start. Window boundaries are grid nodes
+    (``windows`` must divide N).
 
     Returns
     -------
@@ -322,29 +325,38 @@ def resimulate_windows(solution: Solution, windows: int = 1, rtol: float = 1e-10
     if not isinstance(windows, int) or windows < 1 or N % windows:
         raise ValueError(f"windows must be a positive divisor of the number of intervals N = {N}; got {windows!r}")
     fd, load = _forward_dynamics_function(arm.data), float(arm.parameters["load_mass"])
+    params, joints = problem.parameters(solution.design_vector), slice(0, N_JOINTS)
+    speeds, torques = slice(N_JOINTS, 2 * N_JOINTS), slice(2 * N_JOINTS, None)
 
     def force(t):
         return np.ravel(solution.interpolant(np.array([t]))[3])
 
-    def rhs(t, x):
-        return np.concatenate([x[N_JOINTS:], fd(x[:N_JOINTS], x[N_JOINTS:], force(t), load).full().ravel()])
+    def rhs(t, y):
+        u = force(t)
+        if not arm.nx:  # the forces are the joint torques
+            return np.concatenate([y[speeds], fd(y[joints], y[speeds], u, load).full().ravel()])
+        # torque activation: the torques are the states, u their excitations
+        q, qd, tau = y[joints], y[speeds], y[torques]
+        rates = arm.state_derivative(np.array([t]), q[:, None], qd[:, None], tau[:, None], u[:, None], params)
+        return np.concatenate([qd, fd(q, qd, tau, load).full().ravel(), np.ravel(rates)])
 
     step, defect, x_end, segments, evaluations = N // windows, 0.0, None, [], 0
     for first in range(0, N, step):
         last = first + step
-        x0 = np.concatenate([solution.q[:, first], solution.qd[:, first]])
+        start = [solution.q[:, first], solution.qd[:, first]] + ([solution.x[:, first]] if arm.nx else [])
+        x0 = np.concatenate(start)
         try:
             ode = dop853(rhs, (solution.t[first], solution.t[last]), x0, rtol, atol)
         except ReplayDiverged as err:
             return _diverged(err, segments)
         x_end, evaluations = ode.y[:, -1], max(evaluations, int(ode.nfev))
-        segments.append((ode.t, ode.y[:N_JOINTS]))
-        defect = max(defect, float(np.max(np.abs(x_end[:N_JOINTS] - solution.q[:, last]))))
-    grip = grip_position(x_end[:N_JOINTS], model=arm)
+        segments.append((ode.t, ode.y[joints]))
+        defect = max(defect, float(np.max(np.abs(x_end[joints] - solution.q[:, last]))))
+    grip = grip_position(x_end[joints], model=arm)
     return {
         "state_defect": defect,
         "grip_distance": float(np.linalg.norm(grip - target_grip(problem))),
-        "final_speed": float(np.max(np.abs(x_end[N_JOINTS:]))),
+        "final_speed": float(np.max(np.abs(x_end[speeds]))),
         "grip_position": np.asarray(grip, dtype=float),
         "segments": segments,
         "diverged": "",
