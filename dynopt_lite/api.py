@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from .formulations import check_formulation_options, formulation_entry, formulations_with, option_names
 from .gridcheck import check_grid
-from .guesses import trajectory_source
 from .problem import Problem
 from .refine import MAX_NODES, MAX_ROUNDS, refine
 from .results import Solution
@@ -17,8 +16,6 @@ from .validation import check_choice, check_finite_scalar, check_int
 
 #: IPOPT's warm-start barrier parameter (the IPOPT solver class's): see :mod:`dynopt_lite.solvers`
 WARM_START_MU_INIT = IPOPT.warm_start_options["ipopt.mu_init"]
-#: the initial-guess helpers under their earlier names (tests and lessons use them)
-_trajectory_source = trajectory_source
 
 
 def formulation_option_names(formulation: str) -> tuple[str, ...]:

@@ -1,7 +1,7 @@
 """Sparse derivatives for the SciPy path: a readable NumPy engine and a compiled one.
 
 Two engines give the same sparse Jacobians (to round-off) and Lagrangian Hessians (to the error of
-the differences below); tests/test_derivatives.py checks them against each other and against CasADi:
+the differences below); tests/formulations/test_derivatives.py checks them against each other and against CasADi:
 
 * ``"compiled"`` (:class:`CompiledSparse`): CasADi functions of the symbols that tracing the
   formulation code once with CasADi SX produced (:class:`dynopt_lite.nlp.NLP`), evaluated numerically

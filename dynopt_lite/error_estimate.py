@@ -65,7 +65,7 @@ a cubic, so |R| along it is O(h^2) while its nodal state superconverges at O(h^4
 that grow on finer grids. The residual is orthogonal on each interval to the low-degree polynomials
 that the flow weights it with, so its *signed* integral through the flow (the local error above)
 carries the nodal order, and the propagated global error tracks the true state error for every
-formulation (tests/test_error_estimate.py measures this on the oscillator's closed form and on the
+formulation (tests/harness/test_error_estimate.py measures this on the oscillator's closed form and on the
 double integrator's optimum). :meth:`ErrorEstimate.max` is that summary.
 
 Scope: the estimate measures how well the trajectory satisfies the equations of motion with its own

@@ -4,7 +4,7 @@ A lesson asks for a prediction in a code cell, ``check("NN.pk", ...)``, placed b
 shows the answer; the student replaces ``...`` by a value and runs the cell, which records it.
 After the measurement, ``reveal("NN.pk", measured)`` shows the recorded prediction beside the
 measured value. Cells that show a prediction's answer carry the marker ``shows: NN.pk`` (a ``#``
-comment in code, an HTML comment in Markdown), and ``tests/test_course.py`` fails if a prediction
+comment in code, an HTML comment in Markdown), and ``tests/course/test_course.py`` fails if a prediction
 cell comes after a cell so marked.
 """
 

@@ -74,7 +74,7 @@ from ..simulation import ReplayDiverged, dop853, growth_rates
 from .registry import Example, Parameter
 
 TARGET = (0.45, -0.20, 0.25)
-#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_arm_task.py``
+#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/examples/test_arm_task.py``
 #: and lesson 10): a grid on which the formulations agree on the effort and the windowed
 #: re-simulations (:func:`verification_report`) end within 1 cm of the target (benchmarks/README.md,
 #: "Arm", has the values).
@@ -86,7 +86,7 @@ FORMULATION_OPTIONS = {"tr": {"accelerations": "variables"}, "hs": {"acceleratio
 #: Window length of the re-simulation of :func:`verification_report`, s (amplification about e^2.5).
 WINDOW_S = 0.1
 #: Converged effort J* of the default lift (2 kg, 1 s, :data:`TARGET`), s: Richardson extrapolation of TR,
-#: CD and Spline from 41 and 81 nodes (the grid study of ``tests/test_arm_task.py``).
+#: CD and Spline from 41 and 81 nodes (the grid study of ``tests/examples/test_arm_task.py``).
 EFFORT_REFERENCE = 0.037013
 #: Spread of those three extrapolations (0.0370127 to 0.0370133), s: how well J* is known.
 EFFORT_REFERENCE_SPREAD = 6e-7

@@ -12,7 +12,7 @@ theta from hanging down); a horizontal force F on the cart swings the pole up:
 
 The upright pole is open-loop unstable (growth rate sqrt(g (mc + mp) / (l mc)) = 5.0 1/s with the
 force held fixed), so :meth:`dynopt_lite.Solution.verify` re-simulates it in windows. The module is not
-in the registry of worked examples: ``tests/test_registry.py`` registers it to show how a new example
+in the registry of worked examples: ``tests/examples/test_registry.py`` registers it to show how a new example
 joins the command line.
 """
 

@@ -70,12 +70,12 @@ SPEED = 1.2
 #: Bounds of a free step length, m (``step_problem(step_length="free")``): the swing foot lands between
 #: half and one and a third of the benchmark's step.
 FREE_STEP_BOUNDS = (0.3, 0.8)
-#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/test_gait_task.py``
+#: Default grid of the command line and :mod:`dynopt_lite.compare` (that of ``tests/examples/test_gait_task.py``
 #: and lesson 11): every formulation within 1 % of the converged cost, HS and Hermite re-simulated
 #: within 2 cm of the step length (benchmarks/README.md, "Gait", has the values).
 DEFAULT_NODES = 81
 #: Converged effort J* of the default step (:data:`STEP_LENGTH`, :data:`SPEED`), N^2 m^2 s: HS at 161 and
-#: 321 nodes (the grid study of ``tests/test_gait_task.py``).
+#: 321 nodes (the grid study of ``tests/examples/test_gait_task.py``).
 EFFORT_REFERENCE = 1210.835
 #: How well J* is known, N^2 m^2 s (half the difference of the 161- and 321-node values, rounded up).
 EFFORT_REFERENCE_UNCERTAINTY = 0.002

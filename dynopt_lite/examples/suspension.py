@@ -19,7 +19,7 @@ repair it.
 
 Grid: the wheel-hop mode is near 10 Hz (omega about 66 rad/s), so grids with h above about 0.015 s
 under-resolve it: at N = 100 (h = 0.025 s) TR's grid problem has no feasible point that IPOPT finds,
-and the design it returns re-simulates far above the optimal peak (``tests/test_suspension.py``;
+and the design it returns re-simulates far above the optimal peak (``tests/examples/test_suspension.py``;
 benchmarks/README.md, "Suspension", has the values).
 :data:`DEFAULT_NODES` is the project's default grid, chosen so that the a-posteriori re-simulation
 confirms the optimum of every formulation (see the constant's comment).

@@ -16,7 +16,7 @@ the right, ``qd = Q @ D_1``.
 Order: second. The velocity difference is second order on any grid; the acceleration difference's
 leading error is (h+ - h-) q''' / 3, first order where the spacing jumps and O(h^2) on a smoothly
 graded grid (t = T g(s) with g smooth and s uniform, so h+ - h- = O(h^2)): there CD stays second order
-(tests/test_grids.py observes it), while an abrupt change of spacing costs an order locally.
+(tests/formulations/test_grids.py observes it), while an abrupt change of spacing costs an order locally.
 First-order states x' = g of the model: the trapezoidal rule x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0
 at the grid points (:func:`.first_order.trapezoidal`), second order like the central differences.
 

@@ -42,10 +42,10 @@ Blocks and rows they add: x (nx, N+1), x_mid (nx, N) | state_midpoint, state_sim
 
 Order: this is collocation of the second-order equations by C1 piecewise cubics at the Gauss points
 (a collocation Runge-Kutta-Nystrom method); like Gauss collocation of first-order systems it
-superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature (tests/test_orders.py
+superconverges at the nodes, to the order 2s = 4 of the two-point Gauss quadrature (tests/formulations/test_orders.py
 observes it; benchmarks/README.md has the errors); between the nodes q is O(h^4) as well, while qdd of
 the interpolant is O(h^2). Each interval is one step of a one-step method, so on a non-uniform grid
-these orders hold in the widest interval, max h_k (tests/test_grids.py observes them on graded grids).
+these orders hold in the widest interval, max h_k (tests/formulations/test_grids.py observes them on graded grids).
 
 Stability: unlike Gauss collocation of the first-order form, it is only conditionally stable. On
 qdd = -omega^2 q the one-step amplification has modulus 1 for omega h < 3, exceeds 1 for

@@ -11,9 +11,9 @@ variable with the residual R = 0 imposed there (``accelerations="variables"``). 
 at nodes and midpoints (piecewise quadratic). Fourth order in q at the nodes. Integral costs use
 Simpson's rule with the midpoints, so they stay fourth order too. Each interval is one step of a
 one-step method (the midpoint is the interval's own), so on a non-uniform grid the order stays four in
-the widest interval, max h_k (tests/test_grids.py observes it on graded grids). First-order states x' = g of the
-model: the same Hermite-Simpson rule with midpoint values x_m as variables
-(:func:`.first_order.hermite_simpson`), fourth order too.
+the widest interval, max h_k (tests/formulations/test_grids.py observes it on graded grids).
+First-order states x' = g of the model: the same Hermite-Simpson rule with midpoint values x_m as
+variables (:func:`.first_order.hermite_simpson`), fourth order too.
 
 Decision vector (blocks): q, qd (n, N+1) | q_mid, qd_mid (n, N) | [qdd (n, N+1), qdd_mid (n, N)]
     | u (nu, N+1) | u_mid (nu, N) | [x (nx, N+1), x_mid (nx, N)]

@@ -10,7 +10,7 @@ with the step h_k = t_{k+1} - t_k of each interval:
 beta = 1/4, gamma = 1/2 (average acceleration, the default) is unconditionally stable and second order;
 it is exactly trapezoidal collocation with accelerations as variables (a test shows it). Other choices
 (gamma != 1/2) are first order. Newmark's method is one-step, so with variable steps these orders
-hold in the largest step, max h_k (tests/test_grids.py observes them on graded grids).
+hold in the largest step, max h_k (tests/formulations/test_grids.py observes them on graded grids).
 First-order states x' = g of the model: the trapezoidal rule x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0
 (:func:`.first_order.trapezoidal`), second order like the average-acceleration method.
 

@@ -34,8 +34,8 @@ every node: the Spline formulation *is* Newmark's linear-acceleration method (be
 gamma = 1/2) with the grid's steps, for any model (a test checks this to round-off on uniform and
 non-uniform grids). Being one-step, it stays second order on a non-uniform grid, in the widest
 interval. It is conditionally stable, omega_max h < 2 sqrt(3) ~ 3.46; its ``resolution_limit`` is the
-base class's pi / 2 (four grid points per period), inside that limit. tests/test_orders.py and
-tests/test_grids.py observe the order; benchmarks/README.md has the errors.
+base class's pi / 2 (four grid points per period), inside that limit. tests/formulations/test_orders.py and
+tests/formulations/test_grids.py observe the order; benchmarks/README.md has the errors.
 
 First-order states x' = g of the model: the trapezoidal rule x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0
 at the grid points (:func:`.first_order.trapezoidal`), second order like the spline's Newmark

@@ -11,7 +11,7 @@ the textbook first-order form) or is a variable with the residual R(t_k, q_k, qd
 imposed at every node (``accelerations="variables"``). The second variant is exactly Newmark's
 average-acceleration method (beta = 1/4, gamma = 1/2); both give the same solution. Second order.
 The rule is one-step, so on a non-uniform grid it stays second order in the widest interval, max h_k
-(tests/test_grids.py observes it on graded grids). First-order states
+(tests/formulations/test_grids.py observes it on graded grids). First-order states
 x' = g of the model: the same trapezoidal rule, x_{k+1} - x_k - h_k/2 (g_k + g_{k+1}) = 0
 (:func:`.first_order.trapezoidal`), so they stay second order too.
 

@@ -18,7 +18,7 @@ import pytest
 
 from dynopt_lite import course
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CHEAP = ("03.1", "04.3", "05.1", "05.3", "06.3", "09.1", "09.2")
 
 

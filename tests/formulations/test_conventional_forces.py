@@ -91,7 +91,7 @@ def test_direct_and_adjoint_match_central_differences_with_forces(control_points
 def free_start_problem():
     """A nonlinear two-DOF model with a force and no given initial state (the initial state is a
     variable of the nested formulation): the coupled problem of the conventional tests."""
-    from tests.test_conventional import coupled_problem
+    from test_conventional import coupled_problem  # the same folder: on sys.path under pytest's default import mode
 
     return coupled_problem().replace(initial_state=None)
 

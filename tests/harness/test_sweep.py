@@ -24,7 +24,7 @@ from dynopt_lite.compare import get_problem  # noqa: E402
 from dynopt_lite.studies import open_client, parse_range, start_specs, sweep  # noqa: E402
 from dynopt_lite.studies.starts import perturbed_design, perturbed_trajectory  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 LIMITS = [float(v) for v in np.linspace(0.35, 0.5, 5)]
 
 

@@ -8,7 +8,7 @@ import subprocess
 import tomllib
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 #: A reference to the project's sibling folders or to an absolute path of the authoring machine (the
 #: pattern is written so that it does not match itself).
 OUTSIDE_REFERENCE = re.compile(rb"\.\./shared|/w[o]rk/")

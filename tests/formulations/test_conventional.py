@@ -152,12 +152,7 @@ def test_gradient_method_choice_and_bad_input():
         Conventional(isolator_problem(), 21, beta=0.7)
 
 
-# -- the nested optimum against the simultaneous TR optimum ------------------------------------------
-@pytest.fixture(scope="module")
-def tr_optimum():
-    solution = dynopt_lite.solve(isolator_problem(), "tr", nodes=101, backend="casadi")
-    assert solution.success
-    return solution
+# -- the nested optimum against the simultaneous TR optimum (tr_optimum: tests/formulations/conftest.py) ---
 
 
 def test_tr_trajectory_is_the_newmark_response_of_its_design(tr_optimum):
@@ -224,14 +219,14 @@ def test_conventional_and_simultaneous_nlps_share_the_scaling_rule():
     """One rule (nlp.choose_scaling) for both NLPs: the simultaneous design by its bound magnitude, the
     nested design (solved by quasi-Newton methods) by its starting magnitude, the peak bound by its
     start in both."""
-    from dynopt_lite.api import _trajectory_source
     from dynopt_lite.formulations import formulation_entry
+    from dynopt_lite.guesses import trajectory_source
 
     problem = isolator_problem()
     conv = formulation_entry("conventional")(problem, 41)
     nested = conv.make_nlp(conv.start())
     tr = formulation_entry("tr")(problem, 41)
-    simultaneous = tr.make_nlp(tr.initial_guess(*_trajectory_source(problem, "simulation")))
+    simultaneous = tr.make_nlp(tr.initial_guess(*trajectory_source(problem, "simulation")))
     design, peak = tr.layout.blocks["design"], tr.layout.blocks["peak"]
     np.testing.assert_array_equal(nested.s_z[: conv.nb], np.abs(nested.z0[: conv.nb]))
     bound_magnitude = np.maximum(np.abs(design.lower), np.abs(design.upper))

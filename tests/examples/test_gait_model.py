@@ -67,7 +67,7 @@ def momentum_from_links(model, point, q, qd, foot_velocity=(0.0, 0.0)):
     ]
     linear = sum(m * vi for m, vi in zip(masses, v))
     angular = sum(m * ((ri[0] - point[0]) * vi[1] - (ri[1] - point[1]) * vi[0]) for m, ri, vi in zip(masses, r, v))
-    angular = angular + sum(I * qd[j] for j, I in enumerate(inertias))
+    angular = angular + sum(I * qd[j] for j, I in enumerate(inertias))  # noqa: E741 (the report's I)
     return linear, angular
 
 

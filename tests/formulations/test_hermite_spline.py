@@ -104,14 +104,16 @@ def test_spline_trajectory_fit_and_interpolant_reproduce_the_nodes():
 
 # -- the isolator design: hermite and spline on both backends, against tr and cd ------------------
 @pytest.fixture(scope="module")
-def isolator_solutions():
+def isolator_solutions(tr_optimum):
+    """{(formulation, backend): Solution} at 101 nodes; TR on CasADi is the shared ``tr_optimum``."""
     problem = examples.isolator_problem()
-    return {
+    solved = {
         (f, b): dynopt_lite.solve(problem, f, nodes=101, backend=b)
-        for f in ("hermite", "spline", "tr", "cd")
+        for f in ("hermite", "spline", "cd")
         for b in ("casadi", "scipy")
         if b == "casadi" or f in ("hermite", "spline")
     }
+    return {**solved, ("tr", "casadi"): tr_optimum}
 
 
 @pytest.mark.slow

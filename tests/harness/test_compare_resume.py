@@ -17,7 +17,7 @@ from dynopt_lite.cli import main
 from dynopt_lite.events import SolveFinished
 from dynopt_lite.examples.oscillator import isolator_problem
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def counting_solve_row(monkeypatch, interrupt_at=None):

@@ -44,24 +44,13 @@ REFERENCE_COST = EFFORT_REFERENCE  # N^2 m^2 s, HS at 161 and 321 nodes
 COST_TOLERANCE = {"hs": 1e-4, "tr": 1.5e-3, "newmark": 1.5e-3, "cd": 1.5e-2, "hermite": 3e-5, "spline": 6e-3}
 AGREEMENT = 0.01  # every formulation within 1 % of HS at 81 nodes
 FORMULATION_OPTIONS = {"hs": {"accelerations": "variables"}, "tr": {"accelerations": "variables"}}
+#: the formulations of the ``solutions`` fixture (tests/examples/conftest.py), IPOPT at 81 nodes
+SOLVED = {name: FORMULATION_OPTIONS.get(name) for name in COST_TOLERANCE}
 
 
 @pytest.fixture(scope="module")
 def problem():
     return step_problem()
-
-
-@pytest.fixture(scope="module")
-def guess(problem):
-    return initial_guess(problem)
-
-
-@pytest.fixture(scope="module")
-def solutions(problem, guess):
-    return {
-        name: dl.solve(problem, name, NODES, initial_guess=guess, formulation_options=FORMULATION_OPTIONS.get(name))
-        for name in COST_TOLERANCE
-    }
 
 
 def _bc(problem, name):

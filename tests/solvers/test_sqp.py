@@ -8,6 +8,7 @@ import dynopt_lite as dl
 from dynopt_lite.compare import solve_row
 from dynopt_lite.examples.oscillator import ISOLATOR_DISPLACEMENT_LIMIT, isolator_problem
 from dynopt_lite.examples.suspension import suspension_problem
+from dynopt_lite.guesses import trajectory_source
 from dynopt_lite.solvers import SOLVERS
 from dynopt_lite.solvers.sqp import DEFAULTS
 
@@ -32,7 +33,7 @@ def test_sqp_history_and_multipliers():
 
     problem = isolator_problem()
     transcription = get_formulation("tr")(problem, 51)
-    source, design = dl.api._trajectory_source(problem, "simulation")
+    source, design = trajectory_source(problem, "simulation")
     nlp = NLP(transcription, transcription.initial_guess(source, design))
     y0 = nlp.to_scaled(nlp.z0)
     raw = sqp.solve(nlp, y0)
@@ -113,7 +114,7 @@ def _isolator_qp():
 
     problem = isolator_problem()
     transcription = get_formulation("tr")(problem, 51)
-    source, design = dl.api._trajectory_source(problem, "simulation")
+    source, design = trajectory_source(problem, "simulation")
     nlp = NLP(transcription, transcription.initial_guess(source, design))
     y = nlp.to_scaled(nlp.z0)
     scaled = sqp.ScaledNLP(nlp)

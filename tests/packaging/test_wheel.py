@@ -20,7 +20,7 @@ import pytest
 
 from dynopt_lite.cli import EXIT_UNVERIFIED
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SOLVE = ["solve", "suspension", "--formulation", "cd", "--nodes", "201", "--json"]
 COPY_IGNORE = shutil.ignore_patterns(
     ".git",

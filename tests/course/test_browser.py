@@ -38,7 +38,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 LESSON = ROOT / "lessons" / "09_suspension_design.ipynb"
 METHOD_LESSON = ROOT / "lessons" / "07_second_order_formulations_ii.ipynb"
 BROWSER_HINT = (

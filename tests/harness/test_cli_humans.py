@@ -4,7 +4,7 @@
 Grids and what the assertions rest on (IPOPT from the examples' initial guesses, measured):
 
 - arm, TR (accelerations as variables) at 11 nodes: 14 iterations, effort 0.038454 s, 3.9 % above
-  the converged J* = 0.037013 of tests/test_arm_task.py (second order: about four times its 1.04 % at
+  the converged J* = 0.037013 of tests/examples/test_arm_task.py (second order: about four times its 1.04 % at
   21 nodes; lesson 10 allows 8 % at 11 nodes). The optimal torques re-simulated in 0.1 s windows from
   the grid states end 1.6 mm from the target (CD: 4.7 mm at 11 nodes), well inside the task's 1 cm;
   the open-loop replay of the whole second ends 0.58 m off (errors grow like exp(20 t)), which the row
@@ -33,7 +33,7 @@ from dynopt_lite.examples.gait import STEP_LENGTH
 
 ARM_NODES = "11"
 GAIT_NODES = "21"
-EFFORT_LIMIT = 0.037013  # s, J* of the arm (tests/test_arm_task.py)
+EFFORT_LIMIT = 0.037013  # s, J* of the arm (tests/examples/test_arm_task.py)
 EFFORT_RTOL_TR_11 = 0.08  # TR at 11 nodes: measured +3.9 %
 GRIP_TOLERANCE = 0.01  # m, the task's 1 cm (windowed re-simulation measured 1.6 mm)
 

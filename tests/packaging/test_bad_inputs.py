@@ -35,7 +35,7 @@ from dynopt_lite.resolve import Resolver
 from dynopt_lite.rows import Row
 from dynopt_lite.solvers import RawResult
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "bad_inputs.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "bad_inputs.md"
 ROW = re.compile(r"^\| `(?P<id>[a-z0-9-]+)` \| (?P<input>.+?) \| `(?P<gets>[^`]+)` \| `(?P<message>[^`]+)` \|\s*$")
 
 

@@ -21,7 +21,7 @@ from dynopt_lite.compare import ROW_KEYS, get_problem
 from dynopt_lite.examples.suspension import CONSTRAINT_GROUPS, group_limits
 from dynopt_lite.io import load_solution
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 #: a small grid where CD and Spline solve the suspension in well under a second
 NODES = "101"
 #: the default grid, where every formulation's re-simulation verifies (on 101 nodes the grid points

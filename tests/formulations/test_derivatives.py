@@ -9,17 +9,17 @@ import scipy.sparse as sp
 from scipy.optimize._trustregion_constr import projections
 
 import dynopt_lite as dl
-from dynopt_lite.api import _trajectory_source
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.examples.suspension import suspension_problem
 from dynopt_lite.formulations import get_formulation
+from dynopt_lite.guesses import trajectory_source
 from dynopt_lite.nlp import DERIVATIVES, NLP
 from dynopt_lite.solvers.augmented_system import Projections, QuasiDefiniteAugmentedSystem
 
 
 def _nlp(problem, formulation, nodes, parameters=()):
     transcription = get_formulation(formulation)(problem, nodes)
-    source, design = _trajectory_source(problem, "simulation")
+    source, design = trajectory_source(problem, "simulation")
     return NLP(transcription, transcription.initial_guess(source, design), scaling=True, parameters=parameters)
 
 
@@ -146,7 +146,7 @@ def test_quasi_definite_solve_is_exact_after_refinement():
 def test_colouring_uses_few_evaluations():
     problem = isolator_problem()
     tr = get_formulation("tr")(problem, 201)
-    source, design = _trajectory_source(problem, "simulation")
+    source, design = trajectory_source(problem, "simulation")
     nlp = NLP(tr, tr.initial_guess(source, design))
     jacobian = nlp.numeric("complex-step").jacobian_unscaled
     assert nlp.numeric() is nlp.numeric("complex-step")

@@ -42,12 +42,10 @@ def test_a_rebound_nlp_of_another_structure_is_refused_by_the_sqp():
     import pytest
 
     resolver = Resolver(isolator_problem(), "tr", 21, solver="sqp")
-    from dynopt_lite.api import _trajectory_source
+    from dynopt_lite.guesses import trajectory_source
 
     transcription = dl.formulations.get_formulation("tr")(isolator_problem(), 31)
-    other = dl.nlp.NLP(
-        transcription, transcription.initial_guess(*_trajectory_source(isolator_problem(), "simulation"))
-    )
+    other = dl.nlp.NLP(transcription, transcription.initial_guess(*trajectory_source(isolator_problem(), "simulation")))
     with pytest.raises(ValueError, match="variables and equality rows of the one it was built for"):
         resolver.built.run(other.to_scaled(other.z0), nlp=other)
 

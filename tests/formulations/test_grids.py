@@ -19,7 +19,7 @@ from dynopt_lite.formulations.spline import basis_matrices, knot_vector
 from dynopt_lite.models import oscillator_exact
 
 GRADED = (101, 201, 401)
-#: the uniform-grid order of the displacement at the nodes (tests/test_orders.py observes it)
+#: the uniform-grid order of the displacement at the nodes (tests/formulations/test_orders.py observes it)
 UNIFORM_ORDER = {"tr": 2, "hs": 4, "cd": 2, "newmark": 2, "hermite": 4, "spline": 2}
 
 

@@ -73,13 +73,13 @@ def test_interpolation_initial_guess_also_converges():
 
 
 def test_scaling_makes_the_scaled_jacobian_rows_unit_and_can_be_switched_off():
-    from dynopt_lite.api import _trajectory_source
     from dynopt_lite.formulations import get_formulation
+    from dynopt_lite.guesses import trajectory_source
     from dynopt_lite.nlp import NLP
 
     problem = isolator_problem()
     tr = get_formulation("tr")(problem, 51)
-    source, design = _trajectory_source(problem, "simulation")
+    source, design = trajectory_source(problem, "simulation")
     z0 = tr.initial_guess(source, design)
     scaled, plain = NLP(tr, z0, scaling=True), NLP(tr, z0, scaling=False)
     assert np.all(plain.s_z == 1) and np.all(plain.s_g == 1)

@@ -27,7 +27,6 @@ from dynopt_lite import api
 from dynopt_lite.examples.arm import (
     EFFORT_REFERENCE,
     TARGET,
-    initial_guess,
     lifting_problem,
     minimum_jerk,
     open_loop_growth_rates,
@@ -43,26 +42,14 @@ EFFORT_RTOL_21 = 0.02  # second-order formulations at 21 nodes: measured <= 1.04
 EFFORT_RTOL_FOURTH_21 = 5e-4  # HS and Hermite at 21 nodes: measured 0.007 % and 0.006 %
 GRIP_TOLERANCE = 0.01  # m, the task's 1 cm
 VARIABLES = {"accelerations": "variables"}
+#: the formulations of the ``solutions`` fixture (tests/examples/conftest.py), IPOPT at 21 nodes; TR and HS
+#: with accelerations as variables
+SOLVED = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES, "hermite": None}
 
 
 @pytest.fixture(scope="module")
 def problem():
     return lifting_problem()
-
-
-@pytest.fixture(scope="module")
-def guess(problem):
-    return initial_guess(problem)
-
-
-@pytest.fixture(scope="module")
-def solutions(problem, guess):
-    """IPOPT at 21 nodes for every formulation (TR and HS with accelerations as variables)."""
-    cases = {"tr": VARIABLES, "newmark": None, "cd": None, "spline": None, "hs": VARIABLES, "hermite": None}
-    return {
-        name: api.solve(problem, name, NODES, initial_guess=guess, formulation_options=options)
-        for name, options in cases.items()
-    }
 
 
 # -- the builder -------------------------------------------------------------------------------
