@@ -275,7 +275,7 @@ def test_a_stray_warning_is_recorded_and_an_intended_one_is_not():
             pass
 
 
-FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4", "11.4", "14.1", "14.2")
+FUNCTION_EXERCISES = ("02.3", "02.4", "03.4", "04.4", "06.4", "11.4", "14.1", "14.2", "15.1", "15.2")
 
 
 def test_at_least_six_exercises_check_a_students_function_and_all_are_tested_below():

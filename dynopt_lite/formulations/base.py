@@ -351,8 +351,10 @@ class Transcription:
     def equations_of_motion(self, t, q, qd, qdd, u, p, name: str = "eom", x=None):
         """The defect group ``name``: the residual R(t, q, qd, qdd, u; p) = 0 (with the first-order
         states ``x`` of a model that has them) at the points ``t``, flattened point by point, with the
-        time of each row."""
-        return name, xp.flatten(self.model.equations(t, q, qd, qdd, u, p, x)), np.repeat(t, self.n)
+        time of each row (None where a free horizon makes ``t`` a CasADi symbol: a symbolic evaluation's
+        row times are never read, and NumPy on a CasADi value warns)."""
+        times = None if xp.is_symbolic(t) else np.repeat(t, self.n)
+        return name, xp.flatten(self.model.equations(t, q, qd, qdd, u, p, x)), times
 
     def force_block(self, cols: int, name: str = "u") -> None:
         """Declare a force block (nu, cols) with the problem's force bounds (nothing if nu = 0)."""
