@@ -4,7 +4,7 @@ Section 4.1: the state is an implicit function of the variables theta = (forces'
 free initial state x_0, design b). The formulation is a
 :class:`~dynopt_lite.formulations.base.Transcription` like the simultaneous ones, with no trajectory
 blocks and no defect rows: its node values are the expressions of Newmark's recursion (Eq. 2.1.2
-integrated by :mod:`dynopt_lite.formulations.sensitivity`, relations (N1)-(N3); average acceleration
+integrated by :mod:`dynopt_lite.formulations.time_stepping`, relations (N1)-(N3); average acceleration
 beta = 1/4, gamma = 1/2 by default) on the grid of ``nodes`` (uniform, or the given node times: the
 recursion steps h_k = t_{k+1} - t_k, second order in max h_k), and the problem's
 functions are evaluated at the grid points exactly as in the simultaneous formulations:
@@ -108,7 +108,7 @@ class Conventional(NestedNumerics, Transcription):
         Newmark parameters (0 <= beta <= 1/2, 0 <= gamma <= 1).
     newton_tol, newton_max_iter : float, int
         Newton's method on each step of the numeric integration (see
-        :func:`~dynopt_lite.formulations.sensitivity.integrate_newmark`).
+        :func:`~dynopt_lite.formulations.time_stepping.integrate_newmark`).
     newton_steps : "auto" or int
         Newton steps per time step in the symbolic (CasADi) recursion (see the module docstring).
     control_points : int >= 2 or None

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..nlp import choose_scaling
-from .sensitivity import NewmarkConvergenceError
+from .time_stepping import NewmarkConvergenceError
 
 
 class ConventionalNLP:

@@ -17,7 +17,7 @@ constructor. It reads these attributes of the formulation: ``problem``, ``t``, `
 its methods ``initial_state_of``, ``nodal_forces`` and ``evaluate``.
 
 The response. A numeric z gives one Newmark integration
-(:func:`~dynopt_lite.formulations.sensitivity.integrate_newmark`) at its control values, initial
+(:func:`~dynopt_lite.formulations.time_stepping.integrate_newmark`) at its control values, initial
 state and design, cached on the last few theta (beta does not enter it); the functions' values at z
 are cached on the last few z (optimizers ask repeatedly).
 
@@ -38,16 +38,8 @@ import scipy.sparse as sp
 
 from ..derivatives import ComplexStepJacobian
 from ..validation import check_choice
-from .sensitivity import (
-    GRADIENT_METHODS,
-    NewmarkConvergenceError,
-    NewmarkResponse,
-    adjoint_variables,
-    control_partials,
-    direct_sensitivities,
-    integrate_newmark,
-    residual_partials,
-)
+from .sensitivity import GRADIENT_METHODS, adjoint_variables, control_partials, direct_sensitivities, residual_partials
+from .time_stepping import NewmarkConvergenceError, NewmarkResponse, integrate_newmark
 
 
 class NestedNumerics:

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from .. import xp
-from .sensitivity import newmark_update
+from .time_stepping import newmark_update
 
 
 def newton_steps_needed(problem, t, forces) -> int:
