@@ -27,16 +27,29 @@ Pinned so that the comparison with the library is like for like:
 ``solve_baseline`` times the model build (Opti calls), the start and the solve separately;
 ``check_against_library`` asserts the same optimum as the library's TR within 1e-6 relative.
 
-Run ``python benchmarks/opti_baseline.py --nodes 200`` for a one-off check.
+Usage (from the repository root)::
+
+    PYTHONPATH=. python benchmarks/opti_baseline.py --nodes 200      # a one-off check, in this process
+    PYTHONPATH=. python benchmarks/opti_baseline.py --compare --nodes 200,400,800,1600 --repeats 3 \\
+        --out benchmarks/results.json --resume                     # the comparison study
+    PYTHONPATH=. python benchmarks/opti_baseline.py --report benchmarks/results.json
+
+``--compare`` times the library's TR (CasADi, IPOPT) and this baseline at each N in fresh processes
+with one BLAS thread (:func:`common.run_worker`), the repeats interleaved, both with
+:data:`COMPARISON_OPTIONS`, and prints the table of benchmarks/README.md, "Library TR against the
+plain Opti baseline", and the target (the baseline at least 2x the library's build + solve time at
+N = 800).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import time
 
 import casadi as ca
+import common
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -260,12 +273,140 @@ def check_against_library(
     return diff
 
 
-if __name__ == "__main__":
+# ------------------------------------------------------------------------------------------------
+# the comparison study: library TR against this baseline, interleaved, in fresh processes
+# ------------------------------------------------------------------------------------------------
+#: options pinned for the library-versus-baseline comparison, applied to BOTH sides: IPOPT relaxes
+#: every bound by bound_relax_factor (1e-8) in the units the solver sees; the library's scaled units
+#: and the baseline's unscaled ones relax the suspension's limits by different amounts (README,
+#: "Library TR against the plain Opti baseline"), so with 0 both solve the same constraints.
+COMPARISON_OPTIONS = {"ipopt.bound_relax_factor": 0.0}
+
+
+def _baseline_run(spec) -> dict:
+    r = solve_baseline(spec["N"], spec.get("options", {}))
+    return {
+        "status": r["status"],
+        "success": r["success"],
+        "cost": r["cost"],
+        "design": r["design"],
+        "iterations": r["iterations"],
+        "build_s": r["build_time_s"],
+        "model_build_s": r["model_build_s"],
+        "start_s": r["start_s"],
+        "solve_s": r["solve_time_s"],
+        "n_variables": r["n_variables"],
+        "build_cpu_s": r["build_cpu_s"],
+        "solve_cpu_s": r["solve_cpu_s"],
+        "ipopt": {**r["ipopt_timing"], **r["n_calls"]},
+    }
+
+
+def worker(spec) -> dict:
+    """One measurement: the baseline, or the library's TR through ``formulations.library_solve``."""
+    if spec["kind"] == "baseline":
+        return _baseline_run(spec)
+    from formulations import library_solve
+
+    return library_solve(spec)
+
+
+def compare(nodes, repeats, store, timeout) -> None:
+    """Library TR and the baseline at each N, repeats interleaved, the same pinned options."""
+    for N in nodes:
+        for i in range(repeats):
+            for kind in ("library", "baseline"):
+                s = {"kind": kind, "N": N, "options": COMPARISON_OPTIONS, "repeat": i, "role": "comparison"}
+                if kind == "library":
+                    s.update({"formulation": "tr", "backend": "casadi", "solver": "ipopt"})
+                store.run(__file__, s, timeout)
+
+
+def report(results: dict, meta: dict | None = None) -> str:
+    fmt, per_iteration = common.fmt, common.per_iteration
+    g = common.grouped(results)
+    comp = {}
+    for k, r in g.items():
+        if k[6] == "comparison":
+            comp.setdefault(k[4], {})[k[0]] = r
+    lines = common.machine_line(meta)
+    lines.append(
+        "### Library TR (CasADi/IPOPT) versus the plain Opti baseline "
+        f"(both with {COMPARISON_OPTIONS}; median of the repeats; ratios = baseline / library)"
+    )
+    lines.append("")
+    header = (
+        "N | library iter | library build s | library solve s | library total s | baseline iter "
+        "| baseline build s | baseline solve s | baseline total s | total ratio | total ratio (CPU) "
+        "| solve ratio | per-iteration ratio (wall / CPU) | optimum rel. diff"
+    ).split(" | ")
+    rows = []
+    for N in sorted(comp):
+        L, B = comp[N].get("library"), comp[N].get("baseline")
+        if not L or not B or "solve_s" not in L or "solve_s" not in B:
+            rows.append([N, " / ".join(f"{k} {v.get('status')}" for k, v in comp[N].items())] + [""] * 12)
+            continue
+        lt, bt = L["build_s"] + L["solve_s"], B["build_s"] + B["solve_s"]
+        lc, bc = L["build_cpu_s"] + L["solve_cpu_s"], B["build_cpu_s"] + B["solve_cpu_s"]
+        diff = relative_difference(B, L) if L.get("success") and B.get("success") else None
+
+        def pi(cpu, B=B, L=L):
+            b, l_ = per_iteration(B, cpu), per_iteration(L, cpu)
+            return b / l_ if b and l_ else None
+
+        rows.append(
+            [N, L["iterations"], fmt(L["build_s"]), fmt(L["solve_s"]), fmt(lt), B["iterations"]]
+            + [fmt(B["build_s"]), fmt(B["solve_s"]), fmt(bt), fmt(bt / lt, ".2f"), fmt(bc / lc, ".2f")]
+            + [fmt(B["solve_s"] / L["solve_s"], ".2f"), f"{fmt(pi(False), '.2f')} / {fmt(pi(True), '.2f')}"]
+            + [fmt(diff, ".1e")]
+        )
+    lines += [common.markdown_table(header, rows), "", "### Targets", ""]
+    L, B = comp.get(800, {}).get("library"), comp.get(800, {}).get("baseline")
+    if L and B and "solve_s" in L and "solve_s" in B:
+        ratio = (B["build_s"] + B["solve_s"]) / (L["build_s"] + L["solve_s"])
+        ratio_cpu = (B["build_cpu_s"] + B["solve_cpu_s"]) / (L["build_cpu_s"] + L["solve_cpu_s"])
+        lines.append(
+            f"* TR at N = 800, plain Opti baseline / library (build + solve): {ratio:.2f}x wall, "
+            f"{ratio_cpu:.2f}x CPU -> {'MET' if min(ratio, ratio_cpu) >= 2 else 'NOT MET'} (target >= 2x)"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--nodes", type=int, default=200, help="number of intervals N")
-    args = parser.parse_args()
-    base = solve_baseline(args.nodes)
-    lib = library_tr(args.nodes)
+    parser.add_argument("--nodes", default="200", help="number of intervals N (comma-separated with --compare)")
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="the comparison study: library TR and the baseline in fresh processes, interleaved repeats",
+    )
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats of each side (median)")
+    parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per solve")
+    parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
+    parser.add_argument("--resume", action="store_true", help="skip runs already in --out")
+    parser.add_argument("--report", default=None, help="print the comparison tables of a results JSON and exit")
+    parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker is not None:
+        common.worker_result(common.measured_in_process(worker, json.loads(args.worker)))
+        return
+    if args.report:
+        print(report(*common.read_results(args.report)))
+        return
+    print(common.stamp(), flush=True)
+    if args.compare:
+        store = common.ResultsFile(args.out, args.resume)
+        compare([int(n) for n in args.nodes.split(",") if n], args.repeats, store, args.timeout)
+        print(report(store.results, store.meta))
+        return
+    N = int(args.nodes)
+    base = solve_baseline(N)
+    lib = library_tr(N)
     print({k: base[k] for k in ("status", "cost", "iterations", "model_build_s", "start_s", "solve_time_s")})
     print("library", lib)
     print(f"relative difference {relative_difference(base, lib):.3g}")
+
+
+if __name__ == "__main__":
+    main()
