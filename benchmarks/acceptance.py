@@ -33,11 +33,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
-import subprocess
 import sys
 import time
+
+import common
 
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 
@@ -48,11 +48,10 @@ SAME_COST = 1e-8
 def run(arguments: list[str], budget: float) -> dict:
     """One ``dynopt-lite`` command with ``--json``; its JSON plus the command's wall time."""
     command = [shutil.which("dynopt-lite") or "dynopt-lite", *arguments, "--json"]
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     start = time.perf_counter()
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=budget, env=env)
-    except subprocess.TimeoutExpired:
+    # the active environment's dynopt-lite, as typed: PYTHONPATH is left as it is
+    done = common.run_command(command, budget, env=common.subprocess_env(pythonpath=False), cwd=None)
+    if done is None:
         return {"status": f"timeout ({budget:.0f} s)", "success": False, "command_s": budget}
     elapsed = time.perf_counter() - start
     try:
@@ -83,7 +82,7 @@ def pair(arguments: list[str], reference: list[str], tolerance: float, budget: f
 
 
 def _fmt(value, spec=".3g"):
-    return "" if value is None else format(value, spec)
+    return common.fmt(value, spec, missing="")
 
 
 def table(rows: list[dict]) -> str:
@@ -195,6 +194,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", help="write the rows as JSON to this file")
     parser.add_argument("--against", help="compare the costs with the rows of an earlier --out file")
     args = parser.parse_args(argv)
+    print(common.stamp(), flush=True)
+    print()
     rows, verdicts = [], []
     for name, targets in (("sqp", sqp_targets), ("scipy", scipy_targets)):
         if args.only in (None, name):

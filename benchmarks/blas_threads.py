@@ -19,6 +19,8 @@ import os
 import subprocess
 import sys
 
+import common
+
 SOLVE = """
 import json, sys, time, warnings
 warnings.simplefilter("ignore")
@@ -43,6 +45,7 @@ def run(threads: str, copies: int) -> list[dict]:
 
 
 def main() -> None:
+    print(common.stamp())  # the threads are this study's subject: the environment is passed on as it is
     load = os.getloadavg()[0]
     blas = os.environ.get("OPENBLAS_NUM_THREADS")
     print(f"load average {load:.1f}, {os.cpu_count()} cores, OPENBLAS_NUM_THREADS={blas}")

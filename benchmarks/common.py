@@ -130,11 +130,13 @@ def machine_line(meta: dict | None) -> list[str]:
 # ------------------------------------------------------------------------------------------------
 # fresh subprocesses with one BLAS thread and a budget
 # ------------------------------------------------------------------------------------------------
-def subprocess_env(**extra: str) -> dict:
-    """``os.environ`` with one BLAS thread and this repository first on ``PYTHONPATH``."""
+def subprocess_env(pythonpath: bool = True, **extra: str) -> dict:
+    """``os.environ`` with one BLAS thread and (``pythonpath``) this repository first on
+    ``PYTHONPATH``; ``extra`` variables over it."""
     env = dict(os.environ)
     env.update(ONE_BLAS_THREAD)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
+    if pythonpath:
+        env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
     env.update(extra)
     return env
 
@@ -207,7 +209,7 @@ def suspension_or_name(example: str):
     return example
 
 
-def solve(problem, formulation, backend="casadi", nodes=None, solver=None, options=None, verify=False):
+def solve(problem, formulation, backend="casadi", nodes=None, solver=None, options=None, verify=True):
     """:func:`dynopt_lite.compare.solve_row` (the command line's settings); ``(row, solution)``."""
     from dynopt_lite.compare import solve_row
 

@@ -18,6 +18,8 @@ import json
 import subprocess
 import sys
 
+import common
+
 CHILD = """
 import json, resource, sys, warnings
 warnings.simplefilter("ignore")
@@ -35,9 +37,10 @@ print(json.dumps({"formulation": formulation, "nodes": nodes, "bytes": after - b
 
 
 def measure(formulation: str, nodes: int, backend: str) -> dict:
-    out = subprocess.run(
-        [sys.executable, "-c", CHILD, formulation, str(nodes), backend], capture_output=True, text=True, check=True
-    )
+    command = [sys.executable, "-c", CHILD, formulation, str(nodes), backend]
+    out = common.run_command(command, None)
+    if out.returncode != 0:
+        raise subprocess.CalledProcessError(out.returncode, command, out.stdout, out.stderr)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -48,6 +51,7 @@ def main(argv=None):
     parser.add_argument("--backend", default="casadi", choices=("casadi", "scipy"))
     args = parser.parse_args(argv)
     grids = [int(n) for n in args.nodes.split(",")]
+    print(common.stamp(), flush=True)
     for formulation in args.formulations.split(","):
         records = [measure(formulation, n, args.backend) for n in grids]
         for r in records:

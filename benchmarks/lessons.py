@@ -17,7 +17,6 @@ Usage (from the repository root)::
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -26,7 +25,9 @@ import xml.etree.ElementTree as ET
 from collections import defaultdict
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+import common
+
+ROOT = common.ROOT
 NOTEBOOK_BUDGET_S = 45.0
 TOTAL_BUDGET_S = 8 * 60.0
 
@@ -36,7 +37,8 @@ def main(argv=None) -> int:
     parser.add_argument("--full", action="store_true", help="run without DYNOPT_LITE_FAST (every sweep, default grids)")
     parser.add_argument("paths", nargs="*", default=["lessons"], help="notebooks or directories (default: lessons)")
     arguments = parser.parse_args(argv)
-    env = {**os.environ, "CI": "true", "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
+    env = common.subprocess_env(pythonpath=False, CI="true", MPLBACKEND="Agg")
+    print(common.stamp(), flush=True)
     if arguments.full:
         env.pop("DYNOPT_LITE_FAST", None)
     else:

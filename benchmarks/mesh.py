@@ -24,13 +24,12 @@ Usage (from the repository root; the machine's load goes into the stamp)::
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import subprocess
-import time
 import warnings
 
-from dynopt_lite.compare import default_nodes, solve_row
+import common
+
+from dynopt_lite.compare import default_nodes
 
 
 def _time(row) -> float:
@@ -72,7 +71,7 @@ def _line(label, row, reference_cost) -> str:
 
 def _solve(problem, formulation, nodes, options=None):
     """The harness's row, marked with whether the problem's cost is a peak (the "peak" column)."""
-    row, solution = solve_row(problem, formulation, "casadi", nodes, options=options)
+    row, solution = common.solve(problem, formulation, "casadi", nodes, options=options)
     cost = solution.problem.cost if solution is not None else None
     row.extras["peak_cost"] = cost is not None and cost.peak is not None
     return row
@@ -136,12 +135,7 @@ def main() -> None:
     parser.add_argument("--mesh-tolerances", default="1e-4", help="comma-separated tolerances")
     parser.add_argument("--accuracy", type=float, default=2e-4, help="relative cost accuracy (0.02 %%)")
     args = parser.parse_args()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
-    print(
-        f"Measured at commit {commit} ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average "
-        f"{load} on {os.cpu_count()} cores, shared), by `python benchmarks/mesh.py`:"
-    )
+    print(common.stamp())
     defaults = default_nodes(args.problem)
     start = defaults if args.start == "default" else int(args.start)
     reference = 4 * (defaults - 1) + 1 if args.reference == "4x" else int(args.reference)

@@ -14,9 +14,10 @@ Usage (from the repository root)::
 from __future__ import annotations
 
 import math
-import subprocess
 import time
 import warnings
+
+import common
 
 import dynopt_lite as dl
 from dynopt_lite.examples.arm import lifting_problem, resimulate_windows
@@ -41,8 +42,8 @@ def timed(replay):
 
 
 def main() -> None:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    print(f"commit {commit}, budget {REPLAY_BUDGET} evaluations per integration\n")
+    print(common.stamp())
+    print(f"budget {REPLAY_BUDGET} evaluations per integration\n")
     print(f"{'example':>10} {'formulation':>11} {'nodes':>5} {'replay':>22} {'evaluations':>11} {'budget':>7} {'s':>6}")
     for name, make, formulation, nodes in CASES:
         with warnings.catch_warnings():

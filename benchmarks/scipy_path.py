@@ -27,13 +27,13 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+import common
 
-import argparse
-import json
-import platform
-import time
+for _name, _value in common.ONE_BLAS_THREAD.items():  # before NumPy loads its BLAS
+    os.environ.setdefault(_name, _value)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
 
 SIMULTANEOUS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 EXAMPLES = {"arm": "hs", "gait": "hs"}
@@ -42,12 +42,10 @@ DERIVATIVE_METHODS = ("cost", "constraints", "cost_gradient", "constraint_jacobi
 
 def measure(problem: str, formulation: str, nodes: int | None, budget: float) -> list[dict]:
     """IPOPT then trust-constr on one configuration; two rows."""
-    from dynopt_lite.compare import solve_row
-
     rows = []
     for backend in ("casadi", "scipy"):
         options = {"max_wall_time": budget} if backend == "scipy" else {}
-        row, solution = solve_row(problem, formulation, backend, nodes, None, options=options, verify=False)
+        row, solution = common.solve(problem, formulation, backend, nodes, None, options=options, verify=False)
         record = {
             "problem": problem,
             "formulation": formulation,
@@ -59,18 +57,11 @@ def measure(problem: str, formulation: str, nodes: int | None, budget: float) ->
         }
         if solution is not None:
             stats = solution.stats
-            iterations = int(stats["iterations"])
-            seconds = float(stats["wall_time_s"])
-            record.update(
-                {
-                    "iterations": iterations,
-                    "solve_s": seconds,
-                    "build_s": float(stats["build_time_s"]),
-                    "ms_per_iteration": 1e3 * seconds / max(iterations, 1),
-                    "cost": float(solution.cost),
-                    "n_variables": int(stats["n_variables"]),
-                }
-            )
+            solved = common.solve_record(solution)
+            iterations, seconds = solved["iterations"], solved["solve_s"]
+            record.update({key: solved[key] for key in ("iterations", "solve_s", "build_s")})
+            record["ms_per_iteration"] = 1e3 * seconds / max(iterations, 1)
+            record.update({key: solved[key] for key in ("cost", "n_variables")})
             if backend == "scipy":
                 timings, counts = stats.get("timings", {}), stats.get("solver_stats", {})
                 record["profile_s"] = {
@@ -150,16 +141,8 @@ def main(argv=None):
     parser.add_argument("--json", help="write the rows to this file")
     parser.add_argument("--markdown", action="store_true", help="print the tables as Markdown only")
     args = parser.parse_args(argv)
-    import casadi
-    import numpy
-    import scipy
-
-    print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"CasADi {casadi.__version__}, NumPy {numpy.__version__}, SciPy {scipy.__version__}; "
-        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average at start {os.getloadavg()}",
-        flush=True,
-    )
+    print(common.stamp(), flush=True)
+    print(f"# {common.versions()}", flush=True)
     configurations = [
         ("suspension", f, int(n) + 1) for n in args.intervals.split(",") if n for f in args.formulations.split(",") if f
     ]

@@ -5,14 +5,15 @@ and the arm (hs) and gait (hs, tr) at their default grids, each solved as the co
 (:func:`dynopt_lite.compare.solve_row`) by IPOPT and by the SQP. Columns: status, iterations, solve
 time (``stats["wall_time_s"]``), time per iteration, cost and its relative difference to IPOPT's; for
 the SQP also the profile of where an iteration's time goes, summed over its iteration history
-(:attr:`RawResult.history`): derivative evaluation (f, g, gradient, Jacobian; the Hessian is
-evaluated inside the regularization), regularization (Hessian and inertia checks by LDL'), the
-working-set step (KKT solves by LDL', including the polish of the QP solver's points), QP and line
-search (without the QP or working-set step of a second-order correction, which count as theirs); and
-how many steps came from the working-set step alone (no QP solver call).
+(:attr:`Solution.history`: the solver's record, the objective in the problem's units): derivative
+evaluation (f, g, gradient, Jacobian; the Hessian is evaluated inside the regularization),
+regularization (Hessian and inertia checks by LDL'), the working-set step (KKT solves by LDL',
+including the polish of the QP solver's points), QP and line search (without the QP or working-set
+step of a second-order correction, which count as theirs); and how many steps came from the
+working-set step alone (no QP solver call).
 
-Every solve runs in a fresh subprocess (``--worker``) with one BLAS thread and a timeout
-(``--budget`` seconds), so a stuck or crashed solve costs only its row.
+Every solve runs in a fresh subprocess (``--worker``, :func:`common.run_worker`) with one BLAS thread
+and a timeout (``--budget`` seconds), so a stuck or crashed solve costs only its row.
 
 Usage (from the repository root)::
 
@@ -24,48 +25,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+import common
+
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 PARTS = ("derivatives", "regularization", "working_set", "qp", "line_search")
 
 
 def worker(example: str, formulation: str, nodes: int | None, solver: str) -> dict:
-    """One solve; the SQP's RawResult is caught on its way out of the CasADi backend."""
-    from dynopt_lite.compare import solve_row
-    from dynopt_lite.solvers import casadi_backend
-
-    caught = {}
-    original = casadi_backend.solve
-
-    def solve_and_keep(*args, **kwargs):
-        raw = original(*args, **kwargs)
-        caught["raw"] = raw
-        return raw
-
-    casadi_backend.solve = solve_and_keep
-    if example == "suspension":
-        from dynopt_lite.examples.suspension import suspension_problem
-
-        problem = suspension_problem()
-    else:
-        problem = example
-    row, solution = solve_row(problem, formulation, "casadi", nodes, solver, verify=False)
+    """One solve as the command line runs it; the SQP's profile from its iteration history."""
+    problem = common.suspension_or_name(example)
+    row, solution = common.solve(problem, formulation, "casadi", nodes, solver, verify=False)
     if solution is None:
         return {"status": row.get("status", "error"), "message": str(row.get("message", ""))[:200]}
-    out = {
-        "status": solution.status,
-        "iterations": solution.stats["iterations"],
-        "nodes": solution.nodes,
-        "solve_s": solution.stats["wall_time_s"],
-        "build_s": solution.stats["build_time_s"],
-        "cost": solution.cost,
-    }
-    history = getattr(caught.get("raw"), "history", None)
+    record = common.solve_record(solution)
+    out = {key: record[key] for key in ("status", "iterations", "nodes", "solve_s", "build_s", "cost")}
+    history = solution.history
     if history:
         out["profile"] = {part: sum(entry.get(f"time_{part}_s", 0.0) for entry in history) for part in PARTS}
         out["qp_solves"] = sum(entry.get("qp_solves", 0) for entry in history)
@@ -75,16 +52,12 @@ def worker(example: str, formulation: str, nodes: int | None, solver: str) -> di
 
 
 def run_one(example, formulation, nodes, solver, budget) -> dict:
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(ROOT))
-    command = [sys.executable, __file__, "--worker", example, formulation, str(nodes or 0), solver]
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=budget, env=env, check=False)
-    except subprocess.TimeoutExpired:
+    result = common.run_worker(__file__, [example, formulation, str(nodes or 0), solver], budget, retries=1)
+    if result["status"] == "timeout":
         return {"status": f"timeout ({budget:.0f} s)"}
-    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
-    if done.returncode != 0 or not lines:
-        return {"status": f"crashed (exit {done.returncode})", "message": done.stderr.strip()[-200:]}
-    return json.loads(lines[-1])
+    if result["status"] == "error" and "returncode" in result:
+        return {"status": f"crashed (exit {result['returncode']})", "message": result["error"][-200:]}
+    return result
 
 
 def table(rows) -> str:
@@ -136,8 +109,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.worker:
         example, formulation, nodes, solver = args.worker
-        print(json.dumps(worker(example, formulation, int(nodes) or None, solver)), flush=True)
+        common.worker_result(worker(example, formulation, int(nodes) or None, solver))
         return
+    print(common.stamp(), file=sys.stderr, flush=True)
     cases = [("suspension", f, int(n)) for n in args.nodes.split(",") if n for f in args.formulations.split(",")]
     if not args.no_humans:
         cases += [("arm", "hs", None), ("gait", "hs", None), ("gait", "tr", None)]

@@ -17,19 +17,12 @@ an otherwise idle machine.
 from __future__ import annotations
 
 import argparse
-import datetime
-import subprocess
 import time
 
+import common
 import numpy as np
 
 from dynopt_lite.studies import open_client, sweep
-
-
-def _stamp() -> str:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    return f"commit {commit} ({datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC); load: {load}"
 
 
 def workers_speedup(limits, nodes):
@@ -111,7 +104,7 @@ def main():
     parser.add_argument("--spread", type=float, default=0.2, help="size of the multi-start's perturbations, rad")
     args = parser.parse_args()
     parts = set(args.parts.split(","))
-    print(f"Measured at {_stamp()}\n")
+    print(f"{common.stamp()}\n")
     if "1" in parts:
         limits = [float(v) for v in np.linspace(0.046, 0.053, 4 if args.quick else 8)]
         print("### 2 workers against 1 worker: the suspension's Pareto front\n")
@@ -123,7 +116,7 @@ def main():
         if "3" in parts:
             print(f"### Multi-start on the gait (spread {args.spread:g} rad)\n")
             multistart(4 if args.quick else 16, client, args.spread)
-    print(f"Finished at {_stamp()}")
+    print(f"Finished at {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {common.load_average()}")
 
 
 if __name__ == "__main__":

@@ -13,12 +13,13 @@ Usage (from the repository root)::
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import warnings
 
+import common
+
 import dynopt_lite as dl
-from dynopt_lite.compare import SOLVER_OPTIONS, solve_row
+from dynopt_lite.compare import SOLVER_OPTIONS
 from dynopt_lite.examples.cartpole import swing_up_guess, swing_up_problem
 
 CASES = [
@@ -58,13 +59,12 @@ def solve_case(problem: str, formulation: str, nodes: int):
             formulation_options=options,
             **SOLVER_OPTIONS["ipopt"],
         )
-    return solve_row(problem, formulation, nodes=nodes, verify=False)[1]
+    return common.solve(problem, formulation, nodes=nodes, verify=False)[1]
 
 
 def main(argv: list[str]) -> None:
     wanted = set(argv)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    print(f"# benchmarks/verdict.py at {commit}")
+    print(common.stamp())
     print("problem     formulation nodes verified window_s  rate_1/s  limit%  boundary%  defect%  cost%  reason")
     for problem, formulation, nodes in CASES:
         if wanted and problem not in wanted:
