@@ -288,8 +288,8 @@ def open_loop_growth_rates(solution: Solution) -> np.ndarray:
 @lru_cache(maxsize=4)
 def _forward_dynamics_function(data: ArmData) -> ca.Function:
     """Forward dynamics (q, qd, tau, load_mass) -> qdd as a CasADi Function of the arm's own
-    equations (the same code as :func:`dynopt_lite.models.arm.forward_dynamics`, evaluated by CasADi:
-    about a hundred times faster than the NumPy path for one time point)."""
+    equations (the same code as :func:`dynopt_lite.models.arm.forward_dynamics`, evaluated by CasADi,
+    which is faster than the NumPy path for one time point: benchmarks/README.md, "Arm")."""
     q, qd, tau = (ca.SX.sym(name, N_JOINTS) for name in ("q", "qd", "tau"))
     load = ca.SX.sym("load_mass")
     return ca.Function("arm_forward_dynamics", [q, qd, tau, load], [forward_dynamics(q, qd, tau, load, model=data)])
