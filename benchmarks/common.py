@@ -142,10 +142,16 @@ def subprocess_env(pythonpath: bool = True, **extra: str) -> dict:
 
 
 def run_command(command: list[str], budget: float | None, env: dict | None = None, cwd=ROOT):
-    """``command`` in a subprocess with one BLAS thread; ``None`` if it ran over ``budget`` seconds."""
+    """``command`` in a subprocess (by default with one BLAS thread, from the repository root; ``cwd``
+    None: this process's folder); ``None`` if it ran over ``budget`` seconds."""
     try:
         return subprocess.run(
-            command, capture_output=True, text=True, timeout=budget, env=env or subprocess_env(), cwd=str(cwd)
+            command,
+            capture_output=True,
+            text=True,
+            timeout=budget,
+            env=env or subprocess_env(),
+            cwd=None if cwd is None else str(cwd),
         )
     except subprocess.TimeoutExpired:
         return None
