@@ -360,16 +360,17 @@ def report(results: dict, meta: dict | None = None) -> str:
             + [fmt(B["solve_s"] / L["solve_s"], ".2f"), f"{fmt(pi(False), '.2f')} / {fmt(pi(True), '.2f')}"]
             + [fmt(diff, ".1e")]
         )
-    lines += [common.markdown_table(header, rows), "", "### Targets", ""]
+    lines += [common.markdown_table(header, rows), ""]
     L, B = comp.get(800, {}).get("library"), comp.get(800, {}).get("baseline")
-    if L and B and "solve_s" in L and "solve_s" in B:
+    if L and B and "solve_s" in L and "solve_s" in B:  # the target is stated at N = 800
         ratio = (B["build_s"] + B["solve_s"]) / (L["build_s"] + L["solve_s"])
         ratio_cpu = (B["build_cpu_s"] + B["solve_cpu_s"]) / (L["build_cpu_s"] + L["solve_cpu_s"])
+        lines += ["### Targets", ""]
         lines.append(
             f"* TR at N = 800, plain Opti baseline / library (build + solve): {ratio:.2f}x wall, "
             f"{ratio_cpu:.2f}x CPU -> {'MET' if min(ratio, ratio_cpu) >= 2 else 'NOT MET'} (target >= 2x)"
         )
-    lines.append("")
+        lines.append("")
     return "\n".join(lines)
 
 
