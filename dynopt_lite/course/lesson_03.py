@@ -22,18 +22,18 @@ from .shared import isolator_solution
 
 @exercise(
     "03.1",
-    "dJ*/dd (N/m), the change of the optimal peak force per metre of initial displacement d at d = 0, HS at 101 nodes",
+    "dJ*/dd (N/m), the change of the optimal peak force per metre of initial displacement d at d = 0, TR at 101 nodes",
     "either difference two optima re-solved at d = +-1e-3 m, or read it off one solve: the sensitivity "
     "theorem links it to the multiplier of the initial_state group's first row (mind the sign).",
     rtol=0.02,
 )
 def _ex_03_1():
-    return float(-isolator_solution("hs", 101).multipliers["initial_state"][0])
+    return float(-isolator_solution("tr", 101).multipliers["initial_state"][0])
 
 
 @exercise(
     "03.2",
-    "the multiplier nu_k of the stiffness's upper bound (N per N/m) when k_max is 0.8 times the optimal k, HS at "
+    "the multiplier nu_k of the stiffness's upper bound (N per N/m) when k_max is 0.8 times the optimal k, TR at "
     "101 nodes",
     "narrow the bound with dataclasses.replace on problem.design; the multiplier is in "
     "solution.multipliers['bounds:design'] and equals -dJ*/dk_max.",
@@ -41,25 +41,25 @@ def _ex_03_1():
 )
 def _ex_03_2():
     problem = isolator_problem()
-    k_max = 0.8 * isolator_solution("hs", 101).design["k"]
+    k_max = 0.8 * isolator_solution("tr", 101).design["k"]
     design = [
         replace(variable, upper=k_max, start=(variable.lower + k_max) / 2) if variable.name == "k" else variable
         for variable in problem.design
     ]
-    bounded = api.solve(problem.replace(design=design), "hs", 101)
+    bounded = api.solve(problem.replace(design=design), "tr", 101)
     return float(bounded.multipliers["bounds:design"][[v.name for v in design].index("k")])
 
 
 @exercise(
     "03.3",
-    "{'tr': (price of rattle space on 51, 101, 201 nodes), 'hs': (...), 'cd': (...)}, N/m",
-    "multiplier_sum(solution, 'displacement') of each of the nine solves, in the order of the grids.",
+    "{'tr': (price of rattle space on 51, 101, 201 nodes), 'conventional': (...)}, N/m",
+    "multiplier_sum(solution, 'displacement') of each of the six solves, in the order of the grids.",
     rtol=1e-3,
 )
 def _ex_03_3():
     return {
         name: tuple(multiplier_sum(isolator_solution(name, n), "displacement") for n in (51, 101, 201))
-        for name in ("tr", "hs", "cd")
+        for name in ("tr", "conventional")
     }
 
 
@@ -70,8 +70,8 @@ def _isolator_nlp(formulation: str, nodes: int) -> NLP:
 
 
 def _kkt_inputs(rng):
-    # a random point, random multipliers: the formulation and grid of the lesson's NLP vary too
-    nlp = _isolator_nlp(str(rng.choice(["tr", "hs"])), int(rng.choice([11, 21])))
+    # a random point, random multipliers: the grid of the lesson's TR NLP varies too
+    nlp = _isolator_nlp("tr", int(rng.choice([11, 21])))
     z = rng.normal(size=nlp.n_z)
     return nlp, z, rng.normal(size=nlp.transcription.n_constraints), rng.normal(size=nlp.n_z)
 
