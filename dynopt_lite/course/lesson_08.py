@@ -7,6 +7,8 @@ first checked.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -35,7 +37,12 @@ def _ex_08_1():
 
 
 def _suspension_nlp(formulation: str, nodes: int):
-    transcription = transcribe(suspension_problem(), formulation, nodes)
+    # counts on the pattern (colours, Hessian nonzeros), the same on any grid: the library's warning that
+    # such a grid does not resolve the wheel hop is no part of the student's answer, so the reference keeps
+    # it out of the student's notebook (the lesson's and the solutions' own cells declare it intended)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*too coarse for the fastest mode", category=UserWarning)
+        transcription = transcribe(suspension_problem(), formulation, nodes)
     z = np.ones(transcription.layout.size)
     design = transcription.layout.blocks["design"]
     z[design.slice] = transcription.problem.design_start()
