@@ -13,7 +13,7 @@ follows one rule, :func:`choose_scaling`, shared by every formulation (the conve
   magnitudes (displacements in m, stiffnesses in N/m) each get their own;
 * constraints: each row divided by the largest entry of its row of the scaled Jacobian at the start;
 * cost: divided by the largest entry of its scaled gradient when that exceeds 1.
-``scaling=False`` leaves everything at 1: a test and lesson 08 show the difference it makes.
+``scaling=False`` leaves everything at 1: a test and lesson 08a show the difference it makes.
 
 Every NLP-like object a backend accepts offers the interface of :class:`NLP`: ``n_z``, ``n_g``,
 bounds, ``s_z``/``s_g``/``s_f``, :meth:`~NLP.scaled_bounds`, :meth:`~NLP.to_scaled`/:meth:`~NLP.from_scaled`,

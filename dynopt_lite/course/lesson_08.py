@@ -1,4 +1,7 @@
-"""Reference answers of lesson 08 (sparsity and solvers) for :func:`dynopt_lite.course.check`.
+"""Reference answers of lesson 08 (sparsity and solvers) and its appendix 08a for :func:`dynopt_lite.course.check`.
+
+Exercises 08.2 and 08.3 are checked in ``lessons/08_sparsity_and_solvers.ipynb``, 08.1 and 08.4 (the
+solvers' internals) in its appendix ``lessons/08a_solver_internals.ipynb``.
 
 Each ``@exercise`` turns its function into an :class:`~dynopt_lite.course.checker.Exercise`; the
 registry of :mod:`dynopt_lite.course` reads :data:`EXERCISES` when an exercise of the lesson is

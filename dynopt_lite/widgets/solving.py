@@ -1,6 +1,6 @@
 """Panels about solving, lessons 08 and 12 (presentation only).
 
-    scaling_panel()       lesson 08: solver and scaling on/off -> iterations and optimum of each run,
+    scaling_panel()       lesson 08a: solver and scaling on/off -> iterations and optimum of each run,
                           collected side by side (scaling changes the path, not the optimum)
     formulation_panel()   lesson 12: formulation and grid -> the NLP's size, the effort, and the
                           accuracy of the optimum by re-simulation, collected in a work-precision picture
@@ -30,7 +30,7 @@ from .base import LABEL_STYLE, Panel, solve_status
 __all__ = ["FormulationPanel", "FormulationRun", "ScalingPanel", "formulation_panel", "scaling_panel"]
 
 
-# -- lesson 08: scaling and solvers --------------------------------------------------------------------
+# -- lesson 08a: scaling and solvers -------------------------------------------------------------------
 class ScalingPanel(Panel):
     """A solver dropdown and a scaling toggle over one NLP; every run is kept and compared. Built by
     :func:`scaling_panel`."""
