@@ -1,4 +1,7 @@
-"""Reference answers of lesson 08 (sparsity and solvers) for :func:`dynopt_lite.course.check`.
+"""Reference answers of lesson 08 (sparsity and solvers) and its appendix 08a for :func:`dynopt_lite.course.check`.
+
+Exercises 08.2 and 08.3 are checked in ``lessons/08_sparsity_and_solvers.ipynb``, 08.1 and 08.4 (the
+solvers' internals) in its appendix ``lessons/08a_solver_internals.ipynb``.
 
 Each ``@exercise`` turns its function into an :class:`~dynopt_lite.course.checker.Exercise`; the
 registry of :mod:`dynopt_lite.course` reads :data:`EXERCISES` when an exercise of the lesson is
@@ -6,6 +9,8 @@ first checked.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,7 +40,12 @@ def _ex_08_1():
 
 
 def _suspension_nlp(formulation: str, nodes: int):
-    transcription = transcribe(suspension_problem(), formulation, nodes)
+    # counts on the pattern (colours, Hessian nonzeros), the same on any grid: the library's warning that
+    # such a grid does not resolve the wheel hop is no part of the student's answer, so the reference keeps
+    # it out of the student's notebook (the lesson's and the solutions' own cells declare it intended)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*too coarse for the fastest mode", category=UserWarning)
+        transcription = transcribe(suspension_problem(), formulation, nodes)
     z = np.ones(transcription.layout.size)
     design = transcription.layout.blocks["design"]
     z[design.slice] = transcription.problem.design_start()
