@@ -267,11 +267,6 @@ class Solution:
         interval): see :func:`dynopt_lite.error_estimate.estimate_error`."""
         from .error_estimate import estimate_error
 
-        if self.problem.model.nx:
-            raise ValueError(
-                f"error_estimate measures the second-order equations only; model {self.problem.model.name!r} has "
-                f"first-order states ({', '.join(self.problem.model.state_names)}), which it does not cover yet"
-            )
         return estimate_error(self, points)
 
 
