@@ -7,11 +7,13 @@ re-simulation)."""
 import sys
 from functools import cache
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import dynopt_lite as dl
+from dynopt_lite.error_estimate import estimate_error
 from dynopt_lite.examples.oscillator import isolator_problem
 from dynopt_lite.formulations import formulation_entry
 from dynopt_lite.models.activation import ForceActivation
@@ -147,8 +149,46 @@ def test_fields_cover_the_first_order_states(formulation):
     # falls with the grid
     finer = dl.simulate_formulation(problem, formulation, 41).error_estimate()
     assert 0 < finer.state_residual.max() < estimate.state_residual.max()
-    # the x interpolant passes through the nodal x: the local error of its row is no jump but the flow's
-    assert np.all(estimate.local_error[2] < 10 * estimate.state_scale[2] * estimate.max())
+
+
+def test_a_jump_of_the_state_interpolant_is_charged_to_its_interval():
+    """Hager's x' = x / 2 + u with u = 0 on a graded grid: the exact x = e^(t/2) as interpolant has a
+    zero estimate (to the round-off floor); an interpolant that jumps at node k + 1 to the exact
+    trajectory from another initial value is charged to interval k alone, and the propagated error
+    after it is the difference of the two trajectories."""
+    problem = hager_problem()
+    t = np.linspace(0.0, 1.0, 41) ** 2
+    k, shift = 30, 1e-4
+
+    def solution_of(states):
+        def motion(times):
+            times = np.atleast_1d(times)
+            empty = np.zeros((0, times.size))
+            return empty, empty, empty, np.zeros((1, times.size))
+
+        x = states(t)
+        empty = np.zeros((0, t.size))
+        return SimpleNamespace(
+            problem=problem, t=t, q=empty, qd=empty, qdd=empty, u=np.zeros((1, t.size)), x=x,
+            design_vector=np.zeros(0), interpolant=motion, states=states,
+        )  # fmt: skip
+
+    def exact(times, start=1.0):
+        return start * np.exp(np.atleast_1d(times) / 2)[None]
+
+    assert estimate_error(solution_of(exact)).max() < ROUND_OFF
+
+    def jumping(times):
+        times = np.atleast_1d(times)
+        return np.where(times >= t[k + 1], exact(times, 1.0 + shift), exact(times))
+
+    estimate = estimate_error(solution_of(jumping))
+    assert int(np.argmax(estimate.local_error[0])) == k
+    assert estimate.local_error[0, k] == pytest.approx(shift * np.exp(t[k + 1] / 2), rel=1e-6)
+    assert np.delete(estimate.local_error, k, axis=1).max() < ROUND_OFF
+    difference = exact(t) - exact(t, 1.0 + shift)
+    assert np.max(np.abs(estimate.global_error[:, k + 1 :] - difference[:, k + 1 :])) < 1e-6 * shift
+    assert np.max(np.abs(estimate.global_error[:, : k + 1])) < ROUND_OFF
 
 
 def test_a_state_only_model_has_empty_equation_rows():
