@@ -92,12 +92,12 @@ interpolated forces. In an optimal-control problem the forces are unknowns too, 
 against the continuous optimum (optimality error) is not a residual of the dynamics: Spline's optimum
 of the double integrator is an exact trajectory of its piecewise linear control, so its estimate
 is at round-off while its state differs from the continuous optimum at O(h^2). Likewise on Hager's
-problem the HS estimate is the error of x against the exact response to HS's own control, about 1/70
+problem the HS estimate is the error of x against the exact response to HS's own control, about 1/75
 of x's error against the continuous optimum, whose control differs.
 
 Round-off: D, S and the end values come from the inverse of the P-point Vandermonde matrix in
 monomials (condition number 2.6e4 for P = 7), accurate to about 1e-12; the estimate of a smooth
-solution therefore has a floor near 1e-11 relative on grids of about a hundred intervals.
+solution therefore has a floor of a few 1e-11 relative on grids of about a hundred intervals.
 """
 
 from __future__ import annotations
