@@ -92,8 +92,9 @@ interpolated forces. In an optimal-control problem the forces are unknowns too, 
 against the continuous optimum (optimality error) is not a residual of the dynamics: Spline's optimum
 of the double integrator is an exact trajectory of its piecewise linear control, so its estimate
 is at round-off while its state differs from the continuous optimum at O(h^2). Likewise on Hager's
-problem the HS estimate is the error of x against the exact response to HS's own control, about 1/75
-of x's error against the continuous optimum, whose control differs.
+problem the HS estimate is the error of x against the exact response to HS's own control, far below
+x's error against the continuous optimum, whose control differs (tests/harness/test_error_estimate_states.py
+states the relation).
 
 Round-off: D, S and the end values come from the inverse of the P-point Vandermonde matrix in
 monomials (condition number 2.6e4 for P = 7), accurate to about 1e-12; the estimate of a smooth
