@@ -1,6 +1,7 @@
 """Parameter studies on Dask (issue 24): three measurements, printed as Markdown tables.
 
-1. The suspension's Pareto front (8 values of the suspension-stroke limit, HS, 101 nodes) on a
+1. The suspension's Pareto front (8 values of the suspension-stroke limit, HS, 201 nodes: the coarsest of
+   101, 121, 161 and 201 points on which every point's re-simulation verifies, as in tests/harness/test_sweep.py) on a
    LocalCluster of 2 workers against 1 worker: wall time of the same study.
 2. Continuation against independent cold starts along the gait's speed (0.8 to 1.6 m/s, 9 points,
    HS at the default grid, no re-simulation): total iterations, and the largest cost difference where
@@ -108,7 +109,7 @@ def main():
     if "1" in parts:
         limits = [float(v) for v in np.linspace(0.046, 0.053, 4 if args.quick else 8)]
         print("### 2 workers against 1 worker: the suspension's Pareto front\n")
-        workers_speedup(limits, 101)
+        workers_speedup(limits, 201)
     with open_client(workers=2) as client:
         if "2" in parts:
             print("### Continuation against independent cold starts along the gait's speed\n")
