@@ -13,9 +13,14 @@ reference, and compares each refined solve with it (points and time).
 ``--start default`` starts from the example's default grid, and ``--reference 4x`` takes the uniform
 grid of four times the default intervals as the reference (the arm and the gait).
 
+``--plot FILE`` draws the work-precision diagram of the run (cost error against points and against
+total time, log-log; uniform grids as a line, each refinement as a star) into a PNG file.
+
 Usage (from the repository root; the machine's load goes into the stamp)::
 
     PYTHONPATH=. nice python benchmarks/mesh.py                                  # suspension, tr and hs
+    PYTHONPATH=. nice python benchmarks/mesh.py --mesh-tolerances 1e-4,1e-5 \\
+        --plot benchmarks/figures/mesh_suspension.png
     PYTHONPATH=. nice python benchmarks/mesh.py --formulations cd,newmark --reference 1601 --uniform 101,201,401,801
     PYTHONPATH=. nice python benchmarks/mesh.py --problem arm --formulations hs --start default \\
         --reference 4x --uniform ""
@@ -77,7 +82,9 @@ def _solve(problem, formulation, nodes, options=None):
     return row
 
 
-def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -> None:
+def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -> dict:
+    """Solve, print the tables of one formulation, and return its work-precision points:
+    ``{"uniform": [(points, time, error)], "refined": [(points, time, error, tolerance)]}``."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         ref = _solve(problem, formulation, reference)
@@ -109,10 +116,14 @@ def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -
                 f"| {tol:<9g} | {k:>5} | {r['nodes']:>5} | {estimate:>12.3g} | {error:>14.4f} "
                 f"| {r['time_s']:>8.2f} | {r['success']} |"
             )
+    points = {
+        "uniform": [(row.nodes, _time(row), _error(row.cost, ref.cost)) for _, row in rows],
+        "refined": [(row.nodes, _time(row), _error(row.cost, ref.cost), tol) for tol, row in refined],
+    }
     close = [row for _, row in rows if _error(row.cost, ref.cost) <= accuracy]
     if not close:
         print(f"\nno uniform grid of {uniform} is within {100 * accuracy:g} % of the reference")
-        return
+        return points
     n_u = close[0]
     print(
         f"\nN_u = {n_u.nodes} (the smallest uniform grid within {100 * accuracy:g} % of the reference, "
@@ -123,6 +134,43 @@ def run(problem, formulation, reference, uniform, start, tolerances, accuracy) -
             f"- tol {tol:g}: {row.nodes} points ({row.nodes / n_u.nodes:.2f} N_u), {_time(row):.2f} s "
             f"({_time(row) / _time(n_u):.2f} of N_u's), within: {_error(row.cost, ref.cost) <= accuracy}"
         )
+    return points
+
+
+def plot(study: dict, problem: str, accuracy: float, path: str) -> None:
+    """The work-precision diagram of ``study`` (formulation -> the points :func:`run` returns)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for k, (formulation, points) in enumerate(study.items()):
+        color = f"C{k}"
+        for axis, column in zip(axes, (0, 1)):
+            uniform = [p for p in points["uniform"] if p[2] > 0]
+            axis.loglog(
+                [p[column] for p in uniform], [p[2] for p in uniform], "o-", color=color, label=f"{formulation} uniform"
+            )
+            refined = [p for p in points["refined"] if p[2] > 0]
+            axis.loglog(
+                [p[column] for p in refined],
+                [p[2] for p in refined],
+                "*",
+                color=color,
+                markersize=12,
+                label=f"{formulation} refined (" + ", ".join(f"{p[3]:g}" for p in refined) + ")",
+            )
+    for axis, label in zip(axes, ("grid points", "total time, all rounds (s)")):
+        axis.axhline(accuracy, color="0.5", linestyle="--", linewidth=1)
+        axis.set_xlabel(label)
+        axis.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("|J - J_ref| / J_ref")
+    axes[0].legend(fontsize=8)
+    figure.suptitle(f"{problem}: work and precision, uniform grids against mesh refinement (dashed: {accuracy:g})")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    print(f"\nwork-precision diagram: {path}")
 
 
 def main() -> None:
@@ -134,6 +182,7 @@ def main() -> None:
     parser.add_argument("--start", default="51", help="points of the starting grid, or default (the example's)")
     parser.add_argument("--mesh-tolerances", default="1e-4", help="comma-separated tolerances")
     parser.add_argument("--accuracy", type=float, default=2e-4, help="relative cost accuracy (0.02 %%)")
+    parser.add_argument("--plot", help="write the work-precision diagram to this PNG file")
     args = parser.parse_args()
     print(common.stamp())
     defaults = default_nodes(args.problem)
@@ -141,8 +190,11 @@ def main() -> None:
     reference = 4 * (defaults - 1) + 1 if args.reference == "4x" else int(args.reference)
     uniform = [int(n) for n in args.uniform.split(",") if n]
     tolerances = [float(t) for t in args.mesh_tolerances.split(",")]
+    study = {}
     for formulation in args.formulations.split(","):
-        run(args.problem, formulation, reference, uniform, start, tolerances, args.accuracy)
+        study[formulation] = run(args.problem, formulation, reference, uniform, start, tolerances, args.accuracy)
+    if args.plot:
+        plot(study, args.problem, args.accuracy, args.plot)
 
 
 if __name__ == "__main__":
