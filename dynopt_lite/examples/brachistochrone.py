@@ -11,9 +11,9 @@ bead's position x, y (m, y up; first-order states):
     0 <= theta <= pi,  T free in [0.1, 3] s.
 
 The optimum is Bernoulli's cycloid through the origin and the end point (the lessons and the tests
-compute its time independently; none is computed here). The same bead as ``tests/formulations/test_free_time.py``,
-written as a user writes a model with first-order states. Not in the registry of worked examples
-(like :mod:`dynopt_lite.examples.cartpole`).
+compute its time independently; none is computed here). Written as a user writes a model with
+first-order states; lesson 15 and ``tests/formulations/test_free_time.py`` solve it. Not in the
+registry of worked examples (like :mod:`dynopt_lite.examples.cartpole`).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """Free final time: minimum-time problems with known optima, in every simultaneous formulation.
 
 * The rest-to-rest double integrator x'' = u, |u| <= 1, x: 0 -> 1, minimum T: bang-bang, T* = 2.
-* The brachistochrone from (0, 0) to (1, -0.65) m: a bead under gravity on a frictionless wire, the
-  wire's force normal to the velocity (u the turning rate, 1/s: qdd = (0, -g) + u (-yd, xd)), minimum
-  T. Reference: the cycloid x = R (phi - sin phi), y = -R (1 - cos phi) through the end point (phi_f by
-  root-finding), T* = phi_f sqrt(R / g); along it u = sqrt(g / R) / 2 (constant).
+* The brachistochrone from (0, 0) to (1, -0.65) m: the bead of :mod:`dynopt_lite.examples.brachistochrone`
+  (arc length s, the wire's angle theta the control, the position x, y first-order states), minimum T.
+  Reference: the cycloid x = R (phi - sin phi), y = -R (1 - cos phi) through the end point (phi_f by
+  root-finding, computed here independently of the library), T* = phi_f sqrt(R / g).
 """
 
 import numpy as np
@@ -12,14 +12,11 @@ import pytest
 from scipy.optimize import brentq
 
 import dynopt_lite as dl
-from dynopt_lite import xp
-from dynopt_lite.models.base import Model
+from dynopt_lite.examples.brachistochrone import END, GRAVITY, brachistochrone_problem, straight_line_guess
 from dynopt_lite.models.oscillator import Oscillator
 
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
 GRIDS = (11, 21, 41, 81)
-GRAVITY = 9.81
-END = (1.0, -0.65)
 
 
 def minimum_time_double_integrator(horizon=None, cost=None):
@@ -34,56 +31,6 @@ def minimum_time_double_integrator(horizon=None, cost=None):
         cost=cost or dl.Cost(time=1.0),
         name="minimum_time_double_integrator",
     )
-
-
-class Bead(Model):
-    """A bead sliding without friction down a wire in a vertical plane, the wire's direction the control.
-
-    Coordinate s, the arc length along the wire (m); control theta, the angle of the wire's tangent
-    from the downward vertical (rad); first-order states x, y, the bead's position (m, y up):
-
-        s'' = g cos theta,    x' = s' sin theta,    y' = -s' cos theta.
-    """
-
-    name = "bead"
-    coordinate_names = ("s",)
-    coordinate_units = ("m",)
-    force_names = ("theta",)
-    state_names = ("x", "y")
-    parameter_units = {"g": "m/s^2"}
-
-    def __init__(self, gravity=GRAVITY):
-        self.parameters = {"g": gravity}
-        self.validate()
-
-    def residual(self, t, q, qd, qdd, u, p, x):
-        return xp.stack([qdd[0, :] - p["g"] * xp.cos(u[0, :])], like=q)
-
-    def state_derivative(self, t, q, qd, x, u, p):
-        return xp.stack([qd[0, :] * xp.sin(u[0, :]), -qd[0, :] * xp.cos(u[0, :])], like=q)
-
-
-def brachistochrone():
-    return dl.Problem(
-        Bead(),
-        dl.FreeHorizon(0.1, 3.0, 0.6),
-        force_bounds=([0.0], [np.pi]),
-        initial_state=([0.0], [0.0], [0.0, 0.0]),
-        final_state=(None, None, list(END)),
-        cost=dl.Cost(time=1.0),
-        name="brachistochrone",
-    )
-
-
-def straight_line(horizon=0.6):
-    """A starting trajectory: the straight line to the end point at constant acceleration."""
-    length, angle = np.hypot(*END), np.arctan2(END[0], -END[1])
-
-    def at(t):
-        s = (np.atleast_1d(t) / horizon)[None, :]
-        return length * s**2, 2 * length * s / horizon, 2 * length / horizon**2 + 0 * s, np.full((1, s.size), angle)
-
-    return at
 
 
 def cycloid():
@@ -145,7 +92,8 @@ def test_cycloid_reference():
 def test_brachistochrone_matches_the_cycloid(formulation):
     reference, R = cycloid()
     grids = (11, 21, 41, 81)
-    solutions = horizons(brachistochrone(), formulation, grids=grids, initial_guess=straight_line())
+    problem = brachistochrone_problem()
+    solutions = horizons(problem, formulation, grids=grids, initial_guess=straight_line_guess(problem))
     errors = [abs(s.stats["horizon_s"] - reference) for s in solutions]
     print(f"\n{formulation}: brachistochrone |T - T*| on {grids}: {errors}; orders {np.round(orders(errors), 2)}")
     assert errors[-1] < (1e-6 if formulation == "hs" else 1e-3)
