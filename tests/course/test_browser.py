@@ -359,10 +359,12 @@ def test_suspension_lesson_slider_resolves_in_a_real_browser(lab, tmp_path):
 
         handle = slider.locator(".noUi-handle")
         handle.focus()
-        page.keyboard.press("ArrowRight")  # one step: h 0.050 -> 0.055 m
+        # one step down, h 0.050 -> 0.045 m, as the lesson invites ("lower the bump"): on the panel's
+        # 121 points, which resolve the wheel hop, a higher bump (0.055 m) leaves the limits infeasible
+        page.keyboard.press("ArrowLeft")
         expect(readout).not_to_have_text(value_before, timeout=10_000)
         after = _wait_for_change(page, status, before, RESOLVE_TIMEOUT)
-        assert float(readout.inner_text()) > float(value_before)
+        assert float(readout.inner_text()) < float(value_before)
         new_match = PEAK.search(after)
         assert new_match and "Solve_Succeeded" in after, after
         assert float(new_match.group(1)) != float(match.group(1)), (before, after)
