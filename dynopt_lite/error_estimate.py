@@ -359,7 +359,8 @@ def estimate_error(solution, points: int = POINTS, iterations: int = ITERATIONS)
     # the jump of the interpolant at each node (end of interval k against the start of k + 1, or the
     # last node's value)
     ends = x @ E.T  # (m, N, 2): s = 0 and s = 1
-    nodal = np.vstack([solution.q, solution.qd] + ([np.asarray(solution.x, dtype=float)] if nx else []))
+    x_nodes = np.asarray(solution.x, dtype=float) if nx else None
+    nodal = np.vstack([solution.q, solution.qd] + ([x_nodes] if nx else []))
     local[:, :-1] += ends[:, :-1, 1] - ends[:, 1:, 0]
     local[:, -1] += ends[:, -1, 1] - nodal[:, -1]
 
@@ -372,7 +373,6 @@ def estimate_error(solution, points: int = POINTS, iterations: int = ITERATIONS)
     state_scale = np.where(state_scale > 0, state_scale, np.finfo(float).tiny)
     names = tuple(model.coordinate_names) + tuple(f"{c}_dot" for c in model.coordinate_names)
     names += tuple(model.state_names)
-    x_nodes = np.asarray(solution.x, dtype=float) if nx else None
     if nx:
         rate_scale = _rate_scale(
             model, t, solution.q, solution.qd, x_nodes, solution.u, p, state_scale[2 * n :], t[-1] - t[0]

@@ -43,11 +43,11 @@ REPLAY_BUDGET = 200_000
 class ReplayDiverged(RuntimeError):
     """A re-simulation exceeded its budget of right-hand-side evaluations (:data:`REPLAY_BUDGET`):
     the replayed motion runs away or is too stiff for the explicit integrator. ``t`` is the time
-    (s) it had reached, ``span`` the interval it was asked for."""
+    (s) it had reached, ``span`` the interval it was asked for, ``budget`` the evaluations it spent."""
 
-    def __init__(self, message, t, span):
+    def __init__(self, message, t, span, budget):
         super().__init__(message)
-        self.t, self.span = t, span
+        self.t, self.span, self.budget = t, span, budget
 
 
 class _BudgetSpent(Exception):
@@ -84,6 +84,7 @@ def dop853(rhs, span, y0, rtol, atol, budget: int | None = None, **options):
             "re-simulation cannot confirm this solution",
             t,
             span,
+            budget,
         ) from None
     if not ode.success:
         raise RuntimeError(f"the integrator failed: {ode.message}")

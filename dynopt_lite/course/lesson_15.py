@@ -14,11 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..api import solve
-from ..examples.double_integrator import control_effort
+from ..examples.double_integrator import control_effort, double_integrator_problem
 from ..formulations import first_order
 from ..formulations.base import Layout
 from ..models.base import Model
-from ..models.oscillator import Oscillator
 from ..problem import Cost, FreeHorizon, Problem
 from .checker import exercise
 
@@ -87,10 +86,6 @@ def _random_grid(rng):
     return t, rng.standard_normal((nx, points)), rng.standard_normal((nx, points))
 
 
-def _trapezoid_inputs(rng):
-    return _random_grid(rng)
-
-
 @exercise(
     "15.1",
     "your function trapezoid_defects(t, x, g) -> array (nx, N): the trapezoidal rule's defect of every "
@@ -98,15 +93,11 @@ def _trapezoid_inputs(rng):
     "one row per state and interval: x_{k+1} - x_k - h_k / 2 (g_k + g_{k+1}), with h_k = t_{k+1} - t_k.",
     rtol=1e-12,
     atol=1e-12,
-    inputs=_trapezoid_inputs,
+    inputs=_random_grid,
     trials=10,
 )
 def _ex_15_1():
-    def library_rows(t, x, g):
-        # the library's rule (TR, CD, Newmark, Spline)
-        return library_trapezoid(t, x, g)
-
-    return library_rows
+    return library_trapezoid  # the library's rule (TR, CD, Newmark, Spline)
 
 
 def _hermite_simpson_inputs(rng):
@@ -127,23 +118,13 @@ def _hermite_simpson_inputs(rng):
     trials=10,
 )
 def _ex_15_2():
-    def library_rows(t, x, x_mid, g, g_mid):
-        # the library's rule (HS, Hermite)
-        return library_hermite_simpson(t, x, x_mid, g, g_mid)
-
-    return library_rows
+    return library_hermite_simpson  # the library's rule (HS, Hermite)
 
 
 def time_and_effort_problem(weight: float = TIME_WEIGHT) -> Problem:
     """x'' = u from rest at 0 to rest at 1 m, no force bounds, minimize weight T + integral u^2 dt (T free)."""
-    model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
-    return Problem(
-        model,
-        FreeHorizon(0.2, 10.0, 2.0),
-        initial_state=([0.0], [0.0]),
-        final_state=([1.0], [0.0]),
-        cost=Cost(time=weight, integral=control_effort),
-        name="time_and_effort",
+    return double_integrator_problem(
+        FreeHorizon(0.2, 10.0, 2.0), cost=Cost(time=weight, integral=control_effort), name="time_and_effort"
     )
 
 

@@ -65,7 +65,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from .. import simulation, xp
+from .. import xp
 from ..models.activation import ForceActivation
 from ..models.arm import N_JOINTS, Arm, ArmData, forward_dynamics, grip_position, inverse_dynamics
 from ..problem import BoundaryCondition, Cost, PathConstraint, Problem
@@ -374,7 +374,7 @@ def _diverged(err, segments) -> dict:
         "grip_position": np.full(3, np.nan),
         "segments": segments,
         "diverged": str(err),
-        "evaluations": simulation.REPLAY_BUDGET,
+        "evaluations": err.budget,
     }
 
 

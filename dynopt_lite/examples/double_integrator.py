@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models.oscillator import Oscillator
-from ..problem import Cost, Problem
+from ..problem import Cost, FreeHorizon, Problem
 from ..validation import check_finite_scalar
 
 DOUBLE_INTEGRATOR_HORIZON = 1.0
@@ -38,17 +38,36 @@ def control_effort(response):
     return response.u[0, :] ** 2
 
 
-def double_integrator_problem(horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> Problem:
-    """Rest-to-rest transfer of a unit mass over 1 m in ``horizon`` seconds with least integral of u^2."""
+def double_integrator_problem(
+    horizon=DOUBLE_INTEGRATOR_HORIZON, cost: Cost | None = None, name: str = "double_integrator"
+) -> Problem:
+    """Rest-to-rest transfer of a unit mass over 1 m in ``horizon`` seconds with least integral of u^2.
+
+    ``horizon`` is a number (s) or a free horizon (:class:`~dynopt_lite.problem.FreeHorizon`, or
+    (lower, start, upper) s); ``cost`` replaces the least-effort cost (for example ``Cost(time=w,
+    integral=control_effort)``, time against effort)."""
     model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
     return Problem(
         model,
         horizon,
         initial_state=([0.0], [0.0]),
         final_state=([1.0], [0.0]),
-        cost=Cost(integral=control_effort),
-        name="double_integrator",
+        cost=Cost(integral=control_effort) if cost is None else cost,
+        name=name,
     )
+
+
+def minimum_time_problem(horizon=None, force_limit: float = 1.0) -> Problem:
+    """The same transfer in least time with |u| <= ``force_limit`` (N): bang-bang, T* = 2 / sqrt(force_limit)
+    s (full force to the middle, full braking after it). ``horizon``: the free horizon, default
+    ``FreeHorizon(0.5, 10, 3)`` s."""
+    limit = check_finite_scalar("force_limit (N)", force_limit, positive=True)
+    problem = double_integrator_problem(
+        FreeHorizon(0.5, 10.0, 3.0) if horizon is None else horizon,
+        cost=Cost(time=1.0),
+        name="minimum_time_double_integrator",
+    )
+    return problem.replace(force_bounds=([-limit], [limit]))
 
 
 def exact_solution(t, horizon: float = DOUBLE_INTEGRATOR_HORIZON) -> dict:

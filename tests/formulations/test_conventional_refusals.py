@@ -8,26 +8,14 @@ import pytest
 
 import dynopt_lite as dl
 from dynopt_lite.examples.arm import lifting_problem
+from dynopt_lite.examples.double_integrator import minimum_time_problem
 from dynopt_lite.formulations import formulation_entry
-from dynopt_lite.models.oscillator import Oscillator
 
 ALTERNATIVES = "tr, hs, cd, newmark, hermite, spline"
 
 
-def minimum_time_double_integrator():
-    model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
-    return dl.Problem(
-        model,
-        dl.FreeHorizon(0.5, 10.0, 3.0),
-        force_bounds=([-1.0], [1.0]),
-        initial_state=([0.0], [0.0]),
-        final_state=([1.0], [0.0]),
-        cost=dl.Cost(time=1.0),
-    )
-
-
 CASES = {
-    "free horizon": (minimum_time_double_integrator, "takes a fixed horizon only"),
+    "free horizon": (minimum_time_problem, "takes a fixed horizon only"),
     "first-order states": (lambda: lifting_problem(activation=0.04), "does not take first-order states"),
 }
 

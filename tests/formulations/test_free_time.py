@@ -13,6 +13,7 @@ from scipy.optimize import brentq
 
 import dynopt_lite as dl
 from dynopt_lite.examples.brachistochrone import END, GRAVITY, brachistochrone_problem, straight_line_guess
+from dynopt_lite.examples.double_integrator import minimum_time_problem
 from dynopt_lite.models.oscillator import Oscillator
 
 FORMULATIONS = ("tr", "hs", "cd", "newmark", "hermite", "spline")
@@ -20,17 +21,8 @@ GRIDS = (11, 21, 41, 81)
 
 
 def minimum_time_double_integrator(horizon=None, cost=None):
-    horizon = dl.FreeHorizon(0.5, 10.0, 3.0) if horizon is None else horizon
-    model = Oscillator(mass=1.0, damping=0.0, stiffness=0.0, force_amplitude=0.0, actuated=True)
-    return dl.Problem(
-        model,
-        horizon,
-        force_bounds=([-1.0], [1.0]),
-        initial_state=([0.0], [0.0]),
-        final_state=([1.0], [0.0]),
-        cost=cost or dl.Cost(time=1.0),
-        name="minimum_time_double_integrator",
-    )
+    problem = minimum_time_problem(horizon)
+    return problem if cost is None else problem.replace(cost=cost)
 
 
 def cycloid():
