@@ -10,6 +10,7 @@ on ``sys.path``). Nothing here patches library code; every time comes from the l
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -316,6 +317,27 @@ class ResultsFile:
 def read_results(path: str) -> tuple[dict, dict | None]:
     data = json.loads(Path(path).read_text())
     return data["results"], data.get("machine")
+
+
+def add_results_arguments(parser, report_help: str) -> None:
+    """The options of a script that keeps its runs in a results JSON: ``--out``, ``--resume``,
+    ``--report`` (``report_help`` says what it prints) and the hidden ``--worker`` of :func:`run_worker`."""
+    parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
+    parser.add_argument("--resume", action="store_true", help="skip runs already in --out")
+    parser.add_argument("--report", default=None, help=report_help)
+    parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+
+
+def worker_or_report(args, measure, report) -> bool:
+    """Run the ``--worker`` measurement (``measure(spec)``) or print the ``--report`` tables
+    (``report(results, machine)``) when one of them was asked for; True when done."""
+    if args.worker is not None:
+        worker_result(measured_in_process(measure, json.loads(args.worker)))
+        return True
+    if args.report:
+        print(report(*read_results(args.report)))
+        return True
+    return False
 
 
 def progress(spec: dict, r: dict) -> None:

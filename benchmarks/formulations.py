@@ -36,7 +36,6 @@ Usage (from the repository root)::
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -371,17 +370,10 @@ def main(argv=None):
         action="store_true",
         help="cProfile every library solve (slows Python code); top functions in the JSON and report",
     )
-    parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
-    parser.add_argument("--resume", action="store_true", help="skip runs already in --out")
-    parser.add_argument("--report", default=None, help="print the tables of a results JSON and exit")
-    parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    common.add_results_arguments(parser, "print the tables of a results JSON and exit")
     args = parser.parse_args(argv)
 
-    if args.worker is not None:
-        common.worker_result(common.measured_in_process(library_solve, json.loads(args.worker)))
-        return
-    if args.report:
-        print(report(*common.read_results(args.report)))
+    if common.worker_or_report(args, library_solve, report):
         return
     if args.quick:
         args.nodes = "100,200" if args.nodes == parser.get_default("nodes") else args.nodes

@@ -23,7 +23,6 @@ Usage (from the repository root)::
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import common
@@ -105,16 +104,9 @@ def main(argv=None):
     parser.add_argument("--gradient-nodes", default="100,200,400,800", help="N of the direct/adjoint study at nb = 6")
     parser.add_argument("--quick", action="store_true", help="smoke run: nb = 1, 6, 16 at N = 100")
     parser.add_argument("--timeout", type=float, default=1800.0, help="seconds per measurement")
-    parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
-    parser.add_argument("--resume", action="store_true", help="skip runs already in --out")
-    parser.add_argument("--report", default=None, help="print the table of a results JSON and exit")
-    parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    common.add_results_arguments(parser, "print the table of a results JSON and exit")
     args = parser.parse_args(argv)
-    if args.worker is not None:
-        common.worker_result(common.measured_in_process(gradients, json.loads(args.worker)))
-        return
-    if args.report:
-        print(report(*common.read_results(args.report)))
+    if common.worker_or_report(args, gradients, report):
         return
     if args.quick:
         args.gradient_nb, args.gradient_nodes, args.gradient_n = "1,6,16", "100", 100

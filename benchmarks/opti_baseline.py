@@ -44,7 +44,6 @@ N = 800).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
@@ -384,16 +383,9 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats of each side (median)")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per solve")
-    parser.add_argument("--out", default=None, help="JSON file of all runs (written after every run)")
-    parser.add_argument("--resume", action="store_true", help="skip runs already in --out")
-    parser.add_argument("--report", default=None, help="print the comparison tables of a results JSON and exit")
-    parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    common.add_results_arguments(parser, "print the comparison tables of a results JSON and exit")
     args = parser.parse_args(argv)
-    if args.worker is not None:
-        common.worker_result(common.measured_in_process(worker, json.loads(args.worker)))
-        return
-    if args.report:
-        print(report(*common.read_results(args.report)))
+    if common.worker_or_report(args, worker, report):
         return
     print(common.stamp(), flush=True)
     if args.compare:
