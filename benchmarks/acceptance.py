@@ -67,9 +67,8 @@ def pair(arguments: list[str], reference: list[str], tolerance: float, budget: f
     """The reference command, then the command under test; their comparison."""
     ref, out = run(reference, budget), run(arguments, budget)
     cost_ok = bool(out.get("success")) and bool(ref.get("success"))
-    relative = None
-    if out.get("cost") is not None and ref.get("cost") is not None:
-        relative = out["cost"] / ref["cost"] - 1.0
+    relative = relative_difference(out.get("cost"), ref.get("cost"))
+    if relative is not None:
         cost_ok = cost_ok and abs(relative) <= tolerance
     return {
         "command": " ".join(["dynopt-lite", *arguments]),
